@@ -1,0 +1,5 @@
+//! Linear analysis of the linearized plant (10)-(11): poles, zeros, relative degree,
+//! frequency response, modal truncation, root loci.
+pub mod poly;
+pub mod statespace;
+pub mod tridiag;

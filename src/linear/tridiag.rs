@@ -1,0 +1,344 @@
+//! Tridiagonal matrices: the shaft's operators stay tridiagonal (DESIGN.md), so that solves
+//! cost O(n) and eigenvalues O(n²).
+//!
+//! In the velocity realization (see [`crate::model::shaft`]) the states are interleaved as
+//! ω₀, θ₀, ω₁, θ₁, …, θ_{n−1}, ω_n; with that ordering the whole state matrix is tridiagonal.
+
+use crate::error::{Error, Result};
+use nalgebra::{Complex, ComplexField, DMatrix};
+
+/// Complex number type used throughout.
+pub type C64 = Complex<f64>;
+
+/// A real tridiagonal matrix: `lower[k] = T[k+1][k]`, `diag[k] = T[k][k]`, `upper[k] = T[k][k+1]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tridiag {
+    pub lower: Vec<f64>,
+    pub diag: Vec<f64>,
+    pub upper: Vec<f64>,
+}
+
+impl Tridiag {
+    /// Dimension.
+    pub fn dim(&self) -> usize {
+        self.diag.len()
+    }
+
+    /// Dense copy (for algorithms that need one, and for tests).
+    pub fn to_dense(&self) -> DMatrix<f64> {
+        let n = self.dim();
+        let mut m = DMatrix::zeros(n, n);
+        for k in 0..n {
+            m[(k, k)] = self.diag[k];
+            if k + 1 < n {
+                m[(k + 1, k)] = self.lower[k];
+                m[(k, k + 1)] = self.upper[k];
+            }
+        }
+        m
+    }
+
+    /// y = T x.
+    pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        let n = self.dim();
+        for k in 0..n {
+            let mut s = self.diag[k] * x[k];
+            if k > 0 {
+                s += self.lower[k - 1] * x[k - 1];
+            }
+            if k + 1 < n {
+                s += self.upper[k] * x[k + 1];
+            }
+            y[k] = s;
+        }
+    }
+
+    /// The submatrix without the first row and column (still tridiagonal).
+    pub fn without_first(&self) -> Tridiag {
+        Tridiag {
+            lower: self.lower[1..].to_vec(),
+            diag: self.diag[1..].to_vec(),
+            upper: self.upper[1..].to_vec(),
+        }
+    }
+
+    /// Solves (s I − T) x = b for complex s in O(n) (LU with partial pivoting).
+    pub fn shifted_solve(&self, s: C64, b: &[C64]) -> Result<Vec<C64>> {
+        let lower: Vec<C64> = self.lower.iter().map(|&v| C64::new(-v, 0.0)).collect();
+        let upper: Vec<C64> = self.upper.iter().map(|&v| C64::new(-v, 0.0)).collect();
+        let diag: Vec<C64> = self.diag.iter().map(|&v| s - v).collect();
+        let lu = TriLu::factor(lower, diag, upper)?;
+        let mut x = b.to_vec();
+        lu.solve_in_place(&mut x);
+        Ok(x)
+    }
+
+    /// All eigenvalues, O(n²): complex-symmetric implicit QL on the similar complex symmetric
+    /// tridiagonal matrix (off-diagonals √(lower·upper)); falls back to a dense Schur
+    /// decomposition if QL breaks down. Conjugate pairs are returned exactly conjugate.
+    pub fn eigenvalues(&self) -> Result<Vec<C64>> {
+        let v = match cs_ql_eigenvalues(self) {
+            Some(v) => v,
+            None => dense_eigenvalues(&self.to_dense())?,
+        };
+        Ok(conjugate_pairs(v))
+    }
+}
+
+/// LU factorization of a tridiagonal matrix with partial pivoting (LAPACK gttrf style),
+/// reusable for many right-hand sides.
+#[derive(Debug, Clone)]
+pub struct TriLu<T> {
+    d: Vec<T>,
+    du: Vec<T>,
+    du2: Vec<T>,
+    fact: Vec<T>,
+    swapped: Vec<bool>,
+}
+
+impl<T: ComplexField<RealField = f64> + Copy> TriLu<T> {
+    /// Factors the matrix given by its three diagonals (consumed).
+    pub fn factor(mut dl: Vec<T>, mut d: Vec<T>, mut du: Vec<T>) -> Result<Self> {
+        let n = d.len();
+        let zero = T::zero();
+        let mut du2 = vec![zero; n.saturating_sub(2)];
+        let mut fact = vec![zero; n.saturating_sub(1)];
+        let mut swapped = vec![false; n.saturating_sub(1)];
+        for i in 0..n.saturating_sub(1) {
+            if d[i].modulus() >= dl[i].modulus() {
+                if d[i].modulus() == 0.0 {
+                    return Err(Error::Other("tridiagonal matrix is singular".into()));
+                }
+                let f = dl[i] / d[i];
+                fact[i] = f;
+                d[i + 1] -= f * du[i];
+            } else {
+                let f = d[i] / dl[i];
+                fact[i] = f;
+                swapped[i] = true;
+                d[i] = dl[i];
+                let temp = d[i + 1];
+                d[i + 1] = du[i] - f * temp;
+                if i + 2 < n {
+                    du2[i] = du[i + 1];
+                    du[i + 1] = -f * du[i + 1];
+                }
+                du[i] = temp;
+            }
+            dl[i] = zero;
+        }
+        if n == 0 || d[n - 1].modulus() == 0.0 || d.iter().any(|x| !x.modulus().is_finite()) {
+            return Err(Error::Other("tridiagonal matrix is singular or not finite".into()));
+        }
+        Ok(Self { d, du, du2, fact, swapped })
+    }
+
+    /// Solves in place.
+    pub fn solve_in_place(&self, b: &mut [T]) {
+        let n = self.d.len();
+        for i in 0..n.saturating_sub(1) {
+            if self.swapped[i] {
+                let tb = b[i];
+                b[i] = b[i + 1];
+                b[i + 1] = tb - self.fact[i] * b[i + 1];
+            } else {
+                let t = self.fact[i] * b[i];
+                b[i + 1] -= t;
+            }
+        }
+        b[n - 1] /= self.d[n - 1];
+        if n > 1 {
+            b[n - 2] = (b[n - 2] - self.du[n - 2] * b[n - 1]) / self.d[n - 2];
+        }
+        for i in (0..n.saturating_sub(2)).rev() {
+            b[i] = (b[i] - self.du[i] * b[i + 1] - self.du2[i] * b[i + 2]) / self.d[i];
+        }
+    }
+}
+
+/// Eigenvalues of a dense real matrix by nalgebra's Schur decomposition.
+pub fn dense_eigenvalues(m: &DMatrix<f64>) -> Result<Vec<C64>> {
+    if m.iter().any(|x| !x.is_finite()) {
+        return Err(Error::Other("matrix has non-finite entries; cannot compute eigenvalues".into()));
+    }
+    let n = m.nrows();
+    let schur = nalgebra::linalg::Schur::try_new(m.clone(), f64::EPSILON, 200 * n.max(10)).ok_or_else(|| {
+        Error::NoConvergence { what: "Schur decomposition".into(), detail: format!("{n}×{n} matrix") }
+    })?;
+    Ok(schur.complex_eigenvalues().iter().copied().collect())
+}
+
+/// Complex-symmetric implicit QL (tqli with complex orthogonal rotations). `None` on
+/// breakdown or slow convergence, so the caller can fall back to a dense method.
+fn cs_ql_eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
+    let n = t.dim();
+    if n == 0 {
+        return Some(vec![]);
+    }
+    let mut d: Vec<C64> = t.diag.iter().map(|&x| C64::new(x, 0.0)).collect();
+    let mut e: Vec<C64> = (0..n)
+        .map(|k| if k + 1 < n { C64::new(t.lower[k] * t.upper[k], 0.0).sqrt() } else { C64::new(0.0, 0.0) })
+        .collect();
+    if d.iter().chain(e.iter()).any(|x| !x.norm().is_finite()) {
+        return None;
+    }
+    let anorm = d.iter().map(|x| x.norm()).fold(0.0, f64::max) + 2.0 * e.iter().map(|x| x.norm()).fold(0.0, f64::max);
+    let eps = f64::EPSILON;
+    let two = C64::new(2.0, 0.0);
+    for l in 0..n {
+        let mut iter = 0;
+        loop {
+            let mut m = l;
+            while m + 1 < n {
+                let dd = d[m].norm() + d[m + 1].norm();
+                if e[m].norm() <= eps * dd || e[m].norm() <= 0.5 * eps * anorm {
+                    break;
+                }
+                m += 1;
+            }
+            if m == l {
+                break;
+            }
+            iter += 1;
+            if iter > 60 {
+                return None;
+            }
+            let mut g = (d[l + 1] - d[l]) / (two * e[l]);
+            let mut r = (g * g + 1.0).sqrt();
+            let gp = if (g + r).norm() >= (g - r).norm() { g + r } else { g - r };
+            g = d[m] - d[l] + e[l] / gp;
+            let (mut s, mut c, mut p) = (C64::new(1.0, 0.0), C64::new(1.0, 0.0), C64::new(0.0, 0.0));
+            let mut early = false;
+            let mut i = m;
+            while i > l {
+                i -= 1;
+                let f = s * e[i];
+                let b = c * e[i];
+                r = (f * f + g * g).sqrt();
+                e[i + 1] = r;
+                if r.norm() <= 1e-300 {
+                    if f.norm() + g.norm() > 0.0 {
+                        return None; // isotropic breakdown: c² + s² = 1 cannot be met
+                    }
+                    d[i + 1] -= p;
+                    e[m] = C64::new(0.0, 0.0);
+                    early = true;
+                    break;
+                }
+                if r.norm() < 1e-8 * (f.norm() + g.norm()) {
+                    return None; // near-isotropic: rotation would be ill-conditioned
+                }
+                s = f / r;
+                c = g / r;
+                g = d[i + 1] - p;
+                r = (d[i] - g) * s + two * c * b;
+                p = s * r;
+                d[i + 1] = g + p;
+                g = c * r - b;
+            }
+            if early {
+                continue;
+            }
+            d[l] -= p;
+            e[l] = g;
+            e[m] = C64::new(0.0, 0.0);
+        }
+    }
+    if d.iter().any(|x| !x.norm().is_finite()) {
+        return None;
+    }
+    Some(d)
+}
+
+/// Makes the spectrum of a real matrix exactly closed under conjugation: pairs each
+/// eigenvalue of positive imaginary part with its nearest partner of negative imaginary
+/// part, averages the pair, and sets tiny imaginary parts of unpaired values to zero.
+/// Sorted by real part, then imaginary part.
+pub fn conjugate_pairs(mut v: Vec<C64>) -> Vec<C64> {
+    let scale = v.iter().map(|x| x.norm()).fold(0.0, f64::max).max(1e-300);
+    let tol = 1e-10 * scale;
+    let mut out = Vec::with_capacity(v.len());
+    // real ones
+    let mut rest = Vec::with_capacity(v.len());
+    for x in v.drain(..) {
+        if x.im.abs() <= tol {
+            out.push(C64::new(x.re, 0.0));
+        } else {
+            rest.push(x);
+        }
+    }
+    let mut pos: Vec<C64> = rest.iter().copied().filter(|x| x.im > 0.0).collect();
+    let mut neg: Vec<C64> = rest.iter().copied().filter(|x| x.im < 0.0).collect();
+    pos.sort_by(|a, b| a.im.total_cmp(&b.im));
+    for p in pos {
+        if neg.is_empty() {
+            out.push(p);
+            continue;
+        }
+        let (j, _) = neg
+            .iter()
+            .enumerate()
+            .map(|(j, q)| (j, (q.conj() - p).norm()))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap_or((0, 0.0));
+        let q = neg.swap_remove(j);
+        let m = (p + q.conj()) * 0.5;
+        out.push(m);
+        out.push(m.conj());
+    }
+    out.extend(neg);
+    out.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
+    }
+
+    fn max_match_err(a: &[C64], b: &[C64]) -> f64 {
+        // every a has a partner in b
+        a.iter().map(|x| b.iter().map(|y| (x - y).norm()).fold(f64::INFINITY, f64::min)).fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn ql_matches_dense_schur_on_random_tridiagonals() {
+        let mut seed = 7u64;
+        for trial in 0..20 {
+            let n = 5 + trial * 7;
+            // negative off-diagonal products as in the shaft, plus some positive ones
+            let t = Tridiag {
+                lower: (0..n - 1).map(|k| if k % 5 == 3 { 1.0 + lcg(&mut seed) } else { -1.0 - lcg(&mut seed) }).collect(),
+                diag: (0..n).map(|_| lcg(&mut seed)).collect(),
+                upper: (0..n - 1).map(|_| 2.0 + lcg(&mut seed)).collect(),
+            };
+            let a = t.eigenvalues().unwrap();
+            let b = dense_eigenvalues(&t.to_dense()).unwrap();
+            assert_eq!(a.len(), n);
+            let err = max_match_err(&a, &b).max(max_match_err(&b, &a));
+            assert!(err < 1e-9, "n={n}: {err}");
+        }
+    }
+
+    #[test]
+    fn shifted_solve_matches_dense() {
+        let mut seed = 3u64;
+        let n = 40;
+        let t = Tridiag {
+            lower: (0..n - 1).map(|_| lcg(&mut seed)).collect(),
+            diag: (0..n).map(|_| 0.01 * lcg(&mut seed)).collect(),
+            upper: (0..n - 1).map(|_| lcg(&mut seed)).collect(),
+        };
+        let s = C64::new(0.01, 0.7);
+        let b: Vec<C64> = (0..n).map(|k| C64::new(k as f64, 1.0)).collect();
+        let x = t.shifted_solve(s, &b).unwrap();
+        let m = t.to_dense().map(|v| C64::new(v, 0.0));
+        let sm = DMatrix::<C64>::identity(n, n) * s - m;
+        let r = &sm * nalgebra::DVector::from_vec(x) - nalgebra::DVector::from_vec(b.clone());
+        assert!(r.norm() < 1e-11 * nalgebra::DVector::from_vec(b).norm(), "{}", r.norm());
+    }
+}

@@ -1,0 +1,399 @@
+//! Scenario files: Table 1 of the paper as typed structs with the paper's defaults (SI),
+//! plus the numerics and the design choices. A TOML file in `scenarios/` overrides any of
+//! it; every key is optional, an unknown key is an error that names it, and a non-physical
+//! value is an error that names the key and its value.
+
+use crate::error::{invalid, Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// Which formula for the motor-side boundary damping d1 (NOTES §1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MotorDamping {
+    /// The paper's d1 = b1 (2 ρ β h / (γ G) + 1): reproduces the paper's design numbers.
+    Paper,
+    /// Derived from (2) with a ghost node: d1 = b1 (2 β / (γ h) + 1), dimensionally consistent.
+    Derived,
+}
+
+/// Physical parameters of the shaft and the two masses (Table 1) and the grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlantParams {
+    /// Density of the shaft ρ [kg/m³].
+    pub rho: f64,
+    /// Shear modulus G [N/m²].
+    #[serde(rename = "G")]
+    pub g: f64,
+    /// Structural damping γ [N m s].
+    pub gamma: f64,
+    /// Length of the shaft L [m].
+    #[serde(rename = "L")]
+    pub l: f64,
+    /// (Polar) moment of inertia of the shaft cross-section I [m⁴].
+    #[serde(rename = "I")]
+    pub i: f64,
+    /// Moment of inertia of the first mass (motor) J₁ [kg m²].
+    #[serde(rename = "J1")]
+    pub j1: f64,
+    /// Moment of inertia of the second mass (load) J₂ [kg m²].
+    #[serde(rename = "J2")]
+    pub j2: f64,
+    /// Viscous friction on the first mass β [N m s].
+    pub beta: f64,
+    /// Number of grid intervals n of the method of lines (n + 1 nodes).
+    pub n: usize,
+    /// Formula for d1 (NOTES §1).
+    pub motor_damping: MotorDamping,
+}
+
+impl Default for PlantParams {
+    fn default() -> Self {
+        Self {
+            rho: 8000.0,
+            g: 79.3e9,
+            gamma: 5e-4,
+            l: 1500.0,
+            i: 1e-5,
+            j1: 150.0,
+            j2: 1500.0,
+            beta: 2000.0,
+            n: 100,
+            motor_damping: MotorDamping::Paper,
+        }
+    }
+}
+
+/// Parameters of the friction load (4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FrictionParams {
+    /// Coulomb friction torque τ_co [N m].
+    pub tau_co: f64,
+    /// Viscous dissipation τ_vi [N m s].
+    pub tau_vi: f64,
+    /// Static friction torque τ_st [N m].
+    pub tau_st: f64,
+    /// Stribeck velocity b_sb [rad/s] (Table 1 writes [-]; it divides a speed in (4)).
+    pub b_sb: f64,
+    /// Steepness of tanh near zero speed in (4) [s/rad] (NOTES §2: positive).
+    pub tanh_steepness: f64,
+}
+
+impl Default for FrictionParams {
+    fn default() -> Self {
+        Self { tau_co: 165.0, tau_vi: 20.0, tau_st: 515.0, b_sb: 0.5, tanh_steepness: 75.0 }
+    }
+}
+
+/// How the friction slope of the linearization (10)-(11) is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Linearize {
+    /// Use `design_slope` directly (the paper's −75 N m s).
+    DesignSlope,
+    /// Use the slope of (4) at `operating_speed`.
+    OperatingSpeed,
+}
+
+/// How modal truncation picks the kept modes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModeSelection {
+    /// Largest modal dominance |r_i| / |Re λ_i| (peak of the modal term on the jω axis).
+    Dominance,
+    /// Smallest |λ_i| (lowest frequency), the paper's argument for Fig. 8.
+    Lowest,
+}
+
+/// Design choices: linearization slope, reduced order, L_d of (23).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DesignParams {
+    /// Which slope the linearization uses.
+    pub linearize: Linearize,
+    /// Design slope k_fr = dτ_fr/dφ̇_L of (10)-(11) [N m s] (Table 1: −75; NOTES §2).
+    pub design_slope: f64,
+    /// Operating speed φ̇_L [rad/s] at which the slope of (4) is taken (paper: 2 rad/s).
+    pub operating_speed: f64,
+    /// Reduced order n_r of the modal truncation (paper: 5).
+    pub reduced_order: usize,
+    /// Which modes the truncation keeps.
+    pub mode_selection: ModeSelection,
+    /// L_d(s) of (23) as factors, each a polynomial with the highest power first.
+    pub ld_factors: Vec<Vec<f64>>,
+}
+
+impl Default for DesignParams {
+    fn default() -> Self {
+        Self {
+            linearize: Linearize::DesignSlope,
+            design_slope: -75.0,
+            operating_speed: 2.0,
+            reduced_order: 5,
+            mode_selection: ModeSelection::Lowest,
+            ld_factors: vec![
+                vec![1.0, 0.8],
+                vec![1.0, 0.8, 0.3],
+                vec![1.0, 2.5, 3.2],
+                vec![1.0, 4.7, 44.3],
+                vec![1.0, 5.0, 51.0],
+            ],
+        }
+    }
+}
+
+/// Which controller closes the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ControllerKind {
+    /// PFC + λ-tracking (25)-(28).
+    Pfc,
+    /// Conventional PI (16).
+    Pi,
+}
+
+/// Controller parameters (λ-tracking (26)-(27) and PI (16)).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControllerParams {
+    /// Which controller a simulation uses.
+    #[serde(rename = "type")]
+    pub kind: ControllerKind,
+    /// Dead zone λ of (27) [rad/s].
+    pub lambda: f64,
+    /// Adaptation rate ξ of (27) [N m s / rad² per s ... ] (paper: 1e8).
+    pub xi: f64,
+    /// Initial gain k(0) = k0 of (27) [N m s/rad].
+    pub k0: f64,
+    /// PI gain k_P of (16) [N m s/rad].
+    pub kp: f64,
+    /// PI integral time T_I of (16) [s].
+    pub ti: f64,
+}
+
+impl Default for ControllerParams {
+    fn default() -> Self {
+        Self { kind: ControllerKind::Pfc, lambda: 0.1, xi: 1e8, k0: 1.0, kp: 405.0, ti: 0.8 }
+    }
+}
+
+/// Settings of the linear studies (sweep and root-locus ranges).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AnalysisParams {
+    /// k_fr range of the pole–zero sweep [N m s] (Fig. 2 right: −100 … 20).
+    pub kfr_sweep: [f64; 2],
+    /// Number of sweep points.
+    pub sweep_points: usize,
+    /// k_P range scanned for the PI root locus [N m s/rad].
+    pub kp_range: [f64; 2],
+    /// k range scanned for the λ-tracking root locus of P̃ [N m s/rad].
+    pub k_range: [f64; 2],
+    /// Grid points per decade of the root-locus scans (boundaries are then bisected).
+    pub locus_points_per_decade: usize,
+}
+
+impl Default for AnalysisParams {
+    fn default() -> Self {
+        Self {
+            kfr_sweep: [-100.0, 20.0],
+            sweep_points: 121,
+            kp_range: [1.0, 1e7],
+            k_range: [1.0, 1e8],
+            locus_points_per_decade: 8,
+        }
+    }
+}
+
+/// A complete scenario: everything the pipeline needs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name (defaults to the file stem).
+    pub name: String,
+    /// What the scenario reproduces.
+    pub description: String,
+    pub plant: PlantParams,
+    pub friction: FrictionParams,
+    pub design: DesignParams,
+    pub controller: ControllerParams,
+    pub analysis: AnalysisParams,
+}
+
+fn positive(key: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(key, v, "must be a finite number > 0"))
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(key, v, "must be a finite number >= 0"))
+    }
+}
+
+fn finite(key: &str, v: f64) -> Result<()> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(key, v, "must be finite"))
+    }
+}
+
+fn range(key: &str, r: [f64; 2], need_positive: bool) -> Result<()> {
+    let ok = r[0].is_finite() && r[1].is_finite() && r[0] < r[1] && (!need_positive || r[0] > 0.0);
+    if ok {
+        Ok(())
+    } else {
+        Err(invalid(key, format!("[{}, {}]", r[0], r[1]), if need_positive {
+            "must be [lo, hi] with 0 < lo < hi"
+        } else {
+            "must be [lo, hi] with lo < hi"
+        }))
+    }
+}
+
+impl PlantParams {
+    /// Checks that every value is physical.
+    pub fn validate(&self) -> Result<()> {
+        positive("plant.rho", self.rho)?;
+        positive("plant.G", self.g)?;
+        non_negative("plant.gamma", self.gamma)?;
+        positive("plant.L", self.l)?;
+        positive("plant.I", self.i)?;
+        positive("plant.J1", self.j1)?;
+        positive("plant.J2", self.j2)?;
+        non_negative("plant.beta", self.beta)?;
+        if self.n < 2 {
+            return Err(invalid("plant.n", self.n, "needs at least 2 grid intervals"));
+        }
+        if self.n > 20_000 {
+            return Err(invalid("plant.n", self.n, "is larger than 20000 grid intervals"));
+        }
+        Ok(())
+    }
+}
+
+impl FrictionParams {
+    /// Checks that every value is physical.
+    pub fn validate(&self) -> Result<()> {
+        non_negative("friction.tau_co", self.tau_co)?;
+        non_negative("friction.tau_vi", self.tau_vi)?;
+        non_negative("friction.tau_st", self.tau_st)?;
+        positive("friction.b_sb", self.b_sb)?;
+        positive("friction.tanh_steepness", self.tanh_steepness)?;
+        Ok(())
+    }
+}
+
+impl DesignParams {
+    /// Checks the design choices.
+    pub fn validate(&self) -> Result<()> {
+        finite("design.design_slope", self.design_slope)?;
+        finite("design.operating_speed", self.operating_speed)?;
+        if self.reduced_order < 1 {
+            return Err(invalid("design.reduced_order", self.reduced_order, "must be >= 1"));
+        }
+        if self.reduced_order > 40 {
+            return Err(invalid(
+                "design.reduced_order",
+                self.reduced_order,
+                "must be <= 40 (the Sylvester matrix of (20) is hopelessly ill-conditioned beyond)",
+            ));
+        }
+        if self.ld_factors.is_empty() {
+            return Err(invalid("design.ld_factors", "[]", "needs at least one factor"));
+        }
+        for (i, f) in self.ld_factors.iter().enumerate() {
+            if f.is_empty() || f.iter().any(|c| !c.is_finite()) || f[0] == 0.0 {
+                return Err(invalid(
+                    &format!("design.ld_factors[{i}]"),
+                    format!("{f:?}"),
+                    "each factor must be a non-empty list of finite coefficients, highest power first, leading one nonzero",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl ControllerParams {
+    /// Checks the controller parameters.
+    pub fn validate(&self) -> Result<()> {
+        non_negative("controller.lambda", self.lambda)?;
+        non_negative("controller.xi", self.xi)?;
+        non_negative("controller.k0", self.k0)?;
+        positive("controller.kp", self.kp)?;
+        positive("controller.ti", self.ti)?;
+        Ok(())
+    }
+}
+
+impl AnalysisParams {
+    /// Checks the scan settings.
+    pub fn validate(&self) -> Result<()> {
+        range("analysis.kfr_sweep", self.kfr_sweep, false)?;
+        if self.sweep_points < 2 || self.sweep_points > 100_000 {
+            return Err(invalid("analysis.sweep_points", self.sweep_points, "must be in 2..=100000"));
+        }
+        range("analysis.kp_range", self.kp_range, true)?;
+        range("analysis.k_range", self.k_range, true)?;
+        if self.locus_points_per_decade < 1 || self.locus_points_per_decade > 1000 {
+            return Err(invalid(
+                "analysis.locus_points_per_decade",
+                self.locus_points_per_decade,
+                "must be in 1..=1000",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Scenario {
+    /// The paper's nominal design (Table 1, (23), §5 controller).
+    pub fn paper() -> Self {
+        Self { name: "paper".into(), ..Default::default() }
+    }
+
+    /// Parses a scenario from TOML text; `origin` names the source in errors.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self> {
+        let mut s: Scenario = toml::from_str(text)
+            .map_err(|e| Error::Parse { path: origin.to_string(), reason: e.to_string() })?;
+        if s.name.is_empty() {
+            s.name = std::path::Path::new(origin)
+                .file_stem()
+                .map(|x| x.to_string_lossy().into_owned())
+                .unwrap_or_else(|| origin.to_string());
+        }
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// Reads and validates a scenario file.
+    pub fn from_file(path: &std::path::Path) -> Result<Self> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::Io { path: origin.clone(), reason: e.to_string() })?;
+        Self::from_toml_str(&text, &origin)
+    }
+
+    /// Checks every table.
+    pub fn validate(&self) -> Result<()> {
+        self.plant.validate()?;
+        self.friction.validate()?;
+        self.design.validate()?;
+        self.controller.validate()?;
+        self.analysis.validate()?;
+        Ok(())
+    }
+
+    /// Serializes the scenario to TOML (every key written out).
+    pub fn to_toml(&self) -> Result<String> {
+        toml::to_string(self).map_err(|e| Error::Other(format!("cannot serialize scenario: {e}")))
+    }
+}
