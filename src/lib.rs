@@ -1,9 +1,14 @@
 //! pfclab: the paper "PFC-Based Control of Friction-Induced Instabilities in Drive Systems"
 //! as software. Pure numerics (model, linear, design, sim) take plain structs and return
 //! plain structs; front doors (CLI, GUI, tests) call the same pipeline.
+pub mod analysis;
+pub mod bench;
+pub mod design;
 pub mod error;
 pub mod linear;
 pub mod model;
+pub mod paper;
+pub mod report;
 pub mod scenario;
 
 pub use error::{Error, Result};

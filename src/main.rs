@@ -1,1 +1,93 @@
-fn main() {}
+//! The `pfclab` command line.
+
+use clap::{Parser, Subcommand};
+use pfclab::scenario::{Linearize, Scenario};
+use pfclab::Result;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "pfclab", version, about = "Friction-induced instabilities in drive systems: shaft model, linear analysis, PFC design, λ-tracking simulation")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Linear analysis: poles, zeros, crossings, reduced model, PFC design, ASPR, root-locus thresholds.
+    Analyze {
+        /// Scenario file (TOML); default: the paper's nominal design.
+        scenario: Option<PathBuf>,
+        /// Override the linearization slope k_fr [N m s].
+        #[arg(long, allow_hyphen_values = true)]
+        kfr: Option<f64>,
+        /// Linearize at the slope of (4) at this load speed [rad/s] instead.
+        #[arg(long)]
+        speed: Option<f64>,
+        /// Override the number of grid intervals n.
+        #[arg(long)]
+        n: Option<usize>,
+        /// Print one JSON object instead of the report.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Measure the analysis time for several n.
+    Bench {
+        /// Grid sizes.
+        #[arg(long, value_delimiter = ',', default_value = "50,100,200,400")]
+        n: Vec<usize>,
+        /// Repetitions per size (the median is reported).
+        #[arg(long, default_value_t = 15)]
+        reps: usize,
+    },
+}
+
+fn load(path: &Option<PathBuf>) -> Result<Scenario> {
+    match path {
+        Some(p) => Scenario::from_file(p),
+        None => Ok(Scenario::paper()),
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.cmd {
+        Cmd::Analyze { scenario, kfr, speed, n, json } => {
+            let mut sc = load(&scenario)?;
+            if let Some(k) = kfr {
+                sc.design.design_slope = k;
+                sc.design.linearize = Linearize::DesignSlope;
+            }
+            if let Some(w) = speed {
+                sc.design.operating_speed = w;
+                sc.design.linearize = Linearize::OperatingSpeed;
+            }
+            if let Some(n) = n {
+                sc.plant.n = n;
+            }
+            sc.validate()?;
+            let a = pfclab::analysis::analyze(&sc)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&pfclab::report::analysis_json(&sc, &a)).unwrap_or_default());
+            } else {
+                print!("{}", pfclab::report::analysis_text(&sc, &a));
+            }
+            Ok(())
+        }
+        Cmd::Bench { n, reps } => {
+            print!("{}", pfclab::bench::analysis_bench(&n, reps.max(1))?);
+            Ok(())
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -3,3 +3,6 @@
 pub mod poly;
 pub mod statespace;
 pub mod tridiag;
+pub mod freq;
+pub mod locus;
+pub mod reduce;

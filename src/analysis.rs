@@ -1,0 +1,349 @@
+//! The analysis pipeline: linearization (10)-(11), poles and zeros (14)-(15), frequency
+//! response, modal truncation, PFC design (20) with ASPR checks, root loci, and the
+//! pole–zero sweep over k_fr (Fig. 2 right). Plain structs in, plain structs out.
+
+use crate::design::pfc::{self, AsprCheck, Pfc};
+use crate::error::{Error, Result};
+use crate::linear::freq::{self, Bode};
+use crate::linear::locus::stable_intervals;
+use crate::linear::poly;
+use crate::linear::reduce::{modal_truncation, residues, Reduced};
+use crate::linear::statespace::StateSpace;
+use crate::linear::tridiag::{Tridiag, C64};
+use crate::model::friction::Friction;
+use crate::model::shaft::{Shaft, VelocityModel};
+use crate::scenario::{Linearize, Scenario};
+use std::time::Instant;
+
+/// The slope the linearization uses and where it came from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Slope {
+    /// k_fr of (10)-(11) [N m s].
+    pub kfr: f64,
+    /// How it was chosen.
+    pub source: Linearize,
+    /// The operating speed [rad/s] when the slope came from (4).
+    pub speed: Option<f64>,
+}
+
+/// The slope chosen by the scenario (NOTES §2: design slope or slope of (4) at a speed).
+pub fn design_slope(sc: &Scenario) -> Slope {
+    match sc.design.linearize {
+        Linearize::DesignSlope => Slope { kfr: sc.design.design_slope, source: Linearize::DesignSlope, speed: None },
+        Linearize::OperatingSpeed => {
+            let w = sc.design.operating_speed;
+            Slope { kfr: Friction::from(&sc.friction).slope(w), source: Linearize::OperatingSpeed, speed: Some(w) }
+        }
+    }
+}
+
+/// The PFC design and the reduced ASPR check.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Design {
+    pub pfc: Pfc,
+    pub aspr_reduced: AsprCheck,
+}
+
+/// What must be recomputed on every parameter change (the fast part, O(n²)).
+#[derive(Debug, Clone)]
+pub struct Core {
+    pub slope: Slope,
+    pub shaft: Shaft,
+    /// Linearized plant (10)-(11), velocity realization (angle mode left out, NOTES §4).
+    pub plant: VelocityModel,
+    /// Relative degree by (15).
+    pub relative_degree: usize,
+    /// C B: the plant's high-frequency gain.
+    pub hf_gain: f64,
+    /// All 2n + 1 poles.
+    pub poles: Vec<C64>,
+    /// All 2n finite zeros.
+    pub zeros: Vec<C64>,
+    /// Residues of P at its poles.
+    pub residues: Vec<C64>,
+    /// Modal truncation to n_r.
+    pub reduced: Reduced,
+    /// PFC design, or why it failed (the rest of the analysis stands without it).
+    pub design: std::result::Result<Design, Error>,
+    /// Wall time of this stage [ms].
+    pub wall_ms: f64,
+}
+
+/// Linearize, poles, zeros, reduction, PFC: the per-slider-move analysis.
+pub fn core(sc: &Scenario) -> Result<Core> {
+    let t0 = Instant::now();
+    sc.validate()?;
+    let slope = design_slope(sc);
+    let shaft = Shaft::new(&sc.plant);
+    let plant = shaft.velocity_realization(slope.kfr);
+    let relative_degree = plant
+        .to_dense()
+        .relative_degree()
+        .ok_or_else(|| Error::Other("the plant's transfer function is identically zero".into()))?;
+    let poles = plant.poles()?;
+    let zeros = plant.zeros()?;
+    let res = residues(plant.b0, &poles, &zeros);
+    let reduced = modal_truncation(&poles, &res, sc.design.reduced_order, sc.design.mode_selection)?;
+    let ld = pfc::ld_from_factors(&sc.design.ld_factors);
+    let design = pfc::design(&reduced.num, &reduced.den, &ld).and_then(|p| {
+        let aspr_reduced = pfc::aspr_reduced(&reduced.num, &reduced.den, &p)?;
+        Ok(Design { pfc: p, aspr_reduced })
+    });
+    Ok(Core {
+        slope,
+        shaft,
+        relative_degree,
+        hf_gain: plant.b0,
+        plant,
+        poles,
+        zeros,
+        residues: res,
+        reduced,
+        design,
+        wall_ms: t0.elapsed().as_secs_f64() * 1e3,
+    })
+}
+
+/// State space of F(s) (controllable canonical form).
+pub fn pfc_statespace(p: &Pfc) -> Result<StateSpace> {
+    StateSpace::from_tf(&p.num, &p.den)
+}
+
+/// The full-order augmented plant P + F (dense), F from the reduced design.
+pub fn augmented_full(core: &Core, p: &Pfc) -> Result<StateSpace> {
+    Ok(core.plant.to_dense().parallel(&pfc_statespace(p)?))
+}
+
+/// ASPR check of the full-order P + F with the same F (dense zeros, O(n³)).
+pub fn aspr_full(core: &Core, p: &Pfc) -> Result<AsprCheck> {
+    let ss = augmented_full(core, p)?;
+    let nu = ss.relative_degree().ok_or_else(|| Error::Other("P + F is identically zero".into()))?;
+    let hf = ss.hf_gain().unwrap_or(0.0);
+    Ok(AsprCheck::new(ss.zeros()?, nu, hf))
+}
+
+/// Largest real part.
+pub fn abscissa(v: &[C64]) -> f64 {
+    v.iter().map(|x| x.re).fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Closed-loop state matrix of the PI loop (16) on the full linear model, tridiagonal in the
+/// ordering x_I, ω₀, θ₀, ω₁, …: u = k_P (e + x_I / T_I), ẋ_I = e, e = r − y.
+pub fn pi_closed_loop(plant: &VelocityModel, kp: f64, ti: f64) -> Tridiag {
+    let a = &plant.a;
+    let mut diag = Vec::with_capacity(a.dim() + 1);
+    diag.push(0.0);
+    diag.extend_from_slice(&a.diag);
+    diag[1] -= kp * plant.b0;
+    let mut upper = vec![-1.0];
+    upper.extend_from_slice(&a.upper);
+    let mut lower = vec![kp * plant.b0 / ti];
+    lower.extend_from_slice(&a.lower);
+    Tridiag { lower, diag, upper }
+}
+
+/// Closed-loop poles of the PI loop for each gain (root locus of Fig. 4).
+pub fn rlocus_pi(plant: &VelocityModel, ti: f64, gains: &[f64]) -> Result<Vec<Vec<C64>>> {
+    gains.iter().map(|&k| pi_closed_loop(plant, k, ti).eigenvalues()).collect()
+}
+
+/// Closed-loop characteristic polynomial of the reduced λ-tracking loop u = sign·k·e on
+/// P̃_r = N/Dn: Dn + sign·k·N.
+fn reduced_cl_poly(n: &[f64], dn: &[f64], sign: f64, k: f64) -> Vec<f64> {
+    poly::add(dn, &poly::scale(n, sign * k))
+}
+
+/// Closed-loop poles of the reduced P̃ under u = sign·k·e for each gain (Fig. 9).
+pub fn rlocus_pfc_reduced(core: &Core, d: &Design, gains: &[f64]) -> Result<Vec<Vec<C64>>> {
+    let (n, dn) = pfc::augmented_tf(&core.reduced.num, &core.reduced.den, &d.pfc);
+    let sign = d.aspr_reduced.feedback_sign();
+    gains.iter().map(|&k| poly::roots(&reduced_cl_poly(&n, &dn, sign, k))).collect()
+}
+
+/// Gain thresholds from the root loci (items 7a, 7b).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Thresholds {
+    /// Stable k_P intervals of the PI loop (16) with T_I, within the scanned range.
+    pub pi_kp_stable: Vec<(f64, f64)>,
+    /// Stable k intervals of the reduced λ-tracking loop (sign from the design).
+    pub k_stable_reduced: Vec<(f64, f64)>,
+    /// Stable k intervals of the full-order plant + F.
+    pub k_stable_full: Vec<(f64, f64)>,
+    /// k*: lower end of the stable interval that reaches the top of the scan (reduced).
+    pub k_star_reduced: Option<f64>,
+    /// k* for the full-order plant with the same F.
+    pub k_star_full: Option<f64>,
+    /// Scanned ranges.
+    pub kp_range: [f64; 2],
+    pub k_range: [f64; 2],
+    /// Wall times [ms].
+    pub wall_ms_pi: f64,
+    pub wall_ms_reduced: f64,
+    pub wall_ms_full: f64,
+}
+
+fn k_star(iv: &[(f64, f64)], hi: f64) -> Option<f64> {
+    iv.last().filter(|x| x.1 >= hi).map(|x| x.0)
+}
+
+/// Root-locus thresholds: PI interval on the full model; k* for reduced and full P̃.
+pub fn thresholds(sc: &Scenario, core: &Core) -> Result<Thresholds> {
+    let ap = &sc.analysis;
+    let t = Instant::now();
+    let ti = sc.controller.ti;
+    let pi_kp_stable = stable_intervals(ap.kp_range[0], ap.kp_range[1], ap.locus_points_per_decade, &mut |k| {
+        Ok(abscissa(&pi_closed_loop(&core.plant, k, ti).eigenvalues()?))
+    })?;
+    let wall_ms_pi = t.elapsed().as_secs_f64() * 1e3;
+    let (mut k_stable_reduced, mut k_stable_full) = (vec![], vec![]);
+    let (mut wall_ms_reduced, mut wall_ms_full) = (0.0, 0.0);
+    if let Ok(d) = &core.design {
+        let sign = d.aspr_reduced.feedback_sign();
+        let t = Instant::now();
+        let (n, dn) = pfc::augmented_tf(&core.reduced.num, &core.reduced.den, &d.pfc);
+        k_stable_reduced = stable_intervals(ap.k_range[0], ap.k_range[1], ap.locus_points_per_decade, &mut |k| {
+            Ok(abscissa(&poly::roots(&reduced_cl_poly(&n, &dn, sign, k))?))
+        })?;
+        wall_ms_reduced = t.elapsed().as_secs_f64() * 1e3;
+        let t = Instant::now();
+        let ss = augmented_full(core, &d.pfc)?;
+        k_stable_full = stable_intervals(ap.k_range[0], ap.k_range[1], ap.locus_points_per_decade, &mut |k| {
+            // u = sign k (r − ỹ)  ⇒  A − sign k B C
+            Ok(abscissa(&crate::linear::tridiag::dense_eigenvalues(&ss.closed_loop_a(sign * k))?))
+        })?;
+        wall_ms_full = t.elapsed().as_secs_f64() * 1e3;
+    }
+    Ok(Thresholds {
+        k_star_reduced: k_star(&k_stable_reduced, ap.k_range[1]),
+        k_star_full: k_star(&k_stable_full, ap.k_range[1]),
+        pi_kp_stable,
+        k_stable_reduced,
+        k_stable_full,
+        kp_range: ap.kp_range,
+        k_range: ap.k_range,
+        wall_ms_pi,
+        wall_ms_reduced,
+        wall_ms_full,
+    })
+}
+
+/// Pole–zero sweep over k_fr (Fig. 2 right).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sweep {
+    /// Slopes [N m s], ascending.
+    pub kfr: Vec<f64>,
+    /// Poles with |λ| below `cutoff` at each slope.
+    pub low_poles: Vec<Vec<C64>>,
+    /// Zeros with |z| below `cutoff` at each slope.
+    pub low_zeros: Vec<Vec<C64>>,
+    /// The frequency cutoff of the lists [rad/s].
+    pub cutoff: f64,
+    /// Largest k_fr below which a zero is in the RHP (the low-frequency pair; paper: −5).
+    pub zero_crossing_kfr: Option<f64>,
+    /// Largest k_fr below which a real pole is in the RHP (paper: −15).
+    pub real_pole_crossing_kfr: Option<f64>,
+    /// Largest k_fr below which a complex pole pair is in the RHP (the paper does not say).
+    pub complex_pole_crossing_kfr: Option<f64>,
+    /// Wall time [ms].
+    pub wall_ms: f64,
+}
+
+fn real_abscissa(v: &[C64]) -> f64 {
+    v.iter().filter(|x| x.im == 0.0).map(|x| x.re).fold(f64::NEG_INFINITY, f64::max)
+}
+
+fn complex_abscissa(v: &[C64]) -> f64 {
+    v.iter().filter(|x| x.im != 0.0).map(|x| x.re).fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Scans k_fr from the top of the range down and bisects the first change of sign of f
+/// from negative (stable) to non-negative; returns the crossing slope.
+fn crossing(kfr: &[f64], vals: &[f64], f: &mut dyn FnMut(f64) -> Result<f64>) -> Result<Option<f64>> {
+    for i in (1..kfr.len()).rev() {
+        if vals[i] < 0.0 && vals[i - 1] >= 0.0 {
+            let (mut lo, mut hi) = (kfr[i - 1], kfr[i]);
+            while hi - lo > 1e-7 * (1.0 + hi.abs()) {
+                let m = 0.5 * (lo + hi);
+                if f(m)? < 0.0 {
+                    hi = m;
+                } else {
+                    lo = m;
+                }
+            }
+            return Ok(Some(0.5 * (lo + hi)));
+        }
+        if vals[i] >= 0.0 {
+            return Ok(None); // already in the RHP at the top of the scanned range
+        }
+    }
+    Ok(None)
+}
+
+/// The pole–zero sweep over `sc.analysis.kfr_sweep` with the crossings bisected.
+pub fn sweep(sc: &Scenario) -> Result<Sweep> {
+    let t0 = Instant::now();
+    let shaft = Shaft::new(&sc.plant);
+    let [lo, hi] = sc.analysis.kfr_sweep;
+    let np = sc.analysis.sweep_points;
+    let kfr: Vec<f64> = (0..np).map(|i| lo + (hi - lo) * i as f64 / (np - 1) as f64).collect();
+    let cutoff = 25.0;
+    let (mut low_poles, mut low_zeros) = (Vec::with_capacity(np), Vec::with_capacity(np));
+    let (mut za, mut ra, mut ca) = (vec![], vec![], vec![]);
+    for &k in &kfr {
+        let vm = shaft.velocity_realization(k);
+        let p = vm.poles()?;
+        let z = vm.zeros()?;
+        za.push(abscissa(&z));
+        ra.push(real_abscissa(&p));
+        ca.push(complex_abscissa(&p));
+        low_poles.push(p.into_iter().filter(|x| x.norm() < cutoff).collect());
+        low_zeros.push(z.into_iter().filter(|x| x.norm() < cutoff).collect());
+    }
+    let zero_crossing_kfr = crossing(&kfr, &za, &mut |k| Ok(abscissa(&shaft.velocity_realization(k).zeros()?)))?;
+    let real_pole_crossing_kfr =
+        crossing(&kfr, &ra, &mut |k| Ok(real_abscissa(&shaft.velocity_realization(k).poles()?)))?;
+    let complex_pole_crossing_kfr =
+        crossing(&kfr, &ca, &mut |k| Ok(complex_abscissa(&shaft.velocity_realization(k).poles()?)))?;
+    Ok(Sweep {
+        kfr,
+        low_poles,
+        low_zeros,
+        cutoff,
+        zero_crossing_kfr,
+        real_pole_crossing_kfr,
+        complex_pole_crossing_kfr,
+        wall_ms: t0.elapsed().as_secs_f64() * 1e3,
+    })
+}
+
+/// Bode data of the full and the reduced model on a common grid (Fig. 8).
+pub fn bode_full_reduced(core: &Core, omega: &[f64]) -> Result<(Bode, Bode)> {
+    let full = freq::bode(omega, |s| core.plant.eval(s))?;
+    let red = freq::bode(omega, |s| Ok(core.reduced.eval(s)))?;
+    Ok((full, red))
+}
+
+/// Everything `pfclab analyze` reports.
+#[derive(Debug, Clone)]
+pub struct Analysis {
+    pub core: Core,
+    pub aspr_full: Option<std::result::Result<AsprCheck, Error>>,
+    pub thresholds: Thresholds,
+    pub sweep: Sweep,
+    pub bode: (Bode, Bode),
+    pub friction_negative_slope: Vec<(f64, f64)>,
+    pub wall_ms_aspr_full: f64,
+}
+
+/// Runs the whole analysis.
+pub fn analyze(sc: &Scenario) -> Result<Analysis> {
+    let core = core(sc)?;
+    let t = Instant::now();
+    let aspr_full = core.design.as_ref().ok().map(|d| aspr_full(&core, &d.pfc));
+    let wall_ms_aspr_full = t.elapsed().as_secs_f64() * 1e3;
+    let thresholds = thresholds(sc, &core)?;
+    let sweep = sweep(sc)?;
+    let bode = bode_full_reduced(&core, &freq::log_grid(1e-2, 1e3, 600))?;
+    let friction_negative_slope = Friction::from(&sc.friction).negative_slope_intervals(20.0);
+    Ok(Analysis { core, aspr_full, thresholds, sweep, bode, friction_negative_slope, wall_ms_aspr_full })
+}

@@ -1,0 +1,52 @@
+//! The `pfclab bench` measurements (wall time, median of repetitions; one thread).
+
+use crate::analysis;
+use crate::error::Result;
+use crate::scenario::Scenario;
+use std::fmt::Write;
+use std::time::Instant;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Times the per-change analysis (linearize, poles, zeros, reduction, PFC, reduced ASPR),
+/// the full-order ASPR check and the root loci, for each n.
+pub fn analysis_bench(ns: &[usize], reps: usize) -> Result<String> {
+    let mut s = String::new();
+    let _ = writeln!(s, "analysis time per n (median of {reps} runs, ms; root loci: one run)");
+    let _ = writeln!(s, "{:>6} {:>10} {:>10} {:>10} {:>12} {:>12} {:>12}", "n", "core", "aspr_full", "sweep", "locus_PI", "locus_red", "locus_full");
+    for &n in ns {
+        let mut sc = Scenario::paper();
+        sc.plant.n = n;
+        sc.validate()?;
+        let mut core = Vec::new();
+        let mut full = Vec::new();
+        for _ in 0..reps {
+            let t = Instant::now();
+            let c = analysis::core(&sc)?;
+            core.push(t.elapsed().as_secs_f64() * 1e3);
+            let t = Instant::now();
+            if let Ok(d) = &c.design {
+                let _ = analysis::aspr_full(&c, &d.pfc)?;
+            }
+            full.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        let c = analysis::core(&sc)?;
+        let th = analysis::thresholds(&sc, &c)?;
+        let sw = analysis::sweep(&sc)?;
+        let _ = writeln!(
+            s,
+            "{:>6} {:>10.2} {:>10.2} {:>10.0} {:>12.0} {:>12.1} {:>12.0}",
+            n,
+            median(core),
+            median(full),
+            sw.wall_ms,
+            th.wall_ms_pi,
+            th.wall_ms_reduced,
+            th.wall_ms_full
+        );
+    }
+    Ok(s)
+}

@@ -1,0 +1,2 @@
+//! The PFC design of §4.2.
+pub mod pfc;

@@ -1,0 +1,67 @@
+//! The CLI as a user runs it.
+
+use std::process::Command;
+
+fn pfclab(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_pfclab")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
+}
+
+#[test]
+fn analyze_json_has_every_key() {
+    let out = pfclab(&["analyze", "scenarios/paper.toml", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in ["n", "kfr", "relative_degree", "poles", "zeros", "zero_crossing_kfr", "real_pole_crossing_kfr"] {
+        assert!(!v[k].is_null(), "missing {k}");
+    }
+    for k in ["num", "den", "poles", "zeros"] {
+        assert!(v["reduced"][k].is_array(), "reduced.{k}");
+    }
+    for k in ["num", "den", "gain", "poles", "zeros"] {
+        assert!(!v["pfc"][k].is_null(), "pfc.{k}");
+    }
+    for k in ["hf_gain", "zeros_reduced", "zeros_full", "aspr_reduced", "aspr_full"] {
+        assert!(!v["augmented"][k].is_null(), "augmented.{k}");
+    }
+    assert_eq!(v["thresholds"]["pi_kp_stable"].as_array().unwrap().len(), 2);
+    assert!(v["thresholds"]["k_star_reduced"].is_f64() && v["thresholds"]["k_star_full"].is_f64());
+    assert_eq!(v["n"], 100);
+    assert_eq!(v["relative_degree"], 1);
+    assert_eq!(v["poles"].as_array().unwrap().len(), 201);
+    assert_eq!(v["zeros"].as_array().unwrap().len(), 200);
+    // polynomials highest power first: the PFC denominator is monic
+    assert_eq!(v["pfc"]["den"][0], 1.0);
+}
+
+#[test]
+fn analyze_text_shows_paper_table_and_overrides_work() {
+    let out = pfclab(&["analyze", "scenarios/paper.toml", "--kfr", "-50", "--n", "40"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(s.contains("paper vs pfclab"), "{s}");
+    assert!(s.contains("k_fr = -50"), "{s}");
+    assert!(s.contains("n = 40"), "{s}");
+}
+
+#[test]
+fn bad_input_is_a_clear_error_not_a_panic() {
+    let dir = std::env::temp_dir().join(format!("pfclab-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("bad.toml");
+    std::fs::write(&f, "[plant]\nJ2 = 0\n").unwrap();
+    let out = pfclab(&["analyze", f.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("plant.J2") && !e.contains("panicked"), "{e}");
+    std::fs::write(&f, "[design]\nbogus = 1\n").unwrap();
+    let out = pfclab(&["analyze", f.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("bogus"), "{e}");
+    let out = pfclab(&["analyze", "--n", "1"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("plant.n"));
+    let out = pfclab(&["analyze", "does-not-exist.toml"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("does-not-exist.toml"));
+}
