@@ -195,7 +195,7 @@ pub fn analysis_text(sc: &Scenario, a: &Analysis) -> String {
             let _ = writeln!(s, "\nPFC (20), L_d = {}", factors_text(&sc.design.ld_factors.iter().map(|v| v.as_slice()).collect::<Vec<_>>()));
             let _ = writeln!(s, "  F(s) = {} {} / {}", fmt_g(p.gain, 4), factor_roots(&p.zeros), factor_roots(&p.poles));
             let _ = writeln!(s, "  paper (24): F(s) = {} s{} / {}", paper::PFC_GAIN, factors_text(&paper::PFC_NUM_FACTORS), factors_text(&paper::PFC_DEN_FACTORS));
-            let _ = writeln!(s, "  identity residual {:.2e}, F(0) = {}, Sylvester condition {:.2e}", p.residual, p.f0, p.sylvester_cond);
+            let _ = writeln!(s, "  identity residual {:.2e}, F(0) = {}, Sylvester condition {:.2e}", p.residual, p.f0.abs(), p.sylvester_cond);
             let r = &d.aspr_reduced;
             let _ = writeln!(s, "  ASPR, reduced P_r + F: zeros in LHP: {}, relative degree {}, hf gain {} → {}", r.minimum_phase, r.relative_degree, fmt_g(r.hf_gain, 4), if r.aspr { "ASPR" } else { "NOT ASPR" });
             match &a.aspr_full {
@@ -215,9 +215,9 @@ pub fn analysis_text(sc: &Scenario, a: &Analysis) -> String {
         }
     }
     let _ = writeln!(s, "\npaper vs pfclab");
-    let _ = writeln!(s, "  {:<48} {:>16} {:>22}", "quantity", "paper", "pfclab");
+    let _ = writeln!(s, "  {:<42} {:>34} {:>36}", "quantity", "paper", "pfclab");
     let row = |s: &mut String, q: &str, p: String, o: String| {
-        let _ = writeln!(s, "  {q:<48} {p:>16} {o:>22}");
+        let _ = writeln!(s, "  {q:<42} {p:>34} {o:>36}");
     };
     row(&mut s, "zero pair enters RHP for k_fr <", fmt_g(paper::ZERO_CROSSING_KFR, 3), opt(a.sweep.zero_crossing_kfr));
     row(&mut s, "real pole enters RHP for k_fr <", fmt_g(paper::REAL_POLE_CROSSING_KFR, 3), opt(a.sweep.real_pole_crossing_kfr));
@@ -228,8 +228,9 @@ pub fn analysis_text(sc: &Scenario, a: &Analysis) -> String {
         row(&mut s, "F gain (leading coefficient)", fmt_g(paper::PFC_GAIN, 3), fmt_g(d.pfc.gain, 4));
         let pz = poly::roots(&paper::PFC_NUM_FACTORS.iter().fold(vec![1.0], |a, f| poly::mul(&a, f))).unwrap_or_default();
         let pp = poly::roots(&paper::PFC_DEN_FACTORS.iter().fold(vec![1.0], |a, f| poly::mul(&a, f))).unwrap_or_default();
-        row(&mut s, "F zeros (besides 0)", "see (24)".into(), "see F(s) above".into());
-        let _ = (pz, pp);
+        let ours_z: Vec<C64> = d.pfc.zeros.iter().copied().filter(|z| z.norm() > 1e-9).collect();
+        row(&mut s, "F zeros besides s = 0", low(&pz, 1e9), low(&ours_z, 1e9));
+        row(&mut s, "F poles", low(&pp, 1e9), low(&d.pfc.poles, 1e9));
     }
     row(&mut s, "k* reduced P_r + F (stable for k >)", fmt_g(paper::K_STAR, 3), opt(t.k_star_reduced));
     row(&mut s, "k* full-order P + F, same F", "-".into(), opt(t.k_star_full));
