@@ -9,6 +9,8 @@ pub mod linear;
 pub mod model;
 pub mod paper;
 pub mod report;
+pub mod runner;
 pub mod scenario;
+pub mod sim;
 
 pub use error::{Error, Result};

@@ -32,6 +32,28 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Nonlinear closed-loop simulation of a scenario (all its cases), with the measures.
+    Run {
+        /// Scenario file(s); with --all every file in scenarios/.
+        scenario: Vec<PathBuf>,
+        /// Run every scenario in scenarios/ and print one summary table.
+        #[arg(long)]
+        all: bool,
+        /// Print one JSON object per scenario.
+        #[arg(long)]
+        json: bool,
+        /// Write the sampled signals to this CSV file.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        #[arg(long)]
+        rtol: Option<f64>,
+        #[arg(long)]
+        atol: Option<f64>,
+        #[arg(long)]
+        n: Option<usize>,
+        #[arg(long = "t-end")]
+        t_end: Option<f64>,
+    },
     /// Measure the analysis time for several n.
     Bench {
         /// Grid sizes.
@@ -71,6 +93,36 @@ fn run(cli: Cli) -> Result<()> {
                 println!("{}", serde_json::to_string_pretty(&pfclab::report::analysis_json(&sc, &a)).unwrap_or_default());
             } else {
                 print!("{}", pfclab::report::analysis_text(&sc, &a));
+            }
+            Ok(())
+        }
+        Cmd::Run { scenario, all, json, csv, rtol, atol, n, t_end } => {
+            let mut files = scenario;
+            if all {
+                files.extend(pfclab::runner::scenario_files(std::path::Path::new("scenarios"))?);
+            }
+            if files.is_empty() {
+                return Err(pfclab::Error::Other("give a scenario file or --all".into()));
+            }
+            let ov = pfclab::runner::Overrides { rtol, atol, n, t_end };
+            let mut runs = Vec::new();
+            for f in &files {
+                let mut sc = Scenario::from_file(f)?;
+                ov.apply(&mut sc);
+                sc.validate()?;
+                let cases = pfclab::sim::run_scenario(&sc)?;
+                if json {
+                    println!("{}", serde_json::to_string_pretty(&pfclab::runner::run_json(&sc, &cases)).unwrap_or_default());
+                } else if !all {
+                    print!("{}", pfclab::runner::run_text(&sc, &cases));
+                }
+                runs.push((sc, cases));
+            }
+            if let Some(path) = csv {
+                pfclab::runner::write_csv(&path, &runs)?;
+            }
+            if all && !json {
+                print!("{}", pfclab::runner::summary_text(&runs));
             }
             Ok(())
         }

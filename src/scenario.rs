@@ -151,6 +151,8 @@ pub enum ControllerKind {
     Pfc,
     /// Conventional PI (16).
     Pi,
+    /// No controller: u = 0 (open loop).
+    None,
 }
 
 /// Controller parameters (λ-tracking (26)-(27) and PI (16)).
@@ -206,6 +208,123 @@ impl Default for AnalysisParams {
     }
 }
 
+/// The reference profile r(t) and the precompensator time constant T_p(t) of (28), both
+/// piecewise constant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ReferenceParams {
+    /// [t, r] pairs: r [rad/s] holds from t [s] on (ascending t, the first at 0).
+    pub steps: Vec<[f64; 2]>,
+    /// [t, T_p] pairs: T_p [s] holds from t [s] on.
+    pub tp: Vec<[f64; 2]>,
+    /// The measures (Tables 2, 3) are taken after this time [s]; default: the last step.
+    pub measure_from: Option<f64>,
+}
+
+impl Default for ReferenceParams {
+    fn default() -> Self {
+        // §5: two pulses of 2 rad/s, 5 s wide (start times are our choice, NOTES §6), then a
+        // step to 2 rad/s at 30 s; T_p = 1 s during adaptation, 4 s for tracking.
+        Self {
+            steps: vec![[0.0, 2.0], [5.0, 0.0], [10.0, 2.0], [15.0, 0.0], [30.0, 2.0]],
+            tp: vec![[0.0, 1.0], [30.0, 4.0]],
+            measure_from: None,
+        }
+    }
+}
+
+/// Measurement noise on y (scenario 2): Gaussian, held between samples, seeded.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NoiseParams {
+    /// Variance σ² [(rad/s)²] (paper: 2.5e-5); 0 disables the noise.
+    pub variance: f64,
+    /// Sample time [s]: a new sample every sample_time, held in between.
+    pub sample_time: f64,
+    /// Seed of the generator (ChaCha8), so runs are reproducible.
+    pub seed: u64,
+}
+
+impl Default for NoiseParams {
+    fn default() -> Self {
+        Self { variance: 0.0, sample_time: 0.01, seed: 1 }
+    }
+}
+
+/// A rectangular disturbance torque pulse (Fig. 13).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Disturbance {
+    /// 1 = motor mass, 2 = load mass.
+    pub mass: u8,
+    /// Start time [s].
+    pub start: f64,
+    /// Width [s].
+    pub width: f64,
+    /// Torque [N m], positive in the direction of rotation.
+    pub torque: f64,
+}
+
+/// A plant variation (scenario 3): factors on the scenario's values; the controller keeps
+/// the nominal design.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct Case {
+    /// Name shown in reports.
+    pub name: String,
+    /// Factor on friction.tau_st.
+    pub tau_st: Option<f64>,
+    /// Factor on plant.J2.
+    #[serde(rename = "J2")]
+    pub j2: Option<f64>,
+    /// Factor on plant.J1.
+    #[serde(rename = "J1")]
+    pub j1: Option<f64>,
+    /// Factor on friction.tau_co.
+    pub tau_co: Option<f64>,
+    /// Factor on friction.tau_vi.
+    pub tau_vi: Option<f64>,
+    /// Factor on plant.beta.
+    pub beta: Option<f64>,
+}
+
+/// Integration and output settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimParams {
+    /// End time [s].
+    pub t_end: f64,
+    /// Relative tolerance of the error control.
+    pub rtol: f64,
+    /// Absolute tolerance [rad/s]; twists and PFC states are weighted to equivalent speeds.
+    pub atol: f64,
+    /// Largest step [s].
+    pub max_step: f64,
+    /// Output sample interval of the signals [s].
+    pub output_dt: f64,
+    /// Frames per second of sim time for the field φ̇(z, t) snapshots.
+    pub field_fps: f64,
+    /// Initial speed of the whole shaft [rad/s] (0 = from rest).
+    pub initial_speed: f64,
+    /// A run is called diverged when |φ̇| exceeds this [rad/s].
+    pub divergence_bound: f64,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        Self {
+            t_end: 60.0,
+            rtol: 1e-6,
+            atol: 1e-7,
+            max_step: 0.05,
+            output_dt: 0.01,
+            field_fps: 25.0,
+            initial_speed: 0.0,
+            divergence_bound: 1e3,
+        }
+    }
+}
+
 /// A complete scenario: everything the pipeline needs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
@@ -219,6 +338,13 @@ pub struct Scenario {
     pub design: DesignParams,
     pub controller: ControllerParams,
     pub analysis: AnalysisParams,
+    pub reference: ReferenceParams,
+    pub noise: NoiseParams,
+    #[serde(rename = "disturbance")]
+    pub disturbances: Vec<Disturbance>,
+    #[serde(rename = "case")]
+    pub cases: Vec<Case>,
+    pub sim: SimParams,
 }
 
 fn positive(key: &str, v: f64) -> Result<()> {
@@ -389,7 +515,86 @@ impl Scenario {
         self.design.validate()?;
         self.controller.validate()?;
         self.analysis.validate()?;
+        self.validate_sim()?;
         Ok(())
+    }
+
+    fn validate_sim(&self) -> Result<()> {
+        let r = &self.reference;
+        let sorted = |v: &[[f64; 2]], key: &str, positive_value: bool| -> Result<()> {
+            if v.is_empty() {
+                return Err(invalid(key, "[]", "needs at least one [t, value] pair"));
+            }
+            for (i, p) in v.iter().enumerate() {
+                if !p[0].is_finite() || !p[1].is_finite() || p[0] < 0.0 || (i > 0 && p[0] <= v[i - 1][0]) {
+                    return Err(invalid(&format!("{key}[{i}]"), format!("[{}, {}]", p[0], p[1]), "times must be finite, >= 0 and strictly increasing"));
+                }
+                if positive_value && p[1] <= 0.0 {
+                    return Err(invalid(&format!("{key}[{i}]"), format!("[{}, {}]", p[0], p[1]), "the value must be > 0"));
+                }
+            }
+            Ok(())
+        };
+        sorted(&r.steps, "reference.steps", false)?;
+        sorted(&r.tp, "reference.tp", true)?;
+        if let Some(m) = r.measure_from {
+            non_negative("reference.measure_from", m)?;
+        }
+        non_negative("noise.variance", self.noise.variance)?;
+        positive("noise.sample_time", self.noise.sample_time)?;
+        for (i, d) in self.disturbances.iter().enumerate() {
+            if d.mass != 1 && d.mass != 2 {
+                return Err(invalid(&format!("disturbance[{i}].mass"), d.mass, "must be 1 (motor) or 2 (load)"));
+            }
+            non_negative(&format!("disturbance[{i}].start"), d.start)?;
+            positive(&format!("disturbance[{i}].width"), d.width)?;
+            finite(&format!("disturbance[{i}].torque"), d.torque)?;
+        }
+        for (i, c) in self.cases.iter().enumerate() {
+            for (k, v) in [("tau_st", c.tau_st), ("J2", c.j2), ("J1", c.j1), ("tau_co", c.tau_co), ("tau_vi", c.tau_vi), ("beta", c.beta)] {
+                if let Some(v) = v {
+                    positive(&format!("case[{i}].{k}"), v)?;
+                }
+            }
+            self.with_case(c).plant.validate()?;
+        }
+        let s = &self.sim;
+        positive("sim.t_end", s.t_end)?;
+        if !(s.rtol > 0.0 && s.rtol < 0.1) {
+            return Err(invalid("sim.rtol", s.rtol, "must be in (0, 0.1)"));
+        }
+        positive("sim.atol", s.atol)?;
+        positive("sim.max_step", s.max_step)?;
+        positive("sim.output_dt", s.output_dt)?;
+        positive("sim.field_fps", s.field_fps)?;
+        finite("sim.initial_speed", s.initial_speed)?;
+        positive("sim.divergence_bound", s.divergence_bound)?;
+        if s.t_end / s.output_dt > 5e6 {
+            return Err(invalid("sim.output_dt", s.output_dt, "gives more than 5e6 output rows"));
+        }
+        if s.t_end / self.noise.sample_time > 5e7 && self.noise.variance > 0.0 {
+            return Err(invalid("noise.sample_time", self.noise.sample_time, "gives more than 5e7 noise samples"));
+        }
+        Ok(())
+    }
+
+    /// The plant of a variation case: the scenario with the case's factors applied.
+    pub fn with_case(&self, c: &Case) -> Scenario {
+        let mut s = self.clone();
+        let f = |x: Option<f64>| x.unwrap_or(1.0);
+        s.friction.tau_st *= f(c.tau_st);
+        s.friction.tau_co *= f(c.tau_co);
+        s.friction.tau_vi *= f(c.tau_vi);
+        s.plant.j2 *= f(c.j2);
+        s.plant.j1 *= f(c.j1);
+        s.plant.beta *= f(c.beta);
+        s.cases.clear();
+        s
+    }
+
+    /// Time after which the measures are taken: `measure_from` or the last reference step.
+    pub fn measure_from(&self) -> f64 {
+        self.reference.measure_from.unwrap_or_else(|| self.reference.steps.last().map_or(0.0, |p| p[0]))
     }
 
     /// Serializes the scenario to TOML (every key written out).

@@ -1,0 +1,243 @@
+//! Error-controlled, adaptive, linearly implicit integration: the stiffly accurate,
+//! L-stable Rosenbrock method Rodas4 (Hairer & Wanner, Solving ODEs II, §IV.7; 6 stages,
+//! order 4 with an embedded order-3 estimate). (A first version used ode23s, order 2: on
+//! scenario 1 it needed 30 000 steps at rtol 1e-6 and changed φ̇0 by 1e-2 rad/s when rtol
+//! went to 1e-9, because the lightly damped shaft modes must be resolved.) Why implicit: the shaft's highest mode (≈ 2c/h, 420 rad/s at
+//! n = 100, growing with n) and the fast adapted-gain pole make an explicit method
+//! stability-bound (NOTES §8). Why this method: one Jacobian and one O(n) factorization per
+//! step (the Jacobian is tridiagonal plus a rank-structured controller border, see
+//! [`super::closed_loop::WSolver`]), no Newton iteration that could fail at the tanh and
+//! max(·) corners; six f evaluations per step (f at the new point serves the next step).
+//!
+//! The integrator steps exactly onto every breakpoint (reference switches, T_p switch,
+//! noise samples, disturbance edges) and treats the inputs as constant in between.
+
+use super::closed_loop::{ClosedLoop, WSolver};
+use super::signals::{Inputs, Signals};
+use crate::error::{Error, Result};
+
+/// γ of Rodas4.
+const GAMMA: f64 = 0.25;
+/// a_ij of Rodas4 (Hairer & Wanner, rodas.f METH = 1); row 5 is the stage after k_5.
+const A: [[f64; 5]; 6] = [
+    [0.0; 5],
+    [1.544, 0.0, 0.0, 0.0, 0.0],
+    [0.9466785280815826, 0.2557011698983284, 0.0, 0.0, 0.0],
+    [3.314825187068521, 2.896124015972201, 0.9986419139977817, 0.0, 0.0],
+    [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950, 0.0],
+    [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950, 1.0],
+];
+/// c_ij of Rodas4.
+const C: [[f64; 5]; 6] = [
+    [0.0; 5],
+    [-5.6688, 0.0, 0.0, 0.0, 0.0],
+    [-2.430093356833875, -0.2063599157091915, 0.0, 0.0, 0.0],
+    [-0.1073529058151375, -9.594562251023355, -20.47028614809616, 0.0, 0.0],
+    [7.496443313967647, -10.24680431464352, -33.99990352819905, 11.70890893206160, 0.0],
+    [8.083246795921522, -7.981132988064893, -31.52159432874371, 16.31930543123136, -6.058818238834054],
+];
+
+/// Integration settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerances {
+    pub rtol: f64,
+    pub atol: f64,
+    pub max_step: f64,
+}
+
+/// Counters of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Stats {
+    pub steps: usize,
+    pub rejected: usize,
+    pub rhs_evals: usize,
+    pub jacobians: usize,
+}
+
+/// Why a run stopped early.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Divergence {
+    /// The signal that left the bound, e.g. "omega_L" or "shaft node 37".
+    pub signal: String,
+    /// When [s].
+    pub t: f64,
+    /// Its value then.
+    pub value: f64,
+}
+
+/// A callback per accepted step: (t0, x0, f0, t1, x1, f1, inputs of the segment).
+pub type StepFn<'a> = dyn FnMut(f64, &[f64], &[f64], f64, &[f64], &[f64], &Inputs) + 'a;
+
+/// Integrates the loop from `x` at t = 0 to the last breakpoint. Returns the counters and,
+/// if the state left `bound` (|ω_i| > bound or not finite), where it did.
+pub fn integrate(
+    cl: &ClosedLoop,
+    sig: &Signals,
+    x: &mut Vec<f64>,
+    tol: Tolerances,
+    bound: f64,
+    on_step: &mut StepFn<'_>,
+) -> Result<(Stats, Option<Divergence>)> {
+    let n = x.len();
+    let b0 = cl.shaft.bu0;
+    let mut st = Stats::default();
+    let (mut f0, mut ft, mut f2) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut k: Vec<Vec<f64>> = (0..6).map(|_| vec![0.0; n]).collect();
+    let (mut xt, mut xn) = (vec![0.0; n], vec![0.0; n]);
+    let mut t = 0.0;
+    let mut h = tol.max_step.min(1e-3);
+    let aw: Vec<f64> = cl.atol_weights().iter().map(|w| w * tol.atol).collect();
+    for &t_seg_end in sig.breakpoints() {
+        let inp = sig.at(t);
+        cl.rhs(&inp, x, &mut f0);
+        st.rhs_evals += 1;
+        while t < t_seg_end {
+            let rest = t_seg_end - t;
+            let last = h >= rest * (1.0 - 1e-12);
+            let hh = if last { rest } else { h.min(tol.max_step) };
+            let jp = cl.jacobian(&inp, x);
+            st.jacobians += 1;
+            let w = WSolver::new(&jp, hh * GAMMA, b0);
+            let Some(w) = w else {
+                h = hh * 0.25;
+                st.rejected += 1;
+                check_underflow(h, t, None)?;
+                continue;
+            };
+            // Rodas4 stages (Hairer & Wanner): (I/(γh) − J) k_i = f(y + Σ a_ij k_j) + Σ c_ij k_j / h,
+            // solved as (I − γh J) k_i = γh · rhs
+            let g = hh * GAMMA;
+            for stage in 0..6 {
+                // stage argument
+                if stage == 0 {
+                    for i in 0..n {
+                        k[0][i] = g * f0[i];
+                    }
+                } else {
+                    for i in 0..n {
+                        let mut a = x[i];
+                        for j in 0..stage.min(5) {
+                            a += A[stage][j] * k[j][i];
+                        }
+                        xt[i] = a;
+                    }
+                    cl.rhs(&inp, &xt, &mut ft);
+                    st.rhs_evals += 1;
+                    let (done, rest) = k.split_at_mut(stage);
+                    let kk = &mut rest[0];
+                    for i in 0..n {
+                        let mut c = 0.0;
+                        for j in 0..stage {
+                            c += C[stage][j] * done[j][i];
+                        }
+                        kk[i] = g * (ft[i] + c / hh);
+                    }
+                }
+                w.solve(&mut k[stage]);
+            }
+            // y_new = y + Σ a_5j k_j + k_5 + k_6 (stiffly accurate); error estimate k_6
+            for i in 0..n {
+                xn[i] = xt[i] + k[5][i];
+            }
+            let mut sum = 0.0;
+            let mut emax = -1.0;
+            let mut worst = 0;
+            for i in 0..n {
+                let sc = aw[i] + tol.rtol * x[i].abs().max(xn[i].abs());
+                let ei = k[5][i].abs() / sc;
+                sum += ei * ei;
+                if !(ei <= emax) {
+                    emax = if ei.is_nan() { f64::INFINITY } else { ei };
+                    worst = i;
+                }
+            }
+            let err = if sum.is_finite() { (sum / n as f64).sqrt() } else { f64::INFINITY };
+            if err <= 1.0 {
+                cl.rhs(&inp, &xn, &mut f2);
+                st.rhs_evals += 1;
+            }
+            if err <= 1.0 {
+                on_step(t, x, &f0, t + hh, &xn, &f2, &inp);
+                t = if last { t_seg_end } else { t + hh };
+                x.copy_from_slice(&xn);
+                std::mem::swap(&mut f0, &mut f2);
+                st.steps += 1;
+                let grow = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.25)).min(5.0) };
+                if !last || grow < 1.0 {
+                    h = (hh * grow).min(tol.max_step);
+                }
+                // bounded?
+                for i in 0..=cl.shaft.n {
+                    let v = x[crate::model::shaft::Shaft::idx_omega(i)];
+                    if !(v.abs() <= bound) {
+                        let signal = if i == 0 {
+                            "omega_0".to_string()
+                        } else if i == cl.shaft.n {
+                            "omega_L".to_string()
+                        } else {
+                            format!("shaft node {i}")
+                        };
+                        return Ok((st, Some(Divergence { signal, t, value: v })));
+                    }
+                }
+                if x.iter().any(|v| !v.is_finite()) {
+                    return Ok((st, Some(Divergence { signal: "controller state".into(), t, value: f64::NAN })));
+                }
+                if st.steps > 20_000_000 {
+                    return Err(Error::Simulation { t, reason: "more than 2e7 steps; tolerances too tight?".into() });
+                }
+            } else {
+                st.rejected += 1;
+                h = hh * (0.9 * err.powf(-0.25)).clamp(0.1, 0.5);
+                check_underflow(h, t, Some((worst, cl)))?;
+            }
+        }
+    }
+    Ok((st, None))
+}
+
+fn state_name(i: usize, cl: &ClosedLoop) -> String {
+    let np = cl.np();
+    if i < np {
+        if i % 2 == 0 {
+            format!("ω_{} (shaft node {})", i / 2, i / 2)
+        } else {
+            format!("θ_{} (twist of interval {})", i / 2, i / 2)
+        }
+    } else {
+        match &cl.controller {
+            super::closed_loop::Controller::Pfc { f, .. } => {
+                let j = i - np;
+                if j < f.order() {
+                    format!("x_F[{j}] (PFC state)")
+                } else if j == f.order() {
+                    "y_r (precompensator W_p)".into()
+                } else {
+                    "k (adaptive gain)".into()
+                }
+            }
+            _ => "x_I (PI integrator)".into(),
+        }
+    }
+}
+
+fn check_underflow(h: f64, t: f64, worst: Option<(usize, &ClosedLoop)>) -> Result<()> {
+    if h < 1e-12 * (1.0 + t.abs()) {
+        let which = worst.map_or("the iteration matrix is singular".to_string(), |(i, cl)| {
+            format!("the largest scaled error is in {}", state_name(i, cl))
+        });
+        return Err(Error::Simulation { t, reason: format!("step size underflow (h = {h:.3e} s); {which}") });
+    }
+    Ok(())
+}
+
+/// Cubic Hermite interpolation between (t0, x0, f0) and (t1, x1, f1), component i.
+pub fn hermite(t0: f64, x0: f64, f0: f64, t1: f64, x1: f64, f1: f64, t: f64) -> f64 {
+    let h = t1 - t0;
+    let s = (t - t0) / h;
+    let h00 = (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s);
+    let h10 = s * (1.0 - s) * (1.0 - s);
+    let h01 = s * s * (3.0 - 2.0 * s);
+    let h11 = s * s * (s - 1.0);
+    h00 * x0 + h10 * h * f0 + h01 * x1 + h11 * h * f1
+}

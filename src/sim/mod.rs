@@ -1,0 +1,197 @@
+//! Nonlinear closed-loop simulation (§5, §3.2): plant (8) with friction (4), PFC +
+//! λ-tracking (25)-(28) or PI (16), noise, disturbances, parameter variation.
+
+pub mod closed_loop;
+pub mod integrate;
+pub mod metrics;
+pub mod signals;
+
+use crate::analysis;
+use crate::error::{Error, Result};
+use crate::model::friction::Friction;
+use crate::model::shaft::Shaft;
+use crate::scenario::{ControllerKind, Scenario};
+use closed_loop::{ClosedLoop, Controller};
+use integrate::{hermite, Divergence, Stats, Tolerances};
+use metrics::{Oscillation, StepMetrics};
+use signals::Signals;
+use std::time::Instant;
+
+/// Sampled signals of one run (uniform output grid; values from the integrator's cubic
+/// Hermite interpolant between accepted steps).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Trace {
+    pub t: Vec<f64>,
+    pub r: Vec<f64>,
+    pub yr: Vec<f64>,
+    pub omega0: Vec<f64>,
+    pub omega_l: Vec<f64>,
+    pub ytilde: Vec<f64>,
+    pub e: Vec<f64>,
+    pub u: Vec<f64>,
+    pub k: Vec<f64>,
+    /// Times of the field snapshots [s].
+    pub field_t: Vec<f64>,
+    /// φ̇(z_i, t) at the n + 1 nodes, one vector per snapshot.
+    pub field: Vec<Vec<f64>>,
+}
+
+/// The result of one case.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CaseResult {
+    pub name: String,
+    pub trace: Trace,
+    pub stats: Stats,
+    pub wall_ms: f64,
+    /// Set if the run left the bound (it stopped there).
+    pub divergence: Option<Divergence>,
+    /// Sustained oscillations at the end of the run.
+    pub oscillations: Vec<Oscillation>,
+    /// Measures after the measured step.
+    pub omega0: StepMetrics,
+    pub omega_l: StepMetrics,
+    /// The time after which |e| ≤ λ (PFC only).
+    pub t_adapted: Option<f64>,
+    pub k_final: f64,
+    /// Bounded, and no sustained oscillation.
+    pub stable: bool,
+}
+
+/// The controller of a scenario: for PFC the design is made on `design` (the nominal
+/// scenario) and the sign of the adaptive law is taken from the designed P̃ (NOTES §5).
+pub fn controller_for(design: &Scenario) -> Result<Controller> {
+    let c = &design.controller;
+    Ok(match c.kind {
+        ControllerKind::Pi => Controller::Pi { kp: c.kp, ti: c.ti },
+        ControllerKind::None => Controller::None,
+        ControllerKind::Pfc => {
+            let core = analysis::core(design)?;
+            let d = core.design.map_err(|e| Error::Other(format!("the PFC controller needs a design: {e}")))?;
+            Controller::Pfc {
+                f: analysis::pfc_statespace(&d.pfc)?,
+                sign: d.aspr_reduced.feedback_sign(),
+                lambda: c.lambda,
+                xi: c.xi,
+                k0: c.k0,
+            }
+        }
+    })
+}
+
+/// Simulates the plant of `plant_sc` with `controller`, inputs and settings of `plant_sc`.
+pub fn simulate(plant_sc: &Scenario, controller: Controller, name: &str) -> Result<CaseResult> {
+    let shaft = Shaft::new(&plant_sc.plant);
+    let cl = ClosedLoop::new(shaft, Friction::from(&plant_sc.friction), controller);
+    let x0 = cl.initial_state(plant_sc.sim.initial_speed);
+    simulate_loop(plant_sc, &cl, x0, name)
+}
+
+/// Simulates a prepared loop from `x0`.
+pub fn simulate_loop(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, name: &str) -> Result<CaseResult> {
+    let t0 = Instant::now();
+    let s = &sc.sim;
+    let sig = Signals::new(sc, s.t_end);
+    let tol = Tolerances { rtol: s.rtol, atol: s.atol, max_step: s.max_step };
+    let n = cl.shaft.n;
+    let mut tr = Trace::default();
+    let dt = s.output_dt;
+    let fdt = 1.0 / s.field_fps;
+    let (mut next_out, mut next_field);
+    let mut buf = vec![0.0; x.len()];
+    let sample = |tq: f64, t0: f64, x0: &[f64], f0: &[f64], t1: f64, x1: &[f64], f1: &[f64], buf: &mut Vec<f64>| {
+        for i in 0..x0.len() {
+            buf[i] = if tq >= t1 { x1[i] } else { hermite(t0, x0[i], f0[i], t1, x1[i], f1[i], tq) };
+        }
+    };
+    // t = 0 sample
+    {
+        let inp = sig.at(0.0);
+        push(&mut tr, cl, 0.0, &x, &inp);
+        tr.field_t.push(0.0);
+        tr.field.push((0..=n).map(|i| x[Shaft::idx_omega(i)]).collect());
+        next_out = 1;
+        next_field = 1;
+    }
+    let mut on_step = |ta: f64, xa: &[f64], fa: &[f64], tb: f64, xb: &[f64], fb: &[f64], inp: &signals::Inputs| {
+        loop {
+            let tq = next_out as f64 * dt;
+            if tq > tb + 1e-9 * dt || tq > s.t_end + 1e-9 {
+                break;
+            }
+            sample(tq, ta, xa, fa, tb, xb, fb, &mut buf);
+            push(&mut tr, cl, tq, &buf, inp);
+            next_out += 1;
+        }
+        loop {
+            let tq = next_field as f64 * fdt;
+            if tq > tb + 1e-9 * fdt || tq > s.t_end + 1e-9 {
+                break;
+            }
+            sample(tq, ta, xa, fa, tb, xb, fb, &mut buf);
+            tr.field_t.push(tq);
+            tr.field.push((0..=n).map(|i| buf[Shaft::idx_omega(i)]).collect());
+            next_field += 1;
+        }
+    };
+    let (stats, divergence) = integrate::integrate(cl, &sig, &mut x, tol, s.divergence_bound, &mut on_step)?;
+    let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
+    Ok(evaluate(sc, cl, name, tr, stats, wall_ms, divergence))
+}
+
+fn push(tr: &mut Trace, cl: &ClosedLoop, t: f64, x: &[f64], inp: &signals::Inputs) {
+    let o = cl.outputs(inp, x);
+    tr.t.push(t);
+    tr.r.push(inp.r);
+    tr.yr.push(o.yr);
+    tr.omega0.push(x[0]);
+    tr.omega_l.push(x[cl.idx_load()]);
+    tr.ytilde.push(o.ytilde);
+    tr.e.push(o.e);
+    tr.u.push(o.u);
+    tr.k.push(o.k);
+}
+
+fn evaluate(sc: &Scenario, cl: &ClosedLoop, name: &str, trace: Trace, stats: Stats, wall_ms: f64, divergence: Option<Divergence>) -> CaseResult {
+    let t_step = sc.measure_from();
+    let r_final = sc.reference.steps.last().map_or(0.0, |p| p[1]);
+    // the step measures end where the first disturbance after the step begins
+    let t_stop = sc.disturbances.iter().map(|d| d.start).filter(|&t| t > t_step).fold(f64::INFINITY, f64::min);
+    let m = trace.t.iter().position(|&t| t >= t_stop).unwrap_or(trace.t.len());
+    let omega0 = metrics::step_metrics(&trace.t[..m], &trace.omega0[..m], t_step, r_final);
+    let omega_l = metrics::step_metrics(&trace.t[..m], &trace.omega_l[..m], t_step, r_final);
+    let t_adapted = match cl.controller {
+        Controller::Pfc { lambda, .. } => metrics::adapted_time(&trace.t, &trace.e, lambda),
+        _ => None,
+    };
+    let k_final = trace.k.last().copied().unwrap_or(0.0);
+    let mut oscillations = Vec::new();
+    if divergence.is_none() && !trace.t.is_empty() {
+        let window = (0.1 * sc.sim.t_end).clamp(1.0, 5.0);
+        let thr = 0.02 * r_final.abs().max(0.5);
+        for (nm, y) in [("omega_0", &trace.omega0), ("omega_L", &trace.omega_l)] {
+            if let Some(o) = metrics::oscillation(nm, &trace.t, y, window, thr) {
+                oscillations.push(o);
+            }
+        }
+    }
+    let stable = divergence.is_none() && oscillations.is_empty();
+    CaseResult { name: name.into(), trace, stats, wall_ms, divergence, oscillations, omega0, omega_l, t_adapted, k_final, stable }
+}
+
+/// All cases of a scenario: the nominal plant if it lists no `[[case]]`, else each case's
+/// plant, always with the controller designed for the nominal scenario.
+pub fn run_scenario(sc: &Scenario) -> Result<Vec<CaseResult>> {
+    sc.validate()?;
+    let ctrl = controller_for(sc)?;
+    if sc.cases.is_empty() {
+        return Ok(vec![simulate(sc, ctrl, &sc.name)?]);
+    }
+    sc.cases
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let name = if c.name.is_empty() { format!("case {}", i + 1) } else { c.name.clone() };
+            simulate(&sc.with_case(c), ctrl.clone(), &name)
+        })
+        .collect()
+}
