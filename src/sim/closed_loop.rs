@@ -112,6 +112,14 @@ impl ClosedLoop {
         w
     }
 
+    /// Index of the adaptive gain k, whose law (27) makes it non-decreasing.
+    pub fn gain_index(&self) -> Option<usize> {
+        match &self.controller {
+            Controller::Pfc { f, .. } => Some(self.np() + f.order() + 1),
+            _ => None,
+        }
+    }
+
     /// The initial state: shaft at `speed`, controller at rest, k(0) = k0.
     pub fn initial_state(&self, speed: f64) -> Vec<f64> {
         let mut x = vec![0.0; self.dim()];

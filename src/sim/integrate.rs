@@ -86,6 +86,7 @@ pub fn integrate(
     let (mut xt, mut xn) = (vec![0.0; n], vec![0.0; n]);
     let mut t = 0.0;
     let mut h = tol.max_step.min(1e-3);
+    let gain_index = cl.gain_index();
     let aw: Vec<f64> = cl.atol_weights().iter().map(|w| w * tol.atol).collect();
     for &t_seg_end in sig.breakpoints() {
         let inp = sig.at(t);
@@ -153,6 +154,11 @@ pub fn integrate(
             }
             let err = if sum.is_finite() { (sum / n as f64).sqrt() } else { f64::INFINITY };
             if err <= 1.0 {
+                // (27) makes k non-decreasing; the implicit stages couple k to the other
+                // states and can move it down by rounding (1e-16 relative): project back
+                if let Some(ik) = gain_index {
+                    xn[ik] = xn[ik].max(x[ik]);
+                }
                 cl.rhs(&inp, &xn, &mut f2);
                 st.rhs_evals += 1;
             }

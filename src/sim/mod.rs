@@ -98,9 +98,14 @@ pub fn simulate_loop(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, name: &str
     let fdt = 1.0 / s.field_fps;
     let (mut next_out, mut next_field);
     let mut buf = vec![0.0; x.len()];
+    let gain_index = cl.gain_index();
     let sample = |tq: f64, t0: f64, x0: &[f64], f0: &[f64], t1: f64, x1: &[f64], f1: &[f64], buf: &mut Vec<f64>| {
         for i in 0..x0.len() {
             buf[i] = if tq >= t1 { x1[i] } else { hermite(t0, x0[i], f0[i], t1, x1[i], f1[i], tq) };
+        }
+        // k is monotone between steps; a cubic may overshoot, so keep it in [k0, k1]
+        if let Some(ik) = gain_index {
+            buf[ik] = buf[ik].clamp(x0[ik], x1[ik].max(x0[ik]));
         }
     };
     // t = 0 sample
