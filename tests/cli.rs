@@ -65,3 +65,36 @@ fn bad_input_is_a_clear_error_not_a_panic() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("does-not-exist.toml"));
 }
+
+#[test]
+fn run_json_and_csv() {
+    let dir = std::env::temp_dir().join(format!("pfclab-run-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("s1.csv");
+    let out = pfclab(&["run", "scenarios/scenario1-tracking.toml", "--json", "--t-end", "40", "--csv", csv.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["scenario"], "scenario1-tracking");
+    let c = &v["cases"][0];
+    for k in ["name", "stable", "k_final", "t_adapted", "metrics", "final"] {
+        assert!(!c[k].is_null(), "{k}");
+    }
+    assert!(c["metrics"]["omega0"]["t_rise"].is_f64() && c["metrics"]["omegaL"]["overshoot_pct"].is_f64());
+    assert!(v["steps"].as_u64().unwrap() > 100 && v["rhs_evals"].as_u64().unwrap() > 100 && v["wall_ms"].is_f64());
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next().unwrap(), "case,t,r,yr,omega0,omegaL,ytilde,e,u,k");
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 4001); // 40 s at 10 ms, both ends
+    assert!(rows.iter().all(|r| !r.contains("NaN") && r.split(',').count() == 10));
+}
+
+#[test]
+fn run_all_prints_the_summary() {
+    let out = pfclab(&["run", "--all", "--t-end", "35"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s = String::from_utf8_lossy(&out.stdout);
+    for name in ["pi-kp405", "pi-kp2e5", "scenario1-tracking", "scenario1-disturbance", "scenario2-noise", "scenario3-robustness", "case 9"] {
+        assert!(s.contains(name), "{name} missing:\n{s}");
+    }
+}

@@ -176,14 +176,23 @@ fn noisy_run_is_reproducible_for_a_seed() {
 
 #[test]
 fn divergence_is_reported_not_a_nan_row() {
-    // an absurd integral time makes the PI loop unstable: the run must stop with a verdict
-    let mut sc = scenario("pi-kp405.toml");
-    sc.controller.ti = 1e-4;
-    sc.controller.kp = 2e4;
+    // open loop with a constant 1e5 N m torque on the motor: the drive runs away
+    let mut sc = Scenario::paper();
+    sc.controller.kind = ControllerKind::None;
+    sc.reference.steps = vec![[0.0, 0.0]];
+    sc.disturbances = vec![pfclab::scenario::Disturbance { mass: 1, start: 0.0, width: 100.0, torque: 1e5 }];
     sc.sim.t_end = 20.0;
+    sc.sim.divergence_bound = 100.0;
     let c = run1(&sc);
-    assert!(c.divergence.is_some() || !c.stable, "{:?}", c.divergence);
+    let d = c.divergence.as_ref().expect("must diverge");
+    // the torque accelerates the motor inertia first: 100 rad/s after 100 · J1 / 1e5 = 0.15 s
+    // if nothing else moved; the shaft takes a little (its wave needs 2L/c ≈ 0.95 s to return)
+    assert_eq!(d.signal, "omega_0");
+    assert!(d.t > 0.15 && d.t < 0.3, "{d:?}");
+    assert!(d.value.abs() > 100.0);
+    assert!(!c.stable);
     for v in c.trace.omega0.iter().chain(&c.trace.omega_l).chain(&c.trace.u) {
         assert!(v.is_finite());
     }
+    assert!(c.trace.t.last().unwrap() <= &d.t);
 }
