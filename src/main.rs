@@ -62,6 +62,9 @@ enum Cmd {
         /// Repetitions per size (the median is reported).
         #[arg(long, default_value_t = 15)]
         reps: usize,
+        /// Time this scenario's simulation instead of the analysis.
+        #[arg(long)]
+        sim: Option<PathBuf>,
     },
 }
 
@@ -126,8 +129,11 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Cmd::Bench { n, reps } => {
-            print!("{}", pfclab::bench::analysis_bench(&n, reps.max(1))?);
+        Cmd::Bench { n, reps, sim } => {
+            match sim {
+                Some(p) => print!("{}", pfclab::bench::sim_bench(&p, &n, reps.max(1))?),
+                None => print!("{}", pfclab::bench::analysis_bench(&n, reps.max(1))?),
+            }
             Ok(())
         }
     }
