@@ -106,6 +106,13 @@ pub fn analysis_json(sc: &Scenario, a: &Analysis) -> Value {
             "k_star": paper::K_STAR,
             "pfc_gain": paper::PFC_GAIN,
         },
+        "bode": {
+            "omega": a.bode.0.omega,
+            "full_mag_db": a.bode.0.mag_db,
+            "full_phase_deg": a.bode.0.phase_deg,
+            "reduced_mag_db": a.bode.1.mag_db,
+            "reduced_phase_deg": a.bode.1.phase_deg,
+        },
         "timing_ms": {
             "core": c.wall_ms,
             "aspr_full": a.wall_ms_aspr_full,

@@ -29,6 +29,13 @@ fn analyze_json_has_every_key() {
     assert_eq!(v["relative_degree"], 1);
     assert_eq!(v["poles"].as_array().unwrap().len(), 201);
     assert_eq!(v["zeros"].as_array().unwrap().len(), 200);
+    // Bode data of the full and the reduced model on one grid (Fig. 8); at low frequency
+    // the reduced model follows the full one
+    let b = &v["bode"];
+    let nw = b["omega"].as_array().unwrap().len();
+    assert!(nw > 100 && b["reduced_mag_db"].as_array().unwrap().len() == nw);
+    let (f0, r0) = (b["full_mag_db"][0].as_f64().unwrap(), b["reduced_mag_db"][0].as_f64().unwrap());
+    assert!((f0 - r0).abs() < 1.0, "{f0} vs {r0} dB at the lowest frequency");
     // polynomials highest power first: the PFC denominator is monic
     assert_eq!(v["pfc"]["den"][0], 1.0);
 }
