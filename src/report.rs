@@ -233,8 +233,8 @@ pub fn analysis_text(sc: &Scenario, a: &Analysis) -> String {
     row(&mut s, "reduced order n_r", paper::REDUCED_ORDER.to_string(), co.reduced.poles.len().to_string());
     if let Ok(d) = &co.design {
         row(&mut s, "F gain (leading coefficient)", fmt_g(paper::PFC_GAIN, 3), fmt_g(d.pfc.gain, 4));
-        let pz = poly::roots(&paper::PFC_NUM_FACTORS.iter().fold(vec![1.0], |a, f| poly::mul(&a, f))).unwrap_or_default();
-        let pp = poly::roots(&paper::PFC_DEN_FACTORS.iter().fold(vec![1.0], |a, f| poly::mul(&a, f))).unwrap_or_default();
+        let pz = poly::roots(&ld_from_factors(&paper::PFC_NUM_FACTORS)).unwrap_or_default();
+        let pp = poly::roots(&ld_from_factors(&paper::PFC_DEN_FACTORS)).unwrap_or_default();
         let ours_z: Vec<C64> = d.pfc.zeros.iter().copied().filter(|z| z.norm() > 1e-9).collect();
         row(&mut s, "F zeros besides s = 0", low(&pz, 1e9), low(&ours_z, 1e9));
         row(&mut s, "F poles", low(&pp, 1e9), low(&d.pfc.poles, 1e9));

@@ -1,6 +1,6 @@
 //! Tests of the numerical core (issue 2): each asserts numbers that change if the math breaks.
 
-use nalgebra::{Complex, DMatrix};
+use nalgebra::DMatrix;
 use pfclab::analysis;
 use pfclab::design::pfc;
 use pfclab::linear::poly;
@@ -236,5 +236,4 @@ fn paper_scenario_file_is_the_default() {
     assert_eq!(sc.plant, d.plant);
     assert_eq!(sc.friction, d.friction);
     assert_eq!(sc.design, d.design);
-    let _ = Complex::new(0.0, 0.0);
 }

@@ -32,9 +32,9 @@ pub struct Pfc {
     pub ld: Vec<f64>,
 }
 
-/// Multiplies out the factors of L_d (23).
-pub fn ld_from_factors(factors: &[Vec<f64>]) -> Vec<f64> {
-    factors.iter().fold(vec![1.0], |acc, f| poly::mul(&acc, f))
+/// Multiplies out polynomial factors (highest power first), e.g. those of L_d (23).
+pub fn ld_from_factors<F: AsRef<[f64]>>(factors: &[F]) -> Vec<f64> {
+    factors.iter().fold(vec![1.0], |acc, f| poly::mul(&acc, f.as_ref()))
 }
 
 /// Solves (20) for a plant M(s)/D(s) (D of degree d, M of degree m ≤ d) and a desired L_d
