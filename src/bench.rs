@@ -59,28 +59,49 @@ pub fn analysis_bench(ns: &[usize], reps: usize) -> Result<String> {
 }
 
 /// Times scenario 1 (60 s simulated) for each n: wall time, steps, rhs evaluations.
-pub fn sim_bench(scenario: &std::path::Path, ns: &[usize], reps: usize) -> Result<String> {
+pub fn sim_bench(scenario: &std::path::Path, ns: &[usize], reps: usize, ov: &crate::runner::Overrides) -> Result<String> {
     let mut s = String::new();
-    let base = Scenario::from_file(scenario)?;
-    let _ = writeln!(s, "simulation of '{}' ({} s simulated), median of {reps} runs", base.name, base.sim.t_end);
-    let _ = writeln!(s, "{:>6} {:>10} {:>8} {:>10} {:>12}", "n", "wall_ms", "steps", "rhs_evals", "us/step");
+    let mut base = Scenario::from_file(scenario)?;
+    ov.apply(&mut base);
+    let _ = writeln!(
+        s,
+        "simulation of '{}' ({} s simulated, rtol {:e}, atol {:e}), median of {reps} runs",
+        base.name, base.sim.t_end, base.sim.rtol, base.sim.atol
+    );
+    let _ = writeln!(s, "(design = linearization, modal reduction, PFC design and ASPR check; sim = integration and output sampling)");
+    let _ = writeln!(
+        s,
+        "{:>6} {:>10} {:>10} {:>10} {:>8} {:>10} {:>10}",
+        "n", "total_ms", "design_ms", "sim_ms", "steps", "rhs_evals", "us/step"
+    );
     for &n in ns {
         let mut sc = base.clone();
         sc.plant.n = n;
         sc.validate()?;
-        let mut walls = Vec::new();
+        let (mut walls, mut sims) = (Vec::new(), Vec::new());
         let mut last = None;
         for _ in 0..reps {
             let t = Instant::now();
             let r = crate::sim::run_scenario(&sc)?;
             walls.push(t.elapsed().as_secs_f64() * 1e3);
+            sims.push(r.iter().map(|c| c.wall_ms).sum::<f64>());
             last = Some(r);
         }
         let r = last.unwrap_or_default();
         let steps: usize = r.iter().map(|c| c.stats.steps).sum();
         let evals: usize = r.iter().map(|c| c.stats.rhs_evals).sum();
-        let w = median(walls);
-        let _ = writeln!(s, "{:>6} {:>10.1} {:>8} {:>10} {:>12.2}", n, w, steps, evals, w * 1e3 / steps.max(1) as f64);
+        let (w, sm) = (median(walls), median(sims));
+        let _ = writeln!(
+            s,
+            "{:>6} {:>10.1} {:>10.1} {:>10.1} {:>8} {:>10} {:>10.2}",
+            n,
+            w,
+            w - sm,
+            sm,
+            steps,
+            evals,
+            sm * 1e3 / steps.max(1) as f64
+        );
     }
     Ok(s)
 }

@@ -65,6 +65,12 @@ enum Cmd {
         /// Time this scenario's simulation instead of the analysis.
         #[arg(long)]
         sim: Option<PathBuf>,
+        /// Relative tolerance of the simulation (default: the scenario's).
+        #[arg(long)]
+        rtol: Option<f64>,
+        /// Absolute tolerance of the simulation [rad/s] (default: the scenario's).
+        #[arg(long)]
+        atol: Option<f64>,
     },
 }
 
@@ -129,9 +135,12 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Cmd::Bench { n, reps, sim } => {
+        Cmd::Bench { n, reps, sim, rtol, atol } => {
             match sim {
-                Some(p) => print!("{}", pfclab::bench::sim_bench(&p, &n, reps.max(1))?),
+                Some(p) => {
+                    let ov = pfclab::runner::Overrides { rtol, atol, n: None, t_end: None };
+                    print!("{}", pfclab::bench::sim_bench(&p, &n, reps.max(1), &ov)?)
+                }
                 None => print!("{}", pfclab::bench::analysis_bench(&n, reps.max(1))?),
             }
             Ok(())

@@ -9,7 +9,9 @@ use crate::linear::statespace::StateSpace;
 use crate::linear::tridiag::Tridiag;
 use crate::model::friction::Friction;
 use crate::model::shaft::Shaft;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
+
+pub use super::wsolve::WSolver;
 
 /// The controller of a run.
 #[derive(Debug, Clone)]
@@ -191,15 +193,25 @@ impl ClosedLoop {
 
     /// The Jacobian ∂f/∂x in its structured pieces.
     pub fn jacobian(&self, inp: &Inputs, x: &[f64]) -> JacParts {
-        let il = self.idx_load();
-        let mut tri = self.plant.clone();
-        let slope = self.friction.slope(x[il]);
-        tri.diag[il] -= self.shaft.bl * slope;
-        let b0 = self.shaft.bu0;
+        let mut jp = self.jacobian_workspace();
+        self.jacobian_into(inp, x, &mut jp);
+        jp
+    }
+
+    /// A Jacobian buffer for [`Self::jacobian_into`].
+    pub fn jacobian_workspace(&self) -> JacParts {
         let m = self.controller.dim();
-        let mut u_c = vec![0.0; m];
-        let mut g_w0 = vec![0.0; m];
-        let mut g_c = DMatrix::zeros(m, m);
+        JacParts { tri: self.plant.clone(), u_c: vec![0.0; m], g_w0: vec![0.0; m], g_c: DMatrix::zeros(m, m) }
+    }
+
+    /// The Jacobian into a buffer from [`Self::jacobian_workspace`], without allocating:
+    /// only the entries that depend on the state are rewritten.
+    pub fn jacobian_into(&self, inp: &Inputs, x: &[f64], jp: &mut JacParts) {
+        let il = self.idx_load();
+        let JacParts { tri, u_c, g_w0, g_c } = jp;
+        tri.diag[0] = self.plant.diag[0];
+        tri.diag[il] = self.plant.diag[il] - self.shaft.bl * self.friction.slope(x[il]);
+        let b0 = self.shaft.bu0;
         match &self.controller {
             Controller::Pfc { f, sign, lambda, xi, .. } => {
                 let nf = f.order();
@@ -207,16 +219,15 @@ impl ClosedLoop {
                 let k = o.k;
                 let den = 1.0 + sign * k * f.d;
                 let w = o.e * den;
-                // ∂e/∂(ω₀, x_F, x_p, k)
+                // ∂e/∂(ω₀, x_F, x_p, k); ∂e/∂x_F[j] = −c_j/den
                 let de_w0 = -1.0 / den;
-                let de_xf: Vec<f64> = f.c.iter().map(|c| -c / den).collect();
                 let de_xp = 1.0 / den;
                 let de_k = -w * sign * f.d / (den * den);
                 let du_w0 = sign * k * de_w0;
                 let du_k = sign * w / (den * den);
                 tri.diag[0] += b0 * du_w0;
                 for j in 0..nf {
-                    u_c[j] = sign * k * de_xf[j];
+                    u_c[j] = sign * k * (-f.c[j] / den);
                 }
                 u_c[nf] = sign * k * de_xp;
                 u_c[nf + 1] = du_k;
@@ -233,7 +244,7 @@ impl ClosedLoop {
                 let dk_de = 2.0 * xi * mm * o.e.signum();
                 g_w0[nf + 1] = dk_de * de_w0;
                 for j in 0..nf {
-                    g_c[(nf + 1, j)] = dk_de * de_xf[j];
+                    g_c[(nf + 1, j)] = dk_de * (-f.c[j] / den);
                 }
                 g_c[(nf + 1, nf)] = dk_de * de_xp;
                 g_c[(nf + 1, nf + 1)] = dk_de * de_k;
@@ -245,7 +256,6 @@ impl ClosedLoop {
             }
             Controller::None => {}
         }
-        JacParts { tri, u_c, g_w0, g_c }
     }
 
     /// Dense Jacobian (for tests of the structured one).
@@ -263,67 +273,5 @@ impl ClosedLoop {
             }
         }
         j
-    }
-}
-
-/// Solver for W = I − γh J with J in the structured form: one O(n) tridiagonal LU, and a
-/// small dense system for the controller states (bordered elimination through ω₀).
-pub struct WSolver {
-    lu: crate::linear::tridiag::TriLu<f64>,
-    y2: Vec<f64>,
-    p: Vec<f64>,
-    q: Vec<f64>,
-    small: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
-    np: usize,
-}
-
-impl WSolver {
-    /// Factors W = I − g J (g = γ h). `None` if W is singular.
-    pub fn new(jp: &JacParts, g: f64, b0: f64) -> Option<Self> {
-        let t = &jp.tri;
-        let np = t.dim();
-        let lower: Vec<f64> = t.lower.iter().map(|v| -g * v).collect();
-        let upper: Vec<f64> = t.upper.iter().map(|v| -g * v).collect();
-        let diag: Vec<f64> = t.diag.iter().map(|v| 1.0 - g * v).collect();
-        let lu = crate::linear::tridiag::TriLu::factor(lower, diag, upper).ok()?;
-        let m = jp.u_c.len();
-        let mut y2 = vec![0.0; np];
-        y2[0] = 1.0;
-        lu.solve_in_place(&mut y2);
-        let p: Vec<f64> = jp.u_c.iter().map(|v| -g * b0 * v).collect();
-        let q: Vec<f64> = jp.g_w0.iter().map(|v| -g * v).collect();
-        let small = if m > 0 {
-            let mut s = DMatrix::<f64>::identity(m, m) - &jp.g_c * g;
-            for i in 0..m {
-                for j in 0..m {
-                    s[(i, j)] -= y2[0] * q[i] * p[j];
-                }
-            }
-            let lu = s.lu();
-            if !lu.is_invertible() {
-                return None;
-            }
-            Some(lu)
-        } else {
-            None
-        };
-        Some(Self { lu, y2, p, q, small, np })
-    }
-
-    /// Solves W z = b in place.
-    pub fn solve(&self, b: &mut [f64]) {
-        let np = self.np;
-        let (bp, bc) = b.split_at_mut(np);
-        self.lu.solve_in_place(bp); // y1
-        if let Some(small) = &self.small {
-            let y10 = bp[0];
-            let rhs = DVector::from_iterator(bc.len(), bc.iter().zip(&self.q).map(|(b, q)| b - q * y10));
-            let zc = small.solve(&rhs).unwrap_or(rhs);
-            let pz: f64 = self.p.iter().zip(zc.iter()).map(|(a, b)| a * b).sum();
-            for (x, y) in bp.iter_mut().zip(&self.y2) {
-                *x -= y * pz;
-            }
-            bc.copy_from_slice(zc.as_slice());
-        }
     }
 }

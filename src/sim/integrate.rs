@@ -88,6 +88,8 @@ pub fn integrate(
     let mut h = tol.max_step.min(1e-3);
     let gain_index = cl.gain_index();
     let aw: Vec<f64> = cl.atol_weights().iter().map(|w| w * tol.atol).collect();
+    let mut jp = cl.jacobian_workspace();
+    let mut w = WSolver::with_dims(cl.np(), cl.controller.dim());
     for &t_seg_end in sig.breakpoints() {
         let inp = sig.at(t);
         cl.rhs(&inp, x, &mut f0);
@@ -96,61 +98,55 @@ pub fn integrate(
             let rest = t_seg_end - t;
             let last = h >= rest * (1.0 - 1e-12);
             let hh = if last { rest } else { h.min(tol.max_step) };
-            let jp = cl.jacobian(&inp, x);
+            cl.jacobian_into(&inp, x, &mut jp);
             st.jacobians += 1;
-            let w = WSolver::new(&jp, hh * GAMMA, b0);
-            let Some(w) = w else {
+            if !w.refactor(&jp, hh * GAMMA, b0) {
                 h = hh * 0.25;
                 st.rejected += 1;
                 check_underflow(h, t, None)?;
                 continue;
-            };
+            }
             // Rodas4 stages (Hairer & Wanner): (I/(γh) − J) k_i = f(y + Σ a_ij k_j) + Σ c_ij k_j / h,
             // solved as (I − γh J) k_i = γh · rhs
             let g = hh * GAMMA;
             for stage in 0..6 {
-                // stage argument
+                let (done, rest) = k.split_at_mut(stage);
+                let kk = &mut rest[0];
                 if stage == 0 {
-                    for i in 0..n {
-                        k[0][i] = g * f0[i];
+                    for (ki, fi) in kk.iter_mut().zip(&f0) {
+                        *ki = g * fi;
                     }
                 } else {
-                    for i in 0..n {
-                        let mut a = x[i];
-                        for j in 0..stage.min(5) {
-                            a += A[stage][j] * k[j][i];
+                    // stage argument y + Σ a_ij k_j
+                    xt.copy_from_slice(x);
+                    for (j, kj) in done.iter().enumerate().take(5) {
+                        let a = A[stage][j];
+                        for (xi, kv) in xt.iter_mut().zip(kj) {
+                            *xi += a * kv;
                         }
-                        xt[i] = a;
                     }
                     cl.rhs(&inp, &xt, &mut ft);
                     st.rhs_evals += 1;
-                    let (done, rest) = k.split_at_mut(stage);
-                    let kk = &mut rest[0];
-                    for i in 0..n {
-                        let mut c = 0.0;
-                        for j in 0..stage {
-                            c += C[stage][j] * done[j][i];
+                    // γh (f + Σ c_ij k_j / h)
+                    for (ki, fi) in kk.iter_mut().zip(&ft) {
+                        *ki = g * fi;
+                    }
+                    for (j, kj) in done.iter().enumerate() {
+                        let c = g * C[stage][j] / hh;
+                        for (ki, kv) in kk.iter_mut().zip(kj) {
+                            *ki += c * kv;
                         }
-                        kk[i] = g * (ft[i] + c / hh);
                     }
                 }
-                w.solve(&mut k[stage]);
+                w.solve(kk);
             }
             // y_new = y + Σ a_5j k_j + k_5 + k_6 (stiffly accurate); error estimate k_6
+            let mut sum = 0.0;
             for i in 0..n {
                 xn[i] = xt[i] + k[5][i];
-            }
-            let mut sum = 0.0;
-            let mut emax = -1.0;
-            let mut worst = 0;
-            for i in 0..n {
                 let sc = aw[i] + tol.rtol * x[i].abs().max(xn[i].abs());
-                let ei = k[5][i].abs() / sc;
+                let ei = k[5][i] / sc;
                 sum += ei * ei;
-                if !(ei <= emax) {
-                    emax = if ei.is_nan() { f64::INFINITY } else { ei };
-                    worst = i;
-                }
             }
             let err = if sum.is_finite() { (sum / n as f64).sqrt() } else { f64::INFINITY };
             if err <= 1.0 {
@@ -195,7 +191,20 @@ pub fn integrate(
             } else {
                 st.rejected += 1;
                 h = hh * (0.9 * err.powf(-0.25)).clamp(0.1, 0.5);
-                check_underflow(h, t, Some((worst, cl)))?;
+                if h < 1e-12 * (1.0 + t.abs()) {
+                    // the state with the largest scaled error (NaN counts as largest)
+                    let mut worst = 0;
+                    let mut emax = -1.0;
+                    for i in 0..n {
+                        let sc = aw[i] + tol.rtol * x[i].abs().max(xn[i].abs());
+                        let ei = (k[5][i] / sc).abs();
+                        if !(ei <= emax) {
+                            emax = if ei.is_nan() { f64::INFINITY } else { ei };
+                            worst = i;
+                        }
+                    }
+                    check_underflow(h, t, Some((worst, cl)))?;
+                }
             }
         }
     }

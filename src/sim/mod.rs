@@ -5,6 +5,7 @@ pub mod closed_loop;
 pub mod integrate;
 pub mod metrics;
 pub mod signals;
+pub mod wsolve;
 
 use crate::analysis;
 use crate::error::{Error, Result};
@@ -99,8 +100,11 @@ pub fn simulate_loop(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, name: &str
     let (mut next_out, mut next_field);
     let mut buf = vec![0.0; x.len()];
     let gain_index = cl.gain_index();
-    let sample = |tq: f64, t0: f64, x0: &[f64], f0: &[f64], t1: f64, x1: &[f64], f1: &[f64], buf: &mut Vec<f64>| {
-        for i in 0..x0.len() {
+    // the signals need ω₀, ω_L and the controller states; the field the node speeds
+    let signal_states: Vec<usize> = [0, cl.idx_load()].into_iter().chain(cl.np()..cl.dim()).collect();
+    let field_states: Vec<usize> = (0..=n).map(Shaft::idx_omega).collect();
+    let sample = |idx: &[usize], tq: f64, t0: f64, x0: &[f64], f0: &[f64], t1: f64, x1: &[f64], f1: &[f64], buf: &mut Vec<f64>| {
+        for &i in idx {
             buf[i] = if tq >= t1 { x1[i] } else { hermite(t0, x0[i], f0[i], t1, x1[i], f1[i], tq) };
         }
         // k is monotone between steps; a cubic may overshoot, so keep it in [k0, k1]
@@ -123,7 +127,7 @@ pub fn simulate_loop(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, name: &str
             if tq > tb + 1e-9 * dt || tq > s.t_end + 1e-9 {
                 break;
             }
-            sample(tq, ta, xa, fa, tb, xb, fb, &mut buf);
+            sample(&signal_states, tq, ta, xa, fa, tb, xb, fb, &mut buf);
             push(&mut tr, cl, tq, &buf, inp);
             next_out += 1;
         }
@@ -132,7 +136,7 @@ pub fn simulate_loop(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, name: &str
             if tq > tb + 1e-9 * fdt || tq > s.t_end + 1e-9 {
                 break;
             }
-            sample(tq, ta, xa, fa, tb, xb, fb, &mut buf);
+            sample(&field_states, tq, ta, xa, fa, tb, xb, fb, &mut buf);
             tr.field_t.push(tq);
             tr.field.push((0..=n).map(|i| buf[Shaft::idx_omega(i)]).collect());
             next_field += 1;
