@@ -227,6 +227,57 @@ pub fn thresholds(sc: &Scenario, core: &Core) -> Result<Thresholds> {
     })
 }
 
+/// Frequency features (|Im|, |Re|) of poles and zeros, where the phase of L(jω) turns.
+fn features(sets: &[&[C64]]) -> Vec<(f64, f64)> {
+    sets.iter().flat_map(|v| v.iter()).filter(|z| z.im > 0.0).map(|z| (z.im, z.re.abs())).collect()
+}
+
+fn omega_range(sets: &[&[C64]]) -> (f64, f64) {
+    let mags = sets.iter().flat_map(|v| v.iter()).map(|z| z.norm()).filter(|m| *m > 0.0 && m.is_finite());
+    let (lo, hi) = mags.fold((f64::INFINITY, 0.0f64), |(a, b), m| (a.min(m), b.max(m)));
+    if hi == 0.0 {
+        (1e-4, 1e4)
+    } else {
+        ((1e-3 * lo).max(1e-8), 100.0 * hi)
+    }
+}
+
+fn rhp(v: &[C64]) -> i32 {
+    v.iter().filter(|z| z.re > 0.0).count() as i32
+}
+
+/// Stable k_P of the PI loop (16) on the full linear model, from the frequency response
+/// ([`crate::linear::nyquist`]): L(s) = (1 + 1/(T_I s)) P(s). `poles`, `zeros` are P's.
+/// For small k_P the integrator's pole leaves s = 0 to the right if P(0)/T_I < 0.
+pub fn pi_margins(plant: &VelocityModel, poles: &[C64], zeros: &[C64], ti: f64) -> Result<crate::linear::nyquist::GainStability> {
+    let p0 = plant.eval(C64::new(0.0, 0.0))?.re;
+    let z0 = rhp(poles) + i32::from(p0 / ti < 0.0);
+    let (lo, hi) = omega_range(&[poles, zeros]);
+    let mut l = |w: f64| -> Result<C64> {
+        if w == 0.0 {
+            return Ok(C64::new(f64::INFINITY, 0.0));
+        }
+        let s = C64::new(0.0, w);
+        Ok((C64::new(1.0, 0.0) + C64::new(1.0, 0.0) / (s * ti)) * plant.eval(s)?)
+    };
+    crate::linear::nyquist::gain_stability(&mut l, &features(&[poles, zeros]), lo, hi, z0)
+}
+
+/// Stable k of the λ-tracking loop u = sign·k·e on the full-order P̃ = P + F, from the
+/// frequency response: L(s) = sign (P(s) + F(s)). `poles`, `zeros` are P's; the RHP poles
+/// of L are those of P and of F. Its `z_inf` counts the RHP zeros of P̃ (relative degree 1
+/// with sign·CB̃ > 0), so `z_inf == 0` is the minimum-phase verdict without computing the zeros.
+pub fn pfc_margins(plant: &VelocityModel, poles: &[C64], zeros: &[C64], f: &Pfc, sign: f64) -> Result<crate::linear::nyquist::GainStability> {
+    let z0 = rhp(poles) + rhp(&f.poles);
+    let (lo, hi) = omega_range(&[poles, zeros, &f.poles, &f.zeros]);
+    let mut l = |w: f64| -> Result<C64> {
+        let s = C64::new(0.0, w);
+        let fv = poly::eval(&f.num, s) / poly::eval(&f.den, s);
+        Ok((plant.eval(s)? + fv) * sign)
+    };
+    crate::linear::nyquist::gain_stability(&mut l, &features(&[poles, zeros, &f.poles, &f.zeros]), lo, hi, z0)
+}
+
 /// Pole–zero sweep over k_fr (Fig. 2 right).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sweep {

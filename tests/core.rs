@@ -237,3 +237,42 @@ fn paper_scenario_file_is_the_default() {
     assert_eq!(sc.friction, d.friction);
     assert_eq!(sc.design, d.design);
 }
+
+/// The frequency-response margins (linear::nyquist) agree with the eigenvalue scans of the
+/// root loci: PI interval and k* of the full-order P̃, at the nominal design and at a
+/// varied plant (J2 and tau_st changed, F kept). Tolerance 1e-5 relative: the scans are
+/// bisected to 1e-7, the crossings to 1e-13 in ω.
+#[test]
+fn nyquist_margins_match_eigenvalue_scans() {
+    use pfclab::analysis;
+    let nominal = pfclab::scenario::Scenario::paper();
+    let c0 = analysis::core(&nominal).unwrap();
+    let d = c0.design.as_ref().unwrap().clone();
+    let sign = d.aspr_reduced.feedback_sign();
+    for (j2, tau) in [(1.0, 1.0), (1.5, 0.5)] {
+        let mut sc = nominal.clone();
+        sc.plant.j2 *= j2;
+        sc.friction.tau_st *= tau;
+        sc.analysis.locus_points_per_decade = 8;
+        let core = analysis::core(&sc).unwrap();
+        let mut core_f = core.clone();
+        core_f.design = Ok(d.clone()); // nominal F on the varied plant
+        let th = analysis::thresholds(&sc, &core_f).unwrap();
+        let pi = analysis::pi_margins(&core.plant, &core.poles, &core.zeros, sc.controller.ti).unwrap();
+        let iv: Vec<(f64, f64)> = pi.stable.iter().map(|&(a, b)| (a, b.min(sc.analysis.kp_range[1]))).filter(|iv| iv.1 > sc.analysis.kp_range[0]).collect();
+        assert_eq!(iv.len(), th.pi_kp_stable.len(), "PI intervals {iv:?} vs {:?}", th.pi_kp_stable);
+        for (a, b) in iv.iter().zip(&th.pi_kp_stable) {
+            assert!((a.0 / b.0 - 1.0).abs() < 1e-5 && (a.1 / b.1 - 1.0).abs() < 1e-5, "PI {a:?} vs {b:?}");
+        }
+        let pf = analysis::pfc_margins(&core.plant, &core.poles, &core.zeros, &d.pfc, sign).unwrap();
+        let ks = pf.k_star();
+        match (ks, th.k_star_full) {
+            (Some(a), Some(b)) => assert!((a / b - 1.0).abs() < 1e-5, "k* {a} vs {b}"),
+            (a, b) => assert_eq!(a.is_some(), b.is_some(), "k* {a:?} vs {b:?}"),
+        }
+        // minimum phase from the count at g → ∞ = RHP zeros of the dense P + F
+        let aspr = analysis::aspr_full(&core_f, &d.pfc).unwrap();
+        let rhp_zeros = aspr.zeros.iter().filter(|z| z.re > 0.0).count() as i32;
+        assert_eq!(pf.z_inf, rhp_zeros);
+    }
+}

@@ -6,3 +6,4 @@ pub mod tridiag;
 pub mod freq;
 pub mod locus;
 pub mod reduce;
+pub mod nyquist;
