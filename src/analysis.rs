@@ -160,6 +160,17 @@ pub fn rlocus_pfc_reduced(core: &Core, d: &Design, gains: &[f64]) -> Result<Vec<
     gains.iter().map(|&k| poly::roots(&reduced_cl_poly(&n, &dn, sign, k))).collect()
 }
 
+/// Stable k intervals of the reduced λ-tracking loop on P̃_r (root-locus scan over
+/// `analysis.k_range`; roots of Dn + sign·k·N).
+pub fn reduced_k_stable(sc: &Scenario, core: &Core, d: &Design) -> Result<Vec<(f64, f64)>> {
+    let ap = &sc.analysis;
+    let sign = d.aspr_reduced.feedback_sign();
+    let (n, dn) = pfc::augmented_tf(&core.reduced.num, &core.reduced.den, &d.pfc);
+    stable_intervals(ap.k_range[0], ap.k_range[1], ap.locus_points_per_decade, &mut |k| {
+        Ok(abscissa(&poly::roots(&reduced_cl_poly(&n, &dn, sign, k))?))
+    })
+}
+
 /// Gain thresholds from the root loci (items 7a, 7b).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Thresholds {
@@ -200,10 +211,7 @@ pub fn thresholds(sc: &Scenario, core: &Core) -> Result<Thresholds> {
     if let Ok(d) = &core.design {
         let sign = d.aspr_reduced.feedback_sign();
         let t = Instant::now();
-        let (n, dn) = pfc::augmented_tf(&core.reduced.num, &core.reduced.den, &d.pfc);
-        k_stable_reduced = stable_intervals(ap.k_range[0], ap.k_range[1], ap.locus_points_per_decade, &mut |k| {
-            Ok(abscissa(&poly::roots(&reduced_cl_poly(&n, &dn, sign, k))?))
-        })?;
+        k_stable_reduced = reduced_k_stable(sc, core, d)?;
         wall_ms_reduced = t.elapsed().as_secs_f64() * 1e3;
         let t = Instant::now();
         let ss = augmented_full(core, &d.pfc)?;

@@ -2,12 +2,18 @@
 //! as software. Pure numerics (model, linear, design, sim) take plain structs and return
 //! plain structs; front doors (CLI, GUI, tests) call the same pipeline.
 pub mod analysis;
+#[cfg(feature = "gui")]
+pub mod app;
+pub mod atlas;
 pub mod bench;
+pub mod converge;
 pub mod design;
 pub mod error;
 pub mod linear;
 pub mod model;
 pub mod paper;
+#[cfg(feature = "rerun")]
+pub mod record;
 pub mod report;
 pub mod runner;
 pub mod scenario;

@@ -218,11 +218,31 @@ impl VelocityModel {
         self.a.without_first().eigenvalues()
     }
 
-    /// P(s) = C (sI − A)^{-1} B by one O(n) tridiagonal solve.
+    /// P(s) = C (sI − A)^{-1} B = b₀ [(sI − A)^{-1}]₀₀ in O(n), without allocating: for a
+    /// tridiagonal A the corner of the resolvent is the continued fraction
+    /// 1/(s − a₀₀ − a₀₁a₁₀/(s − a₁₁ − a₁₂a₂₁/(…))), evaluated from the bottom up (the
+    /// backward recurrence, which is the stable direction). An error if s is a pole of a
+    /// trailing section (the fraction hits an exact zero) or the value is not finite.
     pub fn eval(&self, s: C64) -> Result<C64> {
-        let mut rhs = vec![C64::new(0.0, 0.0); self.a.dim()];
-        rhs[0] = C64::new(self.b0, 0.0);
-        Ok(self.a.shifted_solve(s, &rhs)?[0])
+        let a = &self.a;
+        let n = a.dim();
+        let mut g = s - a.diag[n - 1];
+        for k in (0..n - 1).rev() {
+            if g.re == 0.0 && g.im == 0.0 {
+                return Err(crate::error::Error::Other(format!("P(s) at s = {s}: s is a pole of a trailing section of A")));
+            }
+            let ul = a.upper[k] * a.lower[k];
+            // ul / g with a real numerator, without hypot
+            let d = g.re * g.re + g.im * g.im;
+            g = s - a.diag[k] - C64::new(ul * g.re / d, -ul * g.im / d);
+        }
+        let d = g.re * g.re + g.im * g.im;
+        let v = C64::new(self.b0 * g.re / d, -self.b0 * g.im / d);
+        if v.re.is_finite() && v.im.is_finite() {
+            Ok(v)
+        } else {
+            Err(crate::error::Error::Other(format!("P(s) at s = {s} is not finite (a pole of the plant)")))
+        }
     }
 
     /// Dense state space of the velocity realization.

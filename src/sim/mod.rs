@@ -61,13 +61,25 @@ pub struct CaseResult {
 /// The controller of a scenario: for PFC the design is made on `design` (the nominal
 /// scenario) and the sign of the adaptive law is taken from the designed P̃ (NOTES §5).
 pub fn controller_for(design: &Scenario) -> Result<Controller> {
+    match design.controller.kind {
+        ControllerKind::Pfc => controller_from_core(design, &analysis::core(design)?),
+        _ => controller_from_core_opt(design, None),
+    }
+}
+
+/// [`controller_for`] with the analysis core already computed for `design`.
+pub fn controller_from_core(design: &Scenario, core: &analysis::Core) -> Result<Controller> {
+    controller_from_core_opt(design, Some(core))
+}
+
+fn controller_from_core_opt(design: &Scenario, core: Option<&analysis::Core>) -> Result<Controller> {
     let c = &design.controller;
     Ok(match c.kind {
         ControllerKind::Pi => Controller::Pi { kp: c.kp, ti: c.ti },
         ControllerKind::None => Controller::None,
         ControllerKind::Pfc => {
-            let core = analysis::core(design)?;
-            let d = core.design.map_err(|e| Error::Other(format!("the PFC controller needs a design: {e}")))?;
+            let core = core.ok_or_else(|| Error::Other("the PFC controller needs the analysis".into()))?;
+            let d = core.design.as_ref().map_err(|e| Error::Other(format!("the PFC controller needs a design: {e}")))?;
             Controller::Pfc {
                 f: analysis::pfc_statespace(&d.pfc)?,
                 sign: d.aspr_reduced.feedback_sign(),
