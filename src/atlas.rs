@@ -674,6 +674,9 @@ pub fn summary_text(a: &Atlas) -> String {
             crate::linear::poly::fmt_g(max_k, 4)
         );
     }
+    for d in &a.designs {
+        s += &stability_map(a, d);
+    }
     // worst points of the first design
     if let Some(d) = a.designs.first() {
         let mut worst: Vec<&Point> = d.points.iter().collect();
@@ -697,8 +700,42 @@ pub fn summary_text(a: &Atlas) -> String {
                     v.note.as_ref().map_or(String::new(), |n| format!(" ({n})"))
                 ),
             };
-            let _ = writeln!(s, "  {} = {} (×{}), {} = {} (×{}): {what}", a0.name, crate::linear::poly::fmt_g(p.values[0], 4), p.factors[0], a1.name, crate::linear::poly::fmt_g(p.values[1], 4), p.factors[1]);
+            let g = |x: f64| crate::linear::poly::fmt_g(x, 4);
+            let _ = writeln!(s, "  {} = {} (×{}), {} = {} (×{}): {what}", a0.name, g(p.values[0]), g(p.factors[0]), a1.name, g(p.values[1]), g(p.factors[1]));
         }
     }
     s
 }
+
+/// The stability verdicts as a character map: rows the first axis (top: its largest
+/// value), columns the second. `.` stable, `~` bounded but oscillating, `X` diverged,
+/// `!` not simulated, ` ` not in this shard; `*` marks a stable point whose P̃ is not
+/// minimum phase (a design that works beyond its linear guarantee).
+pub fn stability_map(a: &Atlas, d: &DesignAtlas) -> String {
+    let [a0, a1] = &a.axes;
+    let mut grid = vec![vec![' '; a1.count]; a0.count];
+    for p in &d.points {
+        grid[p.i][p.j] = match &p.sim {
+            None => '!',
+            Some(v) if !v.bounded => 'X',
+            Some(v) if !v.stable => '~',
+            Some(_) if p.linear.rhp_zeros > 0 => '*',
+            Some(_) => '.',
+        };
+    }
+    let f0 = a0.factors();
+    let f1 = a1.factors();
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "stability map ({}): rows {} ×{}…×{} (top = largest), columns {} ×{}…×{}; '.' stable, '~' oscillating, 'X' diverged, '*' stable but P~ not minimum phase, '!' failed",
+        d.name, a0.name, a0.from, a0.to, a1.name, a1.from, a1.to
+    );
+    for i in (0..a0.count).rev() {
+        let row: String = grid[i].iter().collect();
+        let _ = writeln!(s, "  {:>8.3} |{}|", f0[i], row);
+    }
+    let _ = writeln!(s, "  {:>8} +{}+  {} ×{:.3} … ×{:.3}", "", "-".repeat(a1.count), a1.name, f1[0], f1[f1.len() - 1]);
+    s
+}
+
