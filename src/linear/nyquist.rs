@@ -90,7 +90,7 @@ pub fn gain_stability(
     let decades = (omega_hi / omega_lo).log10();
     let nlog = (decades * 24.0).ceil() as usize;
     let mut grid: Vec<f64> = (0..=nlog).map(|i| omega_lo * (omega_hi / omega_lo).powf(i as f64 / nlog as f64)).collect();
-    const OFFS: [f64; 13] = [-30.0, -10.0, -4.0, -2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0, 10.0, 30.0];
+    const OFFS: [f64; 9] = [-10.0, -3.0, -1.0, -0.5, 0.0, 0.5, 1.0, 3.0, 10.0];
     for &(wc, w) in features {
         if !(wc > omega_lo && wc < omega_hi) {
             continue;
@@ -154,21 +154,42 @@ pub fn gain_stability(
             continue;
         }
         let rising = lb.im > la.im;
-        // bisection on Im L (the bracket is tiny after refinement)
-        for _ in 0..200 {
+        // Illinois (regula falsi with halving of the retained end's value): superlinear,
+        // and the bracket is kept, so it cannot wander off to another crossing
+        let (mut fa, mut fb) = (la.im, lb.im);
+        let mut side = 0i8;
+        for _ in 0..100 {
             if wb - wa <= 1e-13 * wb {
                 break;
             }
-            let wm = 0.5 * (wa + wb);
+            let mut wm = wb - fb * (wb - wa) / (fb - fa);
+            if !(wm > wa && wm < wb) {
+                wm = 0.5 * (wa + wb);
+            }
             let lm = eval(wm, &mut evals)?;
-            if lm.im.signum() == la.im.signum() {
-                (wa, la) = (wm, lm);
+            if lm.im == 0.0 {
+                (wa, la, wb, lb) = (wm, lm, wm, lm);
+                break;
+            }
+            if lm.im.signum() == fa.signum() {
+                (wa, la, fa) = (wm, lm, lm.im);
+                if side == -1 {
+                    fb *= 0.5;
+                }
+                side = -1;
             } else {
-                (wb, lb) = (wm, lm);
+                (wb, lb, fb) = (wm, lm, lm.im);
+                if side == 1 {
+                    fa *= 0.5;
+                }
+                side = 1;
+            }
+            if (wb - wa).abs() <= 1e-13 * wb {
+                break;
             }
         }
         // interpolate Re L at the zero of Im L
-        let s = la.im / (la.im - lb.im);
+        let s = if la.im == lb.im { 0.0 } else { la.im / (la.im - lb.im) };
         let re = la.re + s * (lb.re - la.re);
         if re < 0.0 {
             crossings.push(AxisCrossing { omega: wa + s * (wb - wa), gain: -1.0 / re, delta: if rising { 2 } else { -2 } });
