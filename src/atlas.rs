@@ -640,7 +640,7 @@ pub fn summary_text(a: &Atlas) -> String {
     );
     let _ = writeln!(
         s,
-        "{:<14} {:>6} {:>9} {:>9} {:>11} {:>11} {:>10} {:>12} {:>12} {:>10}",
+        "{:<18} {:>6} {:>9} {:>9} {:>11} {:>11} {:>10} {:>12} {:>12} {:>10}",
         "design", "points", "bounded%", "stable%", "P~ min-ph%", "PI @k_P ok%", "k>k*_full%", "max OS_L %", "max Ts_L s", "max k"
     );
     for d in &a.designs {
@@ -661,8 +661,8 @@ pub fn summary_text(a: &Atlas) -> String {
         let max_k = sims.iter().map(|v| v.k_final).fold(f64::NAN, f64::max);
         let _ = writeln!(
             s,
-            "{:<14} {:>6} {:>9.1} {:>9.1} {:>11.1} {:>11.1} {:>10.1} {:>12.2} {:>12.2} {:>10}",
-            d.name,
+            "{:<18} {:>6} {:>9.1} {:>9.1} {:>11.1} {:>11.1} {:>10.1} {:>12.2} {:>12.2} {:>10}",
+            d.name.chars().take(18).collect::<String>(),
             d.points.len(),
             pct(bounded),
             pct(stable),
