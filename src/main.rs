@@ -1,6 +1,6 @@
 //! The `pfclab` command line.
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 use pfclab::scenario::{Linearize, Scenario};
 use pfclab::Result;
 use std::path::PathBuf;
@@ -10,7 +10,7 @@ use std::process::ExitCode;
 #[command(name = "pfclab", version, about = "Friction-induced instabilities in drive systems: shaft model, linear analysis, PFC design, λ-tracking simulation")]
 struct Cli {
     #[command(subcommand)]
-    cmd: Cmd,
+    cmd: Option<Cmd>,
 }
 
 #[derive(Subcommand)]
@@ -71,7 +71,42 @@ enum Cmd {
         /// Absolute tolerance of the simulation [rad/s] (default: the scenario's).
         #[arg(long)]
         atol: Option<f64>,
+        /// Time the app instead: k_fr slider change → updated plots (headless, live tolerances),
+        /// on this scenario (default scenarios/scenario1-tracking.toml); --reps = slider moves.
+        #[arg(long, num_args = 0..=1, default_missing_value = "scenarios/scenario1-tracking.toml")]
+        gui: Option<PathBuf>,
     },
+    /// The interactive workbench (egui window): sliders, live recompute, all views.
+    Gui {
+        /// Scenario file (TOML); default: scenarios/scenario1-tracking.toml.
+        scenario: Option<PathBuf>,
+    },
+}
+
+#[cfg(feature = "gui")]
+fn gui(path: Option<&std::path::Path>) -> Result<()> {
+    pfclab::app::run(path)
+}
+
+#[cfg(not(feature = "gui"))]
+fn gui(_path: Option<&std::path::Path>) -> Result<()> {
+    Err(pfclab::Error::Other(
+        "this pfclab was built without the `gui` feature; rebuild with the default features (`cargo build --release`)".into(),
+    ))
+}
+
+#[cfg(feature = "gui")]
+fn gui_bench(path: &std::path::Path, n: &[usize], reps: usize) -> Result<String> {
+    pfclab::app::bench::gui_latency(path, n, reps)
+}
+
+#[cfg(not(feature = "gui"))]
+fn gui_bench(_path: &std::path::Path, _n: &[usize], _reps: usize) -> Result<String> {
+    Err(pfclab::Error::Other("bench --gui needs the `gui` feature".into()))
+}
+
+fn display_available() -> bool {
+    ["DISPLAY", "WAYLAND_DISPLAY"].iter().any(|v| std::env::var_os(v).is_some_and(|x| !x.is_empty()))
 }
 
 fn load(path: &Option<PathBuf>) -> Result<Scenario> {
@@ -82,7 +117,21 @@ fn load(path: &Option<PathBuf>) -> Result<Scenario> {
 }
 
 fn run(cli: Cli) -> Result<()> {
-    match cli.cmd {
+    let Some(cmd) = cli.cmd else {
+        // no subcommand: the app when a display is there, else the help and how to go headless
+        if cfg!(feature = "gui") && display_available() {
+            return gui(None);
+        }
+        let _ = Cli::command().print_help();
+        println!(
+            "\nno display found (DISPLAY / WAYLAND_DISPLAY unset){}: run headless with `pfclab analyze [SCENARIO]` or \
+             `pfclab run SCENARIO`, or open the app on a virtual display with `xvfb-run -a pfclab gui [SCENARIO]`.",
+            if cfg!(feature = "gui") { "" } else { " or built without the `gui` feature" }
+        );
+        return Ok(());
+    };
+    match cmd {
+        Cmd::Gui { scenario } => gui(scenario.as_deref()),
         Cmd::Analyze { scenario, kfr, speed, n, json } => {
             let mut sc = load(&scenario)?;
             if let Some(k) = kfr {
@@ -135,7 +184,11 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Cmd::Bench { n, reps, sim, rtol, atol } => {
+        Cmd::Bench { n, reps, sim, rtol, atol, gui } => {
+            if let Some(p) = gui {
+                print!("{}", gui_bench(&p, &n, reps.max(1))?);
+                return Ok(());
+            }
             match sim {
                 Some(p) => {
                     let ov = pfclab::runner::Overrides { rtol, atol, n: None, t_end: None };

@@ -1,0 +1,90 @@
+//! `pfclab bench --gui`: the time from a slider change to the frame that draws its results,
+//! measured headless on the real [`App`] (its workers, its `ui_root`, egui layout and
+//! tessellation; only the GPU upload/paint of a real window is left out).
+
+use super::{App, TolMode};
+use crate::error::Result;
+use crate::scenario::Scenario;
+use std::fmt::Write;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+fn frame(ctx: &egui::Context, app: &mut App) -> f64 {
+    let t = Instant::now();
+    let input = egui::RawInput {
+        screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1600.0, 1000.0))),
+        ..Default::default()
+    };
+    let out = ctx.run_ui(input, |ui| app.ui_root(ui));
+    let _ = ctx.tessellate(out.shapes, out.pixels_per_point);
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
+}
+
+fn max(v: &[f64]) -> f64 {
+    v.iter().copied().fold(f64::NAN, f64::max)
+}
+
+/// Moves the k_fr slider `steps` times (live tolerances, as during a drag) for each n and
+/// reports the change → drawn latencies of the analysis views and of the time responses.
+pub fn gui_latency(path: &Path, ns: &[usize], steps: usize) -> Result<String> {
+    let mut s = String::new();
+    let base = Scenario::from_file(path)?;
+    let _ = writeln!(
+        s,
+        "slider change → updated plots, '{}' ({} s simulated, live tolerances rtol {:e}, atol {:e}), {steps} k_fr moves per n",
+        base.name, base.sim.t_end, super::worker::LIVE_RTOL, super::worker::LIVE_ATOL
+    );
+    let _ = writeln!(s, "(App worker threads + egui layout and tessellation of the frame that shows the result; no GPU)");
+    let _ = writeln!(s, "{:>6} {:>14} {:>14} {:>14} {:>14} {:>10}", "n", "analysis_med", "analysis_max", "plots_med", "plots_max", "frame_med");
+    for &n in ns {
+        let mut sc = base.clone();
+        sc.plant.n = n;
+        sc.validate()?;
+        let ctx = egui::Context::default();
+        let mut app = App::new(sc, Some(path.to_path_buf()), Path::new("scenarios"));
+        app.tol_mode = TolMode::LiveThenAccurate;
+        // let the first (accurate) run and the slow stage finish
+        let t = Instant::now();
+        while !app.is_idle() && t.elapsed() < Duration::from_secs(120) {
+            frame(&ctx, &mut app);
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let (mut an, mut pl, mut fr) = (Vec::new(), Vec::new(), Vec::new());
+        for i in 0..steps {
+            app.sc.design.design_slope = -75.0 + 0.5 * (i as f64 + 1.0);
+            let id = app.request(true);
+            let t = Instant::now();
+            loop {
+                let ms = frame(&ctx, &mut app);
+                let l = app.latency();
+                if l.id == id && l.sim_ms.is_some() {
+                    fr.push(ms);
+                    an.push(l.analysis_ms.unwrap_or(f64::NAN));
+                    pl.push(l.sim_ms.unwrap_or(f64::NAN));
+                    break;
+                }
+                if t.elapsed() > Duration::from_secs(60) {
+                    let _ = writeln!(s, "n = {n}: no result within 60 s: {:?}", app.messages());
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
+        let _ = writeln!(
+            s,
+            "{:>6} {:>11.1} ms {:>11.1} ms {:>11.1} ms {:>11.1} ms {:>7.1} ms",
+            n,
+            median(an.clone()),
+            max(&an),
+            median(pl.clone()),
+            max(&pl),
+            median(fr)
+        );
+    }
+    Ok(s)
+}

@@ -1,0 +1,510 @@
+//! What the worker threads compute for the app: plain structs, ready to draw, made from a
+//! [`Scenario`] by the library's pipeline. Nothing here knows egui (except the field image,
+//! which is a plain RGBA pixel buffer); every function can be called from a test or a bench.
+
+use crate::analysis::{self, Core};
+use crate::design::pfc;
+use crate::error::{Error, Result};
+use crate::linear::freq::{self, Bode};
+use crate::linear::locus::stable_intervals;
+use crate::linear::poly::{self, fmt_g};
+use crate::linear::tridiag::{dense_eigenvalues, C64};
+use crate::model::friction::Friction;
+use crate::scenario::{ControllerKind, Linearize, Scenario};
+use crate::sim::closed_loop::Controller;
+use crate::sim::metrics::StepMetrics;
+use crate::sim::{self, CaseResult};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Poles and zeros farther from the origin than this are left out of the map [rad/s].
+pub const MAP_RADIUS: f64 = 30.0;
+
+/// The linear analysis of one parameter set (the fast part, ≈ 10 ms at n = 100).
+#[derive(Debug, Clone)]
+pub struct AnalysisView {
+    /// k_fr of the linearization [N m s] and whether it came from the design slope.
+    pub kfr: f64,
+    pub linearize: Linearize,
+    /// Grid intervals n.
+    pub n: usize,
+    /// Plant poles and zeros with |s| < [`MAP_RADIUS`].
+    pub poles: Vec<C64>,
+    pub zeros: Vec<C64>,
+    /// Largest real part of all zeros / poles (not only the shown ones).
+    pub zero_abscissa: f64,
+    pub pole_abscissa: f64,
+    /// Number of zeros / poles in the closed RHP.
+    pub rhp_zeros: usize,
+    pub rhp_poles: usize,
+    /// Reduced model P_r (modal truncation).
+    pub reduced_order: usize,
+    pub reduced_poles: Vec<C64>,
+    pub reduced_zeros: Vec<C64>,
+    /// The PFC design, or why there is none.
+    pub pfc: std::result::Result<PfcView, String>,
+    /// Bode data on a common grid: full and reduced.
+    pub bode_full: Bode,
+    pub bode_reduced: Bode,
+    /// Root locus of the reduced P̃ under u = sign·k·e: (k, closed-loop poles).
+    pub locus_reduced: Vec<(f64, Vec<C64>)>,
+    /// Closed-loop poles of the full linear PI loop at the current k_P, T_I (|s| < MAP_RADIUS).
+    pub pi_poles_now: Vec<C64>,
+    /// PI loop at the current k_P stable?
+    pub pi_stable_now: bool,
+    /// The friction curve (4) and the operating point.
+    pub friction: FrictionView,
+    /// Wall time of `analysis::core` [ms] and of the whole stage [ms].
+    pub core_ms: f64,
+    pub stage_ms: f64,
+}
+
+/// The designed F(s) and the augmented plant P̃ = P_r + F.
+#[derive(Debug, Clone)]
+pub struct PfcView {
+    pub gain: f64,
+    pub poles: Vec<C64>,
+    pub zeros: Vec<C64>,
+    /// Zeros of the reduced P̃ (should be the roots of L_d).
+    pub ptilde_zeros: Vec<C64>,
+    pub aspr: bool,
+    pub minimum_phase: bool,
+    pub relative_degree: usize,
+    pub hf_gain: f64,
+    /// Sign of the λ-tracking law (NOTES §5).
+    pub sign: f64,
+    /// P̃_r = num/den, for the closed-loop poles at a gain.
+    pub ptilde_num: Vec<f64>,
+    pub ptilde_den: Vec<f64>,
+    pub sylvester_cond: f64,
+    /// F in state space, for the simulation.
+    pub f_ss: crate::linear::statespace::StateSpace,
+}
+
+/// The friction curve (4) with the operating point.
+#[derive(Debug, Clone)]
+pub struct FrictionView {
+    /// (φ̇_L, τ_fr) samples.
+    pub curve: Vec<[f64; 2]>,
+    /// Intervals of negative slope.
+    pub negative: Vec<(f64, f64)>,
+    /// Operating speed, torque and slope of (4) there.
+    pub op: [f64; 3],
+    /// Where (4) has the design slope (first speed from 0 up), if it does.
+    pub design_point: Option<[f64; 2]>,
+}
+
+/// One simulated case, reduced to what the app shows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CaseView {
+    pub name: String,
+    pub omega0: StepMetrics,
+    pub omega_l: StepMetrics,
+    pub t_adapted: Option<f64>,
+    pub k_final: f64,
+    pub stable: bool,
+    pub verdict: String,
+    pub steps: usize,
+    pub wall_ms: f64,
+}
+
+/// The field φ̇(z, t) as an RGBA image: columns are times, rows nodes (row 0 = load end).
+#[derive(Debug, Clone)]
+pub struct FieldImage {
+    pub width: usize,
+    pub height: usize,
+    pub rgba: Vec<u8>,
+    pub t_range: [f64; 2],
+    pub length: f64,
+    pub v_range: [f64; 2],
+}
+
+/// The simulation of one parameter set.
+#[derive(Debug, Clone)]
+pub struct SimView {
+    /// Exactly the scenario that was simulated (tolerances included): the export writes it.
+    pub scenario: Scenario,
+    /// "live" or "accurate".
+    pub tol_label: &'static str,
+    pub cases: Vec<CaseView>,
+    /// Signals of the first case, thinned for drawing: t, r, φ̇₀, φ̇_L, ỹ, k.
+    pub t: Vec<f64>,
+    pub r: Vec<f64>,
+    pub omega0: Vec<f64>,
+    pub omega_l: Vec<f64>,
+    pub ytilde: Vec<f64>,
+    pub k: Vec<f64>,
+    pub field: Option<FieldImage>,
+    /// Closed-loop poles of the reduced P̃ at the final gain of the first case (PFC).
+    pub poles_at_k: Vec<C64>,
+    pub stage_ms: f64,
+}
+
+/// The slow part (root-locus thresholds, k_fr sweep, full-order ASPR): seconds.
+#[derive(Debug, Clone, Default)]
+pub struct SlowView {
+    pub pi_kp_stable: Option<Vec<(f64, f64)>>,
+    pub k_star_reduced: Option<Option<f64>>,
+    pub k_star_full: Option<Option<f64>>,
+    pub aspr_full: Option<std::result::Result<(bool, f64), String>>,
+    pub zero_crossing_kfr: Option<Option<f64>>,
+    pub real_pole_crossing_kfr: Option<Option<f64>>,
+    pub complex_pole_crossing_kfr: Option<Option<f64>>,
+    /// PI root locus on the full model: (k_P, closed-loop poles with |s| < MAP_RADIUS).
+    pub locus_pi: Option<Vec<(f64, Vec<C64>)>>,
+    pub ms: f64,
+}
+
+fn near(v: &[C64]) -> Vec<C64> {
+    v.iter().copied().filter(|z| z.norm() < MAP_RADIUS).collect()
+}
+
+/// Log-spaced gains over `[lo, hi]`, `per_decade` points per decade.
+pub fn log_gains(lo: f64, hi: f64, per_decade: usize) -> Vec<f64> {
+    let n = (((hi / lo).log10() * per_decade as f64).ceil() as usize).max(2);
+    (0..=n).map(|i| lo * (hi / lo).powf(i as f64 / n as f64)).collect()
+}
+
+/// The friction curve view of a scenario.
+pub fn friction_view(sc: &Scenario, kfr: f64) -> FrictionView {
+    let f = Friction::from(&sc.friction);
+    let w_max = 5.0f64.max(sc.design.operating_speed * 1.5);
+    let curve = (0..=600).map(|i| {
+        let w = -0.5 + (w_max + 0.5) * i as f64 / 600.0;
+        [w, f.torque(w)]
+    }).collect();
+    let w = sc.design.operating_speed;
+    let (tau, slope) = f.torque_and_slope(w);
+    // where (4) has the design slope: scan down from w_max for the first sign change of
+    // slope − kfr (the Stribeck branch, not the steep tanh region near 0)
+    let mut design_point = None;
+    let g = |x: f64| f.slope(x) - kfr;
+    let npts = 2000;
+    let mut b = w_max;
+    for i in (0..npts).rev() {
+        let a = 1e-3 + (w_max - 1e-3) * i as f64 / npts as f64;
+        if g(a).signum() != g(b).signum() {
+            let (mut lo, mut hi) = (a, b);
+            for _ in 0..60 {
+                let m = 0.5 * (lo + hi);
+                if g(m).signum() == g(lo).signum() { lo = m } else { hi = m }
+            }
+            let x = 0.5 * (lo + hi);
+            design_point = Some([x, f.torque(x)]);
+            break;
+        }
+        b = a;
+    }
+    FrictionView { curve, negative: f.negative_slope_intervals(w_max), op: [w, tau, slope], design_point }
+}
+
+/// The fast stage: `analysis::core`, Bode, reduced root locus, PI poles now, friction.
+pub fn analysis_view(sc: &Scenario) -> Result<(AnalysisView, Core)> {
+    let t0 = Instant::now();
+    let core = analysis::core(sc)?;
+    let pfc = match &core.design {
+        Ok(d) => {
+            let (num, den) = pfc::augmented_tf(&core.reduced.num, &core.reduced.den, &d.pfc);
+            Ok(PfcView {
+                gain: d.pfc.gain,
+                poles: d.pfc.poles.clone(),
+                zeros: d.pfc.zeros.clone(),
+                ptilde_zeros: d.aspr_reduced.zeros.clone(),
+                aspr: d.aspr_reduced.aspr,
+                minimum_phase: d.aspr_reduced.minimum_phase,
+                relative_degree: d.aspr_reduced.relative_degree,
+                hf_gain: d.aspr_reduced.hf_gain,
+                sign: d.aspr_reduced.feedback_sign(),
+                ptilde_num: num,
+                ptilde_den: den,
+                sylvester_cond: d.pfc.sylvester_cond,
+                f_ss: analysis::pfc_statespace(&d.pfc)?,
+            })
+        }
+        Err(e) => Err(e.to_string()),
+    };
+    let omega = freq::log_grid(1e-2, 1e3, 400);
+    let (bode_full, bode_reduced) = analysis::bode_full_reduced(&core, &omega)?;
+    let mut locus_reduced = Vec::new();
+    if let Ok(p) = &pfc {
+        for k in log_gains(sc.analysis.k_range[0], sc.analysis.k_range[1], 12) {
+            let cl = poly::add(&p.ptilde_den, &poly::scale(&p.ptilde_num, p.sign * k));
+            if let Ok(r) = poly::roots(&cl) {
+                locus_reduced.push((k, r));
+            }
+        }
+    }
+    let pi = analysis::pi_closed_loop(&core.plant, sc.controller.kp, sc.controller.ti).eigenvalues()?;
+    let pi_stable_now = analysis::abscissa(&pi) < 0.0;
+    let view = AnalysisView {
+        kfr: core.slope.kfr,
+        linearize: core.slope.source,
+        n: sc.plant.n,
+        poles: near(&core.poles),
+        zeros: near(&core.zeros),
+        zero_abscissa: analysis::abscissa(&core.zeros),
+        pole_abscissa: analysis::abscissa(&core.poles),
+        rhp_zeros: core.zeros.iter().filter(|z| z.re >= 0.0).count(),
+        rhp_poles: core.poles.iter().filter(|z| z.re >= 0.0).count(),
+        reduced_order: sc.design.reduced_order,
+        reduced_poles: core.reduced.poles.clone(),
+        reduced_zeros: core.reduced.zeros.clone(),
+        pfc,
+        bode_full,
+        bode_reduced,
+        locus_reduced,
+        pi_poles_now: near(&pi),
+        pi_stable_now,
+        friction: friction_view(sc, core.slope.kfr),
+        core_ms: core.wall_ms,
+        stage_ms: t0.elapsed().as_secs_f64() * 1e3,
+    };
+    Ok((view, core))
+}
+
+/// The verdict text of a case (as `pfclab run` prints it).
+pub fn verdict(c: &CaseResult) -> String {
+    if let Some(d) = &c.divergence {
+        return format!("DIVERGED: {} = {} at t = {:.2} s", d.signal, fmt_g(d.value, 3), d.t);
+    }
+    if !c.oscillations.is_empty() {
+        return c
+            .oscillations
+            .iter()
+            .map(|o| format!("OSCILLATES: {} ±{:.3} rad/s from t ≈ {:.0} s", o.signal, o.amplitude, o.from))
+            .collect::<Vec<_>>()
+            .join("; ");
+    }
+    "stable".into()
+}
+
+/// The measures of a case as the app shows them.
+pub fn case_view(c: &CaseResult) -> CaseView {
+    CaseView {
+        name: c.name.clone(),
+        omega0: c.omega0,
+        omega_l: c.omega_l,
+        t_adapted: c.t_adapted,
+        k_final: c.k_final,
+        stable: c.stable,
+        verdict: verdict(c),
+        steps: c.stats.steps,
+        wall_ms: c.wall_ms,
+    }
+}
+
+/// The controller of the scenario, from an already computed design (saves a second
+/// `analysis::core`; identical to what [`sim::controller_for`] builds).
+pub fn controller(sc: &Scenario, a: &AnalysisView) -> Result<Controller> {
+    let c = &sc.controller;
+    Ok(match c.kind {
+        ControllerKind::Pi => Controller::Pi { kp: c.kp, ti: c.ti },
+        ControllerKind::None => Controller::None,
+        ControllerKind::Pfc => {
+            let p = a.pfc.as_ref().map_err(|e| Error::Other(format!("the PFC controller needs a design: {e}")))?;
+            Controller::Pfc { f: p.f_ss.clone(), sign: p.sign, lambda: c.lambda, xi: c.xi, k0: c.k0 }
+        }
+    })
+}
+
+/// Thins a signal to at most `max` points (keeps the ends).
+fn thin(v: &[f64], stride: usize) -> Vec<f64> {
+    let mut out: Vec<f64> = v.iter().step_by(stride).copied().collect();
+    if let Some(&l) = v.last() {
+        if (v.len() - 1) % stride != 0 {
+            out.push(l);
+        }
+    }
+    out
+}
+
+/// A perceptual colour map (viridis-like), x in [0, 1].
+pub fn colormap(x: f64) -> [u8; 3] {
+    const C: [[f64; 3]; 6] = [
+        [68.0, 1.0, 84.0],
+        [65.0, 68.0, 135.0],
+        [42.0, 120.0, 142.0],
+        [34.0, 168.0, 132.0],
+        [122.0, 209.0, 81.0],
+        [253.0, 231.0, 37.0],
+    ];
+    let x = if x.is_finite() { x.clamp(0.0, 1.0) } else { 0.0 };
+    let f = x * (C.len() - 1) as f64;
+    let i = (f.floor() as usize).min(C.len() - 2);
+    let w = f - i as f64;
+    let mut o = [0u8; 3];
+    for k in 0..3 {
+        o[k] = (C[i][k] * (1.0 - w) + C[i + 1][k] * w).round() as u8;
+    }
+    o
+}
+
+fn field_image(tr: &sim::Trace, length: f64) -> Option<FieldImage> {
+    let nt = tr.field.len();
+    if nt < 2 {
+        return None;
+    }
+    let height = tr.field[0].len();
+    let stride = nt.div_ceil(800);
+    let cols: Vec<usize> = (0..nt).step_by(stride).collect();
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &c in &cols {
+        for &v in &tr.field[c] {
+            if v.is_finite() {
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+    }
+    if !(hi > lo) {
+        hi = lo + 1.0;
+    }
+    let width = cols.len();
+    let mut rgba = vec![0u8; width * height * 4];
+    for (x, &c) in cols.iter().enumerate() {
+        for node in 0..height {
+            let row = height - 1 - node; // row 0 = load end z = L at the top
+            let v = tr.field[c].get(node).copied().unwrap_or(f64::NAN);
+            let [r, g, b] = colormap((v - lo) / (hi - lo));
+            let i = (row * width + x) * 4;
+            rgba[i..i + 4].copy_from_slice(&[r, g, b, 255]);
+        }
+    }
+    Some(FieldImage {
+        width,
+        height,
+        rgba,
+        t_range: [tr.field_t[0], tr.field_t[cols[cols.len() - 1]]],
+        length,
+        v_range: [lo, hi],
+    })
+}
+
+/// The simulation stage: every case of the scenario (in parallel), with the controller of
+/// the design in `a`; `sc` must be the scenario `a` was computed from.
+pub fn sim_view(sc: &Scenario, a: &AnalysisView, tol_label: &'static str) -> Result<SimView> {
+    let t0 = Instant::now();
+    sc.validate()?;
+    let ctrl = controller(sc, a)?;
+    let results: Vec<CaseResult> = if sc.cases.is_empty() {
+        vec![sim::simulate(sc, ctrl, &sc.name)?]
+    } else {
+        sc.cases
+            .par_iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let name = if c.name.is_empty() { format!("case {}", i + 1) } else { c.name.clone() };
+                sim::simulate(&sc.with_case(c), ctrl.clone(), &name)
+            })
+            .collect::<Result<Vec<_>>>()?
+    };
+    let first = &results[0];
+    let tr = &first.trace;
+    let stride = tr.t.len().div_ceil(3000).max(1);
+    let mut poles_at_k = Vec::new();
+    if sc.controller.kind == ControllerKind::Pfc {
+        if let Ok(p) = &a.pfc {
+            let cl = poly::add(&p.ptilde_den, &poly::scale(&p.ptilde_num, p.sign * first.k_final));
+            poles_at_k = poly::roots(&cl).unwrap_or_default();
+        }
+    }
+    Ok(SimView {
+        scenario: sc.clone(),
+        tol_label,
+        cases: results.iter().map(case_view).collect(),
+        t: thin(&tr.t, stride),
+        r: thin(&tr.r, stride),
+        omega0: thin(&tr.omega0, stride),
+        omega_l: thin(&tr.omega_l, stride),
+        ytilde: thin(&tr.ytilde, stride),
+        k: thin(&tr.k, stride),
+        field: field_image(tr, sc.plant.l),
+        poles_at_k,
+        stage_ms: t0.elapsed().as_secs_f64() * 1e3,
+    })
+}
+
+/// The error a cancelled slow computation returns.
+pub fn superseded() -> Error {
+    Error::Other("superseded by a newer request".into())
+}
+
+fn k_star(iv: &[(f64, f64)], hi: f64) -> Option<f64> {
+    iv.last().filter(|x| x.1 >= hi).map(|x| x.0)
+}
+
+/// The slow stage, piece by piece; `emit` receives each finished piece, `cancelled` is
+/// polled between eigenvalue problems (returns `Err(superseded())` when it says so).
+/// `cached_sweep` is the k_fr sweep of the same plant (it depends on the plant only) or None
+/// to compute it; a newly computed sweep is put into `new_sweep` as soon as it is done.
+pub fn slow_view(
+    sc: &Scenario,
+    core: &Core,
+    cached_sweep: Option<&analysis::Sweep>,
+    new_sweep: &mut Option<analysis::Sweep>,
+    cancelled: &dyn Fn() -> bool,
+    emit: &mut dyn FnMut(&SlowView),
+) -> Result<()> {
+    let t0 = Instant::now();
+    let mut v = SlowView::default();
+    let ap = &sc.analysis;
+    let check = || if cancelled() { Err(superseded()) } else { Ok(()) };
+    // reduced k* (≈ 1 ms) and the full-order ASPR check (≈ 30 ms)
+    if let Ok(d) = &core.design {
+        let sign = d.aspr_reduced.feedback_sign();
+        let (n, dn) = pfc::augmented_tf(&core.reduced.num, &core.reduced.den, &d.pfc);
+        let iv = stable_intervals(ap.k_range[0], ap.k_range[1], ap.locus_points_per_decade, &mut |k| {
+            Ok(analysis::abscissa(&poly::roots(&poly::add(&dn, &poly::scale(&n, sign * k)))?))
+        })?;
+        v.k_star_reduced = Some(k_star(&iv, ap.k_range[1]));
+        check()?;
+        v.aspr_full = Some(analysis::aspr_full(core, &d.pfc).map(|c| (c.aspr, analysis::abscissa(&c.zeros))).map_err(|e| e.to_string()));
+        v.ms = t0.elapsed().as_secs_f64() * 1e3;
+        emit(&v);
+    }
+    // PI stable interval on the full model (≈ 0.35 s)
+    check()?;
+    let ti = sc.controller.ti;
+    let iv = stable_intervals(ap.kp_range[0], ap.kp_range[1], ap.locus_points_per_decade, &mut |k| {
+        check()?;
+        Ok(analysis::abscissa(&analysis::pi_closed_loop(&core.plant, k, ti).eigenvalues()?))
+    })?;
+    v.pi_kp_stable = Some(iv);
+    // PI locus points for the plot (PI controller only)
+    if sc.controller.kind == ControllerKind::Pi {
+        let mut pts = Vec::new();
+        for k in log_gains(ap.kp_range[0], ap.kp_range[1], 6) {
+            check()?;
+            pts.push((k, near(&analysis::pi_closed_loop(&core.plant, k, ti).eigenvalues()?)));
+        }
+        v.locus_pi = Some(pts);
+    }
+    v.ms = t0.elapsed().as_secs_f64() * 1e3;
+    emit(&v);
+    // the k_fr sweep (≈ 1 s, cached: it depends on the plant only)
+    if cached_sweep.is_none() {
+        check()?;
+        *new_sweep = Some(analysis::sweep(sc)?);
+    }
+    if let Some(sw) = new_sweep.as_ref().or(cached_sweep) {
+        v.zero_crossing_kfr = Some(sw.zero_crossing_kfr);
+        v.real_pole_crossing_kfr = Some(sw.real_pole_crossing_kfr);
+        v.complex_pole_crossing_kfr = Some(sw.complex_pole_crossing_kfr);
+        v.ms = t0.elapsed().as_secs_f64() * 1e3;
+        emit(&v);
+    }
+    // full-order k* (≈ 2 s at n = 100; dense eigenvalues per gain)
+    if let Ok(d) = &core.design {
+        check()?;
+        let sign = d.aspr_reduced.feedback_sign();
+        let ss = analysis::augmented_full(core, &d.pfc)?;
+        let iv = stable_intervals(ap.k_range[0], ap.k_range[1], ap.locus_points_per_decade, &mut |k| {
+            check()?;
+            Ok(analysis::abscissa(&dense_eigenvalues(&ss.closed_loop_a(sign * k))?))
+        })?;
+        v.k_star_full = Some(k_star(&iv, ap.k_range[1]));
+        v.ms = t0.elapsed().as_secs_f64() * 1e3;
+        emit(&v);
+    }
+    Ok(())
+}

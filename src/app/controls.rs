@@ -1,0 +1,304 @@
+//! The left panel: grouped controls. Each control edits `App::sc`; a change sends a request
+//! (live tolerances while a slider is dragged, see [`super::TolMode`]).
+
+use super::worker::{LIVE_ATOL, LIVE_RTOL};
+use super::{App, TolMode};
+use crate::scenario::{ControllerKind, Disturbance, Linearize, ModeSelection, MotorDamping, Scenario};
+use egui::{RichText, Slider, Ui};
+
+/// What the controls did this frame.
+#[derive(Default)]
+pub(super) struct Touch {
+    changed: bool,
+    dragging: bool,
+    released: bool,
+}
+
+impl Touch {
+    fn note(&mut self, r: &egui::Response) {
+        self.changed |= r.changed();
+        self.dragging |= r.dragged();
+        self.released |= r.drag_stopped();
+    }
+}
+
+/// A slider for an f64 with a label and a unit; `log` for ranges over decades.
+fn slider(ui: &mut Ui, t: &mut Touch, v: &mut f64, lo: f64, hi: f64, label: &str, unit: &str, log: bool) {
+    let mut s = Slider::new(v, lo..=hi).text(label).logarithmic(log).clamping(egui::SliderClamping::Never);
+    if !unit.is_empty() {
+        s = s.suffix(format!(" {unit}"));
+    }
+    if log {
+        s = s.smallest_positive(lo.max(1e-12));
+    }
+    let r = ui.add(s);
+    t.note(&r);
+}
+
+fn slider_usize(ui: &mut Ui, t: &mut Touch, v: &mut usize, lo: usize, hi: usize, label: &str) {
+    let r = ui.add(Slider::new(v, lo..=hi).text(label));
+    t.note(&r);
+}
+
+fn drag(ui: &mut Ui, t: &mut Touch, v: &mut f64, speed: f64, unit: &str) {
+    let r = ui.add(egui::DragValue::new(v).speed(speed).suffix(format!(" {unit}")));
+    t.note(&r);
+}
+
+fn group(ui: &mut Ui, title: &str, add: impl FnOnce(&mut Ui)) {
+    egui::CollapsingHeader::new(RichText::new(title).strong()).default_open(true).show(ui, add);
+}
+
+impl App {
+    /// Draws the controls; sends a request when something changed.
+    pub(super) fn controls(&mut self, ui: &mut Ui) {
+        let mut t = Touch::default();
+        self.scenario_group(ui, &mut t);
+        plant_group(ui, &mut t, &mut self.sc);
+        design_group(ui, &mut t, &mut self.sc);
+        controller_group(ui, &mut t, &mut self.sc);
+        signals_group(ui, &mut t, &mut self.sc);
+        if t.released && (t.changed || self.needs_final) {
+            self.needs_final = false;
+            self.request(false);
+        } else if t.changed {
+            if t.dragging {
+                self.needs_final = true;
+            }
+            self.request(t.dragging);
+        }
+    }
+
+    fn scenario_group(&mut self, ui: &mut Ui, t: &mut Touch) {
+        group(ui, "Scenario", |ui| {
+            let current = self.source.as_ref().map_or_else(|| self.sc.name.clone(), |p| p.display().to_string());
+            let mut pick = None;
+            egui::ComboBox::from_label("scenario file").selected_text(current).show_ui(ui, |ui| {
+                for f in &self.scenario_files {
+                    if ui.selectable_label(Some(f) == self.source.as_ref(), f.display().to_string()).clicked() {
+                        pick = Some(f.clone());
+                    }
+                }
+            });
+            if let Some(f) = pick {
+                match Scenario::from_file(&f) {
+                    Ok(s) => {
+                        self.load_msg = None;
+                        self.load(s, Some(f));
+                    }
+                    Err(e) => self.load_msg = Some(e.to_string()),
+                }
+            }
+            if let Some(m) = &self.load_msg {
+                ui.colored_label(egui::Color32::LIGHT_RED, m);
+            }
+            if !self.sc.description.is_empty() {
+                ui.label(RichText::new(&self.sc.description).italics().small());
+            }
+            if ui.button("Reset to the scenario's values").clicked() {
+                self.sc = self.baseline.clone();
+                t.changed = true;
+            }
+            ui.separator();
+            ui.label("simulation tolerances");
+            let live = format!("live (rtol {LIVE_RTOL:e}, atol {LIVE_ATOL:e})");
+            let before = self.tol_mode;
+            ui.radio_value(&mut self.tol_mode, TolMode::LiveThenAccurate, "live while dragging, accurate on release");
+            ui.radio_value(&mut self.tol_mode, TolMode::Live, format!("always {live}"));
+            ui.radio_value(&mut self.tol_mode, TolMode::Accurate, "always accurate");
+            t.changed |= before != self.tol_mode;
+            slider(ui, t, &mut self.sc.sim.rtol, 1e-9, 1e-2, "accurate rtol", "", true);
+            slider(ui, t, &mut self.sc.sim.atol, 1e-10, 1e-2, "accurate atol", "rad/s", true);
+            ui.separator();
+            ui.horizontal(|ui| {
+                ui.label("export to");
+                ui.text_edit_singleline(&mut self.export_path);
+            });
+            if ui.button("Export scenario TOML").on_hover_text("the parameters of the simulation shown, tolerances included: `pfclab run FILE` reproduces its measures").clicked() {
+                let p = std::path::PathBuf::from(&self.export_path);
+                self.export_msg = Some(match self.export(&p) {
+                    Ok(()) => Ok(format!("wrote {} — `pfclab run {}` reproduces the shown measures", p.display(), p.display())),
+                    Err(e) => Err(e.to_string()),
+                });
+            }
+            match &self.export_msg {
+                Some(Ok(m)) => {
+                    ui.label(RichText::new(m).small());
+                }
+                Some(Err(m)) => {
+                    ui.colored_label(egui::Color32::LIGHT_RED, m);
+                }
+                None => {}
+            }
+        });
+    }
+}
+
+fn plant_group(ui: &mut Ui, t: &mut Touch, sc: &mut Scenario) {
+    group(ui, "Plant", |ui| {
+        let before = sc.design.linearize;
+        ui.horizontal(|ui| {
+            ui.label("linearize at");
+            ui.radio_value(&mut sc.design.linearize, Linearize::DesignSlope, "design slope");
+            ui.radio_value(&mut sc.design.linearize, Linearize::OperatingSpeed, "operating speed");
+        });
+        t.changed |= before != sc.design.linearize;
+        ui.add_enabled_ui(sc.design.linearize == Linearize::DesignSlope, |ui| {
+            slider(ui, t, &mut sc.design.design_slope, -150.0, 30.0, "k_fr", "N m s", false);
+        });
+        slider(ui, t, &mut sc.design.operating_speed, 0.02, 6.0, "operating speed ω_L", "rad/s", true);
+        slider(ui, t, &mut sc.plant.j2, 150.0, 15000.0, "J₂ (load)", "kg m²", true);
+        slider(ui, t, &mut sc.plant.j1, 15.0, 1500.0, "J₁ (motor)", "kg m²", true);
+        slider(ui, t, &mut sc.friction.tau_st, 0.0, 2000.0, "τ_st", "N m", false);
+        slider(ui, t, &mut sc.friction.tau_co, 0.0, 1000.0, "τ_co", "N m", false);
+        slider(ui, t, &mut sc.plant.beta, 0.0, 2e4, "β", "N m s", true);
+        slider_usize(ui, t, &mut sc.plant.n, 10, 400, "n (grid intervals)");
+        let before = sc.plant.motor_damping;
+        ui.horizontal(|ui| {
+            ui.label("d1");
+            ui.radio_value(&mut sc.plant.motor_damping, MotorDamping::Paper, "paper's form");
+            ui.radio_value(&mut sc.plant.motor_damping, MotorDamping::Derived, "derived form");
+        });
+        t.changed |= before != sc.plant.motor_damping;
+    });
+}
+
+fn design_group(ui: &mut Ui, t: &mut Touch, sc: &mut Scenario) {
+    group(ui, "Design (PFC)", |ui| {
+        slider_usize(ui, t, &mut sc.design.reduced_order, 1, 12, "reduced order n_r");
+        let before = sc.design.mode_selection;
+        ui.horizontal(|ui| {
+            ui.label("keep modes");
+            ui.radio_value(&mut sc.design.mode_selection, ModeSelection::Lowest, "lowest");
+            ui.radio_value(&mut sc.design.mode_selection, ModeSelection::Dominance, "dominant");
+        });
+        t.changed |= before != sc.design.mode_selection;
+        let deg: usize = sc.design.ld_factors.iter().map(|f| f.len().saturating_sub(1)).sum();
+        ui.label(format!("roots of L_d (degree {deg}; (21) needs 2 n_r − 1 = {})", 2 * sc.design.reduced_order - 1));
+        for (i, f) in sc.design.ld_factors.iter_mut().enumerate() {
+            match f.len() {
+                2 if f[0] != 0.0 => {
+                    let mut root = -f[1] / f[0];
+                    let r = ui.add(Slider::new(&mut root, -20.0..=2.0).text(format!("L_d real root {}", i + 1)).suffix(" 1/s"));
+                    t.note(&r);
+                    if r.changed() {
+                        *f = vec![1.0, -root];
+                    }
+                }
+                3 if f[0] != 0.0 && f[2] / f[0] > 0.0 => {
+                    let w0 = (f[2] / f[0]).sqrt();
+                    let (mut w, mut z) = (w0, f[1] / f[0] / (2.0 * w0));
+                    ui.horizontal(|ui| {
+                        let r1 = ui.add(Slider::new(&mut z, -0.5..=2.0).text(format!("ζ{}", i + 1)));
+                        let r2 = ui.add(Slider::new(&mut w, 0.05..=50.0).logarithmic(true).text(format!("ω{}", i + 1)).suffix(" rad/s"));
+                        t.note(&r1);
+                        t.note(&r2);
+                        if r1.changed() || r2.changed() {
+                            *f = vec![1.0, 2.0 * z * w, w * w];
+                        }
+                    });
+                }
+                _ => {
+                    ui.label(format!("factor {}: {}", i + 1, crate::linear::poly::format(f)));
+                }
+            }
+        }
+    });
+}
+
+fn controller_group(ui: &mut Ui, t: &mut Touch, sc: &mut Scenario) {
+    group(ui, "Controller", |ui| {
+        let before = sc.controller.kind;
+        ui.horizontal(|ui| {
+            ui.radio_value(&mut sc.controller.kind, ControllerKind::Pfc, "PFC + λ-tracking");
+            ui.radio_value(&mut sc.controller.kind, ControllerKind::Pi, "PI");
+            ui.radio_value(&mut sc.controller.kind, ControllerKind::None, "none");
+        });
+        t.changed |= before != sc.controller.kind;
+        match sc.controller.kind {
+            ControllerKind::Pfc => {
+                slider(ui, t, &mut sc.controller.lambda, 1e-3, 1.0, "λ", "rad/s", true);
+                slider(ui, t, &mut sc.controller.xi, 1.0, 1e10, "ξ", "", true);
+                slider(ui, t, &mut sc.controller.k0, 0.01, 1e5, "k0", "N m s/rad", true);
+                for p in sc.reference.tp.iter_mut() {
+                    let label = format!("T_p from t = {} s", p[0]);
+                    slider(ui, t, &mut p[1], 0.05, 20.0, &label, "s", true);
+                }
+            }
+            ControllerKind::Pi => {
+                slider(ui, t, &mut sc.controller.kp, 1.0, 1e6, "k_P", "N m s/rad", true);
+                slider(ui, t, &mut sc.controller.ti, 0.01, 100.0, "T_I", "s", true);
+            }
+            ControllerKind::None => {
+                ui.label("open loop: u = 0");
+            }
+        }
+    });
+}
+
+fn signals_group(ui: &mut Ui, t: &mut Touch, sc: &mut Scenario) {
+    group(ui, "Signals", |ui| {
+        slider(ui, t, &mut sc.sim.t_end, 1.0, 200.0, "t_end", "s", true);
+        ui.label("reference r(t): [from t, r]");
+        let mut remove = None;
+        egui::Grid::new("steps").num_columns(3).show(ui, |ui| {
+            for (i, s) in sc.reference.steps.iter_mut().enumerate() {
+                drag(ui, t, &mut s[0], 0.1, "s");
+                drag(ui, t, &mut s[1], 0.01, "rad/s");
+                if ui.small_button("x").clicked() {
+                    remove = Some(i);
+                }
+                ui.end_row();
+            }
+        });
+        if let Some(i) = remove {
+            if sc.reference.steps.len() > 1 {
+                sc.reference.steps.remove(i);
+                t.changed = true;
+            }
+        }
+        if ui.small_button("+ step").clicked() {
+            let last = sc.reference.steps.last().copied().unwrap_or([0.0, 0.0]);
+            sc.reference.steps.push([last[0] + 10.0, last[1]]);
+            t.changed = true;
+        }
+        ui.separator();
+        slider(ui, t, &mut sc.noise.variance, 0.0, 1e-3, "noise variance σ²", "(rad/s)²", true);
+        slider(ui, t, &mut sc.noise.sample_time, 1e-3, 0.1, "noise sample time", "s", true);
+        ui.horizontal(|ui| {
+            ui.label("noise seed");
+            let r = ui.add(egui::DragValue::new(&mut sc.noise.seed));
+            t.note(&r);
+        });
+        ui.separator();
+        ui.label("disturbance torques: mass, start, width, torque");
+        let mut remove = None;
+        egui::Grid::new("dist").num_columns(5).show(ui, |ui| {
+            for (i, d) in sc.disturbances.iter_mut().enumerate() {
+                let mut m = d.mass as f64;
+                let r = ui.add(egui::DragValue::new(&mut m).range(1.0..=2.0).speed(0.05).prefix("mass "));
+                t.note(&r);
+                d.mass = if m >= 1.5 { 2 } else { 1 };
+                drag(ui, t, &mut d.start, 0.1, "s");
+                drag(ui, t, &mut d.width, 0.01, "s");
+                drag(ui, t, &mut d.torque, 10.0, "N m");
+                if ui.small_button("x").clicked() {
+                    remove = Some(i);
+                }
+                ui.end_row();
+            }
+        });
+        if let Some(i) = remove {
+            sc.disturbances.remove(i);
+            t.changed = true;
+        }
+        if ui.small_button("+ disturbance").clicked() {
+            sc.disturbances.push(Disturbance { mass: 2, start: 0.75 * sc.sim.t_end, width: 0.5, torque: 1000.0 });
+            t.changed = true;
+        }
+        if !sc.cases.is_empty() {
+            ui.separator();
+            ui.label(format!("{} plant variation cases ([[case]]), simulated in parallel", sc.cases.len()));
+        }
+    });
+}

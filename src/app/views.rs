@@ -1,0 +1,375 @@
+//! The central views (egui_plot) and the status bar. Drawing only: every number comes from
+//! the worker's results.
+
+use super::compute::{AnalysisView, SimView, SlowView};
+use super::App;
+use crate::linear::poly::fmt_g;
+use crate::linear::tridiag::C64;
+use crate::paper;
+use crate::scenario::{ControllerKind, Linearize};
+use egui::{Color32, RichText, Ui};
+use egui_plot::{Corner, Legend, Line, MarkerShape, Plot, PlotImage, PlotPoint, PlotPoints, Points, Span, Text, VLine};
+
+const RHP: Color32 = Color32::from_rgba_premultiplied(60, 10, 10, 40);
+const C_FULL: Color32 = Color32::from_rgb(120, 160, 255);
+const C_RED: Color32 = Color32::from_rgb(255, 170, 60);
+const C_F: Color32 = Color32::from_rgb(230, 90, 200);
+const C_PT: Color32 = Color32::from_rgb(90, 220, 120);
+const C_NOW: Color32 = Color32::from_rgb(255, 70, 70);
+
+fn pts(v: &[C64]) -> PlotPoints<'static> {
+    v.iter().map(|z| [z.re, z.im]).collect()
+}
+
+fn lin(x: &[f64], y: &[f64]) -> PlotPoints<'static> {
+    x.iter().zip(y).map(|(&a, &b)| [a, b]).collect()
+}
+
+fn log10_axis(m: egui_plot::GridMark, _r: &std::ops::RangeInclusive<f64>) -> String {
+    let v = m.value;
+    if (v - v.round()).abs() < 1e-9 {
+        format!("1e{}", v.round() as i64)
+    } else {
+        String::new()
+    }
+}
+
+fn opt(x: Option<f64>) -> String {
+    x.map_or("—".into(), |v| format!("{v:.2}"))
+}
+
+fn interval(iv: &[(f64, f64)]) -> String {
+    if iv.is_empty() {
+        return "none".into();
+    }
+    iv.iter().map(|(a, b)| format!("{} … {}", fmt_g(*a, 4), fmt_g(*b, 4))).collect::<Vec<_>>().join(", ")
+}
+
+fn crossing(x: Option<Option<f64>>) -> String {
+    match x {
+        None => "…".into(),
+        Some(None) => "not in range".into(),
+        Some(Some(v)) => fmt_g(v, 4),
+    }
+}
+
+impl App {
+    pub(super) fn status_bar(&mut self, ui: &mut Ui) {
+        ui.horizontal(|ui| {
+            let fast = self.fast_busy.filter(|_| !self.fast_idle()).map_or("idle".to_string(), |w| format!("running {w}…"));
+            let slow = self.slow_busy.filter(|_| self.slow_done < self.last_submitted).map_or("idle".to_string(), |w| format!("running {w}…"));
+            if !self.is_idle() {
+                ui.spinner();
+            }
+            ui.label(format!("worker: {fast} | loci: {slow}"));
+            ui.separator();
+            let l = self.latency;
+            ui.label(format!(
+                "last change: analysis drawn in {} ms, simulation drawn in {} ms",
+                l.analysis_ms.map_or("—".into(), |v| format!("{v:.0}")),
+                l.sim_ms.map_or("—".into(), |v| format!("{v:.0}"))
+            ));
+            if let Some((_, a)) = &self.analysis {
+                ui.separator();
+                ui.label(format!("core {:.1} ms (n = {})", a.core_ms, a.n));
+            }
+            if let Some((_, s)) = &self.sim {
+                ui.separator();
+                let steps: usize = s.cases.iter().map(|c| c.steps).sum();
+                ui.label(format!(
+                    "sim {:.0} ms, {} steps, {} tolerances (rtol {:e}, atol {:e})",
+                    s.stage_ms, steps, s.tol_label, s.scenario.sim.rtol, s.scenario.sim.atol
+                ));
+            }
+            if let Some((_, s)) = &self.slow {
+                ui.separator();
+                ui.label(format!("loci {:.0} ms", s.ms));
+            }
+        });
+    }
+
+    pub(super) fn views(&mut self, ui: &mut Ui) {
+        for m in self.messages() {
+            ui.colored_label(Color32::from_rgb(255, 110, 110), format!("! {m}"));
+        }
+        let Some((_, a)) = &self.analysis else {
+            ui.spinner();
+            ui.label("computing…");
+            return;
+        };
+        let sim = self.sim.as_ref().map(|s| &s.1);
+        let slow = self.slow.as_ref().map(|s| &s.1);
+        let avail = ui.available_size();
+        let gap = ui.spacing().item_spacing;
+        let w = ((avail.x - 2.0 * gap.x) / 3.0).max(150.0);
+        let h = ((avail.y - 2.0 * gap.y) / 3.0 - 22.0).max(110.0);
+        ui.horizontal(|ui| {
+            cell(ui, w, h, "Pole–zero map (|s| < 30)", |ui, h| pole_zero(ui, a, w, h));
+            cell(ui, w, h, "Root locus", |ui, h| root_locus(ui, a, sim, slow, &self.sc.controller.kind, self.sc.controller.kp, w, h));
+            cell(ui, w, h, "Bode: full vs reduced", |ui, h| bode(ui, a, w, h));
+        });
+        ui.horizontal(|ui| {
+            cell(ui, 2.0 * w + gap.x, h, "Time responses", |ui, h| time_plot(ui, sim, 2.0 * w + gap.x, h));
+            cell(ui, w, h, "Gain k(t) (log)", |ui, h| gain_plot(ui, sim, w, h));
+        });
+        ui.horizontal(|ui| {
+            let tex = self.field_tex.as_ref().map(|t| t.1.id());
+            cell(ui, w, h, "Shaft speed dφ/dt (z, t)", |ui, h| field_plot(ui, sim, tex, w, h));
+            cell(ui, w, h, "Friction (4) and operating point", |ui, h| friction_plot(ui, a, w, h));
+            cell(ui, w, h, "Measures: pfclab [paper]", |ui, h| measures(ui, a, sim, slow, w, h));
+        });
+    }
+}
+
+fn cell(ui: &mut Ui, w: f32, h: f32, title: &str, add: impl FnOnce(&mut Ui, f32)) {
+    ui.vertical(|ui| {
+        ui.set_width(w);
+        ui.label(RichText::new(title).strong());
+        add(ui, h);
+    });
+}
+
+fn pole_zero(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
+    Plot::new("pz")
+        .width(w)
+        .height(h)
+        .legend(Legend::default().position(Corner::LeftTop))
+        .x_axis_label("Re s [1/s]")
+        .show(ui, |p| {
+            p.span(Span::new("RHP", 0.0..=1e6).fill(RHP));
+            p.points(Points::new("P poles", pts(&a.poles)).shape(MarkerShape::Cross).radius(4.0).color(C_FULL));
+            p.points(Points::new("P zeros", pts(&a.zeros)).shape(MarkerShape::Circle).filled(false).radius(4.0).color(C_FULL));
+            p.points(Points::new("P_r poles", pts(&a.reduced_poles)).shape(MarkerShape::Cross).radius(6.0).color(C_RED));
+            p.points(Points::new("P_r zeros", pts(&a.reduced_zeros)).shape(MarkerShape::Circle).filled(false).radius(6.0).color(C_RED));
+            if let Ok(f) = &a.pfc {
+                p.points(Points::new("F poles", pts(&f.poles)).shape(MarkerShape::Diamond).radius(5.0).color(C_F));
+                p.points(Points::new("F zeros", pts(&f.zeros)).shape(MarkerShape::Square).filled(false).radius(5.0).color(C_F));
+                p.points(Points::new("P_r+F zeros", pts(&f.ptilde_zeros)).shape(MarkerShape::Circle).radius(3.5).color(C_PT));
+            }
+        });
+}
+
+#[allow(clippy::too_many_arguments)]
+fn root_locus(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option<&SlowView>, kind: &ControllerKind, kp: f64, w: f32, h: f32) {
+    let pi = *kind == ControllerKind::Pi;
+    let caption = if pi {
+        format!("PI loop (16), full model, over k_P; now k_P = {}: {}", fmt_g(kp, 4), if a.pi_stable_now { "stable" } else { "UNSTABLE" })
+    } else {
+        let k = sim.filter(|s| s.scenario.controller.kind == ControllerKind::Pfc).and_then(|s| s.cases.first()).map(|c| c.k_final);
+        format!("reduced P_r+F under u = −k e, k = 1 … 1e8; red: at k(t_end) = {}", k.map_or("—".into(), |k| fmt_g(k, 4)))
+    };
+    ui.label(RichText::new(caption).small());
+    Plot::new("locus").width(w).height(h - 16.0).legend(Legend::default().position(Corner::LeftTop)).x_axis_label("Re s [1/s]").show(ui, |p| {
+        p.span(Span::new("RHP", 0.0..=1e6).fill(RHP));
+        if pi {
+            if let Some(l) = slow.and_then(|s| s.locus_pi.as_ref()) {
+                let all: Vec<[f64; 2]> = l.iter().flat_map(|(_, v)| v.iter().map(|z| [z.re, z.im])).collect();
+                p.points(Points::new("closed-loop poles over k_P", all).radius(1.5).color(Color32::GRAY));
+            }
+            p.points(Points::new("at the current k_P", pts(&a.pi_poles_now)).radius(4.0).color(C_NOW));
+        } else {
+            let all: Vec<[f64; 2]> = a
+                .locus_reduced
+                .iter()
+                .flat_map(|(_, v)| v.iter().filter(|z| z.norm() < 40.0).map(|z| [z.re, z.im]))
+                .collect();
+            p.points(Points::new("closed-loop poles over k", all).radius(1.5).color(Color32::GRAY));
+            if let Ok(f) = &a.pfc {
+                p.points(Points::new("open-loop poles (k = 0)", pts(&[a.reduced_poles.clone(), f.poles.clone()].concat())).shape(MarkerShape::Cross).radius(5.0).color(C_RED));
+                p.points(Points::new("P_r+F zeros (k large)", pts(&f.ptilde_zeros)).shape(MarkerShape::Circle).filled(false).radius(5.0).color(C_PT));
+            }
+            if let Some(s) = sim {
+                p.points(Points::new("at k(t_end)", pts(&s.poles_at_k)).radius(4.0).color(C_NOW));
+            }
+        }
+    });
+}
+
+fn bode(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
+    let x: Vec<f64> = a.bode_full.omega.iter().map(|w| w.log10()).collect();
+    let link = egui::Id::unique("bode-x");
+    let hm = h * 0.55;
+    Plot::new("bode-mag")
+        .width(w)
+        .height(hm)
+        .legend(Legend::default().position(Corner::RightTop))
+        .link_axis(link, [true, false])
+        .x_grid_spacer(egui_plot::log_grid_spacer(10))
+        .x_axis_formatter(log10_axis)
+        .y_axis_label("|P| [dB]")
+        .show(ui, |p| {
+            p.line(Line::new("full (n)", lin(&x, &a.bode_full.mag_db)).color(C_FULL));
+            p.line(Line::new(format!("reduced (n_r = {})", a.reduced_order), lin(&x, &a.bode_reduced.mag_db)).color(C_RED));
+        });
+    Plot::new("bode-phase")
+        .width(w)
+        .height(h - hm - 4.0)
+        .link_axis(link, [true, false])
+        .x_grid_spacer(egui_plot::log_grid_spacer(10))
+        .x_axis_formatter(log10_axis)
+        .x_axis_label("ω [rad/s]")
+        .y_axis_label("phase [deg]")
+        .show(ui, |p| {
+            p.line(Line::new("full", lin(&x, &a.bode_full.phase_deg)).color(C_FULL));
+            p.line(Line::new("reduced", lin(&x, &a.bode_reduced.phase_deg)).color(C_RED));
+        });
+}
+
+fn time_plot(ui: &mut Ui, sim: Option<&SimView>, w: f32, h: f32) {
+    let Some(s) = sim else {
+        ui.label("simulating…");
+        return;
+    };
+    let name = s.cases.first().map_or("", |c| c.name.as_str());
+    Plot::new("time")
+        .width(w)
+        .height(h)
+        .legend(Legend::default().position(Corner::RightBottom))
+        .x_axis_label(format!("t [s]  ({name}, {} tolerances)", s.tol_label))
+        .y_axis_label("[rad/s]")
+        .show(ui, |p| {
+            p.line(Line::new("r", lin(&s.t, &s.r)).color(Color32::GRAY));
+            p.line(Line::new("ω₀ = dφ₀/dt (motor)", lin(&s.t, &s.omega0)).color(C_FULL));
+            p.line(Line::new("ω_L = dφ_L/dt (load)", lin(&s.t, &s.omega_l)).color(C_RED));
+            if s.scenario.controller.kind == ControllerKind::Pfc {
+                p.line(Line::new("y + y_F (augmented output)", lin(&s.t, &s.ytilde)).color(C_PT));
+            }
+            p.vline(VLine::new("measured step", s.scenario.measure_from()).color(Color32::DARK_GRAY));
+        });
+}
+
+fn gain_plot(ui: &mut Ui, sim: Option<&SimView>, w: f32, h: f32) {
+    let Some(s) = sim else { return };
+    let lk: Vec<f64> = s.k.iter().map(|k| k.max(1e-12).log10()).collect();
+    let label = if s.scenario.controller.kind == ControllerKind::Pi { "k_P" } else { "k(t)" };
+    Plot::new("gain")
+        .width(w)
+        .height(h)
+        .y_grid_spacer(egui_plot::log_grid_spacer(10))
+        .y_axis_formatter(log10_axis)
+        .x_axis_label("t [s]")
+        .legend(Legend::default().position(Corner::RightBottom))
+        .show(ui, |p| {
+            p.line(Line::new(label, lin(&s.t, &lk)).color(C_NOW));
+            if s.scenario.controller.kind == ControllerKind::Pfc {
+                p.line(Line::new("paper: k = 2.25e4", lin(&[s.t[0], *s.t.last().unwrap_or(&1.0)], &[paper::K_ADAPTED.log10(); 2])).color(Color32::DARK_GRAY));
+            }
+        });
+}
+
+fn field_plot(ui: &mut Ui, sim: Option<&SimView>, tex: Option<egui::TextureId>, w: f32, h: f32) {
+    let (Some(s), Some(tex)) = (sim, tex) else {
+        ui.label("simulating…");
+        return;
+    };
+    let Some(f) = &s.field else { return };
+    ui.label(RichText::new(format!("colour: dφ/dt from {:.2} (dark) to {:.2} rad/s (yellow); z = 0 motor, z = L load", f.v_range[0], f.v_range[1])).small());
+    let [t0, t1] = f.t_range;
+    Plot::new("field").width(w).height(h - 16.0).x_axis_label("t [s]").y_axis_label("z [m]").show(ui, |p| {
+        p.image(PlotImage::new("dφ/dt (z,t)", tex, PlotPoint::new(0.5 * (t0 + t1), 0.5 * f.length), [(t1 - t0) as f32, f.length as f32]));
+    });
+}
+
+fn friction_plot(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
+    let f = &a.friction;
+    let [w0, tau0, s0] = f.op;
+    ui.label(RichText::new(format!(
+        "slope of (4) at {:.2} rad/s: {:.2} N m s; linearized with k_fr = {:.2} N m s{}",
+        w0,
+        s0,
+        a.kfr,
+        if a.linearize == Linearize::DesignSlope { " (design slope)" } else { "" }
+    )).small());
+    Plot::new("friction").width(w).height(h - 16.0).x_axis_label("ω_L [rad/s]").y_axis_label("τ_fr [N m]").legend(Legend::default().position(Corner::RightBottom)).show(ui, |p| {
+        for (lo, hi) in &f.negative {
+            p.span(Span::new("negative slope", *lo..=*hi).fill(RHP));
+        }
+        p.line(Line::new("τ_fr (4)", PlotPoints::new(f.curve.clone())).color(C_FULL));
+        let d = 0.6;
+        p.line(Line::new("tangent at the operating point", vec![[w0 - d, tau0 - s0 * d], [w0 + d, tau0 + s0 * d]]).color(Color32::GRAY));
+        p.points(Points::new("operating point", vec![[w0, tau0]]).radius(5.0).color(C_NOW));
+        if a.linearize == Linearize::DesignSlope {
+            if let Some([wd, td]) = f.design_point {
+                let k = a.kfr;
+                p.line(Line::new("slope k_fr", vec![[wd - 0.3, td - k * 0.3], [wd + 0.3, td + k * 0.3]]).color(C_RED));
+                p.points(Points::new("slope = k_fr here", vec![[wd, td]]).radius(4.0).color(C_RED));
+            } else {
+                p.text(Text::new("nodp", PlotPoint::new(w0, tau0), "(4) never has slope k_fr").color(C_RED));
+            }
+        }
+    });
+}
+
+/// The crossing/threshold line for the current k_fr (the kittest tests read it).
+pub fn crossing_status(a: &AnalysisView) -> String {
+    let zeros = if a.rhp_zeros == 0 {
+        format!("zeros: none in the RHP (max Re = {:.4} 1/s)", a.zero_abscissa)
+    } else {
+        format!("zeros: {} in the RHP (max Re = {:.4} 1/s)", a.rhp_zeros, a.zero_abscissa)
+    };
+    let poles = if a.rhp_poles == 0 { "poles: none in the RHP".to_string() } else { format!("poles: {} in the RHP", a.rhp_poles) };
+    format!("at k_fr = {:.3} N m s: {zeros}; {poles}", a.kfr)
+}
+
+fn measures(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option<&SlowView>, w: f32, h: f32) {
+    egui::ScrollArea::both().id_salt("measures").max_height(h).max_width(w).show(ui, |ui| {
+        ui.label(RichText::new(crossing_status(a)).small());
+        egui::Grid::new("lin").striped(true).num_columns(3).show(ui, |ui| {
+            let mut row = |q: &str, ours: String, theirs: String| {
+                ui.label(RichText::new(q).small());
+                ui.label(RichText::new(ours).small().strong());
+                ui.label(RichText::new(theirs).small());
+                ui.end_row();
+            };
+            row("zero pair enters RHP for k_fr <", crossing(slow.and_then(|s| s.zero_crossing_kfr)), format!("[{}]", paper::ZERO_CROSSING_KFR));
+            row("real pole enters RHP for k_fr <", crossing(slow.and_then(|s| s.real_pole_crossing_kfr)), format!("[{}]", paper::REAL_POLE_CROSSING_KFR));
+            row("complex pole pair enters RHP for k_fr <", crossing(slow.and_then(|s| s.complex_pole_crossing_kfr)), "[—]".into());
+            row(
+                "PI stable k_P (T_I)",
+                slow.and_then(|s| s.pi_kp_stable.as_ref()).map_or("…".into(), |iv| interval(iv)),
+                format!("[{} … {}]", paper::PI_KP_STABLE[0], paper::PI_KP_STABLE[1]),
+            );
+            match &a.pfc {
+                Ok(f) => {
+                    row("F gain", fmt_g(f.gain, 4), format!("[{}]", paper::PFC_GAIN));
+                    row("P_r + F ASPR", format!("{} (ν = {}, hf {:.4})", if f.aspr { "yes" } else { "NO" }, f.relative_degree, f.hf_gain), "[yes]".into());
+                }
+                Err(_) => row("F", "no design".into(), String::new()),
+            }
+            let ks = |x: Option<Option<f64>>| match x {
+                None => "…".to_string(),
+                Some(None) => "none in range".to_string(),
+                Some(Some(v)) => format!("k > {}", fmt_g(v, 4)),
+            };
+            row("k*: P_r + F stable for", ks(slow.and_then(|s| s.k_star_reduced)), format!("[k > {}]", fmt_g(paper::K_STAR, 3)));
+            row("k*: full P + F stable for", ks(slow.and_then(|s| s.k_star_full)), "[—]".into());
+            if let Some(Some(r)) = slow.map(|s| s.aspr_full.clone()) {
+                row("full P + F ASPR", r.map_or_else(|e| e, |(ok, re)| format!("{} (max Re z = {:.4})", if ok { "yes" } else { "NO" }, re)), "[—]".into());
+            }
+        });
+        ui.separator();
+        let Some(s) = sim else { return };
+        let table = s.scenario.controller.kind == ControllerKind::Pfc && s.scenario.disturbances.is_empty() && s.scenario.noise.variance == 0.0;
+        ui.label(RichText::new(format!("after the step at t = {} s (ω₀: rise to 98 %, settle ±2 %, overshoot); Table 2 in brackets", s.scenario.measure_from())).small());
+        egui::Grid::new("sim").striped(true).num_columns(7).show(ui, |ui| {
+            for hd in ["case", "rise s", "settle s", "os %", "k_final", "t_adapt", "verdict"] {
+                ui.label(RichText::new(hd).small().strong());
+            }
+            ui.end_row();
+            for (i, c) in s.cases.iter().enumerate() {
+                let p = |v: &[f64; 9]| if table && i < 9 { format!(" [{:.2}]", v[i]) } else { String::new() };
+                ui.label(RichText::new(&c.name).small());
+                ui.label(RichText::new(format!("{}{}", opt(c.omega0.t_rise), p(&paper::TABLE2_T_RISE))).small());
+                ui.label(RichText::new(format!("{}{}", opt(c.omega0.t_settle), p(&paper::TABLE2_T_SETTLE))).small());
+                ui.label(RichText::new(format!("{:.2}{}", c.omega0.overshoot_pct, p(&paper::TABLE2_OVERSHOOT))).small());
+                let kp = if table && i == 0 { format!(" [{}]", fmt_g(paper::K_ADAPTED, 3)) } else { String::new() };
+                ui.label(RichText::new(format!("{}{kp}", fmt_g(c.k_final, 4))).small());
+                let tp = if table && i == 0 { format!(" [{}]", paper::T_ADAPTED) } else { String::new() };
+                ui.label(RichText::new(format!("{}{tp}", opt(c.t_adapted))).small());
+                let col = if c.stable { Color32::from_rgb(120, 220, 120) } else { Color32::from_rgb(255, 120, 120) };
+                ui.label(RichText::new(&c.verdict).small().color(col));
+                ui.end_row();
+            }
+        });
+    });
+}

@@ -1,0 +1,159 @@
+#![cfg(feature = "gui")]
+//! The app driven headless with egui_kittest: widgets are found through the accessibility
+//! tree by their labels and moved like a user (or a screen reader) would; the worker threads
+//! run for real. The scenarios are made small (n, t_end) where the assertion allows.
+
+use egui_kittest::kittest::{NodeT, Queryable};
+use egui_kittest::Harness;
+use pfclab::app::{App, TolMode};
+use pfclab::scenario::Scenario;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+fn scenario1(n: usize, t_end: f64) -> Scenario {
+    let mut sc = Scenario::from_file(Path::new("scenarios/scenario1-tracking.toml")).expect("scenario 1");
+    sc.plant.n = n;
+    sc.sim.t_end = t_end;
+    sc
+}
+
+fn harness(sc: Scenario) -> Harness<'static, App> {
+    let mut app = App::new(sc, None, Path::new("scenarios"));
+    app.tol_mode = TolMode::Live;
+    let mut h = Harness::builder().with_size([1600.0, 1000.0]).build_ui_state(|ui, app: &mut App| app.ui_root(ui), app);
+    settle(&mut h);
+    h
+}
+
+/// Steps the UI until the fast worker has answered the latest request (at most 60 s).
+fn settle(h: &mut Harness<'static, App>) {
+    let t = Instant::now();
+    loop {
+        h.step();
+        if h.state().fast_idle() {
+            break;
+        }
+        assert!(t.elapsed() < Duration::from_secs(60), "no result within 60 s");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    h.run_ok();
+}
+
+/// The text of the first label (egui puts a label's text into the accesskit value) that
+/// contains `part`; empty if there is none.
+fn label_containing(h: &Harness<'static, App>, part: &str) -> String {
+    h.query_all_by(|n| n.role() == egui::Role::Label && n.value().is_some_and(|v| v.contains(part)))
+        .next()
+        .and_then(|n| n.accesskit_node().value())
+        .unwrap_or_default()
+}
+
+fn set_slider(h: &Harness<'static, App>, label: &str, v: f64) {
+    h.get_by_role_and_label(egui::Role::Slider, label).set_value_accesskit(v);
+}
+
+#[test]
+fn kfr_slider_moves_the_zero_pair_out_of_the_rhp() {
+    let mut h = harness(scenario1(40, 2.0));
+    // at the paper's −75 N m s the low zero pair is in the RHP (README: it crosses at −0.25)
+    let before = label_containing(&h, "at k_fr = ");
+    assert!(before.starts_with("at k_fr = -75.000 N m s: zeros: 2 in the RHP"), "{before}");
+    let id_before = h.state().shown_analysis().map(|a| a.0).unwrap_or(0);
+
+    set_slider(&h, "k_fr", 10.0);
+    h.run_ok();
+    assert_eq!(h.state().sc.design.design_slope, 10.0, "the slider must set the design slope");
+    settle(&mut h);
+    let (id_after, a) = h.state().shown_analysis().expect("analysis");
+    assert!(id_after > id_before, "moving the slider must trigger a recompute ({id_before} → {id_after})");
+    assert_eq!(a.kfr, 10.0);
+    // the app's numbers are those of the library on the same parameters
+    let core = pfclab::analysis::core(&h.state().sc).expect("core");
+    let max_re = pfclab::analysis::abscissa(&core.zeros);
+    assert!(max_re < 0.0, "with a positive slope all zeros are in the LHP: {max_re}");
+    let after = label_containing(&h, "at k_fr = ");
+    assert!(after.starts_with("at k_fr = 10.000 N m s: zeros: none in the RHP"), "{after}");
+    assert!(after.contains(&format!("max Re = {max_re:.4}")), "{after} vs {max_re}");
+    // back below the crossing: the pair returns to the RHP
+    set_slider(&h, "k_fr", -1.0);
+    settle(&mut h);
+    let again = label_containing(&h, "at k_fr = ");
+    assert!(again.starts_with("at k_fr = -1.000 N m s: zeros: 2 in the RHP"), "{again}");
+}
+
+#[test]
+fn invalid_values_show_messages_not_panics() {
+    let mut h = harness(scenario1(40, 2.0));
+    assert!(h.state().messages().is_empty(), "{:?}", h.state().messages());
+
+    // a non-physical value: the validation error names the key and the value
+    set_slider(&h, "τ_co", -10.0);
+    settle(&mut h);
+    let m = label_containing(&h, "friction.tau_co");
+    assert!(m.contains("friction.tau_co = -10: must be a finite number >= 0"), "{m}");
+    set_slider(&h, "τ_co", 165.0);
+    settle(&mut h);
+    assert_eq!(label_containing(&h, "friction.tau_co"), "", "the message must go away");
+
+    // a reduced order that does not fit L_d: the PFC design fails, the analysis stands
+    set_slider(&h, "reduced order n_r", 4.0);
+    settle(&mut h);
+    let m = label_containing(&h, "reduced_order = 4");
+    assert!(m.contains("cannot be met with complete conjugate pairs"), "{m:?} {:?}", h.state().messages());
+    set_slider(&h, "reduced order n_r", 3.0);
+    settle(&mut h);
+    let m = label_containing(&h, "L_d has degree");
+    assert!(m.contains("L_d has degree 9, but (21) needs degree 5"), "{m:?} {:?}", h.state().messages());
+    assert!(!label_containing(&h, "the PFC controller needs a design").is_empty(), "the simulation must say why it did not run");
+    assert!(!label_containing(&h, "at k_fr = ").is_empty(), "the pole–zero analysis must still be shown");
+    set_slider(&h, "reduced order n_r", 5.0);
+    settle(&mut h);
+
+    // a pair of L_d in the RHP (ζ < 0): P_r + F is not minimum phase, so not ASPR
+    set_slider(&h, "ζ2", -0.3);
+    settle(&mut h);
+    let m = label_containing(&h, "not ASPR");
+    assert!(m.contains("zeros in the closed RHP"), "{m}");
+    let (_, a) = h.state().shown_analysis().expect("analysis");
+    let p = a.pfc.as_ref().expect("the design itself succeeds");
+    assert!(!p.aspr && p.ptilde_zeros.iter().any(|z| z.re > 0.0));
+}
+
+#[test]
+fn exported_toml_reproduces_the_shown_measures_with_pfclab_run() {
+    let mut h = harness(scenario1(60, 40.0));
+    // change something first, so the export is not just the file we started from
+    set_slider(&h, "k0", 10.0);
+    settle(&mut h);
+    let shown = h.state().shown_measures().expect("measures").to_vec();
+    assert_eq!(shown.len(), 1);
+    assert_eq!(h.state().shown_sim().expect("sim").1.scenario.controller.k0, 10.0);
+    let path = std::env::temp_dir().join(format!("pfclab-gui-export-{}.toml", std::process::id()));
+    h.state_mut().export_path = path.display().to_string();
+    h.get_by_label("Export scenario TOML").click();
+    h.run_ok();
+    let text = std::fs::read_to_string(&path).expect("the export must write the file");
+    assert!(text.contains("rtol = 0.0001"), "the live tolerances used must be in the file:\n{text}");
+
+    // pfclab run on the file: the same measures, to the last bit (same pipeline, same input)
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_pfclab")).args(["run", "--json"]).arg(&path).output().expect("pfclab run");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let c = &v["cases"][0];
+    let m0 = &c["metrics"]["omega0"];
+    let opt = |x: &serde_json::Value| x.as_f64();
+    assert_eq!(opt(&m0["t_rise"]), shown[0].omega0.t_rise);
+    assert_eq!(opt(&m0["t_settle"]), shown[0].omega0.t_settle);
+    assert_eq!(m0["overshoot_pct"].as_f64(), Some(shown[0].omega0.overshoot_pct));
+    assert_eq!(opt(&c["metrics"]["omegaL"]["overshoot_pct"]), Some(shown[0].omega_l.overshoot_pct));
+    assert_eq!(c["k_final"].as_f64(), Some(shown[0].k_final));
+    assert_eq!(opt(&c["t_adapted"]), shown[0].t_adapted);
+    assert_eq!(c["verdict"].as_str(), Some(shown[0].verdict.as_str()));
+    // and through the library
+    let sc = Scenario::from_file(&path).expect("exported scenario");
+    let runs = pfclab::sim::run_scenario(&sc).expect("run");
+    assert_eq!(pfclab::app::compute::case_view(&runs[0]).omega0, shown[0].omega0);
+    assert_eq!(runs[0].k_final, shown[0].k_final);
+    let _ = std::fs::remove_file(&path);
+}
+
