@@ -31,6 +31,8 @@ enum Cmd {
         /// Print one JSON object instead of the report.
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        rec: SinkArgs,
     },
     /// Nonlinear closed-loop simulation of a scenario (all its cases), with the measures.
     Run {
@@ -45,6 +47,34 @@ enum Cmd {
         /// Write the sampled signals to this CSV file.
         #[arg(long)]
         csv: Option<PathBuf>,
+        #[arg(long)]
+        rtol: Option<f64>,
+        #[arg(long)]
+        atol: Option<f64>,
+        #[arg(long)]
+        n: Option<usize>,
+        #[arg(long = "t-end")]
+        t_end: Option<f64>,
+        #[command(flatten)]
+        rec: SinkArgs,
+    },
+    /// Write Rerun recordings (.rrd) of analysis and run, one file per scenario (the CI
+    /// snapshot), or read recordings back and check them (--verify).
+    Record {
+        /// Scenario files (with --verify: .rrd files); with --all every file in scenarios/.
+        files: Vec<PathBuf>,
+        /// Record every scenario in scenarios/.
+        #[arg(long)]
+        all: bool,
+        /// Output folder (created if missing).
+        #[arg(long, default_value = "recordings")]
+        out: PathBuf,
+        /// Read the given .rrd files back and check them instead of recording.
+        #[arg(long)]
+        verify: bool,
+        /// Leave out the analysis (k_fr sweep, root loci, Bode): signals, field, pole-zero map, report.
+        #[arg(long)]
+        no_analysis: bool,
         #[arg(long)]
         rtol: Option<f64>,
         #[arg(long)]
@@ -109,6 +139,50 @@ fn display_available() -> bool {
     ["DISPLAY", "WAYLAND_DISPLAY"].iter().any(|v| std::env::var_os(v).is_some_and(|x| !x.is_empty()))
 }
 
+/// Where a Rerun recording goes (needs the `rerun` feature).
+#[derive(clap::Args, Debug, Default, Clone)]
+struct SinkArgs {
+    /// Write a Rerun recording to this .rrd file (headless, no viewer needed); with several
+    /// scenarios FILE-<scenario>.rrd each.
+    #[arg(long, value_name = "FILE.rrd")]
+    save: Option<PathBuf>,
+    /// Start a Rerun viewer (`rerun` from PATH) and stream the recording to it.
+    #[arg(long)]
+    spawn: bool,
+    /// Stream the recording to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy].
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "")]
+    connect: Option<String>,
+}
+
+impl SinkArgs {
+    fn given(&self) -> usize {
+        self.save.is_some() as usize + self.spawn as usize + self.connect.is_some() as usize
+    }
+}
+
+#[cfg(feature = "rerun")]
+fn sink_of(a: &SinkArgs) -> Result<Option<pfclab::record::Sink>> {
+    use pfclab::record::Sink;
+    if a.given() > 1 {
+        return Err(pfclab::Error::Other("give only one of --save, --spawn, --connect".into()));
+    }
+    Ok(if let Some(p) = &a.save {
+        Some(Sink::Save(p.clone()))
+    } else if a.spawn {
+        Some(Sink::Spawn)
+    } else {
+        a.connect.as_ref().map(|u| Sink::Connect(if u.is_empty() { None } else { Some(u.clone()) }))
+    })
+}
+
+#[cfg(not(feature = "rerun"))]
+fn no_rerun(a: &SinkArgs) -> Result<()> {
+    if a.given() > 0 {
+        return Err(pfclab::Error::Other("--save/--spawn/--connect: this pfclab was built without the rerun feature (rebuild with the default features)".into()));
+    }
+    Ok(())
+}
+
 fn load(path: &Option<PathBuf>) -> Result<Scenario> {
     match path {
         Some(p) => Scenario::from_file(p),
@@ -132,7 +206,11 @@ fn run(cli: Cli) -> Result<()> {
     };
     match cmd {
         Cmd::Gui { scenario } => gui(scenario.as_deref()),
-        Cmd::Analyze { scenario, kfr, speed, n, json } => {
+        Cmd::Analyze { scenario, kfr, speed, n, json, rec } => {
+            #[cfg(feature = "rerun")]
+            let sink = sink_of(&rec)?;
+            #[cfg(not(feature = "rerun"))]
+            no_rerun(&rec)?;
             let mut sc = load(&scenario)?;
             if let Some(k) = kfr {
                 sc.design.design_slope = k;
@@ -152,9 +230,20 @@ fn run(cli: Cli) -> Result<()> {
             } else {
                 print!("{}", pfclab::report::analysis_text(&sc, &a));
             }
+            #[cfg(feature = "rerun")]
+            if let Some(s) = sink {
+                pfclab::record::record_analysis(&s, &sc, &a)?;
+                if let pfclab::record::Sink::Save(p) = &s {
+                    eprintln!("recording written to {}", p.display());
+                }
+            }
             Ok(())
         }
-        Cmd::Run { scenario, all, json, csv, rtol, atol, n, t_end } => {
+        Cmd::Run { scenario, all, json, csv, rtol, atol, n, t_end, rec } => {
+            #[cfg(feature = "rerun")]
+            let sink = sink_of(&rec)?;
+            #[cfg(not(feature = "rerun"))]
+            no_rerun(&rec)?;
             let mut files = scenario;
             if all {
                 files.extend(pfclab::runner::scenario_files(std::path::Path::new("scenarios"))?);
@@ -174,6 +263,14 @@ fn run(cli: Cli) -> Result<()> {
                 } else if !all {
                     print!("{}", pfclab::runner::run_text(&sc, &cases));
                 }
+                #[cfg(feature = "rerun")]
+                if let Some(s) = &sink {
+                    let s = s.for_scenario(&sc.name, files.len() > 1);
+                    pfclab::record::record_run(&s, &sc, &cases)?;
+                    if let pfclab::record::Sink::Save(p) = &s {
+                        eprintln!("recording written to {}", p.display());
+                    }
+                }
                 runs.push((sc, cases));
             }
             if let Some(path) = csv {
@@ -183,6 +280,10 @@ fn run(cli: Cli) -> Result<()> {
                 print!("{}", pfclab::runner::summary_text(&runs));
             }
             Ok(())
+        }
+        Cmd::Record { files, all, out, verify, no_analysis, rtol, atol, n, t_end } => {
+            let ov = pfclab::runner::Overrides { rtol, atol, n, t_end };
+            record_cmd(files, all, &out, verify, no_analysis, &ov)
         }
         Cmd::Bench { n, reps, sim, rtol, atol, gui } => {
             if let Some(p) = gui {
@@ -199,6 +300,50 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// `pfclab record`: one .rrd per scenario (analysis and run), each read back and checked;
+/// or, with --verify, only the check.
+#[cfg(feature = "rerun")]
+fn record_cmd(mut files: Vec<PathBuf>, all: bool, out: &std::path::Path, verify: bool, no_analysis: bool, ov: &pfclab::runner::Overrides) -> Result<()> {
+    use pfclab::record;
+    if verify {
+        if files.is_empty() {
+            return Err(pfclab::Error::Other("record --verify: give the .rrd files to check".into()));
+        }
+        for f in &files {
+            println!("{}", record::read::verify(f)?);
+        }
+        return Ok(());
+    }
+    if all {
+        files.extend(pfclab::runner::scenario_files(std::path::Path::new("scenarios"))?);
+    }
+    if files.is_empty() {
+        return Err(pfclab::Error::Other("record: give scenario files or --all".into()));
+    }
+    std::fs::create_dir_all(out).map_err(|e| pfclab::Error::Io { path: out.display().to_string(), reason: format!("cannot create the output folder: {e}") })?;
+    for f in &files {
+        let mut sc = Scenario::from_file(f)?;
+        ov.apply(&mut sc);
+        sc.validate()?;
+        let path = out.join(format!("{}.rrd", record::slug(&sc.name)));
+        let sink = record::Sink::Save(path.clone());
+        let cases = pfclab::sim::run_scenario(&sc)?;
+        if no_analysis {
+            record::record_run(&sink, &sc, &cases)?;
+        } else {
+            let a = pfclab::analysis::analyze(&sc)?;
+            record::record_full(&sink, &sc, &a, &cases)?;
+        }
+        println!("{}", record::read::verify(&path)?);
+    }
+    Ok(())
+}
+
+#[cfg(not(feature = "rerun"))]
+fn record_cmd(_: Vec<PathBuf>, _: bool, _: &std::path::Path, _: bool, _: bool, _: &pfclab::runner::Overrides) -> Result<()> {
+    Err(pfclab::Error::Other("record: this pfclab was built without the rerun feature (rebuild with the default features)".into()))
 }
 
 fn main() -> ExitCode {

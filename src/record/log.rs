@@ -1,0 +1,424 @@
+//! What goes into a recording: plain pfclab results turned into Rerun archetypes.
+//! Time series and per-frame data go in column batches (`send_columns`); everything that
+//! does not change with a timeline is logged static. Non-finite values are left out.
+
+use super::{case_prefix, kfr_scale, kfr_tick, nominal_case, KFR, SIM_TIME};
+use crate::analysis::{self, Analysis, Core};
+use crate::design::pfc::AsprCheck;
+use crate::linear::poly::{self, fmt_g};
+use crate::linear::tridiag::C64;
+use crate::model::friction::Friction;
+use crate::scenario::Scenario;
+use crate::sim::CaseResult;
+use rerun::{
+    BarChart, Color, LineStrips2D, Points2D, Radius, RecordingStream, RecordingStreamResult as R, Scalars, SeriesLines, SeriesPoints, Tensor,
+    TensorBuffer, TensorData, TextDocument, TimeColumn,
+};
+
+/// Poles and zeros farther from the origin than this are left out of the maps [rad/s].
+pub const PZ_CUTOFF: f64 = 25.0;
+/// Root-locus points farther out than this are left out [rad/s].
+pub const LOCUS_CUTOFF: f64 = 30.0;
+/// Largest number of time columns of the space–time heat map (a scenario-1 run at
+/// 25 frames/s over 60 s gives every 3rd frame, 501 columns).
+pub const HEATMAP_COLUMNS: usize = 600;
+
+/// The signals of a run: entity name, display name, color.
+pub const SIGNALS: [(&str, &str, [u8; 3]); 8] = [
+    ("r", "r (reference)", [127, 127, 127]),
+    ("y_r", "y_r (reference model)", [23, 190, 207]),
+    ("omega0", "φ̇0 (motor)", [31, 119, 180]),
+    ("omega_L", "φ̇L (load)", [214, 39, 40]),
+    ("ytilde", "ỹ = φ̇0 + F u", [44, 160, 44]),
+    ("e", "e = y_r − ỹ", [148, 103, 189]),
+    ("u", "u [N m]", [255, 127, 14]),
+    ("k", "k(t)", [140, 86, 75]),
+];
+
+/// Colors of the non-nominal cases of a multi-case scenario.
+const CASE_PALETTE: [[u8; 3]; 8] =
+    [[255, 127, 14], [44, 160, 44], [148, 103, 189], [140, 86, 75], [227, 119, 194], [188, 189, 34], [23, 190, 207], [127, 127, 127]];
+
+const RED: [u8; 3] = [220, 30, 30];
+const GRAY: [u8; 3] = [150, 150, 150];
+
+fn signal<'a>(c: &'a CaseResult, key: &str) -> &'a [f64] {
+    let t = &c.trace;
+    match key {
+        "r" => &t.r,
+        "y_r" => &t.yr,
+        "omega0" => &t.omega0,
+        "omega_L" => &t.omega_l,
+        "ytilde" => &t.ytilde,
+        "e" => &t.e,
+        "u" => &t.u,
+        _ => &t.k,
+    }
+}
+
+fn tensor1(v: &[f64]) -> TensorData {
+    TensorData::new(vec![v.len() as u64], TensorBuffer::F64(v.to_vec().into()))
+}
+
+fn ui(r: f32) -> Radius {
+    Radius::new_ui_points(r)
+}
+
+/// Rows (time, value) of a series with the non-finite values left out.
+fn finite_rows(t: &[f64], v: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    t.iter().zip(v).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(a, b)| (*a, *b)).unzip()
+}
+
+/// Logs a scalar series on `timeline` (values already finite) with its styling.
+fn series(rec: &RecordingStream, path: &str, time: TimeColumn, v: Vec<f64>, name: &str, color: [u8; 3], width: f32) -> R<()> {
+    rec.log_static(path, &SeriesLines::new().with_names([name]).with_colors([color]).with_widths([width]))?;
+    if !v.is_empty() {
+        rec.send_columns(path, [time], Scalars::new(v).columns_of_unit_batches()?)?;
+    }
+    Ok(())
+}
+
+/// Signals and field of every case; for several cases each under `cases/case_<i>/`, the
+/// nominal one drawn wide in the signal colors, the others in one color per case.
+pub fn run(rec: &RecordingStream, sc: &Scenario, cases: &[CaseResult]) -> R<()> {
+    let n = cases.len();
+    let nom = nominal_case(sc);
+    for (i, c) in cases.iter().enumerate() {
+        let p = case_prefix(i, n);
+        let nominal = n <= 1 || i == nom;
+        let tr = &c.trace;
+        for (key, name, color) in SIGNALS {
+            let (t, v) = finite_rows(&tr.t, signal(c, key));
+            let (name, color, width) = if n <= 1 {
+                (name.to_string(), color, 1.5)
+            } else if nominal {
+                (format!("{name}: {}", c.name), color, 3.0)
+            } else {
+                (format!("{name}: {}", c.name), CASE_PALETTE[i % CASE_PALETTE.len()], 1.0)
+            };
+            series(rec, &format!("{p}signals/{key}"), TimeColumn::new_duration_secs(SIM_TIME, t), v, &name, color, width)?;
+        }
+        field(rec, &p, sc, c)?;
+    }
+    Ok(())
+}
+
+/// The shaft's velocity field: a BarChart of φ̇(z_i) per frame over z [m] and a static
+/// space–time Tensor [z, t] (f32) of the same frames.
+fn field(rec: &RecordingStream, p: &str, sc: &Scenario, c: &CaseResult) -> R<()> {
+    let tr = &c.trace;
+    let n1 = tr.field.first().map_or(0, Vec::len);
+    if n1 < 2 {
+        return Ok(());
+    }
+    let keep: Vec<usize> = (0..tr.field.len().min(tr.field_t.len()))
+        .filter(|&j| tr.field[j].len() == n1 && tr.field_t[j].is_finite() && tr.field[j].iter().all(|v| v.is_finite()))
+        .collect();
+    if keep.is_empty() {
+        return Ok(());
+    }
+    let dz = sc.plant.l / (n1 - 1) as f64;
+    let z: Vec<f64> = (0..n1).map(|i| i as f64 * dz).collect();
+    let profile = format!("{p}shaft/profile");
+    rec.log_static(
+        profile.as_str(),
+        &BarChart::update_fields().with_abscissa(tensor1(&z)).with_color(Color::from([31u8, 119, 180])).with_widths(vec![dz as f32; n1]),
+    )?;
+    let values: Vec<rerun::components::TensorData> = keep.iter().map(|&j| tensor1(&tr.field[j]).into()).collect();
+    rec.send_columns(
+        profile.as_str(),
+        [TimeColumn::new_duration_secs(SIM_TIME, keep.iter().map(|&j| tr.field_t[j]))],
+        BarChart::update_fields().with_many_values(values).columns_of_unit_batches()?,
+    )?;
+    // the heat map: at most HEATMAP_COLUMNS frames (every k-th), so that it stays a readable
+    // strip below the other views
+    let stride = keep.len().div_ceil(HEATMAP_COLUMNS).max(1);
+    let cols: Vec<usize> = keep.iter().copied().step_by(stride).collect();
+    let frames = cols.len();
+    let mut buf = vec![0f32; n1 * frames];
+    for (col, &j) in cols.iter().enumerate() {
+        for (i, v) in tr.field[j].iter().enumerate() {
+            buf[i * frames + col] = *v as f32;
+        }
+    }
+    let data = TensorData::new(vec![n1 as u64, frames as u64], TensorBuffer::F32(buf.into())).with_dim_names(["z", "t"]);
+    rec.log_static(format!("{p}shaft/heatmap"), &Tensor::new(data))?;
+    Ok(())
+}
+
+fn points(v: &[C64], cut: f64) -> Vec<(f32, f32)> {
+    v.iter().filter(|z| z.norm() < cut && z.re.is_finite() && z.im.is_finite()).map(|z| (z.re as f32, z.im as f32)).collect()
+}
+
+fn axes(rec: &RecordingStream, path: &str, cut: f64) -> R<()> {
+    let c = cut as f32;
+    rec.log_static(
+        path,
+        &LineStrips2D::new([vec![(-c, 0.0), (c, 0.0)], vec![(0.0, -c), (0.0, c)]]).with_colors([GRAY]).with_radii([ui(0.5)]),
+    )
+}
+
+/// One legend entry per colored set, stacked right of the map, from its top down
+/// (Rerun's 2D views draw y downwards, so "top" is −y).
+fn legend(rec: &RecordingStream, path: &str, cut: f64, entries: &[(String, [u8; 3])]) -> R<()> {
+    // the labels are drawn centered on their points: a transparent point further right keeps
+    // them inside the view's automatic bounds
+    let mut pos: Vec<(f32, f32)> = (0..entries.len()).map(|k| ((1.5 * cut) as f32, (-cut + 0.15 * cut * k as f64) as f32)).collect();
+    pos.push(((2.1 * cut) as f32, 0.0));
+    let mut colors: Vec<Color> = entries.iter().map(|e| Color::from(e.1)).collect();
+    colors.push(Color::from_unmultiplied_rgba(0, 0, 0, 0));
+    let mut labels: Vec<String> = entries.iter().map(|e| e.0.clone()).collect();
+    labels.push(String::new());
+    rec.log_static(
+        path,
+        &Points2D::new(pos)
+            .with_colors(colors)
+            .with_labels(labels)
+            .with_show_labels(true)
+            .with_radii([ui(4.0)]),
+    )
+}
+
+/// Static pole–zero map: full model P, reduced P_r, P̃ = P_r + F (and the full P + F if
+/// computed), and F, with |s| < `PZ_CUTOFF`.
+pub fn pole_zero_map(rec: &RecordingStream, core: &Core, full: Option<&AsprCheck>) -> R<()> {
+    let mut sets: Vec<(&str, &[C64], &str, [u8; 3], f32)> = vec![
+        ("plant/poles", &core.poles, "P poles (full model)", [31, 119, 180], 5.0),
+        ("plant/zeros", &core.zeros, "P zeros (full model)", [44, 160, 44], 5.0),
+        ("reduced/poles", &core.reduced.poles, "P_r poles (reduced)", [23, 190, 207], 3.0),
+        ("reduced/zeros", &core.reduced.zeros, "P_r zeros (reduced)", [188, 189, 34], 3.0),
+    ];
+    if let Ok(d) = &core.design {
+        sets.push(("p_tilde/zeros", &d.aspr_reduced.zeros, "P~ = P_r + F zeros", [214, 39, 40], 4.0));
+        sets.push(("pfc/poles", &d.pfc.poles, "F poles", [255, 127, 14], 5.0));
+        sets.push(("pfc/zeros", &d.pfc.zeros, "F zeros", [148, 103, 189], 5.0));
+    }
+    if let Some(f) = full {
+        sets.push(("p_tilde_full/zeros", &f.zeros, "P + F zeros (full order)", [227, 119, 194], 2.5));
+    }
+    let mut entries = Vec::new();
+    for (path, v, label, color, r) in sets {
+        rec.log_static(format!("analysis/pz/{path}"), &Points2D::new(points(v, PZ_CUTOFF)).with_colors([color]).with_radii([ui(r)]))?;
+        entries.push((label.to_string(), color));
+    }
+    axes(rec, "analysis/pz/axes", PZ_CUTOFF)?;
+    legend(rec, "analysis/pz/legend", PZ_CUTOFF, &entries)
+}
+
+fn max_re(v: &[C64], pick: impl Fn(&C64) -> bool) -> f64 {
+    v.iter().filter(|z| pick(z)).map(|z| z.re).fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// The k_fr sweep on the `k_fr` timeline: low poles and zeros per slope (RHP points red), the
+/// largest real parts as series, and the bisected crossings as markers at 0.
+fn sweep(rec: &RecordingStream, a: &Analysis) -> R<()> {
+    let s = &a.sweep;
+    let scale = kfr_scale(&s.kfr);
+    let seq: Vec<i64> = s.kfr.iter().map(|k| kfr_tick(*k, scale)).collect();
+    for (name, lists, lhp) in [("poles", &s.low_poles, [31u8, 119, 180]), ("zeros", &s.low_zeros, [44, 160, 44])] {
+        let (mut pos, mut cols, mut lens) = (Vec::new(), Vec::new(), Vec::new());
+        for l in lists.iter() {
+            let p = points(l, PZ_CUTOFF);
+            lens.push(p.len());
+            cols.extend(p.iter().map(|z| if z.0 > 0.0 { RED } else { lhp }));
+            pos.extend(p);
+        }
+        let path = format!("analysis/sweep/map/{name}");
+        rec.log_static(path.as_str(), &Points2D::update_fields().with_radii([ui(if name == "poles" { 5.0 } else { 3.5 })]))?;
+        rec.send_columns(
+            path.as_str(),
+            [TimeColumn::new_sequence(KFR, seq.clone())],
+            Points2D::update_fields().with_positions(pos).with_colors(cols).columns(lens)?,
+        )?;
+    }
+    axes(rec, "analysis/sweep/map/axes", PZ_CUTOFF)?;
+    legend(
+        rec,
+        "analysis/sweep/map/legend",
+        PZ_CUTOFF,
+        &[("poles (LHP)".into(), [31, 119, 180]), ("zeros (LHP)".into(), [44, 160, 44]), ("in the RHP".into(), RED)],
+    )?;
+    type Pick = fn(&C64) -> bool;
+    let picks: [(&str, &str, Pick, &[Vec<C64>], [u8; 3]); 3] = [
+        ("zeros", "max Re of the zeros", |_| true, &s.low_zeros, [44, 160, 44]),
+        ("real_pole", "max Re of the real poles", |z| z.im == 0.0, &s.low_poles, [31, 119, 180]),
+        ("complex_poles", "max Re of the complex poles", |z| z.im != 0.0, &s.low_poles, [255, 127, 14]),
+    ];
+    for (key, name, pick, lists, color) in picks {
+        let (t, v): (Vec<i64>, Vec<f64>) =
+            seq.iter().zip(lists.iter()).map(|(k, l)| (*k, max_re(l, pick))).filter(|(_, v)| v.is_finite()).unzip();
+        series(rec, &format!("analysis/sweep/max_re/{key}"), TimeColumn::new_sequence(KFR, t), v, name, color, 2.0)?;
+    }
+    let cr: Vec<i64> = [s.zero_crossing_kfr, s.real_pole_crossing_kfr, s.complex_pole_crossing_kfr]
+        .into_iter()
+        .flatten()
+        .filter(|k| k.is_finite())
+        .map(|k| kfr_tick(k, scale))
+        .collect();
+    let path = "analysis/sweep/crossings";
+    rec.log_static(path, &SeriesPoints::new().with_names(["RHP crossing (bisected)"]).with_colors([RED]).with_marker_sizes([6.0]))?;
+    if !cr.is_empty() {
+        let zeros = vec![0.0; cr.len()];
+        rec.send_columns(path, [TimeColumn::new_sequence(KFR, cr)], Scalars::new(zeros).columns_of_unit_batches()?)?;
+    }
+    Ok(())
+}
+
+/// A static BarChart of y over x (bars as wide as the grid spacing).
+fn bars(rec: &RecordingStream, path: &str, x: &[f64], y: &[f64], color: [u8; 4]) -> R<()> {
+    let (x, y): (Vec<f64>, Vec<f64>) = x.iter().zip(y).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(a, b)| (*a, *b)).unzip();
+    if x.is_empty() {
+        return Ok(());
+    }
+    let w = if x.len() > 1 { ((x[x.len() - 1] - x[0]) / (x.len() - 1) as f64).abs() as f32 } else { 1.0 };
+    rec.log_static(path, &BarChart::new(tensor1(&y)).with_abscissa(tensor1(&x)).with_color(Color::from(color)).with_widths(vec![w; x.len()]))
+}
+
+/// Friction curve (4) over φ̇_L in (0, w_max], the negative-slope region in red (Fig. 2 left).
+fn friction(rec: &RecordingStream, sc: &Scenario, a: &Analysis) -> R<()> {
+    let f = Friction::from(&sc.friction);
+    let w_max = 5.0_f64.max(2.0 * sc.design.operating_speed);
+    let m = 250;
+    let neg = |w: f64| a.friction_negative_slope.iter().any(|iv| w >= iv.0 && w <= iv.1);
+    let (mut wp, mut tp, mut wn, mut tn) = (vec![], vec![], vec![], vec![]);
+    for i in 0..m {
+        let w = w_max * (i as f64 + 0.5) / m as f64;
+        let t = f.torque(w);
+        if neg(w) {
+            wn.push(w);
+            tn.push(t);
+        } else {
+            wp.push(w);
+            tp.push(t);
+        }
+    }
+    let w = (w_max / m as f64) as f32;
+    for (path, x, y, c) in [("analysis/friction/torque", wp, tp, [31u8, 119, 180, 255]), ("analysis/friction/negative_slope", wn, tn, [220, 30, 30, 255])] {
+        if !x.is_empty() {
+            rec.log_static(path, &BarChart::new(tensor1(&y)).with_abscissa(tensor1(&x)).with_color(Color::from(c)).with_widths(vec![w; x.len()]))?;
+        }
+    }
+    Ok(())
+}
+
+/// Bode magnitude and phase of the full and the reduced model over log10 ω (Fig. 8).
+fn bode(rec: &RecordingStream, a: &Analysis) -> R<()> {
+    let (full, red) = &a.bode;
+    let lw: Vec<f64> = full.omega.iter().map(|w| w.log10()).collect();
+    bars(rec, "analysis/bode/magnitude/full", &lw, &full.mag_db, [31, 119, 180, 255])?;
+    bars(rec, "analysis/bode/magnitude/reduced", &lw, &red.mag_db, [255, 127, 14, 150])?;
+    bars(rec, "analysis/bode/phase/full", &lw, &full.phase_deg, [31, 119, 180, 255])?;
+    bars(rec, "analysis/bode/phase/reduced", &lw, &red.phase_deg, [255, 127, 14, 150])
+}
+
+fn log_grid(lo: f64, hi: f64, per_decade: usize) -> Vec<f64> {
+    let (a, b) = (lo.max(1e-12).log10(), hi.max(lo * 1.0001).log10());
+    let m = (((b - a) * per_decade as f64).ceil() as usize).max(1);
+    (0..=m).map(|i| 10f64.powf(a + (b - a) * i as f64 / m as f64)).collect()
+}
+
+/// A dark-purple → teal → yellow ramp over t ∈ [0, 1].
+fn ramp(t: f64) -> [u8; 3] {
+    let stops = [[68.0, 1.0, 84.0], [33.0, 145.0, 140.0], [253.0, 231.0, 37.0]];
+    let t = t.clamp(0.0, 1.0) * 2.0;
+    let (i, f) = if t >= 2.0 { (1, 1.0) } else { (t.floor() as usize, t.fract()) };
+    let c = |k: usize| (stops[i][k] + (stops[i + 1][k] - stops[i][k]) * f).round() as u8;
+    [c(0), c(1), c(2)]
+}
+
+fn locus(rec: &RecordingStream, path: &str, gains: &[f64], roots: &[Vec<C64>]) -> R<()> {
+    let (mut pos, mut cols) = (vec![], vec![]);
+    let m = gains.len().max(2) - 1;
+    for (i, r) in roots.iter().enumerate() {
+        let p = points(r, LOCUS_CUTOFF);
+        cols.extend(std::iter::repeat_n(ramp(i as f64 / m as f64), p.len()));
+        pos.extend(p);
+    }
+    rec.log_static(path, &Points2D::new(pos).with_colors(cols).with_radii([ui(2.0)]))
+}
+
+/// Root loci: PI (16) on the full model over k_P (Fig. 4) and u = ∓k e on the reduced P̃
+/// over k (Fig. 9); color from dark (low gain) to yellow (high gain).
+fn loci(rec: &RecordingStream, sc: &Scenario, a: &Analysis) -> crate::Result<()> {
+    let ap = &sc.analysis;
+    let kp = log_grid(ap.kp_range[0], ap.kp_range[1], 6);
+    let pi = analysis::rlocus_pi(&a.core.plant, sc.controller.ti, &kp)?;
+    let e = |e: rerun::RecordingStreamError| crate::Error::Other(e.to_string());
+    locus(rec, "analysis/locus/pi/poles", &kp, &pi).map_err(e)?;
+    axes(rec, "analysis/locus/pi/axes", LOCUS_CUTOFF).map_err(e)?;
+    if let Ok(d) = &a.core.design {
+        let k = log_grid(ap.k_range[0], ap.k_range[1], 8);
+        let pt = analysis::rlocus_pfc_reduced(&a.core, d, &k)?;
+        locus(rec, "analysis/locus/p_tilde/poles", &k, &pt).map_err(e)?;
+        axes(rec, "analysis/locus/p_tilde/axes", LOCUS_CUTOFF).map_err(e)?;
+    }
+    Ok(())
+}
+
+/// Everything of an analysis.
+pub fn analysis(rec: &RecordingStream, sc: &Scenario, a: &Analysis) -> crate::Result<()> {
+    let e = |e: rerun::RecordingStreamError| crate::Error::Other(e.to_string());
+    let full = a.aspr_full.as_ref().and_then(|r| r.as_ref().ok());
+    pole_zero_map(rec, &a.core, full).map_err(e)?;
+    sweep(rec, a).map_err(e)?;
+    friction(rec, sc, a).map_err(e)?;
+    bode(rec, a).map_err(e)?;
+    loci(rec, sc, a)
+}
+
+/// The report: one static markdown TextDocument.
+pub fn report(rec: &RecordingStream, markdown: &str) -> R<()> {
+    rec.log_static("report", &TextDocument::from_markdown(markdown))
+}
+
+fn scenario_toml(sc: &Scenario) -> String {
+    sc.to_toml().unwrap_or_else(|e| format!("# not serializable: {e}"))
+}
+
+/// The markdown report of an analysis.
+pub fn analysis_markdown(sc: &Scenario, a: &Analysis) -> String {
+    format!(
+        "# {} — analysis\n\n{}\n\n```text\n{}```\n\n## Scenario\n\n```toml\n{}```\n",
+        sc.name,
+        sc.description,
+        crate::report::analysis_text(sc, a),
+        scenario_toml(sc)
+    )
+}
+
+/// The design in a few lines: F(s) and L_d (or why there is none).
+fn design_markdown(sc: &Scenario) -> String {
+    let ld = crate::design::pfc::ld_from_factors(&sc.design.ld_factors);
+    match analysis::core(sc) {
+        Ok(core) => match &core.design {
+            Ok(d) => format!(
+                "- F(s) = ({}) / ({})\n- L_d(s) = {}\n- P~ = P_r + F: hf gain {}, ASPR {}, law u = {}k(t) e(t)\n",
+                poly::format(&d.pfc.num),
+                poly::format(&d.pfc.den),
+                poly::format(&ld),
+                fmt_g(d.aspr_reduced.hf_gain, 4),
+                d.aspr_reduced.aspr,
+                if d.aspr_reduced.feedback_sign() < 0.0 { "−" } else { "+" }
+            ),
+            Err(e) => format!("- PFC design failed: {e}\n"),
+        },
+        Err(e) => format!("- analysis failed: {e}\n"),
+    }
+}
+
+/// The markdown report of a run (with the analysis text when there is one).
+pub fn run_markdown(sc: &Scenario, cases: &[CaseResult], a: Option<&Analysis>) -> String {
+    let mut s = format!(
+        "# {} — run\n\n{}\n\n## Measures\n\n```text\n{}```\n\n## Design (controller `{:?}`)\n\n{}",
+        sc.name,
+        sc.description,
+        crate::runner::run_text(sc, cases),
+        sc.controller.kind,
+        design_markdown(sc)
+    );
+    if let Some(a) = a {
+        s.push_str(&format!("\n## Analysis\n\n```text\n{}```\n", crate::report::analysis_text(sc, a)));
+    }
+    s.push_str(&format!("\n## Scenario\n\n```toml\n{}```\n", scenario_toml(sc)));
+    s
+}

@@ -1,0 +1,245 @@
+//! Rerun recordings of analyses and runs: the adapter between pfclab's plain results and
+//! Rerun (DESIGN.md: "one module logs a result"). Nothing outside this module sees a Rerun
+//! type; the numerics hand over `Analysis`, `CaseResult` and `Scenario` values.
+//!
+//! Entity paths (multi-case scenarios put the per-case parts under `cases/<case_i>/`):
+//! - `signals/{r,y_r,omega0,omega_L,ytilde,e,u,k}`: Scalars on the `sim_time` timeline,
+//!   styled by a static SeriesLines (name, color, width);
+//! - `shaft/profile`: BarChart of φ̇(z_i) over z [m] per field frame (`sim.field_fps`) on
+//!   `sim_time`; `shaft/heatmap`: static Tensor [z, t] of φ̇(z, t) (Fig. 12);
+//! - `analysis/pz/{plant,reduced,p_tilde,pfc}/{poles,zeros}`: static Points2D in the complex
+//!   plane (|s| below a cutoff), with `analysis/pz/axes` and a colored `analysis/pz/legend`;
+//! - `analysis/sweep/map/{poles,zeros}`: Points2D on the `k_fr` timeline (RHP points red),
+//!   `analysis/sweep/max_re/*` Scalars on `k_fr` and `analysis/sweep/crossings` (Fig. 2 right);
+//! - `analysis/friction/{torque,negative_slope}`: BarCharts of (4) over φ̇_L (Fig. 2 left);
+//! - `analysis/bode/{magnitude,phase}/{full,reduced}`: BarCharts over log10 ω (Fig. 8);
+//! - `analysis/locus/{pi,p_tilde}`: static Points2D of the root loci (Figs. 4, 9);
+//! - `report`: TextDocument (markdown) with the scenario, the design and the measures.
+//!
+//! Timelines: `sim_time` (duration, s) and `k_fr` (sequence, the slope in N m s, or in
+//! 0.1, 0.01 … N m s when the sweep's grid is finer than 1 N m s; see [`kfr_scale`]).
+
+mod layout;
+mod log;
+pub mod read;
+
+use crate::analysis::Analysis;
+use crate::error::{Error, Result};
+use crate::scenario::Scenario;
+use crate::sim::CaseResult;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+pub use read::Rrd;
+
+/// The application id of every pfclab recording.
+pub const APP_ID: &str = "pfclab";
+/// The simulation-time timeline (duration).
+pub const SIM_TIME: &str = "sim_time";
+/// The friction-slope timeline of the k_fr sweep (sequence; units per N m s: [`kfr_scale`]).
+pub const KFR: &str = "k_fr";
+
+/// Units of the `k_fr` timeline per N m s for a sweep grid: 1 when the grid steps are at
+/// least 1 N m s (the default grid, −100 … 20 in steps of 1), else the power of ten that
+/// keeps the steps apart. (Rerun's time-series view shows small sequence numbers best.)
+pub fn kfr_scale(kfr: &[f64]) -> f64 {
+    let d = kfr.windows(2).map(|w| (w[1] - w[0]).abs()).filter(|d| *d > 0.0).fold(f64::INFINITY, f64::min);
+    if !d.is_finite() || d >= 1.0 - 1e-9 {
+        1.0
+    } else {
+        10f64.powf((-d.log10()).ceil()).min(1e6)
+    }
+}
+
+/// The `k_fr` timeline value of a slope.
+pub fn kfr_tick(kfr: f64, scale: f64) -> i64 {
+    (kfr * scale).round() as i64
+}
+
+/// Where a recording goes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Sink {
+    /// Write an .rrd file (headless, no viewer needed).
+    Save(PathBuf),
+    /// Start a `rerun` viewer from PATH and stream to it.
+    Spawn,
+    /// Stream to a running viewer (default URL: rerun+http://127.0.0.1:9876/proxy).
+    Connect(Option<String>),
+}
+
+impl Sink {
+    /// The sink for one of several scenarios: `FILE.rrd` becomes `FILE-<scenario>.rrd`.
+    pub fn for_scenario(&self, scenario: &str, several: bool) -> Sink {
+        match self {
+            Sink::Save(p) if several => {
+                let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "pfclab".into());
+                Sink::Save(p.with_file_name(format!("{stem}-{}.rrd", slug(scenario))))
+            }
+            s => s.clone(),
+        }
+    }
+}
+
+/// What a recording holds, which picks its default layout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// `pfclab analyze`: pole–zero map, k_fr sweep, friction, Bode, root loci, report.
+    Analysis,
+    /// `pfclab run`: signals, field, pole–zero map of the design, report.
+    Run,
+    /// `pfclab record`: both, in two tabs.
+    Full,
+}
+
+fn rerr(what: &str, e: impl std::fmt::Display) -> Error {
+    Error::Other(format!("Rerun recording: {what}: {e}"))
+}
+
+const INSTALL_HINT: &str = "install a viewer with `pip install rerun-sdk==0.36.3` or \
+`cargo install rerun-cli --version 0.36.3 --locked`, or write a file with --save FILE.rrd";
+
+/// An open recording. Dropping it without [`Recorder::finish`] still flushes, but
+/// `finish` reports errors.
+pub struct Recorder {
+    rec: rerun::RecordingStream,
+    sink: Sink,
+}
+
+impl Recorder {
+    /// Opens a recording named `name` on `sink`. An unwritable path, a missing `rerun`
+    /// executable or a malformed URL is an error that names it.
+    pub fn open(sink: &Sink, name: &str) -> Result<Recorder> {
+        let b = rerun::RecordingStreamBuilder::new(APP_ID).recording_name(name).send_properties(true);
+        let rec = match sink {
+            Sink::Save(path) => {
+                if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                    if !dir.is_dir() {
+                        return Err(Error::Io { path: path.display().to_string(), reason: format!("the folder {} does not exist", dir.display()) });
+                    }
+                }
+                b.save(path).map_err(|e| Error::Io { path: path.display().to_string(), reason: format!("cannot create the recording: {e}") })?
+            }
+            Sink::Spawn => {
+                if which("rerun").is_none() {
+                    return Err(Error::Other(format!("--spawn: no `rerun` viewer found in PATH; {INSTALL_HINT}")));
+                }
+                b.spawn().map_err(|e| match e {
+                    rerun::RecordingStreamError::SpawnViewer(e) => Error::Other(format!("--spawn: cannot start the `rerun` viewer: {e}; {INSTALL_HINT}")),
+                    e => rerr("--spawn", e),
+                })?
+            }
+            Sink::Connect(url) => {
+                let url = url.clone().unwrap_or_else(|| rerun::DEFAULT_CONNECT_URL.to_string());
+                b.connect_grpc_opts(url.clone()).map_err(|e| Error::Other(format!("--connect {url}: {e} (expected e.g. {})", rerun::DEFAULT_CONNECT_URL)))?
+            }
+        };
+        Ok(Recorder { rec, sink: sink.clone() })
+    }
+
+    /// Logs an analysis (`Kind::Analysis` layout unless more follows).
+    pub fn analysis(&self, sc: &Scenario, a: &Analysis) -> Result<()> {
+        log::analysis(&self.rec, sc, a).map_err(|e| rerr("logging the analysis", e))
+    }
+
+    /// Logs the pole–zero map of the design alone (cheap; for run recordings).
+    pub fn design(&self, sc: &Scenario) -> Result<()> {
+        let core = crate::analysis::core(sc)?;
+        log::pole_zero_map(&self.rec, &core, None).map_err(|e| rerr("logging the pole-zero map", e))
+    }
+
+    /// Logs the cases of one run.
+    pub fn run(&self, sc: &Scenario, cases: &[CaseResult]) -> Result<()> {
+        log::run(&self.rec, sc, cases).map_err(|e| rerr("logging the run", e))
+    }
+
+    /// Logs the report (markdown).
+    pub fn report(&self, markdown: &str) -> Result<()> {
+        log::report(&self.rec, markdown).map_err(|e| rerr("logging the report", e))
+    }
+
+    /// Sends the default layout for what was logged.
+    pub fn blueprint(&self, kind: Kind, sc: &Scenario, n_cases: usize) -> Result<()> {
+        layout::blueprint(kind, sc, n_cases).send(&self.rec, rerun::blueprint::BlueprintActivation { make_active: true, make_default: true }).map_err(|e| rerr("sending the blueprint", e))
+    }
+
+    /// Flushes everything to the sink; for a file, writes its footer.
+    pub fn finish(self) -> Result<()> {
+        match &self.sink {
+            Sink::Save(path) => {
+                self.rec.flush_blocking().map_err(|e| Error::Io { path: path.display().to_string(), reason: e.to_string() })?;
+                self.rec.finalize_deferred_sinks();
+                Ok(())
+            }
+            Sink::Spawn | Sink::Connect(_) => self
+                .rec
+                .flush_with_timeout(Duration::from_secs(20))
+                .map_err(|e| Error::Other(format!("the Rerun viewer did not take the data ({e}); is it running? {INSTALL_HINT}"))),
+        }
+    }
+}
+
+/// Records an analysis: pole–zero map, sweep, friction, Bode, root loci, report, layout.
+pub fn record_analysis(sink: &Sink, sc: &Scenario, a: &Analysis) -> Result<()> {
+    let r = Recorder::open(sink, &format!("{} (analysis)", sc.name))?;
+    r.blueprint(Kind::Analysis, sc, 0)?;
+    r.analysis(sc, a)?;
+    r.report(&log::analysis_markdown(sc, a))?;
+    r.finish()
+}
+
+/// Records a run: signals and field of every case, the design's pole–zero map, report, layout.
+pub fn record_run(sink: &Sink, sc: &Scenario, cases: &[CaseResult]) -> Result<()> {
+    let r = Recorder::open(sink, &format!("{} (run)", sc.name))?;
+    r.blueprint(Kind::Run, sc, cases.len())?;
+    r.design(sc)?;
+    r.run(sc, cases)?;
+    r.report(&log::run_markdown(sc, cases, None))?;
+    r.finish()
+}
+
+/// Records analysis and run of one scenario into one recording (the CI snapshot).
+pub fn record_full(sink: &Sink, sc: &Scenario, a: &Analysis, cases: &[CaseResult]) -> Result<()> {
+    let r = Recorder::open(sink, &sc.name)?;
+    r.blueprint(Kind::Full, sc, cases.len())?;
+    r.analysis(sc, a)?;
+    r.run(sc, cases)?;
+    r.report(&log::run_markdown(sc, cases, Some(a)))?;
+    r.finish()
+}
+
+/// A file-name-safe, path-safe form of a name: lowercase ASCII letters, digits, `-`, `_`.
+pub fn slug(name: &str) -> String {
+    let mut s = String::new();
+    for c in name.chars() {
+        if c.is_ascii_alphanumeric() || c == '-' {
+            s.push(c.to_ascii_lowercase());
+        } else if !s.ends_with('_') {
+            s.push('_');
+        }
+    }
+    let s = s.trim_matches('_').to_string();
+    if s.is_empty() { "unnamed".into() } else { s }
+}
+
+/// The entity-path prefix of case `i` of `n` ("" for a single case).
+pub fn case_prefix(i: usize, n: usize) -> String {
+    if n <= 1 { String::new() } else { format!("cases/case_{}/", i + 1) }
+}
+
+/// Index of the nominal case of a multi-case scenario: the first case without parameter
+/// overrides (the first case if all have some).
+pub fn nominal_case(sc: &Scenario) -> usize {
+    sc.cases
+        .iter()
+        .position(|c| c.tau_st.is_none() && c.j2.is_none() && c.j1.is_none() && c.tau_co.is_none() && c.tau_vi.is_none() && c.beta.is_none())
+        .unwrap_or(0)
+}
+
+fn which(exe: &str) -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path).map(|d| d.join(exe)).find(|p| is_executable(p))
+}
+
+fn is_executable(p: &Path) -> bool {
+    p.is_file()
+}

@@ -1,0 +1,201 @@
+//! Reading a written .rrd back with Rerun's own decoder: what the tests and
+//! `pfclab record --verify` check. Results are plain values (strings, numbers).
+
+use crate::error::{Error, Result};
+use rerun::external::arrow::array::Array;
+use rerun::log::{Chunk, LogMsg};
+use rerun::Loggable;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+/// The decoded contents of an .rrd file.
+pub struct Rrd {
+    /// Chunks of the recording stores (not the blueprint).
+    chunks: Vec<Chunk>,
+    /// Number of blueprint chunks.
+    pub blueprint_chunks: usize,
+    /// Number of blueprint activation commands.
+    pub blueprint_activations: usize,
+    /// Number of recording stores (SetStoreInfo of kind Recording).
+    pub recordings: usize,
+    /// File size [bytes].
+    pub bytes: u64,
+}
+
+fn ent(c: &Chunk) -> String {
+    c.entity_path().to_string().trim_start_matches('/').to_string()
+}
+
+/// One decoded row: its time on the timeline asked for (0 for static data) and the
+/// component's array of that row.
+type Row = (i64, rerun::external::arrow::array::ArrayRef);
+
+impl Rrd {
+    /// Decodes a whole file; an unreadable or non-Rerun file is an error naming it.
+    pub fn open(path: &Path) -> Result<Rrd> {
+        let io = |reason: String| Error::Io { path: path.display().to_string(), reason };
+        let file = std::fs::File::open(path).map_err(|e| io(e.to_string()))?;
+        let bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
+        let mut r = Rrd { chunks: vec![], blueprint_chunks: 0, blueprint_activations: 0, recordings: 0, bytes };
+        for msg in re_log_encoding::DecoderApp::decode_lazy(std::io::BufReader::new(file)) {
+            match msg.map_err(|e| io(format!("not a readable Rerun recording: {e}")))? {
+                LogMsg::SetStoreInfo(info) => {
+                    if info.info.store_id.is_recording() {
+                        r.recordings += 1;
+                    }
+                }
+                LogMsg::ArrowMsg(store, msg) => {
+                    let chunk = Chunk::from_arrow_msg(&msg).map_err(|e| io(format!("bad chunk: {e}")))?;
+                    if store.is_blueprint() {
+                        r.blueprint_chunks += 1;
+                    } else {
+                        r.chunks.push(chunk);
+                    }
+                }
+                LogMsg::BlueprintActivationCommand(_) => r.blueprint_activations += 1,
+            }
+        }
+        Ok(r)
+    }
+
+    /// A blueprint was sent and activated.
+    pub fn has_blueprint(&self) -> bool {
+        self.blueprint_chunks > 0 && self.blueprint_activations > 0
+    }
+
+    /// All entity paths with data (without the leading `/`).
+    pub fn entity_paths(&self) -> BTreeSet<String> {
+        self.chunks.iter().filter(|c| c.num_rows() > 0).map(ent).collect()
+    }
+
+    /// All timelines.
+    pub fn timelines(&self) -> BTreeSet<String> {
+        self.chunks.iter().flat_map(|c| c.timelines().keys().map(|k| k.as_str().to_string())).collect()
+    }
+
+    fn of<'a>(&'a self, entity: &'a str) -> impl Iterator<Item = &'a Chunk> + 'a {
+        let e = entity.trim_start_matches('/');
+        self.chunks.iter().filter(move |c| ent(c) == e)
+    }
+
+    /// Rows of `entity` on `timeline`.
+    pub fn rows(&self, entity: &str, timeline: &str) -> usize {
+        self.of(entity).filter(|c| c.timelines().keys().any(|k| k.as_str() == timeline)).map(|c| c.num_rows()).sum()
+    }
+
+    /// Static rows of `entity`.
+    pub fn static_rows(&self, entity: &str) -> usize {
+        self.of(entity).filter(|c| c.is_static()).map(|c| c.num_rows()).sum()
+    }
+
+    /// The rows of one component (e.g. `Scalars:scalars`) of `entity`, sorted by their time on
+    /// `timeline` (`None`: the static rows).
+    fn rows_of(&self, entity: &str, component: &str, timeline: Option<&str>) -> Vec<Row> {
+        let mut out = Vec::new();
+        for c in self.of(entity) {
+            let times: Option<Vec<i64>> = match timeline {
+                None if c.is_static() => Some(vec![0; c.num_rows()]),
+                None => None,
+                Some(tl) => c.timelines().iter().find(|(k, _)| k.as_str() == tl).map(|(_, col)| col.times_raw().to_vec()),
+            };
+            let Some(times) = times else { continue };
+            for col in c.components().0.values() {
+                if col.descriptor.component.as_str() != component {
+                    continue;
+                }
+                let la = &col.list_array;
+                for (i, t) in times.iter().enumerate().take(la.len()) {
+                    if !la.is_null(i) {
+                        out.push((*t, la.value(i)));
+                    }
+                }
+            }
+        }
+        out.sort_by_key(|r| r.0);
+        out
+    }
+
+    /// (time, value) of a Scalars entity with one scalar per row.
+    pub fn scalars(&self, entity: &str, timeline: &str) -> Vec<(i64, f64)> {
+        self.rows_of(entity, "Scalars:scalars", Some(timeline))
+            .into_iter()
+            .flat_map(|(t, a)| rerun::components::Scalar::from_arrow(&*a).unwrap_or_default().into_iter().map(move |s| (t, s.0 .0)))
+            .collect()
+    }
+
+    /// (time, shape, values) of a tensor component, e.g. `BarChart:values` or `Tensor:data`.
+    pub fn tensors(&self, entity: &str, component: &str, timeline: Option<&str>) -> Vec<(i64, Vec<u64>, Vec<f64>)> {
+        use rerun::TensorBuffer as B;
+        self.rows_of(entity, component, timeline)
+            .into_iter()
+            .flat_map(|(t, a)| {
+                rerun::components::TensorData::from_arrow(&*a).unwrap_or_default().into_iter().map(move |td| {
+                    let v: Vec<f64> = match &td.0.buffer {
+                        B::F64(b) => b.to_vec(),
+                        B::F32(b) => b.iter().map(|x| *x as f64).collect(),
+                        _ => vec![],
+                    };
+                    (t, td.0.shape.to_vec(), v)
+                })
+            })
+            .collect()
+    }
+
+    /// (time, points) of a Points2D entity.
+    pub fn positions(&self, entity: &str, timeline: Option<&str>) -> Vec<(i64, Vec<[f32; 2]>)> {
+        self.rows_of(entity, "Points2D:positions", timeline)
+            .into_iter()
+            .map(|(t, a)| (t, rerun::components::Position2D::from_arrow(&*a).unwrap_or_default().into_iter().map(|p| [p.x(), p.y()]).collect()))
+            .collect()
+    }
+
+    /// The static text of a TextDocument entity.
+    pub fn text(&self, entity: &str) -> Option<String> {
+        self.rows_of(entity, "TextDocument:text", None)
+            .into_iter()
+            .next()
+            .and_then(|(_, a)| rerun::components::Text::from_arrow(&*a).ok()?.into_iter().next().map(|t| t.as_str().to_string()))
+    }
+
+    /// Rows per timeline over all entities (static rows under `static`).
+    pub fn rows_per_timeline(&self) -> BTreeMap<String, usize> {
+        let mut m = BTreeMap::new();
+        for c in &self.chunks {
+            if c.is_static() {
+                *m.entry("static".to_string()).or_insert(0) += c.num_rows();
+            }
+            for k in c.timelines().keys() {
+                *m.entry(k.as_str().to_string()).or_insert(0) += c.num_rows();
+            }
+        }
+        m
+    }
+}
+
+/// Reads `path` back and checks that it holds a recording with data, the report and an
+/// active blueprint; returns a one-line summary.
+pub fn verify(path: &Path) -> Result<String> {
+    let r = Rrd::open(path)?;
+    let bad = |reason: &str| Error::Io { path: path.display().to_string(), reason: reason.to_string() };
+    if r.recordings == 0 {
+        return Err(bad("no recording in the file"));
+    }
+    if r.entity_paths().is_empty() {
+        return Err(bad("the recording holds no data"));
+    }
+    if r.text("report").is_none_or(|t| t.is_empty()) {
+        return Err(bad("no report (TextDocument at /report)"));
+    }
+    if !r.has_blueprint() {
+        return Err(bad("no blueprint (default layout)"));
+    }
+    let rows: Vec<String> = r.rows_per_timeline().iter().map(|(k, v)| format!("{k} {v}")).collect();
+    Ok(format!(
+        "{}: ok, {} entities, rows: {}, blueprint with {} chunks, {:.2} MB",
+        path.display(),
+        r.entity_paths().len(),
+        rows.join(", "),
+        r.blueprint_chunks,
+        r.bytes as f64 / 1e6
+    ))
+}

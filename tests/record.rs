@@ -1,0 +1,275 @@
+//! Rerun recordings: written with the adapter, read back with Rerun's own decoder, and
+//! compared with what the numerics computed (exact equality: the recording stores f64
+//! signals and field frames; the heat map stores f32).
+#![cfg(feature = "rerun")]
+
+use pfclab::record::{self, Rrd, Sink};
+use pfclab::scenario::Scenario;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("pfclab-record-test-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn scenario(file: &str, t_end: f64, n: usize) -> Scenario {
+    let mut sc = Scenario::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(file).as_path()).unwrap();
+    sc.sim.t_end = t_end;
+    sc.plant.n = n;
+    sc.validate().unwrap();
+    sc
+}
+
+fn nanos(t: f64) -> i64 {
+    (1e9 * t).round() as i64
+}
+
+const SIGNALS: [&str; 8] = ["r", "y_r", "omega0", "omega_L", "ytilde", "e", "u", "k"];
+
+#[test]
+fn run_recording_holds_the_simulated_signals_and_field() {
+    let sc = scenario("scenario1-tracking.toml", 12.0, 40);
+    let cases = pfclab::sim::run_scenario(&sc).unwrap();
+    let tr = &cases[0].trace;
+    let path = tmp("run.rrd");
+    record::record_run(&Sink::Save(path.clone()), &sc, &cases).unwrap();
+    let r = Rrd::open(&path).unwrap();
+
+    let ents = r.entity_paths();
+    for k in SIGNALS {
+        assert!(ents.contains(&format!("signals/{k}")), "signals/{k} missing: {ents:?}");
+    }
+    for e in ["shaft/profile", "shaft/heatmap", "analysis/pz/plant/poles", "analysis/pz/plant/zeros", "analysis/pz/pfc/poles", "report"] {
+        assert!(ents.contains(e), "{e} missing: {ents:?}");
+    }
+    assert!(r.has_blueprint(), "no blueprint in the recording");
+    assert_eq!(r.recordings, 1);
+    assert!(r.timelines().contains("sim_time"));
+
+    // every signal: one row per output sample, times and values exactly the trace's
+    let by_key = |k: &str| -> &Vec<f64> {
+        match k {
+            "r" => &tr.r,
+            "y_r" => &tr.yr,
+            "omega0" => &tr.omega0,
+            "omega_L" => &tr.omega_l,
+            "ytilde" => &tr.ytilde,
+            "e" => &tr.e,
+            "u" => &tr.u,
+            _ => &tr.k,
+        }
+    };
+    assert_eq!(tr.t.len(), 1201, "12 s at output_dt = 0.01 s");
+    for k in SIGNALS {
+        let s = r.scalars(&format!("signals/{k}"), "sim_time");
+        assert_eq!(s.len(), tr.t.len(), "rows of signals/{k}");
+        assert_eq!(r.rows(&format!("signals/{k}"), "sim_time"), tr.t.len());
+        for (i, (t, v)) in s.iter().enumerate() {
+            assert_eq!(*t, nanos(tr.t[i]), "time of row {i} of {k}");
+            assert_eq!(*v, by_key(k)[i], "value of row {i} of {k}");
+        }
+    }
+
+    // the field: one bar chart per frame (25 frames/s of sim time), n + 1 values each
+    let frames = r.tensors("shaft/profile", "BarChart:values", Some("sim_time"));
+    assert_eq!(tr.field.len(), 301, "12 s at 25 frames/s, both ends");
+    assert_eq!(frames.len(), tr.field.len());
+    for (j, (t, shape, v)) in frames.iter().enumerate() {
+        assert_eq!(*t, nanos(tr.field_t[j]));
+        assert_eq!(shape, &vec![41u64], "n + 1 = 41 nodes");
+        assert_eq!(v, &tr.field[j]);
+    }
+    let z = r.tensors("shaft/profile", "BarChart:abscissa", None);
+    assert_eq!(z.len(), 1);
+    assert_eq!(z[0].2.len(), 41);
+    assert!((z[0].2[40] - sc.plant.l).abs() < 1e-9 * sc.plant.l, "abscissa ends at z = L");
+
+    // the heat map: [n + 1, frames], f32
+    let h = r.tensors("shaft/heatmap", "Tensor:data", None);
+    assert_eq!(h.len(), 1);
+    assert_eq!(h[0].1, vec![41u64, 301]);
+    let (i, j) = (17, 250);
+    assert_eq!(h[0].2[i * 301 + j], tr.field[j][i] as f32 as f64);
+
+    // the report names the scenario and carries the measures and the design
+    let text = r.text("report").unwrap();
+    assert!(text.contains("scenario1-tracking") && text.contains("Measures") && text.contains("F(s)"), "{text}");
+    // poles of the design's full model below the cutoff
+    let core = pfclab::analysis::core(&sc).unwrap();
+    let p = r.positions("analysis/pz/plant/poles", None);
+    assert_eq!(p.len(), 1);
+    assert_eq!(p[0].1.len(), core.poles.iter().filter(|z| z.norm() < 25.0).count());
+}
+
+#[test]
+fn analysis_recording_has_the_sweep_on_the_kfr_timeline() {
+    let mut sc = Scenario::paper();
+    sc.plant.n = 30;
+    sc.analysis.sweep_points = 41;
+    let a = pfclab::analysis::analyze(&sc).unwrap();
+    let path = tmp("analysis.rrd");
+    record::record_analysis(&Sink::Save(path.clone()), &sc, &a).unwrap();
+    let r = Rrd::open(&path).unwrap();
+    assert!(r.has_blueprint());
+    assert!(r.timelines().contains("k_fr"));
+
+    // one row per slope of the sweep, at k_fr in 10⁻³ N m s, with the low poles of that slope
+    let s = &a.sweep;
+    assert_eq!(s.kfr.len(), 41);
+    assert_eq!(r.rows("analysis/sweep/map/poles", "k_fr"), s.kfr.len());
+    assert_eq!(r.rows("analysis/sweep/map/zeros", "k_fr"), s.kfr.len());
+    let rows = r.positions("analysis/sweep/map/poles", Some("k_fr"));
+    assert_eq!(rows.len(), s.kfr.len());
+    for (i, (t, pts)) in rows.iter().enumerate() {
+        assert_eq!(*t, record::kfr_tick(s.kfr[i], record::kfr_scale(&s.kfr)));
+        assert_eq!(pts.len(), s.low_poles[i].iter().filter(|z| z.norm() < 25.0).count());
+    }
+    let zr = r.scalars("analysis/sweep/max_re/zeros", "k_fr");
+    assert_eq!(zr.len(), s.kfr.len());
+    for (i, (_, v)) in zr.iter().enumerate() {
+        let m = s.low_zeros[i].iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(*v, m);
+    }
+    let nc = [s.zero_crossing_kfr, s.real_pole_crossing_kfr, s.complex_pole_crossing_kfr].iter().flatten().count();
+    assert!(nc >= 2, "the paper's design has RHP crossings in [-100, 20]");
+    let cr = r.scalars("analysis/sweep/crossings", "k_fr");
+    assert_eq!(cr.len(), nc);
+    assert_eq!(record::kfr_scale(&s.kfr), 1.0, "steps of 3 N m s");
+    assert!(cr.iter().any(|(t, _)| *t == s.zero_crossing_kfr.unwrap().round() as i64));
+    assert_eq!(record::kfr_scale(&[-1.0, -0.5, 0.0]), 10.0);
+    assert_eq!(record::kfr_scale(&[-1.0, -0.99]), 100.0);
+
+    // static maps and curves
+    let ents = r.entity_paths();
+    for e in [
+        "analysis/pz/plant/poles",
+        "analysis/pz/reduced/poles",
+        "analysis/pz/p_tilde/zeros",
+        "analysis/pz/pfc/poles",
+        "analysis/pz/pfc/zeros",
+        "analysis/friction/torque",
+        "analysis/friction/negative_slope",
+        "analysis/bode/magnitude/full",
+        "analysis/bode/magnitude/reduced",
+        "analysis/bode/phase/full",
+        "analysis/locus/pi/poles",
+        "analysis/locus/p_tilde/poles",
+        "report",
+    ] {
+        assert!(ents.contains(e), "{e} missing: {ents:?}");
+    }
+    let red = r.positions("analysis/pz/reduced/poles", None);
+    assert_eq!(red[0].1.len(), 5, "n_r = 5");
+    let bode = r.tensors("analysis/bode/magnitude/full", "BarChart:values", None);
+    assert_eq!(bode[0].2, a.bode.0.mag_db);
+    // the negative-slope bars lie inside the negative-slope interval of (4)
+    let iv = a.friction_negative_slope[0];
+    let w = r.tensors("analysis/friction/negative_slope", "BarChart:abscissa", None);
+    assert!(!w[0].2.is_empty() && w[0].2.iter().all(|x| *x >= iv.0 && *x <= iv.1));
+    assert!(r.text("report").unwrap().contains("paper vs pfclab"));
+}
+
+#[test]
+fn every_case_of_scenario3_has_its_own_path() {
+    let sc = scenario("scenario3-robustness.toml", 2.0, 20);
+    let cases = pfclab::sim::run_scenario(&sc).unwrap();
+    assert_eq!(cases.len(), 9);
+    let path = tmp("cases.rrd");
+    record::record_run(&Sink::Save(path.clone()), &sc, &cases).unwrap();
+    let r = Rrd::open(&path).unwrap();
+    for (i, c) in cases.iter().enumerate() {
+        let s = r.scalars(&format!("cases/case_{}/signals/omega0", i + 1), "sim_time");
+        assert_eq!(s.len(), c.trace.t.len());
+        assert!(s.iter().zip(&c.trace.omega0).all(|(a, b)| a.1 == *b), "case {}", i + 1);
+        let f = r.tensors(&format!("cases/case_{}/shaft/profile", i + 1), "BarChart:values", Some("sim_time"));
+        assert_eq!(f.len(), c.trace.field.len());
+        assert!(f.iter().all(|x| x.1 == vec![21u64]));
+    }
+    assert!(!r.entity_paths().contains("signals/omega0"), "no top-level signals with several cases");
+    assert_eq!(record::nominal_case(&sc), 0);
+    assert!(r.has_blueprint());
+}
+
+#[test]
+fn the_same_scenario_gives_the_same_logged_values() {
+    let sc = scenario("scenario2-noise.toml", 3.0, 20);
+    let mut files = Vec::new();
+    for k in 0..2 {
+        let cases = pfclab::sim::run_scenario(&sc).unwrap();
+        let p = tmp(&format!("same{k}.rrd"));
+        record::record_run(&Sink::Save(p.clone()), &sc, &cases).unwrap();
+        files.push(Rrd::open(&p).unwrap());
+    }
+    let (a, b) = (&files[0], &files[1]);
+    assert_eq!(a.entity_paths(), b.entity_paths());
+    assert_eq!(a.rows_per_timeline(), b.rows_per_timeline());
+    for k in SIGNALS {
+        let e = format!("signals/{k}");
+        let (x, y) = (a.scalars(&e, "sim_time"), b.scalars(&e, "sim_time"));
+        assert!(!x.is_empty());
+        assert_eq!(x, y, "{e}");
+    }
+    assert_eq!(a.tensors("shaft/profile", "BarChart:values", Some("sim_time")), b.tensors("shaft/profile", "BarChart:values", Some("sim_time")));
+    assert_eq!(a.tensors("shaft/heatmap", "Tensor:data", None), b.tensors("shaft/heatmap", "Tensor:data", None));
+    // the report too, except for the wall-clock times it states
+    let strip = |t: Option<String>| t.unwrap().lines().filter(|l| !l.contains("wall") && !l.contains("timing:")).collect::<Vec<_>>().join("\n");
+    assert_eq!(strip(a.text("report")), strip(b.text("report")));
+}
+
+fn pfclab(args: &[&str], path_env: Option<&str>) -> std::process::Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_pfclab"));
+    c.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
+    if let Some(p) = path_env {
+        c.env("PATH", p);
+    }
+    c.output().unwrap()
+}
+
+#[test]
+fn record_cli_writes_one_file_per_scenario_and_verifies_it() {
+    let dir = tmp("cli-out");
+    let d = dir.to_str().unwrap();
+    let out = pfclab(&["record", "scenarios/scenario1-tracking.toml", "scenarios/pi-kp405.toml", "--out", d, "--t-end", "2", "--n", "20", "--no-analysis"], None);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(stdout.lines().filter(|l| l.contains(": ok,")).count(), 2, "{stdout}");
+    for f in ["scenario1-tracking.rrd", "pi-kp405.rrd"] {
+        let p = dir.join(f);
+        let v = pfclab(&["record", "--verify", p.to_str().unwrap()], None);
+        assert!(v.status.success(), "{}", String::from_utf8_lossy(&v.stderr));
+        let r = Rrd::open(&p).unwrap();
+        assert_eq!(r.scalars("signals/omega0", "sim_time").len(), 201);
+    }
+    // a file that is not a recording: a clear error naming it
+    let bogus = tmp("bogus.rrd");
+    std::fs::write(&bogus, b"not a recording").unwrap();
+    let v = pfclab(&["record", "--verify", bogus.to_str().unwrap()], None);
+    assert!(!v.status.success());
+    assert!(String::from_utf8_lossy(&v.stderr).contains("bogus.rrd"));
+}
+
+#[test]
+fn sink_errors_name_what_is_wrong() {
+    // unwritable path
+    let out = pfclab(&["run", "scenarios/scenario1-tracking.toml", "--t-end", "0.5", "--n", "10", "--save", "/nonexistent-dir/x.rrd"], None);
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("/nonexistent-dir"), "{e}");
+    // no viewer on PATH
+    let out = pfclab(&["analyze", "--n", "10", "--spawn"], Some("/nonexistent-bin"));
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("rerun-sdk==0.36.3") && e.contains("cargo install rerun-cli"), "{e}");
+    // one sink at a time
+    let out = pfclab(&["analyze", "--n", "10", "--spawn", "--save", "/tmp/x.rrd"], None);
+    assert!(!out.status.success());
+    // --save writes a readable analysis recording
+    let p = tmp("cli-analysis.rrd");
+    let out = pfclab(&["analyze", "--n", "20", "--save", p.to_str().unwrap()], None);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let r = Rrd::open(&p).unwrap();
+    assert!(r.has_blueprint());
+    assert_eq!(r.rows("analysis/sweep/map/poles", "k_fr"), Scenario::paper().analysis.sweep_points);
+}
