@@ -101,8 +101,9 @@ enum Cmd {
         /// Absolute tolerance of the simulation [rad/s] (default: the scenario's).
         #[arg(long)]
         atol: Option<f64>,
-        /// Time the app instead: k_fr slider change → updated plots (headless, live tolerances),
-        /// on this scenario (default scenarios/scenario1-tracking.toml); --reps = slider moves.
+        /// Time the app instead: k_fr slider change → updated plots (headless, live tolerances,
+        /// which --rtol/--atol set), on this scenario (default scenarios/scenario1-tracking.toml);
+        /// --reps = slider moves.
         #[arg(long, num_args = 0..=1, default_missing_value = "scenarios/scenario1-tracking.toml")]
         gui: Option<PathBuf>,
     },
@@ -126,12 +127,12 @@ fn gui(_path: Option<&std::path::Path>) -> Result<()> {
 }
 
 #[cfg(feature = "gui")]
-fn gui_bench(path: &std::path::Path, n: &[usize], reps: usize) -> Result<String> {
-    pfclab::app::bench::gui_latency(path, n, reps)
+fn gui_bench(path: &std::path::Path, n: &[usize], reps: usize, rtol: Option<f64>, atol: Option<f64>) -> Result<String> {
+    pfclab::app::bench::gui_latency(path, n, reps, rtol, atol)
 }
 
 #[cfg(not(feature = "gui"))]
-fn gui_bench(_path: &std::path::Path, _n: &[usize], _reps: usize) -> Result<String> {
+fn gui_bench(_path: &std::path::Path, _n: &[usize], _reps: usize, _rtol: Option<f64>, _atol: Option<f64>) -> Result<String> {
     Err(pfclab::Error::Other("bench --gui needs the `gui` feature".into()))
 }
 
@@ -287,7 +288,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         Cmd::Bench { n, reps, sim, rtol, atol, gui } => {
             if let Some(p) = gui {
-                print!("{}", gui_bench(&p, &n, reps.max(1))?);
+                print!("{}", gui_bench(&p, &n, reps.max(1), rtol, atol)?);
                 return Ok(());
             }
             match sim {

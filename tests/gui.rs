@@ -121,39 +121,50 @@ fn invalid_values_show_messages_not_panics() {
 
 #[test]
 fn exported_toml_reproduces_the_shown_measures_with_pfclab_run() {
-    let mut h = harness(scenario1(60, 40.0));
+    let mut h = harness(scenario1(60, 60.0));
     // change something first, so the export is not just the file we started from
     set_slider(&h, "k0", 10.0);
     settle(&mut h);
     let shown = h.state().shown_measures().expect("measures").to_vec();
     assert_eq!(shown.len(), 1);
+    assert!(shown[0].k_final > 1e3 && shown[0].omega0.t_rise.is_some(), "a non-trivial run: {:?}", shown[0]);
     assert_eq!(h.state().shown_sim().expect("sim").1.scenario.controller.k0, 10.0);
     let path = std::env::temp_dir().join(format!("pfclab-gui-export-{}.toml", std::process::id()));
     h.state_mut().export_path = path.display().to_string();
     h.get_by_label("Export scenario TOML").click();
     h.run_ok();
     let text = std::fs::read_to_string(&path).expect("the export must write the file");
-    assert!(text.contains("rtol = 0.0001"), "the live tolerances used must be in the file:\n{text}");
+    let live = h.state().live_tol;
+    let exported = Scenario::from_file(&path).expect("exported scenario");
+    assert_eq!((exported.sim.rtol, exported.sim.atol), live, "the live tolerances used must be in the file:\n{text}");
+    assert_eq!(exported.controller.k0, 10.0);
 
-    // pfclab run on the file: the same measures, to the last bit (same pipeline, same input)
+    // the library on the file (what `pfclab run` calls): the same measures, to the last bit
+    let runs = pfclab::sim::run_scenario(&exported).expect("run");
+    let mut again = pfclab::app::compute::case_view(&runs[0]);
+    again.wall_ms = shown[0].wall_ms; // the one thing that may differ
+    assert_eq!(again, shown[0]);
+
+    // `pfclab run --json` on the file: the same measures. serde_json's default float parser
+    // is not correctly rounded (it can be off by one ulp), so the JSON numbers are compared
+    // to 1e-14 relative; the exact comparison is the one above.
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_pfclab")).args(["run", "--json"]).arg(&path).output().expect("pfclab run");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     let c = &v["cases"][0];
+    let close = |x: &serde_json::Value, want: Option<f64>, what: &str| match (x.as_f64(), want) {
+        (Some(a), Some(b)) => assert!((a - b).abs() <= 1e-14 * b.abs().max(1e-300), "{what}: {a} vs {b}"),
+        (a, b) => assert_eq!(a, b, "{what}"),
+    };
     let m0 = &c["metrics"]["omega0"];
-    let opt = |x: &serde_json::Value| x.as_f64();
-    assert_eq!(opt(&m0["t_rise"]), shown[0].omega0.t_rise);
-    assert_eq!(opt(&m0["t_settle"]), shown[0].omega0.t_settle);
-    assert_eq!(m0["overshoot_pct"].as_f64(), Some(shown[0].omega0.overshoot_pct));
-    assert_eq!(opt(&c["metrics"]["omegaL"]["overshoot_pct"]), Some(shown[0].omega_l.overshoot_pct));
-    assert_eq!(c["k_final"].as_f64(), Some(shown[0].k_final));
-    assert_eq!(opt(&c["t_adapted"]), shown[0].t_adapted);
+    close(&m0["t_rise"], shown[0].omega0.t_rise, "t_rise");
+    close(&m0["t_settle"], shown[0].omega0.t_settle, "t_settle");
+    close(&m0["overshoot_pct"], Some(shown[0].omega0.overshoot_pct), "overshoot");
+    close(&c["metrics"]["omegaL"]["overshoot_pct"], Some(shown[0].omega_l.overshoot_pct), "overshoot L");
+    close(&c["k_final"], Some(shown[0].k_final), "k_final");
+    close(&c["t_adapted"], shown[0].t_adapted, "t_adapted");
     assert_eq!(c["verdict"].as_str(), Some(shown[0].verdict.as_str()));
-    // and through the library
-    let sc = Scenario::from_file(&path).expect("exported scenario");
-    let runs = pfclab::sim::run_scenario(&sc).expect("run");
-    assert_eq!(pfclab::app::compute::case_view(&runs[0]).omega0, shown[0].omega0);
-    assert_eq!(runs[0].k_final, shown[0].k_final);
+    assert_eq!(c["steps"].as_u64(), Some(shown[0].steps as u64));
     let _ = std::fs::remove_file(&path);
 }
 

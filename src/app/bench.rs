@@ -31,16 +31,19 @@ fn max(v: &[f64]) -> f64 {
 
 /// Moves the k_fr slider `steps` times (live tolerances, as during a drag) for each n and
 /// reports the change → drawn latencies of the analysis views and of the time responses.
-pub fn gui_latency(path: &Path, ns: &[usize], steps: usize) -> Result<String> {
+/// `rtol`, `atol` set the live tolerances (default [`super::worker::LIVE_RTOL`], `LIVE_ATOL`).
+pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, atol: Option<f64>) -> Result<String> {
     let mut s = String::new();
     let base = Scenario::from_file(path)?;
+    let live = (rtol.unwrap_or(super::worker::LIVE_RTOL), atol.unwrap_or(super::worker::LIVE_ATOL));
     let _ = writeln!(
         s,
         "slider change → updated plots, '{}' ({} s simulated, live tolerances rtol {:e}, atol {:e}), {steps} k_fr moves per n",
-        base.name, base.sim.t_end, super::worker::LIVE_RTOL, super::worker::LIVE_ATOL
+        base.name, base.sim.t_end, live.0, live.1
     );
     let _ = writeln!(s, "(App worker threads + egui layout and tessellation of the frame that shows the result; no GPU)");
-    let _ = writeln!(s, "{:>6} {:>14} {:>14} {:>14} {:>14} {:>10}", "n", "analysis_med", "analysis_max", "plots_med", "plots_max", "frame_med");
+    let _ = writeln!(s, "(analysis = pole-zero map, Bode, locus, friction drawn; plots = time responses and field drawn too; sim = the worker's simulation stage alone)");
+    let _ = writeln!(s, "{:>6} {:>14} {:>14} {:>14} {:>14} {:>10} {:>10}", "n", "analysis_med", "analysis_max", "plots_med", "plots_max", "sim_med", "frame_med");
     for &n in ns {
         let mut sc = base.clone();
         sc.plant.n = n;
@@ -48,13 +51,14 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize) -> Result<String> {
         let ctx = egui::Context::default();
         let mut app = App::new(sc, Some(path.to_path_buf()), Path::new("scenarios"));
         app.tol_mode = TolMode::LiveThenAccurate;
+        app.live_tol = live;
         // let the first (accurate) run and the slow stage finish
         let t = Instant::now();
         while !app.is_idle() && t.elapsed() < Duration::from_secs(120) {
             frame(&ctx, &mut app);
             std::thread::sleep(Duration::from_millis(5));
         }
-        let (mut an, mut pl, mut fr) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut an, mut pl, mut fr, mut sm) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for i in 0..steps {
             app.sc.design.design_slope = -75.0 + 0.5 * (i as f64 + 1.0);
             let id = app.request(true);
@@ -66,6 +70,7 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize) -> Result<String> {
                     fr.push(ms);
                     an.push(l.analysis_ms.unwrap_or(f64::NAN));
                     pl.push(l.sim_ms.unwrap_or(f64::NAN));
+                    sm.push(app.shown_sim().map_or(f64::NAN, |x| x.1.stage_ms));
                     break;
                 }
                 if t.elapsed() > Duration::from_secs(60) {
@@ -77,12 +82,13 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize) -> Result<String> {
         }
         let _ = writeln!(
             s,
-            "{:>6} {:>11.1} ms {:>11.1} ms {:>11.1} ms {:>11.1} ms {:>7.1} ms",
+            "{:>6} {:>11.1} ms {:>11.1} ms {:>11.1} ms {:>11.1} ms {:>7.1} ms {:>7.1} ms",
             n,
             median(an.clone()),
             max(&an),
             median(pl.clone()),
             max(&pl),
+            median(sm),
             median(fr)
         );
     }

@@ -234,8 +234,14 @@ pub fn analysis_view(sc: &Scenario) -> Result<(AnalysisView, Core)> {
             }
         }
     }
-    let pi = analysis::pi_closed_loop(&core.plant, sc.controller.kp, sc.controller.ti).eigenvalues()?;
-    let pi_stable_now = analysis::abscissa(&pi) < 0.0;
+    // the PI loop at the current gains (a 2n+2 tridiagonal eigenproblem): only when PI runs
+    let (pi, pi_stable_now) = if sc.controller.kind == ControllerKind::Pi {
+        let p = analysis::pi_closed_loop(&core.plant, sc.controller.kp, sc.controller.ti).eigenvalues()?;
+        let st = analysis::abscissa(&p) < 0.0;
+        (p, st)
+    } else {
+        (Vec::new(), false)
+    };
     let view = AnalysisView {
         kfr: core.slope.kfr,
         linearize: core.slope.source,

@@ -1,7 +1,6 @@
 //! The left panel: grouped controls. Each control edits `App::sc`; a change sends a request
 //! (live tolerances while a slider is dragged, see [`super::TolMode`]).
 
-use super::worker::{LIVE_ATOL, LIVE_RTOL};
 use super::{App, TolMode};
 use crate::scenario::{ControllerKind, Disturbance, Linearize, ModeSelection, MotorDamping, Scenario};
 use egui::{RichText, Slider, Ui};
@@ -101,12 +100,14 @@ impl App {
             }
             ui.separator();
             ui.label("simulation tolerances");
-            let live = format!("live (rtol {LIVE_RTOL:e}, atol {LIVE_ATOL:e})");
+            let live = format!("live (rtol {:e}, atol {:e})", self.live_tol.0, self.live_tol.1);
             let before = self.tol_mode;
             ui.radio_value(&mut self.tol_mode, TolMode::LiveThenAccurate, "live while dragging, accurate on release");
             ui.radio_value(&mut self.tol_mode, TolMode::Live, format!("always {live}"));
             ui.radio_value(&mut self.tol_mode, TolMode::Accurate, "always accurate");
             t.changed |= before != self.tol_mode;
+            slider(ui, t, &mut self.live_tol.0, 1e-6, 1e-2, "live rtol", "", true);
+            slider(ui, t, &mut self.live_tol.1, 1e-7, 1e-2, "live atol", "rad/s", true);
             slider(ui, t, &mut self.sc.sim.rtol, 1e-9, 1e-2, "accurate rtol", "", true);
             slider(ui, t, &mut self.sc.sim.atol, 1e-10, 1e-2, "accurate atol", "rad/s", true);
             ui.separator();

@@ -54,6 +54,8 @@ pub struct App {
     pub scenario_files: Vec<PathBuf>,
     /// Simulation tolerances.
     pub tol_mode: TolMode,
+    /// The live tolerances (rtol, atol [rad/s]); default [`LIVE_RTOL`], [`LIVE_ATOL`].
+    pub live_tol: (f64, f64),
     workers: Workers,
     wake: Arc<Mutex<Option<Wake>>>,
     wake_set: bool,
@@ -102,6 +104,7 @@ impl App {
             source,
             scenario_files: files,
             tol_mode: TolMode::LiveThenAccurate,
+            live_tol: (LIVE_RTOL, LIVE_ATOL),
             workers,
             wake,
             wake_set: false,
@@ -157,8 +160,8 @@ impl App {
             TolMode::LiveThenAccurate => live,
         };
         if use_live {
-            s.sim.rtol = LIVE_RTOL;
-            s.sim.atol = LIVE_ATOL;
+            s.sim.rtol = self.live_tol.0;
+            s.sim.atol = self.live_tol.1;
             (s, "live")
         } else {
             (s, "accurate")

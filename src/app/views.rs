@@ -8,7 +8,7 @@ use crate::linear::tridiag::C64;
 use crate::paper;
 use crate::scenario::{ControllerKind, Linearize};
 use egui::{Color32, RichText, Ui};
-use egui_plot::{Corner, Legend, Line, MarkerShape, Plot, PlotImage, PlotPoint, PlotPoints, Points, Span, Text, VLine};
+use egui_plot::{AxisHints, Corner, Legend, Line, MarkerShape, Plot, PlotImage, PlotPoint, PlotPoints, Points, Span, Text, VLine};
 
 const RHP: Color32 = Color32::from_rgba_premultiplied(60, 10, 10, 40);
 const C_FULL: Color32 = Color32::from_rgb(120, 160, 255);
@@ -32,6 +32,16 @@ fn log10_axis(m: egui_plot::GridMark, _r: &std::ops::RangeInclusive<f64>) -> Str
     } else {
         String::new()
     }
+}
+
+/// An x axis whose tick labels stay readable in a small plot.
+fn x_axis(label: &str) -> Vec<AxisHints<'static>> {
+    vec![AxisHints::new_x().label(label).label_spacing(34.0..=48.0)]
+}
+
+/// An x axis over log10 of the value, labelled in powers of ten.
+fn x_log_axis(label: &str) -> Vec<AxisHints<'static>> {
+    vec![AxisHints::new_x().label(label).label_spacing(30.0..=44.0).formatter(log10_axis)]
 }
 
 fn opt(x: Option<f64>) -> String {
@@ -133,8 +143,8 @@ fn pole_zero(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
     Plot::new("pz")
         .width(w)
         .height(h)
-        .legend(Legend::default().position(Corner::LeftTop))
-        .x_axis_label("Re s [1/s]")
+        .legend(Legend::default().position(Corner::LeftBottom).background_alpha(0.6))
+        .custom_x_axes(x_axis("Re s [1/s]"))
         .show(ui, |p| {
             p.span(Span::new("RHP", 0.0..=1e6).fill(RHP));
             p.points(Points::new("P poles", pts(&a.poles)).shape(MarkerShape::Cross).radius(4.0).color(C_FULL));
@@ -159,7 +169,12 @@ fn root_locus(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option
         format!("reduced P_r+F under u = −k e, k = 1 … 1e8; red: at k(t_end) = {}", k.map_or("—".into(), |k| fmt_g(k, 4)))
     };
     ui.label(RichText::new(caption).small());
-    Plot::new("locus").width(w).height(h - 16.0).legend(Legend::default().position(Corner::LeftTop)).x_axis_label("Re s [1/s]").show(ui, |p| {
+    Plot::new("locus")
+        .width(w)
+        .height(h - 16.0)
+        .legend(Legend::default().position(Corner::LeftBottom).background_alpha(0.6))
+        .custom_x_axes(x_axis("Re s [1/s]"))
+        .show(ui, |p| {
         p.span(Span::new("RHP", 0.0..=1e6).fill(RHP));
         if pi {
             if let Some(l) = slow.and_then(|s| s.locus_pi.as_ref()) {
@@ -179,7 +194,8 @@ fn root_locus(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option
                 p.points(Points::new("P_r+F zeros (k large)", pts(&f.ptilde_zeros)).shape(MarkerShape::Circle).filled(false).radius(5.0).color(C_PT));
             }
             if let Some(s) = sim {
-                p.points(Points::new("at k(t_end)", pts(&s.poles_at_k)).radius(4.0).color(C_NOW));
+                let near: Vec<C64> = s.poles_at_k.iter().copied().filter(|z| z.norm() < 40.0).collect();
+                p.points(Points::new("at k(t_end)", pts(&near)).radius(4.0).color(C_NOW));
             }
         }
     });
@@ -195,7 +211,7 @@ fn bode(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
         .legend(Legend::default().position(Corner::RightTop))
         .link_axis(link, [true, false])
         .x_grid_spacer(egui_plot::log_grid_spacer(10))
-        .x_axis_formatter(log10_axis)
+        .custom_x_axes(x_log_axis(""))
         .y_axis_label("|P| [dB]")
         .show(ui, |p| {
             p.line(Line::new("full (n)", lin(&x, &a.bode_full.mag_db)).color(C_FULL));
@@ -206,8 +222,7 @@ fn bode(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
         .height(h - hm - 4.0)
         .link_axis(link, [true, false])
         .x_grid_spacer(egui_plot::log_grid_spacer(10))
-        .x_axis_formatter(log10_axis)
-        .x_axis_label("ω [rad/s]")
+        .custom_x_axes(x_log_axis("ω [rad/s]"))
         .y_axis_label("phase [deg]")
         .show(ui, |p| {
             p.line(Line::new("full", lin(&x, &a.bode_full.phase_deg)).color(C_FULL));
@@ -225,7 +240,7 @@ fn time_plot(ui: &mut Ui, sim: Option<&SimView>, w: f32, h: f32) {
         .width(w)
         .height(h)
         .legend(Legend::default().position(Corner::RightBottom))
-        .x_axis_label(format!("t [s]  ({name}, {} tolerances)", s.tol_label))
+        .custom_x_axes(x_axis(&format!("t [s]  ({name}, {} tolerances)", s.tol_label)))
         .y_axis_label("[rad/s]")
         .show(ui, |p| {
             p.line(Line::new("r", lin(&s.t, &s.r)).color(Color32::GRAY));
@@ -242,12 +257,17 @@ fn gain_plot(ui: &mut Ui, sim: Option<&SimView>, w: f32, h: f32) {
     let Some(s) = sim else { return };
     let lk: Vec<f64> = s.k.iter().map(|k| k.max(1e-12).log10()).collect();
     let label = if s.scenario.controller.kind == ControllerKind::Pi { "k_P" } else { "k(t)" };
+    let lo = lk.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = lk.iter().copied().fold(f64::NEG_INFINITY, f64::max).max(paper::K_ADAPTED.log10());
+    let (lo, hi) = if lo.is_finite() && hi.is_finite() { (lo.floor() - 0.2, hi.ceil() + 0.2) } else { (0.0, 5.0) };
     Plot::new("gain")
         .width(w)
         .height(h)
+        .include_y(lo)
+        .include_y(hi)
         .y_grid_spacer(egui_plot::log_grid_spacer(10))
         .y_axis_formatter(log10_axis)
-        .x_axis_label("t [s]")
+        .custom_x_axes(x_axis("t [s]"))
         .legend(Legend::default().position(Corner::RightBottom))
         .show(ui, |p| {
             p.line(Line::new(label, lin(&s.t, &lk)).color(C_NOW));
@@ -265,7 +285,7 @@ fn field_plot(ui: &mut Ui, sim: Option<&SimView>, tex: Option<egui::TextureId>, 
     let Some(f) = &s.field else { return };
     ui.label(RichText::new(format!("colour: dφ/dt from {:.2} (dark) to {:.2} rad/s (yellow); z = 0 motor, z = L load", f.v_range[0], f.v_range[1])).small());
     let [t0, t1] = f.t_range;
-    Plot::new("field").width(w).height(h - 16.0).x_axis_label("t [s]").y_axis_label("z [m]").show(ui, |p| {
+    Plot::new("field").width(w).height(h - 16.0).custom_x_axes(x_axis("t [s]")).y_axis_label("z [m]").show(ui, |p| {
         p.image(PlotImage::new("dφ/dt (z,t)", tex, PlotPoint::new(0.5 * (t0 + t1), 0.5 * f.length), [(t1 - t0) as f32, f.length as f32]));
     });
 }
@@ -280,7 +300,7 @@ fn friction_plot(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
         a.kfr,
         if a.linearize == Linearize::DesignSlope { " (design slope)" } else { "" }
     )).small());
-    Plot::new("friction").width(w).height(h - 16.0).x_axis_label("ω_L [rad/s]").y_axis_label("τ_fr [N m]").legend(Legend::default().position(Corner::RightBottom)).show(ui, |p| {
+    Plot::new("friction").width(w).height(h - 16.0).custom_x_axes(x_axis("ω_L [rad/s]")).y_axis_label("τ_fr [N m]").legend(Legend::default().position(Corner::RightBottom)).show(ui, |p| {
         for (lo, hi) in &f.negative {
             p.span(Span::new("negative slope", *lo..=*hi).fill(RHP));
         }
@@ -351,8 +371,8 @@ fn measures(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option<&
         let Some(s) = sim else { return };
         let table = s.scenario.controller.kind == ControllerKind::Pfc && s.scenario.disturbances.is_empty() && s.scenario.noise.variance == 0.0;
         ui.label(RichText::new(format!("after the step at t = {} s (ω₀: rise to 98 %, settle ±2 %, overshoot); Table 2 in brackets", s.scenario.measure_from())).small());
-        egui::Grid::new("sim").striped(true).num_columns(7).show(ui, |ui| {
-            for hd in ["case", "rise s", "settle s", "os %", "k_final", "t_adapt", "verdict"] {
+        egui::Grid::new("sim").striped(true).num_columns(6).show(ui, |ui| {
+            for hd in ["case", "rise s", "settle s", "os %", "k_final", "t_adapt s"] {
                 ui.label(RichText::new(hd).small().strong());
             }
             ui.end_row();
@@ -366,10 +386,12 @@ fn measures(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option<&
                 ui.label(RichText::new(format!("{}{kp}", fmt_g(c.k_final, 4))).small());
                 let tp = if table && i == 0 { format!(" [{}]", paper::T_ADAPTED) } else { String::new() };
                 ui.label(RichText::new(format!("{}{tp}", opt(c.t_adapted))).small());
-                let col = if c.stable { Color32::from_rgb(120, 220, 120) } else { Color32::from_rgb(255, 120, 120) };
-                ui.label(RichText::new(&c.verdict).small().color(col));
                 ui.end_row();
             }
         });
+        for c in &s.cases {
+            let col = if c.stable { Color32::from_rgb(120, 220, 120) } else { Color32::from_rgb(255, 120, 120) };
+            ui.label(RichText::new(format!("{}: {}", c.name, c.verdict)).small().color(col));
+        }
     });
 }
