@@ -107,6 +107,26 @@ enum Cmd {
         #[arg(long, num_args = 0..=1, default_missing_value = "scenarios/scenario1-tracking.toml")]
         gui: Option<PathBuf>,
     },
+    /// Robustness atlas: linear verdicts and the nonlinear run over a grid of two plant or
+    /// design parameters (`pfclab atlas merge` joins shards).
+    Atlas(AtlasCmd),
+    /// Mesh study: poles, zeros, crossings, F(s), k* and the scenario's measures for several n.
+    Converge {
+        /// Scenario file (TOML); default: the paper's nominal design.
+        scenario: Option<PathBuf>,
+        /// Grid sizes.
+        #[arg(long, value_delimiter = ',', default_value = "25,50,100,200,400")]
+        n: Vec<usize>,
+        /// Relative tolerance of the simulations (default: the scenario's).
+        #[arg(long)]
+        rtol: Option<f64>,
+        /// Absolute tolerance [rad/s] (default: the scenario's).
+        #[arg(long)]
+        atol: Option<f64>,
+        /// Print one JSON object instead of the tables.
+        #[arg(long)]
+        json: bool,
+    },
     /// The interactive workbench (egui window): sliders, live recompute, all views.
     Gui {
         /// Scenario file (TOML); default: scenarios/scenario1-tracking.toml.
@@ -206,6 +226,18 @@ fn run(cli: Cli) -> Result<()> {
         return Ok(());
     };
     match cmd {
+        Cmd::Atlas(a) => atlas_cmd(a),
+        Cmd::Converge { scenario, n, rtol, atol, json } => {
+            let mut sc = load(&scenario)?;
+            pfclab::runner::Overrides { rtol, atol, n: None, t_end: None }.apply(&mut sc);
+            let rows = pfclab::converge::study(&sc, &n)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&pfclab::converge::to_json(&sc, &rows)).unwrap_or_default());
+            } else {
+                print!("{}", pfclab::converge::text(&sc, &rows));
+            }
+            Ok(())
+        }
         Cmd::Gui { scenario } => gui(scenario.as_deref()),
         Cmd::Analyze { scenario, kfr, speed, n, json, rec } => {
             #[cfg(feature = "rerun")]
@@ -357,3 +389,122 @@ fn main() -> ExitCode {
         }
     }
 }
+
+/// `pfclab atlas`: a grid run, or `merge` of shards.
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
+struct AtlasCmd {
+    #[command(subcommand)]
+    sub: Option<AtlasSub>,
+    #[command(flatten)]
+    args: AtlasArgs,
+}
+
+#[derive(Subcommand)]
+enum AtlasSub {
+    /// Join the parts written with --shard K/N into one atlas (every point exactly once).
+    Merge {
+        /// The parts (files written by `pfclab atlas … --shard K/N --out PART`).
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        /// The merged atlas (JSON Lines).
+        #[arg(long)]
+        out: PathBuf,
+        /// Also write the CSV.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+    },
+}
+
+#[derive(clap::Args)]
+struct AtlasArgs {
+    /// Scenario file (TOML).
+    scenario: Option<PathBuf>,
+    /// An axis NAME=FROM:TO:COUNT (factors on the scenario's value), given twice,
+    /// e.g. --grid tau_st=0.5:1.5:41 --grid J2=0.5:1.5:41.
+    #[arg(long = "grid", value_name = "NAME=FROM:TO:COUNT")]
+    grid: Vec<String>,
+    /// Worker threads (default: one per core). Results do not depend on it.
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Compute only shard K of N (round robin over the points); needs --out.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+    /// Evaluate the L_d of this TOML file ([[ld]] tables with name and factors) as well.
+    #[arg(long, value_name = "FILE")]
+    compare_ld: Option<PathBuf>,
+    /// Write the atlas (or the shard) as JSON Lines (header, shard, one point per line).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write one CSV row per design and point.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Relative tolerance of the runs (default: the scenario's).
+    #[arg(long)]
+    rtol: Option<f64>,
+    /// Absolute tolerance of the runs [rad/s] (default: the scenario's).
+    #[arg(long)]
+    atol: Option<f64>,
+    /// Number of grid intervals n of the shaft (default: the scenario's).
+    #[arg(long)]
+    n: Option<usize>,
+    /// End time of the runs [s] (default: the scenario's).
+    #[arg(long)]
+    t_end: Option<f64>,
+}
+
+fn atlas_outputs(a: &pfclab::atlas::Atlas, out: Option<&std::path::Path>, csv: Option<&std::path::Path>) -> Result<()> {
+    if let Some(p) = out {
+        pfclab::atlas::write(p, a)?;
+        eprintln!("atlas written to {}", p.display());
+    }
+    if let Some(p) = csv {
+        std::fs::write(p, pfclab::atlas::csv(a)).map_err(|e| pfclab::Error::Other(format!("cannot write {}: {e}", p.display())))?;
+    }
+    print!("{}", pfclab::atlas::summary_text(a));
+    Ok(())
+}
+
+fn atlas_cmd(a: AtlasCmd) -> Result<()> {
+    use pfclab::atlas;
+    if let Some(AtlasSub::Merge { parts, out, csv }) = a.sub {
+        let merged = atlas::merge_files(&parts, &out)?;
+        eprintln!("atlas written to {}", out.display());
+        return atlas_outputs(&merged, None, csv.as_deref());
+    }
+    let a = a.args;
+    let Some(path) = &a.scenario else {
+        return Err(pfclab::Error::Other("atlas: give a scenario file (or `pfclab atlas merge PARTS… --out FILE`)".into()));
+    };
+    let mut sc = Scenario::from_file(path)?;
+    pfclab::runner::Overrides { rtol: a.rtol, atol: a.atol, n: a.n, t_end: a.t_end }.apply(&mut sc);
+    sc.validate()?;
+    let [g0, g1] = a.grid.as_slice() else {
+        return Err(pfclab::Error::Other(format!("atlas: give exactly two --grid NAME=FROM:TO:COUNT axes (got {})", a.grid.len())));
+    };
+    let axes = [atlas::Axis::parse(g0, &sc)?, atlas::Axis::parse(g1, &sc)?];
+    let shard = a.shard.as_deref().map(atlas::Shard::parse).transpose()?;
+    if shard.is_some() && a.out.is_none() {
+        return Err(pfclab::Error::Other("atlas --shard: give --out PART.json for the part".into()));
+    }
+    let compare = match &a.compare_ld {
+        Some(p) => atlas::read_ld_file(p)?,
+        None => vec![],
+    };
+    let t = std::time::Instant::now();
+    let at = atlas::compute(&sc, &atlas::AtlasSpec { axes, shard, compare, jobs: a.jobs })?;
+    let wall = t.elapsed().as_secs_f64();
+    let npts: usize = at.designs.iter().map(|d| d.points.len()).sum();
+    atlas_outputs(&at, a.out.as_deref(), a.csv.as_deref())?;
+    let threads = a.jobs.unwrap_or_else(rayon_threads);
+    println!(
+        "{npts} points in {wall:.1} s on {threads} threads ({:.1} ms per point per thread)",
+        wall * 1e3 * threads as f64 / npts.max(1) as f64
+    );
+    Ok(())
+}
+
+fn rayon_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
