@@ -168,3 +168,39 @@ fn exported_toml_reproduces_the_shown_measures_with_pfclab_run() {
     let _ = std::fs::remove_file(&path);
 }
 
+
+#[test]
+fn save_session_writes_each_recompute_as_a_design_iteration() {
+    let mut h = harness(scenario1(40, 5.0));
+    for k0 in [10.0, 100.0] {
+        set_slider(&h, "k0", k0);
+        settle(&mut h);
+    }
+    // the first run and the two slider moves: three steps of the session
+    assert_eq!(h.state().session.steps.len(), 3);
+    let path = std::env::temp_dir().join(format!("pfclab-gui-session-{}.rrd", std::process::id()));
+    h.state_mut().rrd_path = path.display().to_string();
+    h.get_by_label("Rerun").click(); // open the collapsed group
+    h.run_ok();
+    h.get_by_label("Save session to .rrd").click();
+    let t = Instant::now();
+    loop {
+        h.step();
+        if h.state_mut().save_finished() {
+            break;
+        }
+        assert!(t.elapsed() < Duration::from_secs(60), "the save did not finish");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let msg = h.state().rerun_message().cloned();
+    assert!(matches!(&msg, Some(Ok(m)) if m.starts_with("saved the session (3 steps")), "{msg:?}");
+    let r = pfclab::record::Rrd::open(&path).expect("a readable .rrd");
+    assert!(r.timelines().contains(pfclab::app::session::DESIGN_ITERATION), "{:?}", r.timelines());
+    // k0 over the iterations: exactly what the slider set, one row per recompute
+    assert_eq!(r.scalars("params/k0", "design_iteration"), vec![(0, 1.0), (1, 10.0), (2, 100.0)]);
+    let kf: Vec<f64> = h.state().session.steps.iter().map(|s| s.sim.cases[0].k_final).collect();
+    let logged: Vec<f64> = r.scalars("measures/k_final", "design_iteration").into_iter().map(|x| x.1).collect();
+    assert_eq!(logged, kf);
+    assert_eq!(r.positions("analysis/pz/plant/poles", Some("design_iteration")).len(), 3);
+    let _ = std::fs::remove_file(&path);
+}

@@ -132,6 +132,59 @@ impl App {
                 None => {}
             }
         });
+        self.rerun_group(ui);
+    }
+
+    fn rerun_group(&mut self, ui: &mut Ui) {
+        use super::session::Target;
+        egui::CollapsingHeader::new(RichText::new("Rerun").strong()).default_open(false).show(ui, |ui| {
+            ui.label(RichText::new(format!("each recompute is a step on `design_iteration` ({} so far)", self.session.first + self.session.steps.len())).small());
+            let mut spawn = self.rerun_target == Target::Spawn;
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut spawn, true, "spawn viewer");
+                ui.radio_value(&mut spawn, false, "connect to");
+                if !spawn {
+                    let mut url = match &self.rerun_target {
+                        Target::Connect(u) => u.clone(),
+                        Target::Spawn => String::new(),
+                    };
+                    ui.add(egui::TextEdit::singleline(&mut url).hint_text(rerun::DEFAULT_CONNECT_URL).desired_width(150.0));
+                    self.rerun_target = Target::Connect(url);
+                } else {
+                    self.rerun_target = Target::Spawn;
+                }
+            });
+            let mut on = self.session.streaming();
+            if ui.checkbox(&mut on, "stream each recompute to Rerun").changed() {
+                if on {
+                    let target = self.rerun_target.clone();
+                    self.rerun_msg = Some(match self.session.start(&target) {
+                        Ok(()) => Ok("streaming to Rerun".into()),
+                        Err(e) => Err(e.to_string()),
+                    });
+                } else {
+                    self.session.stop();
+                    self.rerun_msg = Some(Ok("stopped streaming".into()));
+                }
+            }
+            ui.horizontal(|ui| {
+                ui.label("session file");
+                ui.add(egui::TextEdit::singleline(&mut self.rrd_path).desired_width(170.0));
+            });
+            if ui.button("Save session to .rrd").clicked() {
+                let p = std::path::PathBuf::from(&self.rrd_path);
+                self.save_session(&p);
+            }
+            match &self.rerun_msg {
+                Some(Ok(m)) => {
+                    ui.label(RichText::new(m).small());
+                }
+                Some(Err(m)) => {
+                    ui.colored_label(egui::Color32::LIGHT_RED, m);
+                }
+                None => {}
+            }
+        });
     }
 }
 

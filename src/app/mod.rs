@@ -9,6 +9,7 @@
 pub mod bench;
 pub mod compute;
 mod controls;
+pub mod session;
 mod views;
 pub mod worker;
 
@@ -84,6 +85,14 @@ pub struct App {
     pub export_path: String,
     export_msg: Option<std::result::Result<String, String>>,
     load_msg: Option<String>,
+    /// The Rerun session: every simulation shown is a step on `design_iteration`.
+    pub session: session::Session,
+    /// Where the live stream goes.
+    pub rerun_target: session::Target,
+    /// Where "save session" writes.
+    pub rrd_path: String,
+    rerun_msg: Option<std::result::Result<String, String>>,
+    save_job: Option<std::thread::JoinHandle<Result<PathBuf>>>,
 }
 
 impl App {
@@ -129,6 +138,11 @@ impl App {
             export_path: format!("{}-snapshot.toml", if stem.is_empty() { "pfclab" } else { &stem }),
             export_msg: None,
             load_msg: None,
+            session: session::Session::default(),
+            rerun_target: session::Target::Spawn,
+            rrd_path: "pfclab-session.rrd".into(),
+            rerun_msg: None,
+            save_job: None,
         };
         app.request(false);
         app
@@ -240,6 +254,16 @@ impl App {
                 }
                 match result {
                     Ok(v) => {
+                        // one step of the session: the analysis of the same request and the run
+                        if let Some((aid, a)) = &self.analysis {
+                            if *aid == id {
+                                let mut sim = v.clone();
+                                sim.field = None; // the history keeps the signals, not the field image
+                                if let Err(e) = self.session.push(session::Step { analysis: a.clone(), sim }) {
+                                    self.rerun_msg = Some(Err(e.to_string()));
+                                }
+                            }
+                        }
                         self.sim = Some((id, v));
                         self.sim_error = None;
                     }
@@ -352,6 +376,31 @@ impl App {
         std::fs::write(path, text).map_err(|e| Error::Io { path: path.display().to_string(), reason: e.to_string() })
     }
 
+    /// Starts writing the session to `path` (background thread); see [`App::save_finished`].
+    pub fn save_session(&mut self, path: &Path) {
+        self.rerun_msg = Some(Ok(format!("saving {} steps to {} …", self.session.steps.len(), path.display())));
+        self.save_job = Some(self.session.save(path));
+    }
+
+    /// Picks up a finished save; true when no save is running.
+    pub fn save_finished(&mut self) -> bool {
+        if self.save_job.as_ref().is_some_and(|j| j.is_finished()) {
+            if let Some(j) = self.save_job.take() {
+                self.rerun_msg = Some(match j.join() {
+                    Ok(Ok(p)) => Ok(format!("saved the session ({} steps on `design_iteration`) to {}", self.session.steps.len(), p.display())),
+                    Ok(Err(e)) => Err(e.to_string()),
+                    Err(_) => Err("saving the session failed".into()),
+                });
+            }
+        }
+        self.save_job.is_none()
+    }
+
+    /// The Rerun status line shown under the session controls.
+    pub fn rerun_message(&self) -> Option<&std::result::Result<String, String>> {
+        self.rerun_msg.as_ref()
+    }
+
     /// Latency of the last change whose results were drawn.
     pub fn latency(&self) -> Latency {
         self.latency
@@ -367,6 +416,9 @@ impl App {
             self.wake_set = true;
         }
         self.poll();
+        if !self.save_finished() {
+            ui.ctx().request_repaint_after(std::time::Duration::from_millis(100));
+        }
         self.update_texture(ui.ctx());
         egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
         egui::Panel::left("controls").resizable(true).default_size(330.0).show(ui, |ui| {
