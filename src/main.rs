@@ -413,6 +413,8 @@ enum AtlasSub {
         /// Also write the CSV.
         #[arg(long)]
         csv: Option<PathBuf>,
+        #[command(flatten)]
+        rec: SinkArgs,
     },
 }
 
@@ -451,9 +453,20 @@ struct AtlasArgs {
     /// End time of the runs [s] (default: the scenario's).
     #[arg(long)]
     t_end: Option<f64>,
+    #[command(flatten)]
+    rec: SinkArgs,
 }
 
-fn atlas_outputs(a: &pfclab::atlas::Atlas, out: Option<&std::path::Path>, csv: Option<&std::path::Path>) -> Result<()> {
+fn atlas_outputs(a: &pfclab::atlas::Atlas, out: Option<&std::path::Path>, csv: Option<&std::path::Path>, rec: &SinkArgs) -> Result<()> {
+    #[cfg(feature = "rerun")]
+    if let Some(s) = sink_of(rec)? {
+        pfclab::record::atlas::record_atlas(&s, a)?;
+        if let pfclab::record::Sink::Save(p) = &s {
+            eprintln!("recording written to {}", p.display());
+        }
+    }
+    #[cfg(not(feature = "rerun"))]
+    no_rerun(rec)?;
     if let Some(p) = out {
         pfclab::atlas::write(p, a)?;
         eprintln!("atlas written to {}", p.display());
@@ -467,10 +480,10 @@ fn atlas_outputs(a: &pfclab::atlas::Atlas, out: Option<&std::path::Path>, csv: O
 
 fn atlas_cmd(a: AtlasCmd) -> Result<()> {
     use pfclab::atlas;
-    if let Some(AtlasSub::Merge { parts, out, csv }) = a.sub {
+    if let Some(AtlasSub::Merge { parts, out, csv, rec }) = a.sub {
         let merged = atlas::merge_files(&parts, &out)?;
         eprintln!("atlas written to {}", out.display());
-        return atlas_outputs(&merged, None, csv.as_deref());
+        return atlas_outputs(&merged, None, csv.as_deref(), &rec);
     }
     let a = a.args;
     let Some(path) = &a.scenario else {
@@ -495,7 +508,7 @@ fn atlas_cmd(a: AtlasCmd) -> Result<()> {
     let at = atlas::compute(&sc, &atlas::AtlasSpec { axes, shard, compare, jobs: a.jobs })?;
     let wall = t.elapsed().as_secs_f64();
     let npts: usize = at.designs.iter().map(|d| d.points.len()).sum();
-    atlas_outputs(&at, a.out.as_deref(), a.csv.as_deref())?;
+    atlas_outputs(&at, a.out.as_deref(), a.csv.as_deref(), &a.rec)?;
     let threads = a.jobs.unwrap_or_else(rayon_threads);
     println!(
         "{npts} points in {wall:.1} s on {threads} threads ({:.1} ms per point per thread)",

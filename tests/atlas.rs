@@ -156,3 +156,39 @@ fn mesh_study_tracks_the_grid() {
     let text = pfclab::converge::text(&sc, &rows);
     assert!(text.contains("k*_full") && text.lines().count() >= 8, "{text}");
 }
+
+/// The atlas recording holds one map per measure and design, the nine paper cases marked
+/// at their grid points, the summary as the report, and a blueprint.
+#[cfg(feature = "rerun")]
+#[test]
+fn atlas_recording_reads_back() {
+    let dir = std::env::temp_dir().join(format!("pfclab-atlas-rrd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rrd = dir.join("atlas.rrd");
+    let out = pfclab(&[
+        "atlas", "scenarios/scenario1-tracking.toml", "--grid", "tau_st=0.5:1.5:5", "--grid", "J2=0.5:1.5:3",
+        "--t-end", "12", "--rtol", "1e-3", "--atol", "1e-4", "--save", rrd.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let r = pfclab::record::Rrd::open(&rrd).unwrap();
+    let paths = r.entity_paths();
+    for m in ["verdict", "omegaL_overshoot", "omegaL_settle", "omega0_rise", "omega0_overshoot", "k_final", "k_star_full", "pi_kp_hi"] {
+        assert!(paths.iter().any(|p| p.trim_start_matches('/') == format!("atlas/scenario/{m}/map")), "no map for {m}: {paths:?}");
+        assert_eq!(r.static_rows(&format!("atlas/scenario/{m}/map")), 1, "{m}");
+    }
+    // the grid holds all nine (tau_st, J2) ∈ {0.5, 1, 1.5}² points: rows 0, 2, 4 of 5, columns 0..3
+    let cases = r.positions("atlas/scenario/verdict/cases", None);
+    assert_eq!(cases.len(), 1);
+    let mut px = cases[0].1.clone();
+    px.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    assert_eq!(px.len(), 9);
+    let cell = 8.0;
+    for p in &px {
+        let (col, row) = ((p[0] / cell - 0.5).round(), (p[1] / cell - 0.5).round());
+        assert!((0.0..3.0).contains(&col) && [0.0, 2.0, 4.0].contains(&row), "{p:?}");
+    }
+    let text = r.text("report").unwrap();
+    assert!(text.contains("Robustness atlas") && text.contains("worst points") && text.contains("stability map"), "{text}");
+    assert!(r.has_blueprint());
+    let _ = std::fs::remove_dir_all(&dir);
+}

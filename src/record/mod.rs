@@ -19,6 +19,8 @@
 //! Timelines: `sim_time` (duration, s) and `k_fr` (sequence, the slope in N m s, or in
 //! 0.1, 0.01 … N m s when the sweep's grid is finer than 1 N m s; see [`kfr_scale`]).
 
+pub mod atlas;
+pub mod atlas;
 mod layout;
 mod log;
 pub mod read;

@@ -1,0 +1,187 @@
+//! Rerun view of a robustness atlas ([`crate::atlas`]): every measure as a heat-map image
+//! over the grid (rows: the first axis, largest value at the top; columns: the second), the
+//! paper's nine cases of scenario 3 marked where the grid holds them, and the summary with
+//! the worst points as a TextDocument.
+//!
+//! Entity paths: `atlas/<design>/<measure>/map` (Image, RGB, one 8×8 block per grid point;
+//! grey = no value, e.g. not simulated or diverged), `atlas/<design>/<measure>/cases`
+//! (Points2D with labels), `report` (markdown). The colour scale of each measure
+//! (viridis, low = dark) is stated in the report.
+
+use super::{rerr, slug, Recorder};
+use crate::atlas::{summary_text, Atlas, DesignAtlas, Point};
+use crate::error::Result;
+use rerun::blueprint::components::PanelState;
+use rerun::blueprint::{Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Grid, Horizontal, SelectionPanel, Spatial2DView, TextDocumentView, TimePanel};
+use rerun::{Image, Points2D, Radius, TextDocument};
+use std::fmt::Write as _;
+
+/// Pixels per grid point (blocks keep the cells crisp whatever the viewer's filtering).
+const CELL: usize = 8;
+
+type Measure = (&'static str, &'static str, fn(&Point) -> Option<f64>);
+
+/// The measures shown as maps: entity name, title, value.
+const MEASURES: [Measure; 8] = [
+    ("verdict", "verdict: 1 stable, 0.5 oscillating, 0 diverged", |p| {
+        p.sim.as_ref().map(|s| if s.stable { 1.0 } else if s.bounded { 0.5 } else { 0.0 })
+    }),
+    ("omegaL_overshoot", "overshoot of φ̇L [%]", |p| p.sim.as_ref().filter(|s| s.bounded).map(|s| s.omegal_overshoot_pct)),
+    ("omegaL_settle", "2 % settling time of φ̇L [s]", |p| p.sim.as_ref().filter(|s| s.bounded).and_then(|s| s.omegal_t_settle)),
+    ("omega0_rise", "rise time of φ̇0 [s]", |p| p.sim.as_ref().filter(|s| s.bounded).and_then(|s| s.omega0_t_rise)),
+    ("omega0_overshoot", "overshoot of φ̇0 [%]", |p| p.sim.as_ref().filter(|s| s.bounded).map(|s| s.omega0_overshoot_pct)),
+    ("k_final", "final gain k [N m s/rad]", |p| p.sim.as_ref().filter(|s| s.bounded).map(|s| s.k_final)),
+    ("k_star_full", "k* of the full-order P̃ (linear)", |p| p.linear.k_star_full),
+    ("pi_kp_hi", "upper stable k_P of PI (16) (linear)", |p| p.linear.pi_stable.first().and_then(|iv| iv.1)),
+];
+
+/// A compact viridis: 0 → dark violet, 1 → yellow.
+fn viridis(x: f64) -> [u8; 3] {
+    const C: [[f64; 3]; 5] = [[68.0, 1.0, 84.0], [59.0, 82.0, 139.0], [33.0, 145.0, 140.0], [94.0, 201.0, 98.0], [253.0, 231.0, 37.0]];
+    let x = x.clamp(0.0, 1.0) * 4.0;
+    let i = (x.floor() as usize).min(3);
+    let f = x - i as f64;
+    let mut out = [0u8; 3];
+    for k in 0..3 {
+        out[k] = (C[i][k] + f * (C[i + 1][k] - C[i][k])).round() as u8;
+    }
+    out
+}
+
+/// Pixel centre of grid point (i, j).
+fn pixel(a: &Atlas, i: usize, j: usize) -> [f32; 2] {
+    let row = a.axes[0].count - 1 - i;
+    [((j * CELL) as f32) + CELL as f32 / 2.0, ((row * CELL) as f32) + CELL as f32 / 2.0]
+}
+
+/// Grid points at the paper's factors {0.5, 1, 1.5}² with their scenario-3 case numbers
+/// when the axes are (tau_st, J2); otherwise labelled by their factors.
+fn paper_cases(a: &Atlas, d: &DesignAtlas) -> Vec<([f32; 2], String)> {
+    const FACTORS: [f64; 3] = [0.5, 1.0, 1.5];
+    // scenario3-robustness.toml: (tau_st, J2) → case
+    const CASES: [((f64, f64), u8); 9] = [
+        ((1.0, 1.0), 1),
+        ((0.5, 0.5), 2),
+        ((0.5, 1.0), 3),
+        ((0.5, 1.5), 4),
+        ((1.0, 0.5), 5),
+        ((1.0, 1.5), 6),
+        ((1.5, 0.5), 7),
+        ((1.5, 1.0), 8),
+        ((1.5, 1.5), 9),
+    ];
+    let paper_axes = a.axes[0].name == "tau_st" && a.axes[1].name == "J2";
+    let near = |x: f64, f: f64| (x - f).abs() < 1e-9;
+    d.points
+        .iter()
+        .filter(|p| FACTORS.iter().any(|f| near(p.factors[0], *f)) && FACTORS.iter().any(|f| near(p.factors[1], *f)))
+        .map(|p| {
+            let label = CASES
+                .iter()
+                .find(|c| paper_axes && near(c.0 .0, p.factors[0]) && near(c.0 .1, p.factors[1]))
+                .map_or(format!("({}, {})", p.factors[0], p.factors[1]), |c| format!("case {}", c.1));
+            (pixel(a, p.i, p.j), label)
+        })
+        .collect()
+}
+
+/// One measure as an RGB image (grey where there is no value) and its value range.
+fn image(a: &Atlas, d: &DesignAtlas, value: fn(&Point) -> Option<f64>) -> (Image, Option<(f64, f64)>) {
+    let (n0, n1) = (a.axes[0].count, a.axes[1].count);
+    let vals: Vec<(usize, usize, f64)> = d.points.iter().filter_map(|p| value(p).filter(|v| v.is_finite()).map(|v| (p.i, p.j, v))).collect();
+    let range = vals.iter().fold(None, |r: Option<(f64, f64)>, &(_, _, v)| Some(r.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v)))));
+    let (w, h) = (n1 * CELL, n0 * CELL);
+    let mut px = vec![90u8; w * h * 3];
+    for &(i, j, v) in &vals {
+        let (lo, hi) = range.unwrap_or((0.0, 1.0));
+        let c = viridis(if hi > lo { (v - lo) / (hi - lo) } else { 0.5 });
+        let row = n0 - 1 - i;
+        for y in row * CELL..(row + 1) * CELL {
+            for x in j * CELL..(j + 1) * CELL {
+                px[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&c);
+            }
+        }
+    }
+    (Image::from_rgb24(px, [w as u32, h as u32]), range)
+}
+
+/// The markdown report: axes, colour scales, summary and worst points.
+fn report(a: &Atlas, ranges: &[(String, &str, Option<(f64, f64)>)]) -> String {
+    let mut s = String::new();
+    let [a0, a1] = &a.axes;
+    let _ = writeln!(s, "# Robustness atlas of `{}`\n", a.scenario);
+    let _ = writeln!(
+        s,
+        "Rows: **{}** ×{} … ×{} of {} (largest at the top); columns: **{}** ×{} … ×{} of {}. \
+         Each map is coloured low = dark violet … high = yellow; grey = no value (not simulated, or diverged).\n",
+        a0.name, a0.from, a0.to, a0.nominal, a1.name, a1.from, a1.to, a1.nominal
+    );
+    let _ = writeln!(s, "| map | low | high |\n|---|---|---|");
+    for (path, title, r) in ranges {
+        let (lo, hi) = r.map_or(("—".into(), "—".into()), |(lo, hi)| (crate::linear::poly::fmt_g(lo, 4), crate::linear::poly::fmt_g(hi, 4)));
+        let _ = writeln!(s, "| `{path}`: {title} | {lo} | {hi} |");
+    }
+    let _ = writeln!(s, "\n```text\n{}```", summary_text(a));
+    s
+}
+
+impl Recorder {
+    /// Logs an atlas: the maps of every design, the marked cases, the report.
+    pub fn atlas(&self, a: &Atlas) -> Result<()> {
+        let rec = &self.rec;
+        let mut ranges = Vec::new();
+        for d in &a.designs {
+            let ds = slug(&d.name);
+            let cases = paper_cases(a, d);
+            for (key, title, value) in MEASURES {
+                let path = format!("atlas/{ds}/{key}");
+                let (img, range) = image(a, d, value);
+                rec.log_static(format!("{path}/map"), &img).map_err(|e| rerr("logging the atlas", e))?;
+                if !cases.is_empty() {
+                    let pts = Points2D::new(cases.iter().map(|c| c.0))
+                        .with_labels(cases.iter().map(|c| c.1.clone()))
+                        .with_colors(cases.iter().map(|c| if c.1 == "case 1" { [255u8, 255, 255] } else { [255, 80, 80] }))
+                        .with_radii([Radius::new_ui_points(4.0)]);
+                    rec.log_static(format!("{path}/cases"), &pts).map_err(|e| rerr("logging the atlas", e))?;
+                }
+                ranges.push((path, title, range));
+            }
+        }
+        rec.log_static("report", &TextDocument::from_markdown(report(a, &ranges))).map_err(|e| rerr("logging the atlas report", e))?;
+        Ok(())
+    }
+
+    /// The atlas layout: the maps of the first design in a grid, the report beside.
+    pub fn atlas_blueprint(&self, a: &Atlas) -> Result<()> {
+        let ds = a.designs.first().map_or("scenario".to_string(), |d| slug(&d.name));
+        let views: Vec<ContainerLike> = MEASURES
+            .iter()
+            .map(|(key, title, _)| Spatial2DView::new(format!("{title} ({ds})")).with_origin(format!("/atlas/{ds}/{key}")).into())
+            .collect();
+        let root = Horizontal::new([
+            Grid::new(views).with_grid_columns(4).into(),
+            ContainerLike::from(TextDocumentView::new("atlas summary").with_origin("/report")),
+        ])
+        .with_column_shares([3.0, 1.0]);
+        Blueprint::new(root)
+            .with_auto_layout(false)
+            .with_auto_views(false)
+            .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+            .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+            .with_time_panel(TimePanel::new().with_state(PanelState::Collapsed))
+            .send(rec_of(self), BlueprintActivation { make_active: true, make_default: true })
+            .map_err(|e| rerr("sending the atlas blueprint", e))
+    }
+}
+
+fn rec_of(r: &Recorder) -> &rerun::RecordingStream {
+    &r.rec
+}
+
+/// Records an atlas to `sink`.
+pub fn record_atlas(sink: &super::Sink, a: &Atlas) -> Result<()> {
+    let r = Recorder::open(sink, &format!("{} (atlas)", a.scenario))?;
+    r.atlas_blueprint(a)?;
+    r.atlas(a)?;
+    r.finish()
+}
