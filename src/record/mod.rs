@@ -20,7 +20,6 @@
 //! 0.1, 0.01 … N m s when the sweep's grid is finer than 1 N m s; see [`kfr_scale`]).
 
 pub mod atlas;
-pub mod atlas;
 mod layout;
 mod log;
 pub mod read;
