@@ -86,10 +86,10 @@ fn paper_cases(a: &Atlas, d: &DesignAtlas) -> Vec<([f32; 2], String)> {
 }
 
 /// One measure as an RGB image (grey where there is no value) and its value range.
-fn image(a: &Atlas, d: &DesignAtlas, value: fn(&Point) -> Option<f64>) -> (Image, Option<(f64, f64)>) {
+fn image(a: &Atlas, d: &DesignAtlas, value: fn(&Point) -> Option<f64>, fixed: Option<(f64, f64)>) -> (Image, Option<(f64, f64)>) {
     let (n0, n1) = (a.axes[0].count, a.axes[1].count);
     let vals: Vec<(usize, usize, f64)> = d.points.iter().filter_map(|p| value(p).filter(|v| v.is_finite()).map(|v| (p.i, p.j, v))).collect();
-    let range = vals.iter().fold(None, |r: Option<(f64, f64)>, &(_, _, v)| Some(r.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v)))));
+    let range = fixed.or_else(|| vals.iter().fold(None, |r: Option<(f64, f64)>, &(_, _, v)| Some(r.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))))));
     let (w, h) = (n1 * CELL, n0 * CELL);
     let mut px = vec![90u8; w * h * 3];
     for &(i, j, v) in &vals {
@@ -135,7 +135,9 @@ impl Recorder {
             let cases = paper_cases(a, d);
             for (key, title, value) in MEASURES {
                 let path = format!("atlas/{ds}/{key}");
-                let (img, range) = image(a, d, value);
+                // the verdict has a fixed scale: diverged dark, oscillating teal, stable yellow
+                let fixed = (key == "verdict").then_some((0.0, 1.0));
+                let (img, range) = image(a, d, value, fixed);
                 rec.log_static(format!("{path}/map"), &img).map_err(|e| rerr("logging the atlas", e))?;
                 if !cases.is_empty() {
                     let pts = Points2D::new(cases.iter().map(|c| c.0))
