@@ -218,10 +218,14 @@ fn run(cli: Cli) -> Result<()> {
             return gui(None);
         }
         let _ = Cli::command().print_help();
+        let why = if cfg!(feature = "gui") {
+            "no display found (DISPLAY / WAYLAND_DISPLAY unset)"
+        } else {
+            "this pfclab was built without the `gui` feature"
+        };
         println!(
-            "\nno display found (DISPLAY / WAYLAND_DISPLAY unset){}: run headless with `pfclab analyze [SCENARIO]` or \
-             `pfclab run SCENARIO`, or open the app on a virtual display with `xvfb-run -a pfclab gui [SCENARIO]`.",
-            if cfg!(feature = "gui") { "" } else { " or built without the `gui` feature" }
+            "\n{why}: run headless with `pfclab analyze [SCENARIO]` or `pfclab run SCENARIO`, or open the app \
+             on a virtual display with `xvfb-run -a pfclab gui [SCENARIO]` (default features)."
         );
         return Ok(());
     };
