@@ -477,7 +477,7 @@ pub fn to_jsonl(a: &Atlas) -> Result<String> {
 }
 
 fn parse_err(path: &std::path::Path, line: usize, e: impl std::fmt::Display) -> Error {
-    Error::Parse { path: path.display().to_string(), reason: format!("line {line}: not an atlas file ({e})") }
+    Error::Other(format!("{}, line {line}: not an atlas file written by `pfclab atlas --out` ({e})", path.display()))
 }
 
 fn read_text(path: &std::path::Path) -> Result<String> {
@@ -659,9 +659,10 @@ pub fn summary_text(a: &Atlas) -> String {
         let max_os = sims.iter().filter(|v| v.bounded).map(|v| v.omegal_overshoot_pct).fold(f64::NAN, f64::max);
         let max_ts = sims.iter().filter(|v| v.bounded).filter_map(|v| v.omegal_t_settle).fold(f64::NAN, f64::max);
         let max_k = sims.iter().map(|v| v.k_final).fold(f64::NAN, f64::max);
+        let num = |x: f64| if x.is_finite() { format!("{x:.2}") } else { "-".into() };
         let _ = writeln!(
             s,
-            "{:<18} {:>6} {:>9.1} {:>9.1} {:>11.1} {:>11.1} {:>10.1} {:>12.2} {:>12.2} {:>10}",
+            "{:<18} {:>6} {:>9.1} {:>9.1} {:>11.1} {:>11.1} {:>10.1} {:>12} {:>12} {:>10}",
             d.name.chars().take(18).collect::<String>(),
             d.points.len(),
             pct(bounded),
@@ -669,9 +670,9 @@ pub fn summary_text(a: &Atlas) -> String {
             pct(mp),
             pct(pi),
             pct(above),
-            max_os,
-            max_ts,
-            crate::linear::poly::fmt_g(max_k, 4)
+            num(max_os),
+            num(max_ts),
+            if max_k.is_finite() { crate::linear::poly::fmt_g(max_k, 4) } else { "-".into() }
         );
     }
     for d in &a.designs {

@@ -502,7 +502,7 @@ fn atlas_cmd(a: AtlasCmd) -> Result<()> {
     let axes = [atlas::Axis::parse(g0, &sc)?, atlas::Axis::parse(g1, &sc)?];
     let shard = a.shard.as_deref().map(atlas::Shard::parse).transpose()?;
     if shard.is_some() && a.out.is_none() {
-        return Err(pfclab::Error::Other("atlas --shard: give --out PART.json for the part".into()));
+        return Err(pfclab::Error::Other("atlas --shard: give --out PART.jsonl for the part".into()));
     }
     let compare = match &a.compare_ld {
         Some(p) => atlas::read_ld_file(p)?,
