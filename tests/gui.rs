@@ -204,3 +204,34 @@ fn save_session_writes_each_recompute_as_a_design_iteration() {
     assert_eq!(r.positions("analysis/pz/plant/poles", Some("design_iteration")).len(), 3);
     let _ = std::fs::remove_file(&path);
 }
+
+#[test]
+fn dragging_uses_live_tolerances_and_release_the_accurate_ones() {
+    let mut app = App::new(scenario1(40, 5.0), None, Path::new("scenarios"));
+    app.tol_mode = TolMode::LiveThenAccurate;
+    let mut h = Harness::builder().with_size([1600.0, 1000.0]).build_ui_state(|ui, app: &mut App| app.ui_root(ui), app);
+    settle(&mut h);
+    assert_eq!(h.state().shown_sim().expect("sim").1.tol_label, "accurate", "the first run is accurate");
+    let rail = h.get_by_role_and_label(egui::Role::Slider, "k_fr").rect();
+    let at = |f: f32| egui::pos2(rail.left() + f * rail.width(), rail.center().y);
+    h.hover_at(at(0.3));
+    h.drag_at(at(0.3));
+    h.step();
+    h.hover_at(at(0.5));
+    h.step();
+    h.hover_at(at(0.7));
+    settle(&mut h);
+    // still held: the shown run has the live tolerances, and the export would say so
+    let (_, s) = h.state().shown_sim().expect("sim");
+    assert_eq!(s.tol_label, "live");
+    assert_eq!((s.scenario.sim.rtol, s.scenario.sim.atol), h.state().live_tol);
+    let held = h.state().sc.design.design_slope;
+    assert!(held > -75.0 && held < 30.0, "the drag moved k_fr: {held}");
+    assert_eq!(s.scenario.design.design_slope, held, "the live run is of the value under the pointer");
+    h.drop_at(at(0.7));
+    settle(&mut h);
+    let (_, s) = h.state().shown_sim().expect("sim");
+    assert_eq!(s.tol_label, "accurate", "on release the accurate run follows");
+    assert_eq!((s.scenario.sim.rtol, s.scenario.sim.atol), (1e-6, 1e-7));
+    assert_eq!(s.scenario.design.design_slope, held);
+}
