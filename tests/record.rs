@@ -183,9 +183,12 @@ fn every_case_of_scenario3_has_its_own_path() {
         let s = r.scalars(&format!("cases/case_{}/signals/omega0", i + 1), "sim_time");
         assert_eq!(s.len(), c.trace.t.len());
         assert!(s.iter().zip(&c.trace.omega0).all(|(a, b)| a.1 == *b), "case {}", i + 1);
+        // the profile for the nominal case only, the heat map for every case
         let f = r.tensors(&format!("cases/case_{}/shaft/profile", i + 1), "BarChart:values", Some("sim_time"));
-        assert_eq!(f.len(), c.trace.field.len());
+        assert_eq!(f.len(), if i == 0 { c.trace.field.len() } else { 0 });
         assert!(f.iter().all(|x| x.1 == vec![21u64]));
+        let h = r.tensors(&format!("cases/case_{}/shaft/heatmap", i + 1), "Tensor:data", None);
+        assert_eq!(h[0].1, vec![21u64, c.trace.field.len() as u64]);
     }
     assert!(!r.entity_paths().contains("signals/omega0"), "no top-level signals with several cases");
     assert_eq!(record::nominal_case(&sc), 0);

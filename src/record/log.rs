@@ -11,8 +11,8 @@ use crate::model::friction::Friction;
 use crate::scenario::Scenario;
 use crate::sim::CaseResult;
 use rerun::{
-    BarChart, Color, LineStrips2D, Points2D, Radius, RecordingStream, RecordingStreamResult as R, Scalars, SeriesLines, SeriesPoints, Tensor,
-    TensorBuffer, TensorData, TextDocument, TimeColumn,
+    BarChart, Color, LineStrips2D, Points2D, Radius, RecordingStream, RecordingStreamResult as R, Scalars, SeriesLines, SeriesPoints, Tensor, TensorBuffer,
+    TensorData, TextDocument, TimeColumn,
 };
 
 /// Poles and zeros farther from the origin than this are left out of the maps [rad/s].
@@ -36,8 +36,16 @@ pub const SIGNALS: [(&str, &str, [u8; 3]); 8] = [
 ];
 
 /// Colors of the non-nominal cases of a multi-case scenario.
-const CASE_PALETTE: [[u8; 3]; 8] =
-    [[255, 127, 14], [44, 160, 44], [148, 103, 189], [140, 86, 75], [227, 119, 194], [188, 189, 34], [23, 190, 207], [127, 127, 127]];
+const CASE_PALETTE: [[u8; 3]; 8] = [
+    [255, 127, 14],
+    [44, 160, 44],
+    [148, 103, 189],
+    [140, 86, 75],
+    [227, 119, 194],
+    [188, 189, 34],
+    [23, 190, 207],
+    [127, 127, 127],
+];
 
 const RED: [u8; 3] = [220, 30, 30];
 const GRAY: [u8; 3] = [150, 150, 150];
@@ -96,16 +104,25 @@ pub fn run(rec: &RecordingStream, sc: &Scenario, cases: &[CaseResult]) -> R<()> 
             } else {
                 (format!("{name}: {}", c.name), CASE_PALETTE[i % CASE_PALETTE.len()], 1.0)
             };
-            series(rec, &format!("{p}signals/{key}"), TimeColumn::new_duration_secs(SIM_TIME, t), v, &name, color, width)?;
+            series(
+                rec,
+                &format!("{p}signals/{key}"),
+                TimeColumn::new_duration_secs(SIM_TIME, t),
+                v,
+                &name,
+                color,
+                width,
+            )?;
         }
-        field(rec, &p, sc, c)?;
+        field(rec, &p, sc, c, nominal)?;
     }
     Ok(())
 }
 
-/// The shaft's velocity field: a BarChart of φ̇(z_i) per frame over z [m] and a static
-/// space–time Tensor [z, t] (f32) of the same frames.
-fn field(rec: &RecordingStream, p: &str, sc: &Scenario, c: &CaseResult) -> R<()> {
+/// The shaft's velocity field: a BarChart of φ̇(z_i) per frame over z [m] (for the nominal
+/// case only when there are several, to keep the file small) and a static space–time
+/// Tensor [z, t] (f32) of the same frames.
+fn field(rec: &RecordingStream, p: &str, sc: &Scenario, c: &CaseResult, with_profile: bool) -> R<()> {
     let tr = &c.trace;
     let n1 = tr.field.first().map_or(0, Vec::len);
     if n1 < 2 {
@@ -120,16 +137,21 @@ fn field(rec: &RecordingStream, p: &str, sc: &Scenario, c: &CaseResult) -> R<()>
     let dz = sc.plant.l / (n1 - 1) as f64;
     let z: Vec<f64> = (0..n1).map(|i| i as f64 * dz).collect();
     let profile = format!("{p}shaft/profile");
-    rec.log_static(
-        profile.as_str(),
-        &BarChart::update_fields().with_abscissa(tensor1(&z)).with_color(Color::from([31u8, 119, 180])).with_widths(vec![dz as f32; n1]),
-    )?;
-    let values: Vec<rerun::components::TensorData> = keep.iter().map(|&j| tensor1(&tr.field[j]).into()).collect();
-    rec.send_columns(
-        profile.as_str(),
-        [TimeColumn::new_duration_secs(SIM_TIME, keep.iter().map(|&j| tr.field_t[j]))],
-        BarChart::update_fields().with_many_values(values).columns_of_unit_batches()?,
-    )?;
+    if with_profile {
+        rec.log_static(
+            profile.as_str(),
+            &BarChart::update_fields()
+                .with_abscissa(tensor1(&z))
+                .with_color(Color::from([31u8, 119, 180]))
+                .with_widths(vec![dz as f32; n1]),
+        )?;
+        let values: Vec<rerun::components::TensorData> = keep.iter().map(|&j| tensor1(&tr.field[j]).into()).collect();
+        rec.send_columns(
+            profile.as_str(),
+            [TimeColumn::new_duration_secs(SIM_TIME, keep.iter().map(|&j| tr.field_t[j]))],
+            BarChart::update_fields().with_many_values(values).columns_of_unit_batches()?,
+        )?;
+    }
     // the heat map: at most HEATMAP_COLUMNS frames (every k-th), so that it stays a readable
     // strip below the other views
     let stride = keep.len().div_ceil(HEATMAP_COLUMNS).max(1);
@@ -147,28 +169,31 @@ fn field(rec: &RecordingStream, p: &str, sc: &Scenario, c: &CaseResult) -> R<()>
 }
 
 fn points(v: &[C64], cut: f64) -> Vec<(f32, f32)> {
-    v.iter().filter(|z| z.norm() < cut && z.re.is_finite() && z.im.is_finite()).map(|z| (z.re as f32, z.im as f32)).collect()
+    v.iter()
+        .filter(|z| z.norm() < cut && z.re.is_finite() && z.im.is_finite())
+        .map(|z| (z.re as f32, z.im as f32))
+        .collect()
 }
 
 fn axes(rec: &RecordingStream, path: &str, cut: f64) -> R<()> {
     let c = cut as f32;
     rec.log_static(
         path,
-        &LineStrips2D::new([vec![(-c, 0.0), (c, 0.0)], vec![(0.0, -c), (0.0, c)]]).with_colors([GRAY]).with_radii([ui(0.5)]),
+        &LineStrips2D::new([vec![(-c, 0.0), (c, 0.0)], vec![(0.0, -c), (0.0, c)]])
+            .with_colors([GRAY])
+            .with_radii([ui(0.5)]),
     )
 }
 
-/// One legend entry per colored set, stacked right of the map, from its top down
-/// (Rerun's 2D views draw y downwards, so "top" is −y).
+/// One legend entry per colored set, stacked in the upper left quadrant of the map, where
+/// the drive's poles and zeros (near the imaginary axis and on the real axis) leave room.
+/// Rerun's 2D views draw y downwards, so "upper" is −y; labels are centered on their points.
 fn legend(rec: &RecordingStream, path: &str, cut: f64, entries: &[(String, [u8; 3])]) -> R<()> {
-    // the labels are drawn centered on their points: a transparent point further right keeps
-    // them inside the view's automatic bounds
-    let mut pos: Vec<(f32, f32)> = (0..entries.len()).map(|k| ((1.5 * cut) as f32, (-cut + 0.15 * cut * k as f64) as f32)).collect();
-    pos.push(((2.1 * cut) as f32, 0.0));
-    let mut colors: Vec<Color> = entries.iter().map(|e| Color::from(e.1)).collect();
-    colors.push(Color::from_unmultiplied_rgba(0, 0, 0, 0));
-    let mut labels: Vec<String> = entries.iter().map(|e| e.0.clone()).collect();
-    labels.push(String::new());
+    let pos: Vec<(f32, f32)> = (0..entries.len())
+        .map(|k| ((-0.62 * cut) as f32, (-0.96 * cut + 0.1 * cut * k as f64) as f32))
+        .collect();
+    let colors: Vec<Color> = entries.iter().map(|e| Color::from(e.1)).collect();
+    let labels: Vec<String> = entries.iter().map(|e| e.0.clone()).collect();
     rec.log_static(
         path,
         &Points2D::new(pos)
@@ -198,7 +223,10 @@ pub fn pole_zero_map(rec: &RecordingStream, core: &Core, full: Option<&AsprCheck
     }
     let mut entries = Vec::new();
     for (path, v, label, color, r) in sets {
-        rec.log_static(format!("analysis/pz/{path}"), &Points2D::new(points(v, PZ_CUTOFF)).with_colors([color]).with_radii([ui(r)]))?;
+        rec.log_static(
+            format!("analysis/pz/{path}"),
+            &Points2D::new(points(v, PZ_CUTOFF)).with_colors([color]).with_radii([ui(r)]),
+        )?;
         entries.push((label.to_string(), color));
     }
     axes(rec, "analysis/pz/axes", PZ_CUTOFF)?;
@@ -224,7 +252,10 @@ fn sweep(rec: &RecordingStream, a: &Analysis) -> R<()> {
             pos.extend(p);
         }
         let path = format!("analysis/sweep/map/{name}");
-        rec.log_static(path.as_str(), &Points2D::update_fields().with_radii([ui(if name == "poles" { 5.0 } else { 3.5 })]))?;
+        rec.log_static(
+            path.as_str(),
+            &Points2D::update_fields().with_radii([ui(if name == "poles" { 5.0 } else { 3.5 })]),
+        )?;
         rec.send_columns(
             path.as_str(),
             [TimeColumn::new_sequence(KFR, seq.clone())],
@@ -236,7 +267,11 @@ fn sweep(rec: &RecordingStream, a: &Analysis) -> R<()> {
         rec,
         "analysis/sweep/map/legend",
         PZ_CUTOFF,
-        &[("poles (LHP)".into(), [31, 119, 180]), ("zeros (LHP)".into(), [44, 160, 44]), ("in the RHP".into(), RED)],
+        &[
+            ("poles (LHP)".into(), [31, 119, 180]),
+            ("zeros (LHP)".into(), [44, 160, 44]),
+            ("in the RHP".into(), RED),
+        ],
     )?;
     type Pick = fn(&C64) -> bool;
     let picks: [(&str, &str, Pick, &[Vec<C64>], [u8; 3]); 3] = [
@@ -245,9 +280,21 @@ fn sweep(rec: &RecordingStream, a: &Analysis) -> R<()> {
         ("complex_poles", "max Re of the complex poles", |z| z.im != 0.0, &s.low_poles, [255, 127, 14]),
     ];
     for (key, name, pick, lists, color) in picks {
-        let (t, v): (Vec<i64>, Vec<f64>) =
-            seq.iter().zip(lists.iter()).map(|(k, l)| (*k, max_re(l, pick))).filter(|(_, v)| v.is_finite()).unzip();
-        series(rec, &format!("analysis/sweep/max_re/{key}"), TimeColumn::new_sequence(KFR, t), v, name, color, 2.0)?;
+        let (t, v): (Vec<i64>, Vec<f64>) = seq
+            .iter()
+            .zip(lists.iter())
+            .map(|(k, l)| (*k, max_re(l, pick)))
+            .filter(|(_, v)| v.is_finite())
+            .unzip();
+        series(
+            rec,
+            &format!("analysis/sweep/max_re/{key}"),
+            TimeColumn::new_sequence(KFR, t),
+            v,
+            name,
+            color,
+            2.0,
+        )?;
     }
     let cr: Vec<i64> = [s.zero_crossing_kfr, s.real_pole_crossing_kfr, s.complex_pole_crossing_kfr]
         .into_iter()
@@ -256,7 +303,13 @@ fn sweep(rec: &RecordingStream, a: &Analysis) -> R<()> {
         .map(|k| kfr_tick(k, scale))
         .collect();
     let path = "analysis/sweep/crossings";
-    rec.log_static(path, &SeriesPoints::new().with_names(["RHP crossing (bisected)"]).with_colors([RED]).with_marker_sizes([6.0]))?;
+    rec.log_static(
+        path,
+        &SeriesPoints::new()
+            .with_names(["RHP crossing (bisected)"])
+            .with_colors([RED])
+            .with_marker_sizes([6.0]),
+    )?;
     if !cr.is_empty() {
         let zeros = vec![0.0; cr.len()];
         rec.send_columns(path, [TimeColumn::new_sequence(KFR, cr)], Scalars::new(zeros).columns_of_unit_batches()?)?;
@@ -270,8 +323,18 @@ fn bars(rec: &RecordingStream, path: &str, x: &[f64], y: &[f64], color: [u8; 4])
     if x.is_empty() {
         return Ok(());
     }
-    let w = if x.len() > 1 { ((x[x.len() - 1] - x[0]) / (x.len() - 1) as f64).abs() as f32 } else { 1.0 };
-    rec.log_static(path, &BarChart::new(tensor1(&y)).with_abscissa(tensor1(&x)).with_color(Color::from(color)).with_widths(vec![w; x.len()]))
+    let w = if x.len() > 1 {
+        ((x[x.len() - 1] - x[0]) / (x.len() - 1) as f64).abs() as f32
+    } else {
+        1.0
+    };
+    rec.log_static(
+        path,
+        &BarChart::new(tensor1(&y))
+            .with_abscissa(tensor1(&x))
+            .with_color(Color::from(color))
+            .with_widths(vec![w; x.len()]),
+    )
 }
 
 /// Friction curve (4) over φ̇_L in (0, w_max], the negative-slope region in red (Fig. 2 left).
@@ -293,9 +356,18 @@ fn friction(rec: &RecordingStream, sc: &Scenario, a: &Analysis) -> R<()> {
         }
     }
     let w = (w_max / m as f64) as f32;
-    for (path, x, y, c) in [("analysis/friction/torque", wp, tp, [31u8, 119, 180, 255]), ("analysis/friction/negative_slope", wn, tn, [220, 30, 30, 255])] {
+    for (path, x, y, c) in [
+        ("analysis/friction/torque", wp, tp, [31u8, 119, 180, 255]),
+        ("analysis/friction/negative_slope", wn, tn, [220, 30, 30, 255]),
+    ] {
         if !x.is_empty() {
-            rec.log_static(path, &BarChart::new(tensor1(&y)).with_abscissa(tensor1(&x)).with_color(Color::from(c)).with_widths(vec![w; x.len()]))?;
+            rec.log_static(
+                path,
+                &BarChart::new(tensor1(&y))
+                    .with_abscissa(tensor1(&x))
+                    .with_color(Color::from(c))
+                    .with_widths(vec![w; x.len()]),
+            )?;
         }
     }
     Ok(())
