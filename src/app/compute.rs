@@ -406,7 +406,7 @@ pub fn sim_view(sc: &Scenario, a: &AnalysisView, tol_label: &'static str) -> Res
     };
     let first = &results[0];
     let tr = &first.trace;
-    let stride = tr.t.len().div_ceil(3000).max(1);
+    let stride = tr.t.len().div_ceil(1200).max(1);
     let mut poles_at_k = Vec::new();
     if sc.controller.kind == ControllerKind::Pfc {
         if let Ok(p) = &a.pfc {
