@@ -170,8 +170,9 @@ struct SinkArgs {
     /// Start a Rerun viewer (`rerun` from PATH) and stream the recording to it.
     #[arg(long)]
     spawn: bool,
-    /// Stream the recording to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy].
-    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "")]
+    /// Stream the recording to a running Rerun viewer: `--connect` (rerun+http://127.0.0.1:9876/proxy)
+    /// or `--connect=URL`.
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "", require_equals = true)]
     connect: Option<String>,
 }
 

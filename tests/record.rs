@@ -265,6 +265,11 @@ fn sink_errors_name_what_is_wrong() {
     assert!(!out.status.success());
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(e.contains("rerun-sdk==0.36.3") && e.contains("cargo install rerun-cli"), "{e}");
+    // no viewer listening (a port nothing serves)
+    let out = pfclab(&["analyze", "--n", "10", "--connect=rerun+http://127.0.0.1:9/proxy"], None);
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("no Rerun viewer listening at rerun+http://127.0.0.1:9/proxy"), "{e}");
     // one sink at a time
     let out = pfclab(&["analyze", "--n", "10", "--spawn", "--save", "/tmp/x.rrd"], None);
     assert!(!out.status.success());

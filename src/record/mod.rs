@@ -131,6 +131,14 @@ impl Recorder {
             }
             Sink::Connect(url) => {
                 let url = url.clone().unwrap_or_else(|| rerun::DEFAULT_CONNECT_URL.to_string());
+                if let Some(addr) = host_port(&url) {
+                    // the gRPC sink would drop the data silently when nobody listens
+                    if !listening(&addr) {
+                        return Err(Error::Other(format!(
+                            "--connect: no Rerun viewer listening at {url}; start one with `rerun` ({INSTALL_HINT}), or use --spawn"
+                        )));
+                    }
+                }
                 b.connect_grpc_opts(url.clone()).map_err(|e| Error::Other(format!("--connect {url}: {e} (expected e.g. {})", rerun::DEFAULT_CONNECT_URL)))?
             }
         };
@@ -234,6 +242,27 @@ pub fn nominal_case(sc: &Scenario) -> usize {
         .iter()
         .position(|c| c.tau_st.is_none() && c.j2.is_none() && c.j1.is_none() && c.tau_co.is_none() && c.tau_vi.is_none() && c.beta.is_none())
         .unwrap_or(0)
+}
+
+/// `host:port` of a `rerun+http://host:port/...` URL (port 443/80 when none is given).
+fn host_port(url: &str) -> Option<String> {
+    let (scheme, rest) = url.split_once("://")?;
+    let authority = rest.split('/').next()?;
+    if authority.is_empty() {
+        return None;
+    }
+    if authority.rsplit_once(':').is_some_and(|(_, p)| p.parse::<u16>().is_ok()) {
+        Some(authority.to_string())
+    } else {
+        Some(format!("{authority}:{}", if scheme.ends_with('s') { 443 } else { 80 }))
+    }
+}
+
+fn listening(addr: &str) -> bool {
+    use std::net::ToSocketAddrs;
+    addr.to_socket_addrs()
+        .map(|mut it| it.any(|a| std::net::TcpStream::connect_timeout(&a, Duration::from_secs(2)).is_ok()))
+        .unwrap_or(false)
 }
 
 fn which(exe: &str) -> Option<PathBuf> {
