@@ -108,6 +108,7 @@ fn invalid_values_show_messages_not_panics() {
     assert!(!label_containing(&h, "at k_fr = ").is_empty(), "the pole–zero analysis must still be shown");
     set_slider(&h, "reduced order n_r", 5.0);
     settle(&mut h);
+    assert!(h.state().messages().is_empty(), "stale messages must go: {:?}", h.state().messages());
 
     // a pair of L_d in the RHP (ζ < 0): P_r + F is not minimum phase, so not ASPR
     set_slider(&h, "ζ2", -0.3);

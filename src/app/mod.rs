@@ -245,6 +245,10 @@ impl App {
                     }
                     Err(e) => self.analysis_error = Some((id, e)),
                 }
+                // a simulation error of older parameters no longer applies
+                if self.sim_error.as_ref().is_some_and(|e| e.0 < id) {
+                    self.sim_error = None;
+                }
                 self.fresh.push((id, submitted, false));
             }
             Msg::Sim { id, submitted, result } => {
