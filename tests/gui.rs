@@ -183,6 +183,12 @@ fn save_session_writes_each_recompute_as_a_design_iteration() {
     h.state_mut().rrd_path = path.display().to_string();
     h.get_by_label("Rerun").click(); // open the collapsed group
     h.run_ok();
+    // the viewer target (not started here); with the URL field shown the accessibility check
+    // of the harness still passes: every input has a name
+    h.get_by_label("connect to").click();
+    h.run_ok();
+    assert_eq!(h.state().rerun_target, pfclab::app::session::Target::Connect(String::new()));
+    assert!(!h.state().session.streaming());
     h.get_by_label("Save session to .rrd").click();
     let t = Instant::now();
     loop {

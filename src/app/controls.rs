@@ -112,8 +112,8 @@ impl App {
             slider(ui, t, &mut self.sc.sim.atol, 1e-10, 1e-2, "accurate atol", "rad/s", true);
             ui.separator();
             ui.horizontal(|ui| {
-                ui.label("export to");
-                ui.text_edit_singleline(&mut self.export_path);
+                let l = ui.label("export to");
+                ui.text_edit_singleline(&mut self.export_path).labelled_by(l.id);
             });
             if ui.button("Export scenario TOML").on_hover_text("the parameters of the simulation shown, tolerances included: `pfclab run FILE` reproduces its measures").clicked() {
                 let p = std::path::PathBuf::from(&self.export_path);
@@ -142,13 +142,13 @@ impl App {
             let mut spawn = self.rerun_target == Target::Spawn;
             ui.horizontal(|ui| {
                 ui.radio_value(&mut spawn, true, "spawn viewer");
-                ui.radio_value(&mut spawn, false, "connect to");
+                let connect = ui.radio_value(&mut spawn, false, "connect to");
                 if !spawn {
                     let mut url = match &self.rerun_target {
                         Target::Connect(u) => u.clone(),
                         Target::Spawn => String::new(),
                     };
-                    ui.add(egui::TextEdit::singleline(&mut url).hint_text(rerun::DEFAULT_CONNECT_URL).desired_width(150.0));
+                    ui.add(egui::TextEdit::singleline(&mut url).hint_text(rerun::DEFAULT_CONNECT_URL).desired_width(150.0)).labelled_by(connect.id);
                     self.rerun_target = Target::Connect(url);
                 } else {
                     self.rerun_target = Target::Spawn;
@@ -168,8 +168,8 @@ impl App {
                 }
             }
             ui.horizontal(|ui| {
-                ui.label("session file");
-                ui.add(egui::TextEdit::singleline(&mut self.rrd_path).desired_width(170.0));
+                let l = ui.label("session file");
+                ui.add(egui::TextEdit::singleline(&mut self.rrd_path).desired_width(170.0)).labelled_by(l.id);
             });
             if ui.button("Save session to .rrd").clicked() {
                 let p = std::path::PathBuf::from(&self.rrd_path);
@@ -320,8 +320,8 @@ fn signals_group(ui: &mut Ui, t: &mut Touch, sc: &mut Scenario) {
         slider(ui, t, &mut sc.noise.variance, 0.0, 1e-3, "noise variance σ²", "(rad/s)²", true);
         slider(ui, t, &mut sc.noise.sample_time, 1e-3, 0.1, "noise sample time", "s", true);
         ui.horizontal(|ui| {
-            ui.label("noise seed");
-            let r = ui.add(egui::DragValue::new(&mut sc.noise.seed));
+            let l = ui.label("noise seed");
+            let r = ui.add(egui::DragValue::new(&mut sc.noise.seed)).labelled_by(l.id);
             t.note(&r);
         });
         ui.separator();

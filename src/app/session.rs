@@ -167,10 +167,13 @@ impl Session {
         Ok(())
     }
 
-    /// Closes the live stream.
+    /// Closes the live stream (flushed in the background, so an unreachable viewer does not
+    /// block the UI).
     pub fn stop(&mut self) {
         if let Some(rec) = self.live.take() {
-            let _ = rec.flush_with_timeout(std::time::Duration::from_secs(2));
+            std::thread::spawn(move || {
+                let _ = rec.flush_with_timeout(std::time::Duration::from_secs(2));
+            });
         }
     }
 
