@@ -46,6 +46,13 @@ fn run_recording_holds_the_simulated_signals_and_field() {
     }
     assert!(r.has_blueprint(), "no blueprint in the recording");
     assert_eq!(r.recordings, 1);
+    // the default layout: signals, field (profile and heat map), pole-zero map, report
+    let views = r.blueprint_views();
+    let has = |class: &str, origin: &str| views.iter().any(|v| v.0 == class && v.1 == origin);
+    assert_eq!(views.iter().filter(|v| v.0 == "TimeSeries").count(), 4, "{views:?}");
+    assert!(has("BarChart", "/shaft/profile") && has("Tensor", "/shaft/heatmap"), "{views:?}");
+    assert!(has("2D", "/analysis/pz") && has("TextDocument", "/report"), "{views:?}");
+    assert_eq!(views.len(), 8, "{views:?}");
     assert!(r.timelines().contains("sim_time"));
 
     // every signal: one row per output sample, times and values exactly the trace's
@@ -114,6 +121,14 @@ fn analysis_recording_has_the_sweep_on_the_kfr_timeline() {
     let r = Rrd::open(&path).unwrap();
     assert!(r.has_blueprint());
     assert!(r.timelines().contains("k_fr"));
+    let views = r.blueprint_views();
+    for origin in ["/analysis/pz", "/analysis/sweep/map", "/analysis/locus/pi", "/analysis/locus/p_tilde"] {
+        assert!(views.iter().any(|v| v.0 == "2D" && v.1 == origin), "{origin}: {views:?}");
+    }
+    for origin in ["/analysis/friction", "/analysis/bode/magnitude", "/analysis/bode/phase"] {
+        assert!(views.iter().any(|v| v.0 == "BarChart" && v.1 == origin), "{origin}: {views:?}");
+    }
+    assert!(views.iter().any(|v| v.0 == "TimeSeries" && v.2.contains("over k_fr")), "{views:?}");
 
     // one row per slope of the sweep, at k_fr in 10⁻³ N m s, with the low poles of that slope
     let s = &a.sweep;

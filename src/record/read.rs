@@ -12,6 +12,8 @@ use std::path::Path;
 pub struct Rrd {
     /// Chunks of the recording stores (not the blueprint).
     chunks: Vec<Chunk>,
+    /// Chunks of the blueprint stores.
+    blueprint: Vec<Chunk>,
     /// Number of blueprint chunks.
     pub blueprint_chunks: usize,
     /// Number of blueprint activation commands.
@@ -36,7 +38,7 @@ impl Rrd {
         let io = |reason: String| Error::Io { path: path.display().to_string(), reason };
         let file = std::fs::File::open(path).map_err(|e| io(e.to_string()))?;
         let bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
-        let mut r = Rrd { chunks: vec![], blueprint_chunks: 0, blueprint_activations: 0, recordings: 0, bytes };
+        let mut r = Rrd { chunks: vec![], blueprint: vec![], blueprint_chunks: 0, blueprint_activations: 0, recordings: 0, bytes };
         for msg in re_log_encoding::DecoderApp::decode_lazy(std::io::BufReader::new(file)) {
             match msg.map_err(|e| io(format!("not a readable Rerun recording: {e}")))? {
                 LogMsg::SetStoreInfo(info) => {
@@ -48,6 +50,7 @@ impl Rrd {
                     let chunk = Chunk::from_arrow_msg(&msg).map_err(|e| io(format!("bad chunk: {e}")))?;
                     if store.is_blueprint() {
                         r.blueprint_chunks += 1;
+                        r.blueprint.push(chunk);
                     } else {
                         r.chunks.push(chunk);
                     }
@@ -157,6 +160,30 @@ impl Rrd {
             .and_then(|(_, a)| rerun::components::Text::from_arrow(&*a).ok()?.into_iter().next().map(|t| t.as_str().to_string()))
     }
 
+    /// The views of the blueprint: (class, origin, display name), e.g.
+    /// ("TimeSeries", "/", "error e [rad/s]"), sorted.
+    pub fn blueprint_views(&self) -> Vec<(String, String, String)> {
+        let text = |c: &Chunk, comp: &str| -> Option<String> {
+            let col = c.components().0.values().find(|col| col.descriptor.component.as_str() == comp)?;
+            let la = &col.list_array;
+            (0..la.len()).rev().filter(|i| !la.is_null(*i)).find_map(|i| rerun::components::Text::from_arrow(&*la.value(i)).ok()?.into_iter().next()).map(|t| t.as_str().to_string())
+        };
+        let mut by_view: BTreeMap<String, (Option<String>, Option<String>, Option<String>)> = BTreeMap::new();
+        for c in &self.blueprint {
+            let e = ent(c);
+            if !e.starts_with("view/") || e.matches('/').count() != 1 {
+                continue;
+            }
+            let v = by_view.entry(e).or_default();
+            v.0 = v.0.take().or_else(|| text(c, "ViewBlueprint:class_identifier"));
+            v.1 = v.1.take().or_else(|| text(c, "ViewBlueprint:space_origin"));
+            v.2 = v.2.take().or_else(|| text(c, "ViewBlueprint:display_name"));
+        }
+        let mut out: Vec<_> = by_view.into_values().filter_map(|(c, o, n)| Some((c?, o.unwrap_or_default(), n.unwrap_or_default()))).collect();
+        out.sort();
+        out
+    }
+
     /// Rows per timeline over all entities (static rows under `static`).
     pub fn rows_per_timeline(&self) -> BTreeMap<String, usize> {
         let mut m = BTreeMap::new();
@@ -186,16 +213,17 @@ pub fn verify(path: &Path) -> Result<String> {
     if r.text("report").is_none_or(|t| t.is_empty()) {
         return Err(bad("no report (TextDocument at /report)"));
     }
-    if !r.has_blueprint() {
-        return Err(bad("no blueprint (default layout)"));
+    let views = r.blueprint_views();
+    if !r.has_blueprint() || views.is_empty() {
+        return Err(bad("no blueprint (default layout) with views"));
     }
     let rows: Vec<String> = r.rows_per_timeline().iter().map(|(k, v)| format!("{k} {v}")).collect();
     Ok(format!(
-        "{}: ok, {} entities, rows: {}, blueprint with {} chunks, {:.2} MB",
+        "{}: ok, {} entities, rows: {}, blueprint with {} views, {:.2} MB",
         path.display(),
         r.entity_paths().len(),
         rows.join(", "),
-        r.blueprint_chunks,
+        views.len(),
         r.bytes as f64 / 1e6
     ))
 }
