@@ -459,9 +459,9 @@ pub fn analysis_markdown(sc: &Scenario, a: &Analysis) -> String {
 }
 
 /// The design in a few lines: F(s) and L_d (or why there is none).
-fn design_markdown(sc: &Scenario) -> String {
+fn design_markdown(sc: &Scenario, core: &crate::Result<Core>) -> String {
     let ld = crate::design::pfc::ld_from_factors(&sc.design.ld_factors);
-    match analysis::core(sc) {
+    match core {
         Ok(core) => match &core.design {
             Ok(d) => format!(
                 "- F(s) = ({}) / ({})\n- L_d(s) = {}\n- P~ = P_r + F: hf gain {}, ASPR {}, law u = {}k(t) e(t)\n",
@@ -478,15 +478,16 @@ fn design_markdown(sc: &Scenario) -> String {
     }
 }
 
-/// The markdown report of a run (with the analysis text when there is one).
-pub fn run_markdown(sc: &Scenario, cases: &[CaseResult], a: Option<&Analysis>) -> String {
+/// The markdown report of a run (with the analysis text when there is one), the design from
+/// `core` (the nominal scenario's core analysis).
+pub fn run_markdown(sc: &Scenario, cases: &[CaseResult], core: &crate::Result<Core>, a: Option<&Analysis>) -> String {
     let mut s = format!(
         "# {} — run\n\n{}\n\n## Measures\n\n```text\n{}```\n\n## Design (controller `{:?}`)\n\n{}",
         sc.name,
         sc.description,
         crate::runner::run_text(sc, cases),
         sc.controller.kind,
-        design_markdown(sc)
+        design_markdown(sc, core)
     );
     if let Some(a) = a {
         s.push_str(&format!("\n## Analysis\n\n```text\n{}```\n", crate::report::analysis_text(sc, a)));

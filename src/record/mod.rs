@@ -151,9 +151,8 @@ impl Recorder {
     }
 
     /// Logs the pole–zero map of the design alone (cheap; for run recordings).
-    pub fn design(&self, sc: &Scenario) -> Result<()> {
-        let core = crate::analysis::core(sc)?;
-        log::pole_zero_map(&self.rec, &core, None).map_err(|e| rerr("logging the pole-zero map", e))
+    pub fn design(&self, core: &crate::analysis::Core) -> Result<()> {
+        log::pole_zero_map(&self.rec, core, None).map_err(|e| rerr("logging the pole-zero map", e))
     }
 
     /// Logs the cases of one run.
@@ -200,9 +199,13 @@ pub fn record_analysis(sink: &Sink, sc: &Scenario, a: &Analysis) -> Result<()> {
 pub fn record_run(sink: &Sink, sc: &Scenario, cases: &[CaseResult]) -> Result<()> {
     let r = Recorder::open(sink, &format!("{} (run)", sc.name))?;
     r.blueprint(Kind::Run, sc, cases.len())?;
-    r.design(sc)?;
+    // one core analysis (~10 ms at n = 100) for the pole-zero map and the report's design
+    let core = crate::analysis::core(sc);
+    if let Ok(c) = &core {
+        r.design(c)?;
+    }
     r.run(sc, cases)?;
-    r.report(&log::run_markdown(sc, cases, None))?;
+    r.report(&log::run_markdown(sc, cases, &core, None))?;
     r.finish()
 }
 
@@ -212,7 +215,7 @@ pub fn record_full(sink: &Sink, sc: &Scenario, a: &Analysis, cases: &[CaseResult
     r.blueprint(Kind::Full, sc, cases.len())?;
     r.analysis(sc, a)?;
     r.run(sc, cases)?;
-    r.report(&log::run_markdown(sc, cases, Some(a)))?;
+    r.report(&log::run_markdown(sc, cases, &Ok(a.core.clone()), Some(a)))?;
     r.finish()
 }
 
