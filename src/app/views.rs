@@ -126,7 +126,8 @@ impl App {
             let tex = self.field_tex.as_ref().map(|t| t.1.id());
             cell(ui, w, h, "Shaft speed dφ/dt (z, t)", |ui, h| field_plot(ui, sim, tex, w, h));
             cell(ui, w, h, "Friction (4) and operating point", |ui, h| friction_plot(ui, a, w, h));
-            cell(ui, w, h, "Measures: pfclab [paper]", |ui, h| measures(ui, a, sim, slow, w, h));
+            let slow_stale = self.slow.as_ref().is_some_and(|s| s.0 < self.last_submitted);
+            cell(ui, w, h, "Measures: pfclab [paper]", |ui, h| measures(ui, a, sim, slow, slow_stale, w, h));
         });
     }
 }
@@ -331,9 +332,12 @@ pub fn crossing_status(a: &AnalysisView) -> String {
     format!("at k_fr = {:.3} N m s: {zeros}; {poles}", a.kfr)
 }
 
-fn measures(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option<&SlowView>, w: f32, h: f32) {
+fn measures(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option<&SlowView>, slow_stale: bool, w: f32, h: f32) {
     egui::ScrollArea::both().id_salt("measures").max_height(h).max_width(w).show(ui, |ui| {
         ui.label(RichText::new(crossing_status(a)).small());
+        if slow_stale {
+            ui.label(RichText::new("crossings, PI interval and k* below: previous parameters, updating…").small().italics().color(Color32::GRAY));
+        }
         egui::Grid::new("lin").striped(true).num_columns(3).show(ui, |ui| {
             let mut row = |q: &str, ours: String, theirs: String| {
                 ui.label(RichText::new(q).small());
