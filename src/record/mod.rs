@@ -276,3 +276,26 @@ fn which(exe: &str) -> Option<PathBuf> {
 fn is_executable(p: &Path) -> bool {
     p.is_file()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_and_addresses() {
+        assert_eq!(slug("case 2 (0.5, 0.5)"), "case_2_0_5_0_5");
+        assert_eq!(slug("scenario1-tracking"), "scenario1-tracking");
+        assert_eq!(slug("  "), "unnamed");
+        assert_eq!(case_prefix(0, 1), "");
+        assert_eq!(case_prefix(8, 9), "cases/case_9/");
+        let s = Sink::Save(PathBuf::from("/tmp/runs.rrd"));
+        assert_eq!(s.for_scenario("scenario 3", true), Sink::Save(PathBuf::from("/tmp/runs-scenario_3.rrd")));
+        assert_eq!(s.for_scenario("scenario 3", false), s);
+        assert_eq!(host_port("rerun+http://127.0.0.1:9876/proxy").as_deref(), Some("127.0.0.1:9876"));
+        assert_eq!(host_port("rerun+https://example.org/proxy").as_deref(), Some("example.org:443"));
+        assert_eq!(host_port("rerun+http://host/proxy").as_deref(), Some("host:80"));
+        assert_eq!(host_port("no-scheme"), None);
+        assert_eq!(kfr_tick(-75.0, kfr_scale(&[-76.0, -75.0, -74.0])), -75);
+        assert_eq!(kfr_tick(-0.2526, 100.0), -25);
+    }
+}
