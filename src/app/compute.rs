@@ -134,6 +134,8 @@ pub struct SimView {
     pub omega_l: Vec<f64>,
     pub ytilde: Vec<f64>,
     pub k: Vec<f64>,
+    /// φ̇₀ of every further case (name, values on the same thinned grid; Fig. 16).
+    pub omega0_cases: Vec<(String, Vec<f64>)>,
     pub field: Option<FieldImage>,
     /// Closed-loop poles of the reduced P̃ at the final gain of the first case (PFC).
     pub poles_at_k: Vec<C64>,
@@ -424,6 +426,7 @@ pub fn sim_view(sc: &Scenario, a: &AnalysisView, tol_label: &'static str) -> Res
         omega_l: thin(&tr.omega_l, stride),
         ytilde: thin(&tr.ytilde, stride),
         k: thin(&tr.k, stride),
+        omega0_cases: results.iter().skip(1).map(|c| (c.name.clone(), thin(&c.trace.omega0, stride))).collect(),
         field: field_image(tr, sc.plant.l),
         poles_at_k,
         stage_ms: t0.elapsed().as_secs_f64() * 1e3,

@@ -244,6 +244,11 @@ fn time_plot(ui: &mut Ui, sim: Option<&SimView>, w: f32, h: f32) {
         .custom_x_axes(x_axis(&format!("t [s]  ({name}, {} tolerances)", s.tol_label)))
         .y_axis_label("[rad/s]")
         .show(ui, |p| {
+            // further [[case]]s (Fig. 16): thin lines, one legend entry
+            for (i, (_, y)) in s.omega0_cases.iter().enumerate() {
+                let c = Color32::from_rgb(90 + (i as u8 % 5) * 30, 110, 160 - (i as u8 % 5) * 20).gamma_multiply(0.8);
+                p.line(Line::new(format!("ω₀ of cases 2…{}", s.cases.len()), lin(&s.t, y)).color(c).width(0.8));
+            }
             p.line(Line::new("r", lin(&s.t, &s.r)).color(Color32::GRAY));
             p.line(Line::new("ω₀ = dφ₀/dt (motor)", lin(&s.t, &s.omega0)).color(C_FULL));
             p.line(Line::new("ω_L = dφ_L/dt (load)", lin(&s.t, &s.omega_l)).color(C_RED));
