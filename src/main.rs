@@ -47,14 +47,8 @@ enum Cmd {
         /// Write the sampled signals to this CSV file.
         #[arg(long)]
         csv: Option<PathBuf>,
-        #[arg(long)]
-        rtol: Option<f64>,
-        #[arg(long)]
-        atol: Option<f64>,
-        #[arg(long)]
-        n: Option<usize>,
-        #[arg(long = "t-end")]
-        t_end: Option<f64>,
+        #[command(flatten)]
+        ov: OverrideArgs,
         #[command(flatten)]
         rec: SinkArgs,
     },
@@ -75,14 +69,8 @@ enum Cmd {
         /// Leave out the analysis (k_fr sweep, root loci, Bode): signals, field, pole-zero map, report.
         #[arg(long)]
         no_analysis: bool,
-        #[arg(long)]
-        rtol: Option<f64>,
-        #[arg(long)]
-        atol: Option<f64>,
-        #[arg(long)]
-        n: Option<usize>,
-        #[arg(long = "t-end")]
-        t_end: Option<f64>,
+        #[command(flatten)]
+        ov: OverrideArgs,
     },
     /// Measure the analysis time for several n.
     Bench {
@@ -158,6 +146,29 @@ fn gui_bench(_path: &std::path::Path, _n: &[usize], _reps: usize, _rtol: Option<
 
 fn display_available() -> bool {
     ["DISPLAY", "WAYLAND_DISPLAY"].iter().any(|v| std::env::var_os(v).is_some_and(|x| !x.is_empty()))
+}
+
+/// Overrides of the scenario's numerics (`run`, `record`, `atlas`).
+#[derive(clap::Args, Debug, Default, Clone)]
+struct OverrideArgs {
+    /// Relative tolerance of the simulation (default: the scenario's).
+    #[arg(long)]
+    rtol: Option<f64>,
+    /// Absolute tolerance of the simulation [rad/s] (default: the scenario's).
+    #[arg(long)]
+    atol: Option<f64>,
+    /// Number of grid intervals n of the shaft (default: the scenario's).
+    #[arg(long)]
+    n: Option<usize>,
+    /// End time [s] (default: the scenario's).
+    #[arg(long = "t-end")]
+    t_end: Option<f64>,
+}
+
+impl OverrideArgs {
+    fn overrides(&self) -> pfclab::runner::Overrides {
+        pfclab::runner::Overrides { rtol: self.rtol, atol: self.atol, n: self.n, t_end: self.t_end }
+    }
 }
 
 /// Where a Rerun recording goes (needs the `rerun` feature).
@@ -277,7 +288,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Cmd::Run { scenario, all, json, csv, rtol, atol, n, t_end, rec } => {
+        Cmd::Run { scenario, all, json, csv, ov, rec } => {
             #[cfg(feature = "rerun")]
             let sink = sink_of(&rec)?;
             #[cfg(not(feature = "rerun"))]
@@ -289,7 +300,7 @@ fn run(cli: Cli) -> Result<()> {
             if files.is_empty() {
                 return Err(pfclab::Error::Other("give a scenario file or --all".into()));
             }
-            let ov = pfclab::runner::Overrides { rtol, atol, n, t_end };
+            let ov = ov.overrides();
             let mut runs = Vec::new();
             for f in &files {
                 let mut sc = Scenario::from_file(f)?;
@@ -319,8 +330,8 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Cmd::Record { files, all, out, verify, no_analysis, rtol, atol, n, t_end } => {
-            let ov = pfclab::runner::Overrides { rtol, atol, n, t_end };
+        Cmd::Record { files, all, out, verify, no_analysis, ov } => {
+            let ov = ov.overrides();
             record_cmd(files, all, &out, verify, no_analysis, &ov)
         }
         Cmd::Bench { n, reps, sim, rtol, atol, gui } => {
@@ -446,18 +457,8 @@ struct AtlasArgs {
     /// Write one CSV row per design and point.
     #[arg(long)]
     csv: Option<PathBuf>,
-    /// Relative tolerance of the runs (default: the scenario's).
-    #[arg(long)]
-    rtol: Option<f64>,
-    /// Absolute tolerance of the runs [rad/s] (default: the scenario's).
-    #[arg(long)]
-    atol: Option<f64>,
-    /// Number of grid intervals n of the shaft (default: the scenario's).
-    #[arg(long)]
-    n: Option<usize>,
-    /// End time of the runs [s] (default: the scenario's).
-    #[arg(long)]
-    t_end: Option<f64>,
+    #[command(flatten)]
+    ov: OverrideArgs,
     #[command(flatten)]
     rec: SinkArgs,
 }
@@ -495,7 +496,7 @@ fn atlas_cmd(a: AtlasCmd) -> Result<()> {
         return Err(pfclab::Error::Other("atlas: give a scenario file (or `pfclab atlas merge PARTS… --out FILE`)".into()));
     };
     let mut sc = Scenario::from_file(path)?;
-    pfclab::runner::Overrides { rtol: a.rtol, atol: a.atol, n: a.n, t_end: a.t_end }.apply(&mut sc);
+    a.ov.overrides().apply(&mut sc);
     sc.validate()?;
     let [g0, g1] = a.grid.as_slice() else {
         return Err(pfclab::Error::Other(format!("atlas: give exactly two --grid NAME=FROM:TO:COUNT axes (got {})", a.grid.len())));

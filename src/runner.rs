@@ -48,7 +48,9 @@ fn o(x: Option<f64>) -> String {
     x.map_or("—".into(), |v| format!("{v:.2}"))
 }
 
-fn verdict(c: &CaseResult) -> String {
+/// The verdict text of a case: diverged (signal, value, time), oscillating (signal,
+/// amplitude, since when) or stable.
+pub fn verdict(c: &CaseResult) -> String {
     if let Some(d) = &c.divergence {
         return format!("DIVERGED: {} = {} at t = {:.2} s", d.signal, fmt_g(d.value, 3), d.t);
     }

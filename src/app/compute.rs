@@ -7,7 +7,7 @@ use crate::design::pfc;
 use crate::error::{Error, Result};
 use crate::linear::freq::{self, Bode};
 use crate::linear::locus::stable_intervals;
-use crate::linear::poly::{self, fmt_g};
+use crate::linear::poly;
 use crate::linear::tridiag::{dense_eigenvalues, C64};
 use crate::model::friction::Friction;
 use crate::scenario::{ControllerKind, Linearize, Scenario};
@@ -271,20 +271,7 @@ pub fn analysis_view(sc: &Scenario) -> Result<(AnalysisView, Core)> {
 }
 
 /// The verdict text of a case (as `pfclab run` prints it).
-pub fn verdict(c: &CaseResult) -> String {
-    if let Some(d) = &c.divergence {
-        return format!("DIVERGED: {} = {} at t = {:.2} s", d.signal, fmt_g(d.value, 3), d.t);
-    }
-    if !c.oscillations.is_empty() {
-        return c
-            .oscillations
-            .iter()
-            .map(|o| format!("OSCILLATES: {} ±{:.3} rad/s from t ≈ {:.0} s", o.signal, o.amplitude, o.from))
-            .collect::<Vec<_>>()
-            .join("; ");
-    }
-    "stable".into()
-}
+pub use crate::runner::verdict;
 
 /// The measures of a case as the app shows them.
 pub fn case_view(c: &CaseResult) -> CaseView {
