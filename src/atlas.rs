@@ -32,6 +32,15 @@ pub enum ParamKind {
     Design,
 }
 
+/// Points per axis at most (and so at most 10⁶ points per atlas).
+pub const MAX_COUNT: usize = 1000;
+
+/// The paper's nine cases of Figs. 15, 16 as (τ_st factor, J₂ factor, case number), in the
+/// numbering of `scenarios/scenario3-robustness.toml` (our choice, NOTES §6; a test checks
+/// that the file and this table agree).
+pub const PAPER_CASES: [(f64, f64, u8); 9] =
+    [(1.0, 1.0, 1), (0.5, 0.5, 2), (0.5, 1.0, 3), (0.5, 1.5, 4), (1.0, 0.5, 5), (1.0, 1.5, 6), (1.5, 0.5, 7), (1.5, 1.0, 8), (1.5, 1.5, 9)];
+
 /// The parameters an axis can vary, by their scenario-file names.
 pub const PARAMS: [(&str, &str, ParamKind); 15] = [
     ("rho", "plant", ParamKind::Plant),
@@ -108,15 +117,34 @@ impl Axis {
         if !(from.is_finite() && to.is_finite()) || from <= 0.0 || to <= 0.0 {
             return Err(bad("FROM and TO are factors on the scenario's value and must be > 0"));
         }
-        if count == 0 || count > 10_000 {
-            return Err(bad("COUNT must be 1 … 10000"));
+        if count == 0 || count > MAX_COUNT {
+            return Err(bad(&format!("COUNT must be 1 … {MAX_COUNT}")));
         }
         if count == 1 && from != to {
             return Err(bad("COUNT = 1 needs FROM = TO"));
         }
+        if from > to {
+            return Err(bad("needs FROM <= TO (maps put the largest value at the top)"));
+        }
         let mut probe = sc.clone();
         let nominal = *param_mut(&mut probe, pname).ok_or_else(|| bad("unknown parameter"))?;
-        let _ = table;
+        if nominal == 0.0 || !nominal.is_finite() {
+            return Err(bad(&format!("the scenario's {table}.{pname} is {nominal}: factors on it would not change anything")));
+        }
+        if !(nominal * from).is_finite() || !(nominal * to).is_finite() {
+            return Err(bad("the factors times the scenario's value overflow"));
+        }
+        // a design parameter the scenario's linearization does not use would give identical rows
+        use crate::scenario::Linearize;
+        match (pname, sc.design.linearize) {
+            ("design_slope", Linearize::OperatingSpeed) => {
+                return Err(bad("the scenario linearizes at design.operating_speed (design.linearize = \"operating_speed\"), so design_slope has no effect"))
+            }
+            ("operating_speed", Linearize::DesignSlope) => {
+                return Err(bad("the scenario linearizes at design.design_slope (design.linearize = \"design_slope\"), so operating_speed has no effect"))
+            }
+            _ => {}
+        }
         Ok(Axis { name: pname.to_string(), kind, from, to, count, nominal })
     }
 
@@ -192,8 +220,10 @@ pub struct LinearVerdict {
     pub pi_stable_at_kp: bool,
     /// k* of the full-order loop on P̃ = P + F: stable for k > k* (`null`: no such k).
     pub k_star_full: Option<f64>,
-    /// RHP zeros of the full-order P̃ (0: minimum phase).
-    pub rhp_zeros: i32,
+    /// RHP zeros of the full-order P̃ (0: minimum phase; `null`: no PFC design).
+    pub rhp_zeros: Option<i32>,
+    /// Why there is no PFC design at this point, if there is none.
+    pub design_error: Option<String>,
     /// Why the linear analysis failed at this point, if it did.
     pub error: Option<String>,
 }
@@ -282,13 +312,13 @@ fn apply(sc: &mut Scenario, axis: &Axis, factor: f64, kinds: &[ParamKind]) {
 #[derive(Debug, Clone)]
 struct DesignCtx {
     ctrl: Controller,
-    /// F and the sign of the λ-tracking law (if the design succeeded).
-    pfc: Option<(crate::design::pfc::Pfc, f64)>,
+    /// F and the sign of the λ-tracking law, or why the design failed.
+    pfc: std::result::Result<(crate::design::pfc::Pfc, f64), String>,
 }
 
 fn design_ctx(sc: &Scenario) -> Result<DesignCtx> {
     let core = analysis::core(sc)?;
-    let pfc = core.design.as_ref().ok().map(|d| (d.pfc.clone(), d.aspr_reduced.feedback_sign()));
+    let pfc = core.design.as_ref().map(|d| (d.pfc.clone(), d.aspr_reduced.feedback_sign())).map_err(|e| e.to_string());
     let ctrl = sim::controller_from_core(sc, &core)?;
     Ok(DesignCtx { ctrl, pfc })
 }
@@ -300,18 +330,19 @@ fn linear_verdict(sc_point: &Scenario, ctx: &DesignCtx) -> Result<LinearVerdict>
     let poles = plant.poles()?;
     let zeros = plant.zeros()?;
     let pi = analysis::pi_margins(&plant, &poles, &zeros, sc_point.controller.ti)?;
-    let (k_star_full, rhp_zeros) = match &ctx.pfc {
-        Some((f, sign)) => {
+    let (k_star_full, rhp_zeros, design_error) = match &ctx.pfc {
+        Ok((f, sign)) => {
             let m = analysis::pfc_margins(&plant, &poles, &zeros, f, *sign)?;
-            (m.k_star(), m.z_inf)
+            (m.k_star(), Some(m.z_inf), None)
         }
-        None => (None, 0),
+        Err(e) => (None, None, Some(e.clone())),
     };
     Ok(LinearVerdict {
         pi_stable: pi.stable.iter().map(|&(a, b)| (a, b.is_finite().then_some(b))).collect(),
         pi_stable_at_kp: pi.is_stable_at(sc_point.controller.kp),
         k_star_full,
         rhp_zeros,
+        design_error,
         error: None,
     })
 }
@@ -362,7 +393,14 @@ fn eval_point(sc: &Scenario, axes: &[Axis; 2], index: usize, nominal: &Option<De
         Some(c) => Ok(c.clone()),
         None => sc_design.validate().and_then(|_| design_ctx(&sc_design)),
     };
-    let fail = |e: &Error| LinearVerdict { pi_stable: vec![], pi_stable_at_kp: false, k_star_full: None, rhp_zeros: 0, error: Some(e.to_string()) };
+    let fail = |e: &Error| LinearVerdict {
+        pi_stable: vec![],
+        pi_stable_at_kp: false,
+        k_star_full: None,
+        rhp_zeros: None,
+        design_error: None,
+        error: Some(e.to_string()),
+    };
     let (linear, sim, sim_error) = match (sc_point.validate(), ctx) {
         (Err(e), _) | (Ok(()), Err(e)) => (fail(&e), None, Some(e.to_string())),
         (Ok(()), Ok(ctx)) => {
@@ -448,11 +486,6 @@ struct PointLine<P> {
     point: P,
 }
 
-#[derive(Deserialize)]
-struct PointKey {
-    index: usize,
-}
-
 fn json<T: Serialize>(v: &T) -> Result<String> {
     serde_json::to_string(v).map_err(|e| Error::Other(format!("cannot serialize the atlas: {e}")))
 }
@@ -484,18 +517,54 @@ fn read_text(path: &std::path::Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| Error::Other(format!("cannot read the atlas file {}: {e}", path.display())))
 }
 
+/// Checks a header read from a file: sane axes and point count.
+fn check_header(path: &std::path::Path, h: &Header) -> Result<()> {
+    let bad = |why: String| Error::Other(format!("{}: not a valid atlas file: {why}", path.display()));
+    for a in &h.axes {
+        if a.count == 0 || a.count > MAX_COUNT {
+            return Err(bad(format!("axis {} has {} points (1 … {MAX_COUNT})", a.name, a.count)));
+        }
+    }
+    if h.total_points != h.axes[0].count * h.axes[1].count {
+        return Err(bad(format!("{} points for a {} × {} grid", h.total_points, h.axes[0].count, h.axes[1].count)));
+    }
+    if h.designs.is_empty() {
+        return Err(bad("no design".into()));
+    }
+    Ok(())
+}
+
+/// Checks a point against the header: its design exists and (index, i, j) are consistent.
+fn check_point(path: &std::path::Path, line: usize, h: &Header, design: usize, index: usize, ij: Option<(usize, usize)>) -> Result<()> {
+    let (c0, c1) = (h.axes[0].count, h.axes[1].count);
+    let ok = design < h.designs.len() && index < h.total_points && ij.is_none_or(|(i, j)| i < c0 && j < c1 && index == i * c1 + j);
+    if ok {
+        Ok(())
+    } else {
+        Err(parse_err(path, line, format!("point {index} (design {design}) does not fit the {c0} × {c1} grid of the header")))
+    }
+}
+
+/// The non-empty lines with their 1-based numbers.
+fn lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    text.lines().enumerate().map(|(i, l)| (i + 1, l)).filter(|(_, l)| !l.trim().is_empty())
+}
+
 /// Reads an atlas file.
 pub fn read(path: &std::path::Path) -> Result<Atlas> {
     let text = read_text(path)?;
-    let mut lines = text.lines();
-    let h: Header = serde_json::from_str(lines.next().unwrap_or("")).map_err(|e| parse_err(path, 1, e))?;
-    let sh: ShardLine = serde_json::from_str(lines.next().unwrap_or("")).map_err(|e| parse_err(path, 2, e))?;
+    let mut it = lines(&text);
+    let (l1, t1) = it.next().unwrap_or((1, ""));
+    let h: Header = serde_json::from_str(t1).map_err(|e| parse_err(path, l1, e))?;
+    check_header(path, &h)?;
+    let (l2, t2) = it.next().unwrap_or((2, ""));
+    let sh: ShardLine = serde_json::from_str(t2).map_err(|e| parse_err(path, l2, e))?;
     let mut designs: Vec<DesignAtlas> =
-        h.designs.into_iter().map(|d| DesignAtlas { name: d.name, ld_factors: d.factors, points: vec![] }).collect();
-    for (i, l) in lines.enumerate() {
-        let pl: PointLine<Point> = serde_json::from_str(l).map_err(|e| parse_err(path, i + 3, e))?;
-        let d = designs.get_mut(pl.design).ok_or_else(|| parse_err(path, i + 3, format!("design {} is not in the header", pl.design)))?;
-        d.points.push(pl.point);
+        h.designs.iter().map(|d| DesignAtlas { name: d.name.clone(), ld_factors: d.factors.clone(), points: vec![] }).collect();
+    for (ln, l) in it {
+        let pl: PointLine<Point> = serde_json::from_str(l).map_err(|e| parse_err(path, ln, e))?;
+        check_point(path, ln, &h, pl.design, pl.point.index, Some((pl.point.i, pl.point.j)))?;
+        designs[pl.design].points.push(pl.point);
     }
     Ok(Atlas { scenario: h.scenario, axes: h.axes, total_points: h.total_points, shard: sh.shard, scenario_toml: h.scenario_toml, designs })
 }
@@ -508,46 +577,56 @@ pub fn write(path: &std::path::Path, a: &Atlas) -> Result<()> {
 /// Joins the shard files into the full atlas file `out`: the parts must have the same header
 /// (scenario, grid, designs) and together hold every point exactly once. Returns the atlas.
 pub fn merge_files(parts: &[std::path::PathBuf], out: &std::path::Path) -> Result<Atlas> {
-    let mut header: Option<(String, usize)> = None;
+    let mut header: Option<(String, Header)> = None;
     let mut rows: Vec<((usize, usize), String)> = Vec::new();
     for path in parts {
         let text = read_text(path)?;
-        let mut lines = text.lines();
-        let h = lines.next().unwrap_or("").to_string();
-        let parsed: Header = serde_json::from_str(&h).map_err(|e| parse_err(path, 1, e))?;
-        let _: ShardLine = serde_json::from_str(lines.next().unwrap_or("")).map_err(|e| parse_err(path, 2, e))?;
+        let mut it = lines(&text);
+        let (l1, h) = it.next().unwrap_or((1, ""));
+        let parsed: Header = serde_json::from_str(h).map_err(|e| parse_err(path, l1, e))?;
+        check_header(path, &parsed)?;
+        let (l2, t2) = it.next().unwrap_or((2, ""));
+        let _: ShardLine = serde_json::from_str(t2).map_err(|e| parse_err(path, l2, e))?;
         match &header {
-            None => header = Some((h, parsed.total_points)),
-            Some((h0, _)) if *h0 != h => {
+            Some((h0, _)) if h0 != h => {
                 return Err(Error::Other(format!(
                     "atlas merge: {} was computed from another scenario, grid or design list than {}",
                     path.display(),
                     parts[0].display()
                 )))
             }
-            _ => {}
+            Some(_) => {}
+            None => header = Some((h.to_string(), parsed)),
         }
-        for (i, l) in lines.enumerate() {
-            let k: PointLine<PointKey> = serde_json::from_str(l).map_err(|e| parse_err(path, i + 3, e))?;
+        let Some((_, first)) = &header else { continue };
+        for (ln, l) in it {
+            // parsed in full, so that a broken line is reported before anything is written
+            let k: PointLine<Point> = serde_json::from_str(l).map_err(|e| parse_err(path, ln, e))?;
+            check_point(path, ln, first, k.design, k.point.index, Some((k.point.i, k.point.j)))?;
             rows.push(((k.design, k.point.index), l.to_string()));
         }
     }
-    let Some((h, total)) = header else {
+    let Some((h, hd)) = header else {
         return Err(Error::Other("atlas merge: no parts given".into()));
     };
-    let ndesigns = serde_json::from_str::<Header>(&h).map(|x| x.designs.len()).unwrap_or(1);
+    let (total, ndesigns) = (hd.total_points, hd.designs.len());
     rows.sort_by_key(|r| r.0);
     if let Some(w) = rows.windows(2).find(|w| w[0].0 == w[1].0) {
         return Err(Error::Other(format!("atlas merge: point {} (design {}) is in more than one part", w[0].0 .1, w[0].0 .0)));
     }
     if rows.len() != total * ndesigns {
         let have: std::collections::BTreeSet<(usize, usize)> = rows.iter().map(|r| r.0).collect();
-        let missing: Vec<usize> = (0..total).filter(|i| !have.contains(&(0, *i))).take(5).collect();
+        let missing: Vec<String> = (0..ndesigns)
+            .flat_map(|d| (0..total).map(move |i| (d, i)))
+            .filter(|k| !have.contains(k))
+            .take(5)
+            .map(|(d, i)| format!("{i} of '{}'", hd.designs[d].name))
+            .collect();
         return Err(Error::Other(format!(
-            "atlas merge: {} of {} points missing (first: {:?}); is a shard missing?",
+            "atlas merge: {} of {} points missing (first: {}); is a shard missing?",
             total * ndesigns - rows.len(),
             total * ndesigns,
-            missing
+            missing.join(", ")
         )));
     }
     let mut text = h + "\n" + &json(&ShardLine { shard: None })? + "\n";
@@ -578,7 +657,13 @@ omega0_t_rise,omega0_t_settle,omega0_overshoot_pct,omegaL_t_rise,omegaL_t_settle
         for p in &d.points {
             let (lo, hi) = p.linear.pi_stable.first().map_or((None, None), |iv| (Some(iv.0), iv.1));
             let sim = p.sim.as_ref();
-            let note = p.sim_error.clone().or_else(|| sim.and_then(|s| s.note.clone())).or_else(|| p.linear.error.clone()).unwrap_or_default();
+            let note = p
+                .sim_error
+                .clone()
+                .or_else(|| sim.and_then(|s| s.note.clone()))
+                .or_else(|| p.linear.error.clone())
+                .or_else(|| p.linear.design_error.as_ref().map(|e| format!("no PFC design: {e}")))
+                .unwrap_or_default();
             let above = match (sim, p.linear.k_star_full) {
                 (Some(s), Some(k)) => (s.k_final > k).to_string(),
                 _ => String::new(),
@@ -598,7 +683,7 @@ omega0_t_rise,omega0_t_settle,omega0_overshoot_pct,omegaL_t_rise,omegaL_t_settle
                 opt(lo),
                 opt(hi),
                 opt(p.linear.k_star_full),
-                p.linear.rhp_zeros,
+                p.linear.rhp_zeros.map_or(String::new(), |z| z.to_string()),
                 sim.is_some_and(|s| s.bounded),
                 sim.is_some_and(|s| s.stable),
                 opt(sim.and_then(|s| s.omega0_t_rise)),
@@ -649,7 +734,7 @@ pub fn summary_text(a: &Atlas) -> String {
         let pct = |c: usize| 100.0 * c as f64 / np;
         let bounded = sims.iter().filter(|v| v.bounded).count();
         let stable = sims.iter().filter(|v| v.stable).count();
-        let mp = d.points.iter().filter(|p| p.linear.error.is_none() && p.linear.rhp_zeros == 0).count();
+        let mp = d.points.iter().filter(|p| p.linear.error.is_none() && p.linear.rhp_zeros == Some(0)).count();
         let pi = d.points.iter().filter(|p| p.linear.pi_stable_at_kp).count();
         let above = d
             .points
@@ -720,7 +805,7 @@ pub fn stability_map(a: &Atlas, d: &DesignAtlas) -> String {
             None => '!',
             Some(v) if !v.bounded => 'X',
             Some(v) if !v.stable => '~',
-            Some(_) if p.linear.rhp_zeros > 0 => '*',
+            Some(_) if p.linear.rhp_zeros.is_some_and(|z| z > 0) => '*',
             Some(_) => '.',
         };
     }

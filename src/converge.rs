@@ -76,6 +76,8 @@ pub fn study(sc: &Scenario, ns: &[usize]) -> Result<Vec<MeshRow>> {
         };
         let wall_ms_linear = t0.elapsed().as_secs_f64() * 1e3;
         let t1 = Instant::now();
+        // the measures are those of the first case (the nominal one in the shipped files)
+        s.cases.truncate(1);
         let cases = crate::sim::run_scenario(&s)?;
         let wall_ms_sim = t1.elapsed().as_secs_f64() * 1e3;
         let c = &cases[0];

@@ -44,7 +44,7 @@ fn atlas_3x3_reproduces_scenario3_cases() {
         assert!(s.bounded, "{}", r.name);
         // linear verdicts: P̃ with the nominal F stays minimum phase over the box, and the
         // adapted gain stays below the full-order k* (the ripple of the README)
-        assert_eq!(p.linear.rhp_zeros, 0, "{}", r.name);
+        assert_eq!(p.linear.rhp_zeros, Some(0), "{}", r.name);
         let ks = p.linear.k_star_full.unwrap();
         assert!(ks > 5e4 && ks < 5e5 && s.k_final < ks, "{}: k* {ks}, k_final {}", r.name, s.k_final);
         assert!(p.linear.pi_stable_at_kp, "{}: PI k_P = {} should be inside {:?}", r.name, sc.controller.kp, p.linear.pi_stable);
@@ -190,5 +190,52 @@ fn atlas_recording_reads_back() {
     let text = r.text("report").unwrap();
     assert!(text.contains("Robustness atlas") && text.contains("worst points") && text.contains("stability map"), "{text}");
     assert!(r.has_blueprint());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The case numbers the atlas maps print are those of scenarios/scenario3-robustness.toml.
+#[test]
+fn paper_case_table_matches_scenario3_file() {
+    let sc = scenario("scenario3-robustness.toml");
+    assert_eq!(sc.cases.len(), atlas::PAPER_CASES.len());
+    for (k, c) in sc.cases.iter().enumerate() {
+        let (t, j) = (c.tau_st.unwrap_or(1.0), c.j2.unwrap_or(1.0));
+        let entry = atlas::PAPER_CASES.iter().find(|e| e.0 == t && e.1 == j).unwrap_or_else(|| panic!("case {} ({t}, {j}) not in the table", k + 1));
+        assert_eq!(entry.2 as usize, k + 1, "{}", c.name);
+    }
+}
+
+/// Axes that would silently do nothing, or run backwards, are errors; so is an atlas file
+/// whose points do not fit its grid (never a panic).
+#[test]
+fn useless_axes_and_broken_atlas_files_are_errors() {
+    let sc = Scenario::paper(); // linearizes at design_slope
+    let e = Axis::parse("operating_speed=0.5:1.5:3", &sc).unwrap_err().to_string();
+    assert!(e.contains("no effect"), "{e}");
+    let e = Axis::parse("J2=1.5:0.5:3", &sc).unwrap_err().to_string();
+    assert!(e.contains("FROM <= TO"), "{e}");
+    let mut sc0 = sc.clone();
+    sc0.plant.beta = 0.0;
+    let e = Axis::parse("beta=0.5:1.5:3", &sc0).unwrap_err().to_string();
+    assert!(e.contains("would not change anything"), "{e}");
+
+    let dir = std::env::temp_dir().join(format!("pfclab-atlas-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = dir.join("good.jsonl");
+    let out = pfclab(&["atlas", "scenarios/paper.toml", "--grid", "J2=0.9:1.1:2", "--grid", "tau_st=1:1:1", "--t-end", "2", "--rtol", "1e-3", "--atol", "1e-4", "--out", good.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&good).unwrap();
+    // a point moved outside the 2 × 1 grid, and a trailing blank line (which is fine)
+    let bad = dir.join("bad.jsonl");
+    std::fs::write(&bad, text.replacen("\"index\":1,\"i\":1,\"j\":0", "\"index\":7,\"i\":7,\"j\":0", 1) + "\n").unwrap();
+    let merged = dir.join("m.jsonl");
+    let out = pfclab(&["atlas", "merge", bad.to_str().unwrap(), "--out", merged.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("does not fit") && !err.contains("panicked"), "{err}");
+    std::fs::write(&bad, text.clone() + "\n\n").unwrap();
+    let out = pfclab(&["atlas", "merge", bad.to_str().unwrap(), "--out", merged.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(std::fs::read_to_string(&merged).unwrap(), text);
     let _ = std::fs::remove_dir_all(&dir);
 }

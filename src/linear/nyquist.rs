@@ -148,6 +148,14 @@ pub fn gain_stability(
             }
         }
     }
+    // a sample with Im L exactly 0 is moved by a hair toward its left neighbour's side, so
+    // that a crossing through a grid point is still seen as one sign change
+    for k in 1..refined.len() {
+        if refined[k].1.im == 0.0 {
+            let prev = refined[k - 1].1.im;
+            refined[k].1.im = if prev == 0.0 { f64::MIN_POSITIVE } else { prev.signum() * f64::MIN_POSITIVE };
+        }
+    }
     for pair in refined.windows(2) {
         let ((mut wa, mut la), (mut wb, mut lb)) = (pair[0], pair[1]);
         if la.im == 0.0 || la.im.signum() == lb.im.signum() {

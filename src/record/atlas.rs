@@ -3,21 +3,24 @@
 //! paper's nine cases of scenario 3 marked where the grid holds them, and the summary with
 //! the worst points as a TextDocument.
 //!
-//! Entity paths: `atlas/<design>/<measure>/map` (Image, RGB, one 8×8 block per grid point;
+//! Entity paths: `atlas/<design>/<measure>/map` (Image, RGB, one block of up to 8×8 pixels per grid point;
 //! grey = no value, e.g. not simulated or diverged), `atlas/<design>/<measure>/cases`
 //! (Points2D with labels), `report` (markdown). The colour scale of each measure
 //! (viridis, low = dark) is stated in the report.
 
 use super::{rerr, slug, Recorder};
-use crate::atlas::{summary_text, Atlas, DesignAtlas, Point};
+use crate::atlas::{summary_text, Atlas, DesignAtlas, Point, PAPER_CASES};
 use crate::error::Result;
 use rerun::blueprint::components::PanelState;
 use rerun::blueprint::{Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Grid, Horizontal, SelectionPanel, Spatial2DView, TextDocumentView, TimePanel};
 use rerun::{Image, Points2D, Radius, TextDocument};
 use std::fmt::Write as _;
 
-/// Pixels per grid point (blocks keep the cells crisp whatever the viewer's filtering).
-const CELL: usize = 8;
+/// Pixels per grid point (blocks keep the cells crisp whatever the viewer's filtering): 8
+/// for small grids, fewer for large ones so that an image stays below about 1000² pixels.
+fn cell_size(a: &Atlas) -> usize {
+    (1000 / a.axes[0].count.max(a.axes[1].count).max(1)).clamp(1, 8)
+}
 
 type Measure = (&'static str, &'static str, fn(&Point) -> Option<f64>);
 
@@ -49,55 +52,43 @@ fn viridis(x: f64) -> [u8; 3] {
 }
 
 /// Pixel centre of grid point (i, j).
-fn pixel(a: &Atlas, i: usize, j: usize) -> [f32; 2] {
-    let row = a.axes[0].count - 1 - i;
-    [((j * CELL) as f32) + CELL as f32 / 2.0, ((row * CELL) as f32) + CELL as f32 / 2.0]
+fn pixel(a: &Atlas, i: usize, j: usize, cell: usize) -> [f32; 2] {
+    let row = a.axes[0].count.saturating_sub(1 + i);
+    [((j * cell) as f32) + cell as f32 / 2.0, ((row * cell) as f32) + cell as f32 / 2.0]
 }
 
-/// Grid points at the paper's factors {0.5, 1, 1.5}² with their scenario-3 case numbers
-/// when the axes are (tau_st, J2); otherwise labelled by their factors.
-fn paper_cases(a: &Atlas, d: &DesignAtlas) -> Vec<([f32; 2], String)> {
+/// Grid points at the paper's factors {0.5, 1, 1.5}², with their scenario-3 case numbers
+/// ([`crate::atlas::PAPER_CASES`]) when the axes are (tau_st, J2), else labelled by factors.
+fn paper_cases(a: &Atlas, d: &DesignAtlas, cell: usize) -> Vec<([f32; 2], String)> {
     const FACTORS: [f64; 3] = [0.5, 1.0, 1.5];
-    // scenario3-robustness.toml: (tau_st, J2) → case
-    const CASES: [((f64, f64), u8); 9] = [
-        ((1.0, 1.0), 1),
-        ((0.5, 0.5), 2),
-        ((0.5, 1.0), 3),
-        ((0.5, 1.5), 4),
-        ((1.0, 0.5), 5),
-        ((1.0, 1.5), 6),
-        ((1.5, 0.5), 7),
-        ((1.5, 1.0), 8),
-        ((1.5, 1.5), 9),
-    ];
     let paper_axes = a.axes[0].name == "tau_st" && a.axes[1].name == "J2";
     let near = |x: f64, f: f64| (x - f).abs() < 1e-9;
     d.points
         .iter()
         .filter(|p| FACTORS.iter().any(|f| near(p.factors[0], *f)) && FACTORS.iter().any(|f| near(p.factors[1], *f)))
         .map(|p| {
-            let label = CASES
+            let label = PAPER_CASES
                 .iter()
-                .find(|c| paper_axes && near(c.0 .0, p.factors[0]) && near(c.0 .1, p.factors[1]))
-                .map_or(format!("({}, {})", p.factors[0], p.factors[1]), |c| format!("case {}", c.1));
-            (pixel(a, p.i, p.j), label)
+                .find(|c| paper_axes && near(c.0, p.factors[0]) && near(c.1, p.factors[1]))
+                .map_or(format!("({}, {})", p.factors[0], p.factors[1]), |c| format!("case {}", c.2));
+            (pixel(a, p.i, p.j, cell), label)
         })
         .collect()
 }
 
 /// One measure as an RGB image (grey where there is no value) and its value range.
-fn image(a: &Atlas, d: &DesignAtlas, value: fn(&Point) -> Option<f64>, fixed: Option<(f64, f64)>) -> (Image, Option<(f64, f64)>) {
+fn image(a: &Atlas, d: &DesignAtlas, value: fn(&Point) -> Option<f64>, fixed: Option<(f64, f64)>, cell: usize) -> (Image, Option<(f64, f64)>) {
     let (n0, n1) = (a.axes[0].count, a.axes[1].count);
     let vals: Vec<(usize, usize, f64)> = d.points.iter().filter_map(|p| value(p).filter(|v| v.is_finite()).map(|v| (p.i, p.j, v))).collect();
     let range = fixed.or_else(|| vals.iter().fold(None, |r: Option<(f64, f64)>, &(_, _, v)| Some(r.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))))));
-    let (w, h) = (n1 * CELL, n0 * CELL);
+    let (w, h) = (n1 * cell, n0 * cell);
     let mut px = vec![90u8; w * h * 3];
-    for &(i, j, v) in &vals {
+    for &(i, j, v) in vals.iter().filter(|(i, j, _)| *i < n0 && *j < n1) {
         let (lo, hi) = range.unwrap_or((0.0, 1.0));
         let c = viridis(if hi > lo { (v - lo) / (hi - lo) } else { 0.5 });
         let row = n0 - 1 - i;
-        for y in row * CELL..(row + 1) * CELL {
-            for x in j * CELL..(j + 1) * CELL {
+        for y in row * cell..(row + 1) * cell {
+            for x in j * cell..(j + 1) * cell {
                 px[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&c);
             }
         }
@@ -132,12 +123,13 @@ impl Recorder {
         let mut ranges = Vec::new();
         for d in &a.designs {
             let ds = slug(&d.name);
-            let cases = paper_cases(a, d);
+            let cell = cell_size(a);
+            let cases = paper_cases(a, d, cell);
             for (key, title, value) in MEASURES {
                 let path = format!("atlas/{ds}/{key}");
                 // the verdict has a fixed scale: diverged dark, oscillating teal, stable yellow
                 let fixed = (key == "verdict").then_some((0.0, 1.0));
-                let (img, range) = image(a, d, value, fixed);
+                let (img, range) = image(a, d, value, fixed, cell);
                 rec.log_static(format!("{path}/map"), &img).map_err(|e| rerr("logging the atlas", e))?;
                 if !cases.is_empty() {
                     let pts = Points2D::new(cases.iter().map(|c| c.0))

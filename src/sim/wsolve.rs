@@ -3,8 +3,9 @@
 //! ω₀, θ₀, ω₁, …, ω_n) bordered by the controller's few states, which couple to the plant
 //! through ω₀ only.
 //!
-//! Cost per step: one O(n) factorization, then O(n) per stage, no allocation (the
-//! workspace is reused from step to step). The controller states are eliminated first: as
+//! Cost per step: one O(n) factorization, then O(n) per stage, no allocation on the
+//! normal path (the workspace is reused from step to step; only the pivoted fallback below
+//! allocates its LU). The controller states are eliminated first: as
 //! they couple through ω₀ alone, their Schur complement changes only W[ω₀, ω₀], so a stage
 //! costs one plant solve plus two small dense ones. The plant block is solved by one level of
 //! odd–even (cyclic) reduction: every twist row θ_i is eliminated into its two neighbours,
