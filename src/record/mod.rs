@@ -16,6 +16,9 @@
 //! - `analysis/locus/{pi,p_tilde}`: static Points2D of the root loci (Figs. 4, 9);
 //! - `report`: TextDocument (markdown) with the scenario, the design and the measures.
 //!
+//! The app's session (`design_iteration` timeline) is in [`session`], the robustness atlas
+//! maps in [`atlas`].
+//!
 //! Timelines: `sim_time` (duration, s) and `k_fr` (sequence, the slope in N m s, or in
 //! 0.1, 0.01 … N m s when the sweep's grid is finer than 1 N m s; see [`kfr_scale`]).
 
@@ -23,6 +26,7 @@ pub mod atlas;
 mod layout;
 mod log;
 pub mod read;
+pub mod session;
 
 use crate::analysis::Analysis;
 use crate::error::{Error, Result};
