@@ -38,6 +38,10 @@ pub enum Error {
     #[error("simulation failed at t = {t:.6} s: {reason}")]
     Simulation { t: f64, reason: String },
 
+    /// The caller asked to stop (e.g. the app superseded the request).
+    #[error("cancelled")]
+    Cancelled,
+
     /// Anything else a user could cause.
     #[error("{0}")]
     Other(String),

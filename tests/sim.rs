@@ -196,3 +196,26 @@ fn divergence_is_reported_not_a_nan_row() {
     }
     assert!(c.trace.t.last().unwrap() <= &d.t);
 }
+
+/// A cancelled run stops early with `Error::Cancelled` (the app drops superseded runs);
+/// a run whose cancel check never fires is the plain run.
+#[test]
+fn cancelled_run_stops_early() {
+    let sc = pfclab::scenario::Scenario::from_file(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/scenario1-tracking.toml"))).unwrap();
+    let mut sc = sc;
+    sc.sim.t_end = 20.0;
+    sc.sim.rtol = 1e-4;
+    sc.sim.atol = 1e-5;
+    let ctrl = sim::controller_for(&sc).unwrap();
+    let calls = std::cell::Cell::new(0usize);
+    let r = sim::simulate_cancellable(&sc, ctrl.clone(), "c", &|| {
+        calls.set(calls.get() + 1);
+        calls.get() >= 3
+    });
+    assert!(matches!(r, Err(pfclab::Error::Cancelled)), "{r:?}");
+    assert_eq!(calls.get(), 3, "checked every 64 steps, stopped at the third check");
+    let a = sim::simulate_cancellable(&sc, ctrl.clone(), "c", &|| false).unwrap();
+    let b = sim::simulate(&sc, ctrl, "c").unwrap();
+    assert_eq!(a.trace, b.trace);
+    assert!(a.stats.steps > 3 * 64);
+}

@@ -378,18 +378,24 @@ fn field_image(tr: &sim::Trace, length: f64) -> Option<FieldImage> {
 /// The simulation stage: every case of the scenario (in parallel), with the controller of
 /// the design in `a`; `sc` must be the scenario `a` was computed from.
 pub fn sim_view(sc: &Scenario, a: &AnalysisView, tol_label: &'static str) -> Result<SimView> {
+    sim_view_cancellable(sc, a, tol_label, &|| false)
+}
+
+/// [`sim_view`] that gives up with [`Error::Cancelled`] once `cancel()` says so (checked
+/// every 64 integrator steps of every case).
+pub fn sim_view_cancellable(sc: &Scenario, a: &AnalysisView, tol_label: &'static str, cancel: &(dyn Fn() -> bool + Sync)) -> Result<SimView> {
     let t0 = Instant::now();
     sc.validate()?;
     let ctrl = controller(sc, a)?;
     let results: Vec<CaseResult> = if sc.cases.is_empty() {
-        vec![sim::simulate(sc, ctrl, &sc.name)?]
+        vec![sim::simulate_cancellable(sc, ctrl, &sc.name, cancel)?]
     } else {
         sc.cases
             .par_iter()
             .enumerate()
             .map(|(i, c)| {
                 let name = if c.name.is_empty() { format!("case {}", i + 1) } else { c.name.clone() };
-                sim::simulate(&sc.with_case(c), ctrl.clone(), &name)
+                sim::simulate_cancellable(&sc.with_case(c), ctrl.clone(), &name, cancel)
             })
             .collect::<Result<Vec<_>>>()?
     };

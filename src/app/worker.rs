@@ -195,9 +195,12 @@ fn fast_loop(slot: &Slot, stop: &AtomicBool, tx: &Sender<Msg>, wake: &Mutex<Opti
                 continue;
             }
             send(tx, wake, Msg::Busy { id, what: if req.tol_label == "live" { "simulation (live tolerances)" } else { "simulation (accurate tolerances)" } });
-            let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| compute::sim_view(&req.scenario, &a, req.tol_label)));
+            // a newer request cancels this run (checked every 64 integrator steps)
+            let stale = || slot.is_stale(id);
+            let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| compute::sim_view_cancellable(&req.scenario, &a, req.tol_label, &stale)));
             let result = match out {
                 Ok(Ok(v)) => Ok(v),
+                Ok(Err(crate::error::Error::Cancelled)) => continue,
                 Ok(Err(e)) => Err(e.to_string()),
                 Err(p) => Err(format!("internal error in the simulation: {}", panic_text(p))),
             };

@@ -78,6 +78,20 @@ pub fn integrate(
     bound: f64,
     on_step: &mut StepFn<'_>,
 ) -> Result<(Stats, Option<Divergence>)> {
+    integrate_cancellable(cl, sig, x, tol, bound, on_step, &|| false)
+}
+
+/// [`integrate`] that asks `cancel` every 64 steps and stops with [`Error::Cancelled`] when
+/// it says so (the app's worker drops a run that a newer request has superseded).
+pub fn integrate_cancellable(
+    cl: &ClosedLoop,
+    sig: &Signals,
+    x: &mut Vec<f64>,
+    tol: Tolerances,
+    bound: f64,
+    on_step: &mut StepFn<'_>,
+    cancel: &dyn Fn() -> bool,
+) -> Result<(Stats, Option<Divergence>)> {
     let n = x.len();
     let b0 = cl.shaft.bu0;
     let mut st = Stats::default();
@@ -184,6 +198,9 @@ pub fn integrate(
                 }
                 if x.iter().any(|v| !v.is_finite()) {
                     return Ok((st, Some(Divergence { signal: "controller state".into(), t, value: f64::NAN })));
+                }
+                if st.steps % 64 == 0 && cancel() {
+                    return Err(Error::Cancelled);
                 }
                 if st.steps > 20_000_000 {
                     return Err(Error::Simulation { t, reason: "more than 2e7 steps; tolerances too tight?".into() });

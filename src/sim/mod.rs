@@ -99,8 +99,20 @@ pub fn simulate(plant_sc: &Scenario, controller: Controller, name: &str) -> Resu
     simulate_loop(plant_sc, &cl, x0, name)
 }
 
+/// [`simulate`] that stops with [`Error::Cancelled`] as soon as `cancel()` says so.
+pub fn simulate_cancellable(plant_sc: &Scenario, controller: Controller, name: &str, cancel: &dyn Fn() -> bool) -> Result<CaseResult> {
+    let shaft = Shaft::new(&plant_sc.plant);
+    let cl = ClosedLoop::new(shaft, Friction::from(&plant_sc.friction), controller);
+    let x0 = cl.initial_state(plant_sc.sim.initial_speed);
+    simulate_loop_cancellable(plant_sc, &cl, x0, name, cancel)
+}
+
 /// Simulates a prepared loop from `x0`.
-pub fn simulate_loop(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, name: &str) -> Result<CaseResult> {
+pub fn simulate_loop(sc: &Scenario, cl: &ClosedLoop, x: Vec<f64>, name: &str) -> Result<CaseResult> {
+    simulate_loop_cancellable(sc, cl, x, name, &|| false)
+}
+
+fn simulate_loop_cancellable(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, name: &str, cancel: &dyn Fn() -> bool) -> Result<CaseResult> {
     let t0 = Instant::now();
     let s = &sc.sim;
     let sig = Signals::new(sc, s.t_end);
@@ -154,7 +166,7 @@ pub fn simulate_loop(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, name: &str
             next_field += 1;
         }
     };
-    let (stats, divergence) = integrate::integrate(cl, &sig, &mut x, tol, s.divergence_bound, &mut on_step)?;
+    let (stats, divergence) = integrate::integrate_cancellable(cl, &sig, &mut x, tol, s.divergence_bound, &mut on_step, cancel)?;
     let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
     Ok(evaluate(sc, cl, name, tr, stats, wall_ms, divergence))
 }
