@@ -12,17 +12,21 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// Times the per-change analysis (linearize, poles, zeros, reduction, PFC, reduced ASPR),
-/// the full-order ASPR check and the root loci, for each n.
+/// the full-order ASPR check, the root loci, and the same gain thresholds from the frequency
+/// response (`nyq_PI`, `nyq_full`: [`analysis::pi_margins`], [`analysis::pfc_margins`]), for each n.
 pub fn analysis_bench(ns: &[usize], reps: usize) -> Result<String> {
     let mut s = String::new();
     let _ = writeln!(s, "analysis time per n (median of {reps} runs, ms; root loci and sweep: one run; NaN = not timed, dense O(n³) per gain)");
-    let _ = writeln!(s, "{:>6} {:>10} {:>10} {:>10} {:>12} {:>12} {:>12}", "n", "core", "aspr_full", "sweep", "locus_PI", "locus_red", "locus_full");
+    let _ = writeln!(
+        s,
+        "{:>6} {:>10} {:>10} {:>10} {:>12} {:>12} {:>12} {:>10} {:>10}",
+        "n", "core", "aspr_full", "sweep", "locus_PI", "locus_red", "locus_full", "nyq_PI", "nyq_full"
+    );
     for &n in ns {
         let mut sc = Scenario::paper();
         sc.plant.n = n;
         sc.validate()?;
-        let mut core = Vec::new();
-        let mut full = Vec::new();
+        let (mut core, mut full, mut nyq_pi, mut nyq_full) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for _ in 0..reps {
             let t = Instant::now();
             let c = analysis::core(&sc)?;
@@ -32,6 +36,14 @@ pub fn analysis_bench(ns: &[usize], reps: usize) -> Result<String> {
                 let _ = analysis::aspr_full(&c, &d.pfc)?;
             }
             full.push(t.elapsed().as_secs_f64() * 1e3);
+            let t = Instant::now();
+            let _ = analysis::pi_margins(&c.plant, &c.poles, &c.zeros, sc.controller.ti)?;
+            nyq_pi.push(t.elapsed().as_secs_f64() * 1e3);
+            let t = Instant::now();
+            if let Ok(d) = &c.design {
+                let _ = analysis::pfc_margins(&c.plant, &c.poles, &c.zeros, &d.pfc, d.aspr_reduced.feedback_sign())?;
+            }
+            nyq_full.push(t.elapsed().as_secs_f64() * 1e3);
         }
         let c = analysis::core(&sc)?;
         // the full-order locus is a dense O(n³) eigenvalue problem per gain; above n = 200 it
@@ -45,14 +57,16 @@ pub fn analysis_bench(ns: &[usize], reps: usize) -> Result<String> {
         let sw = analysis::sweep(&sc)?;
         let _ = writeln!(
             s,
-            "{:>6} {:>10.2} {:>10.2} {:>10.0} {:>12.0} {:>12.1} {:>12.0}",
+            "{:>6} {:>10.2} {:>10.2} {:>10.0} {:>12.0} {:>12.1} {:>12.0} {:>10.2} {:>10.2}",
             n,
             median(core),
             median(full),
             sw.wall_ms,
             th.wall_ms_pi,
             th.wall_ms_reduced,
-            if n > 200 { f64::NAN } else { th.wall_ms_full }
+            if n > 200 { f64::NAN } else { th.wall_ms_full },
+            median(nyq_pi),
+            median(nyq_full)
         );
     }
     Ok(s)
