@@ -347,7 +347,8 @@ fn linear_verdict(sc_point: &Scenario, ctx: &DesignCtx) -> Result<LinearVerdict>
     })
 }
 
-fn sim_verdict(r: &sim::CaseResult) -> SimVerdict {
+/// The verdicts and measures of a run (what an atlas point and a mesh-study row keep).
+pub fn sim_verdict(r: &sim::CaseResult) -> SimVerdict {
     let note = if let Some(d) = &r.divergence {
         Some(format!("diverged: {} = {:.3e} at t = {:.3} s", d.signal, d.value, d.t))
     } else if !r.oscillations.is_empty() {

@@ -29,15 +29,8 @@ pub struct MeshRow {
     /// k* of the reduced and of the full-order λ-tracking loop.
     pub k_star_reduced: Option<f64>,
     pub k_star_full: Option<f64>,
-    /// The scenario's first case: measures after the step.
-    pub omega0_t_rise: Option<f64>,
-    pub omega0_t_settle: Option<f64>,
-    pub omega0_overshoot_pct: f64,
-    pub omegal_t_rise: Option<f64>,
-    pub omegal_t_settle: Option<f64>,
-    pub omegal_overshoot_pct: f64,
-    pub k_final: f64,
-    pub stable: bool,
+    /// The scenario's first case: verdicts and measures after the step.
+    pub sim: crate::atlas::SimVerdict,
     /// Wall time of the linear part and of the simulation [ms].
     pub wall_ms_linear: f64,
     pub wall_ms_sim: f64,
@@ -76,11 +69,14 @@ pub fn study(sc: &Scenario, ns: &[usize]) -> Result<Vec<MeshRow>> {
         };
         let wall_ms_linear = t0.elapsed().as_secs_f64() * 1e3;
         let t1 = Instant::now();
-        // the measures are those of the first case (the nominal one in the shipped files)
-        s.cases.truncate(1);
-        let cases = crate::sim::run_scenario(&s)?;
+        // the measures are those of the first case (the nominal one in the shipped files),
+        // with the controller of the design just computed
+        let ctrl = crate::sim::controller_from_core(&s, &core)?;
+        let c = match s.cases.first() {
+            Some(case) => crate::sim::simulate(&s.with_case(case), ctrl, &case.name)?,
+            None => crate::sim::simulate(&s, ctrl, &s.name)?,
+        };
         let wall_ms_sim = t1.elapsed().as_secs_f64() * 1e3;
-        let c = &cases[0];
         rows.push(MeshRow {
             n,
             low_poles: upper_low(&core.poles, 15.0),
@@ -92,14 +88,7 @@ pub fn study(sc: &Scenario, ns: &[usize]) -> Result<Vec<MeshRow>> {
             pi_interval: pi.stable.first().map(|&(a, b)| (a, b.is_finite().then_some(b))),
             k_star_reduced,
             k_star_full,
-            omega0_t_rise: c.omega0.t_rise,
-            omega0_t_settle: c.omega0.t_settle,
-            omega0_overshoot_pct: c.omega0.overshoot_pct,
-            omegal_t_rise: c.omega_l.t_rise,
-            omegal_t_settle: c.omega_l.t_settle,
-            omegal_overshoot_pct: c.omega_l.overshoot_pct,
-            k_final: c.k_final,
-            stable: c.stable,
+            sim: crate::atlas::sim_verdict(&c),
             wall_ms_linear,
             wall_ms_sim,
         });
@@ -157,14 +146,14 @@ pub fn text(sc: &Scenario, rows: &[MeshRow]) -> String {
             s,
             "{:>5} {:>9} {:>9} {:>8.2} {:>9} {:>9} {:>8.2} {:>10} {:>7} {:>9.0}",
             r.n,
-            g(r.omega0_t_rise),
-            g(r.omega0_t_settle),
-            r.omega0_overshoot_pct,
-            g(r.omegal_t_rise),
-            g(r.omegal_t_settle),
-            r.omegal_overshoot_pct,
-            crate::linear::poly::fmt_g(r.k_final, 5),
-            r.stable,
+            g(r.sim.omega0_t_rise),
+            g(r.sim.omega0_t_settle),
+            r.sim.omega0_overshoot_pct,
+            g(r.sim.omegal_t_rise),
+            g(r.sim.omegal_t_settle),
+            r.sim.omegal_overshoot_pct,
+            crate::linear::poly::fmt_g(r.sim.k_final, 5),
+            r.sim.stable,
             r.wall_ms_sim
         );
     }
@@ -187,10 +176,10 @@ pub fn to_json(sc: &Scenario, rows: &[MeshRow]) -> Value {
             "pi_interval": r.pi_interval.map(|iv| json!([iv.0, iv.1])),
             "k_star_reduced": r.k_star_reduced,
             "k_star_full": r.k_star_full,
-            "omega0": {"t_rise": r.omega0_t_rise, "t_settle": r.omega0_t_settle, "overshoot_pct": r.omega0_overshoot_pct},
-            "omegaL": {"t_rise": r.omegal_t_rise, "t_settle": r.omegal_t_settle, "overshoot_pct": r.omegal_overshoot_pct},
-            "k_final": r.k_final,
-            "stable": r.stable,
+            "omega0": {"t_rise": r.sim.omega0_t_rise, "t_settle": r.sim.omega0_t_settle, "overshoot_pct": r.sim.omega0_overshoot_pct},
+            "omegaL": {"t_rise": r.sim.omegal_t_rise, "t_settle": r.sim.omegal_t_settle, "overshoot_pct": r.sim.omegal_overshoot_pct},
+            "k_final": r.sim.k_final,
+            "stable": r.sim.stable,
             "wall_ms_linear": r.wall_ms_linear,
             "wall_ms_sim": r.wall_ms_sim,
         })).collect::<Vec<_>>(),
