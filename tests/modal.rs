@@ -99,6 +99,20 @@ fn scenario1_modal_matches_tight_rodas4() {
     r4.sim.method = Method::Rodas4;
     let rodas = sim::simulate(&r4, sim::controller_for(&sc).unwrap(), "rodas4").unwrap();
     assert!(fast.stats.steps * 2 < rodas.stats.steps, "{:?} vs {:?}", fast.stats, rodas.stats);
+    // at rtol 1e-4 most modal steps span several output samples, which come from the step's
+    // collocation polynomials: every signal, not only the speeds, stays close
+    let mut loose = sc.clone();
+    loose.sim.rtol = 1e-4;
+    let long = sim::simulate(&loose, sim::controller_for(&sc).unwrap(), "modal 1e-4").unwrap();
+    assert!(long.stats.steps * 2 < long.trace.t.len(), "steps {:?} for {} samples", long.stats, long.trace.t.len());
+    let (e0, el) = max_err(&long, &reference);
+    assert!(e0 < 1e-4 && el < 1e-4, "rtol 1e-4: max error φ̇₀ {e0:e}, φ̇_L {el:e}");
+    let e = |x: &[f64], y: &[f64]| x.iter().zip(y).fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+    let (tr, rf) = (&long.trace, &reference.trace);
+    assert!(e(&tr.e, &rf.e) < 1e-4 && e(&tr.ytilde, &rf.ytilde) < 1e-4, "e {:e}, ỹ {:e}", e(&tr.e, &rf.e), e(&tr.ytilde, &rf.ytilde));
+    assert!(e(&tr.yr, &rf.yr) < 1e-9, "y_r {:e}", e(&tr.yr, &rf.yr));
+    let kmax = rf.k.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(e(&tr.k, &rf.k) < 1e-4 * kmax && e(&tr.u, &rf.u) < 1e-4 * kmax, "k {:e}, u {:e} (k up to {kmax:e})", e(&tr.k, &rf.k), e(&tr.u, &rf.u));
 }
 
 /// Over 400 s the spillover ripple of φ̇₀ grows at the rate a tight Rodas4 run measures

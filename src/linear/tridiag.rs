@@ -208,7 +208,7 @@ fn cs_ql_eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
             }
             let mut g = (d[l + 1] - d[l]) / (two * e[l]);
             let mut r = csqrt(g * g + 1.0);
-            let gp = if (g + r).norm() >= (g - r).norm() { g + r } else { g - r };
+            let gp = if (g + r).norm_sqr() >= (g - r).norm_sqr() { g + r } else { g - r };
             g = d[m] - d[l] + e[l] / gp;
             let (mut s, mut c, mut p) = (C64::new(1.0, 0.0), C64::new(1.0, 0.0), C64::new(0.0, 0.0));
             let mut early = false;
@@ -219,8 +219,10 @@ fn cs_ql_eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
                 let b = c * e[i];
                 r = csqrt(f * f + g * g);
                 e[i + 1] = r;
-                if r.norm() <= 1e-300 {
-                    if f.norm() + g.norm() > 0.0 {
+                // moduli as |re| + |im| (within √2 of |·|): no hypot in the O(n²) sweeps
+                let (rl, fg) = (l1(r), l1(f) + l1(g));
+                if rl <= 1e-300 {
+                    if fg > 0.0 {
                         return None; // isotropic breakdown: c² + s² = 1 cannot be met
                     }
                     d[i + 1] -= p;
@@ -228,11 +230,19 @@ fn cs_ql_eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
                     early = true;
                     break;
                 }
-                if r.norm() < 1e-8 * (f.norm() + g.norm()) {
+                if rl < 1e-8 * fg {
                     return None; // near-isotropic: rotation would be ill-conditioned
                 }
-                s = f / r;
-                c = g / r;
+                // one complex reciprocal instead of two divisions, where |r|² is representable
+                let q = r.norm_sqr();
+                if q.is_normal() {
+                    let ri = r.conj() / q;
+                    s = f * ri;
+                    c = g * ri;
+                } else {
+                    s = f / r;
+                    c = g / r;
+                }
                 g = d[i + 1] - p;
                 r = (d[i] - g) * s + two * c * b;
                 p = s * r;

@@ -141,12 +141,11 @@ fn simulate_loop_cancellable(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, na
     let t0 = Instant::now();
     let s = &sc.sim;
     let sig = Signals::new(sc, s.t_end);
-    let tol = Tolerances { rtol: s.rtol, atol: s.atol, max_step: s.max_step.min(s.output_dt) };
+    let tol = Tolerances { rtol: s.rtol, atol: s.atol, max_step: s.max_step };
     let mut sink = Sampler::new(cl, s);
     sink.first(&x, &sig.at(0.0));
     let (stats, divergence) = match s.method {
         crate::scenario::Method::Rodas4 => {
-            let tol = Tolerances { max_step: s.max_step, ..tol };
             let mut on_step = |ta: f64, xa: &[f64], fa: &[f64], tb: f64, xb: &[f64], fb: &[f64], inp: &signals::Inputs| {
                 modal::Output::interpolated(&mut sink, ta, xa, fa, tb, xb, fb, inp);
             };
@@ -170,7 +169,11 @@ struct Sampler<'a> {
     next_out: usize,
     next_field: usize,
     buf: Vec<f64>,
-    field: Vec<f64>,
+    /// field frames taken in the current modal basis, made in one product per batch (of
+    /// [`FIELD_BATCH`] frames, or when the basis is dropped): their indices in `tr.field`
+    /// and their snapshots, one after the other
+    pending: Vec<usize>,
+    snaps: Vec<f64>,
     /// the signals need ω₀, ω_L and the controller states; the field the node speeds
     signal_states: Vec<usize>,
     field_states: Vec<usize>,
@@ -188,7 +191,8 @@ impl<'a> Sampler<'a> {
             next_out: 1,
             next_field: 1,
             buf: vec![0.0; cl.dim()],
-            field: vec![0.0; n + 1],
+            pending: Vec::new(),
+            snaps: Vec::new(),
             signal_states: [0, cl.idx_load()].into_iter().chain(cl.np()..cl.dim()).collect(),
             field_states: (0..=n).map(Shaft::idx_omega).collect(),
         }
@@ -224,10 +228,23 @@ impl<'a> Sampler<'a> {
 }
 
 impl modal::Output for Sampler<'_> {
-    fn next_target(&self) -> f64 {
-        let a = if self.t_out() <= self.t_end + 1e-9 { self.t_out() } else { f64::INFINITY };
-        let b = if self.t_field() <= self.t_end + 1e-9 { self.t_field() } else { f64::INFINITY };
-        a.min(b)
+    fn signal_dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn signal_time(&self, ahead: usize) -> f64 {
+        let t = (self.next_out + ahead) as f64 * self.dt;
+        if t <= self.t_end + 1e-9 { t } else { f64::INFINITY }
+    }
+
+    fn next_field(&self) -> f64 {
+        if self.t_field() <= self.t_end + 1e-9 { self.t_field() } else { f64::INFINITY }
+    }
+
+    fn dense(&mut self, omega0: f64, omega_l: f64, o: &closed_loop::LoopOutputs, inp: &signals::Inputs) {
+        let tq = self.t_out();
+        push(&mut self.tr, tq, omega0, omega_l, o, inp);
+        self.next_out += 1;
     }
 
     fn interpolated(&mut self, ta: f64, xa: &[f64], fa: &[f64], tb: f64, xb: &[f64], fb: &[f64], inp: &signals::Inputs) {
@@ -263,13 +280,32 @@ impl modal::Output for Sampler<'_> {
         }
         let tq = self.t_field();
         if (tq - t).abs() <= 1e-9 * self.fdt && tq <= self.t_end + 1e-9 {
-            m.field(&mut self.field);
+            self.pending.push(self.tr.field.len());
+            m.snapshot_into(&mut self.snaps);
             self.tr.field_t.push(tq);
-            self.tr.field.push(self.field.clone());
+            self.tr.field.push(Vec::new());
             self.next_field += 1;
+            if self.pending.len() >= FIELD_BATCH {
+                modal::Output::flush(self, m);
+            }
         }
     }
+
+    fn flush(&mut self, m: &modal::Modal) {
+        if self.pending.is_empty() {
+            return;
+        }
+        let f = m.fields(&self.snaps);
+        for (c, &i) in self.pending.iter().enumerate() {
+            self.tr.field[i] = f.column(c).as_slice().to_vec();
+        }
+        self.pending.clear();
+        self.snaps.clear();
+    }
 }
+
+/// Field frames per matrix product (a batch's snapshots and frames stay in the cache).
+const FIELD_BATCH: usize = 64;
 
 fn push(tr: &mut Trace, t: f64, omega0: f64, omega_l: f64, o: &closed_loop::LoopOutputs, inp: &signals::Inputs) {
     tr.t.push(t);

@@ -26,9 +26,13 @@
 //! (what a quadratic would have missed), as the speed change b_L ∫ δψ dt it causes at the
 //! load, measured with `rtol`/`atol`.
 //!
-//! Steps are at most `output_dt` long and land on the output and field grids, so that samples
-//! are exact and the step coefficients (O(n) complex numbers per step length) are reused from
-//! a small cache. While the gain adapts (|e| > λ at a stage point) the loop is not linear in
+//! Steps land on the output and field grids. A step that starts on the signal grid may span
+//! 2^p signal intervals (up to `max_step`, never past a field frame or a breakpoint): the
+//! samples inside it come from the same collocation polynomials of ψ, μ and k̇, integrated to
+//! those points exactly as to the stage points (dense output, O(n) per sample, no extra
+//! friction evaluation). The field frames are kept as modal coordinates and made in batches by
+//! one matrix product each. The step coefficients (O(n) complex numbers per step length) are
+//! reused from a small cache. While the gain adapts (|e| > λ at a stage point) the loop is not linear in
 //! the above sense and the driver hands over to Rodas4 ([`super::integrate::Rodas4`]); it
 //! comes back once |e| ≤ λ again, with a new decomposition if k moved.
 
@@ -47,22 +51,62 @@ const S: usize = 4;
 /// Output rows evaluated at the stage points: ω₀, ω_L and the controller row
 /// (PFC: the last state of F's tridiagonal form; PI: the integrator).
 const R0: usize = 0;
+/// How far κ(k) may move from the decomposition's κ_ref (relative) before the loop needs a new
+/// decomposition (or Rodas4). The mismatch μ = (κ(k) − κ_ref)·w is collocated with ψ, so this
+/// is a matter of cost, not of accuracy (the error test sees μ's cubic term). Measured on
+/// scenario 1 (n = 100, rtol 1e-6; `pfclab bench --methods`): 0.25 → 4 decompositions and
+/// 1.6e-6 rad/s error in φ̇₀; 0.5 → 3 and 3.3e-7; 1 → 2 and 1.7e-7; 2 and 4 → still 2.
+const DRIFT_LIMIT: f64 = 1.0;
 const RL: usize = 1;
 const RC: usize = 2;
 
 /// Why a modal step was not taken.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Refusal {
-    /// The gain has moved so far from the one of the decomposition (κ by more than a quarter)
+    /// The gain has moved so far from the one of the decomposition (κ by more than [`DRIFT_LIMIT`])
     /// that the loop needs a new one (or Rodas4).
     Adapting,
     /// The error estimate is too large; retry with the given shorter step.
     Shorter(f64),
 }
 
-/// Coefficients of one step length (and T_p).
+/// The response at one point θh inside a step, as the stage points have it: the free response
+/// rows, the input and ψ/μ scalars, the precompensator factor and the quadrature of k̇.
+struct Point {
+    /// wt · row · e^{λθh} per row, per mode
+    rows: [Vec<C64>; 3],
+    /// responses to (r − noise), τ_d1, τ_d2, (y_r − r)
+    inputs: [[f64; 3]; 4],
+    /// responses to ψ_i and μ_i (the Lagrange basis of the step)
+    q: [[f64; S]; 3],
+    qm: [[f64; S]; 3],
+    /// e^{−θh / T_p}
+    ey: f64,
+    /// ∫₀^θ ℓ_j: k(θh) = k₀ + h Σ_j quad_j k̇_j
+    quad: [f64; S],
+}
+
+/// Output samples inside a step (the signal grid points a long step spans): the response at
+/// θ_m = m / sub, m = 1 … sub − 1.
+struct Dense {
+    /// mode-major and split, ra/rb[j·3(sub−1) + 3(m−1) + r] = Re/Im of the row
+    ra: Vec<f64>,
+    rb: Vec<f64>,
+    pts: Vec<Point>,
+}
+
+/// One output sample inside a step: the outputs (ω₀, ω_L, controller row), y_r − r and k.
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    out: [f64; 3],
+    ya: f64,
+    k: f64,
+}
+
+/// Coefficients of one step length (and T_p, and the number of signal intervals it spans).
 struct Coeffs {
-    key: (u64, u64),
+    key: (u64, u64, usize),
+    dense: Dense,
     e1: Vec<C64>,
     /// the end state's responses to (r − noise), τ_d1, τ_d2, (y_r − r) and ψ_i, per mode
     gbu: Vec<C64>,
@@ -124,9 +168,9 @@ pub struct Modal {
     quad: [[f64; S]; S],
     /// wt · max over shaft nodes of |v|: a cheap bound of the node speeds
     vmax: Vec<f64>,
-    /// the field rows (node speeds), node-major, wt included: real and imaginary parts
-    vfr: Vec<f64>,
-    vfi: Vec<f64>,
+    /// the field rows (node speeds, wt included) as a real (n + 1) × 2K matrix [Re V, −Im V]:
+    /// the field is this times [Re z; Im z]
+    vf: DMatrix<f64>,
     lagrange: [[f64; S]; S],
     err_weight: f64,
     cache: Vec<Coeffs>,
@@ -144,6 +188,10 @@ pub struct Modal {
     pub out: [f64; 3],
     /// Coefficient sets (step lengths) built for this decomposition.
     pub coeff_builds: usize,
+    /// the samples inside the last step (see [`Modal::step`])
+    dense: Vec<Sample>,
+    /// the last step's length and ψ, μ at its Lobatto points (the next step's first guess)
+    prev: Option<(f64, [f64; S], [f64; S])>,
 }
 
 fn phis(z: C64) -> [C64; S + 1] {
@@ -167,6 +215,23 @@ fn phis(z: C64) -> [C64; S + 1] {
         }
     }
     out
+}
+
+/// P_i(λ, τ) = Σ_q L[i][q] (τ/h)^q τ q! φ_{q+1}(λτ) (the response at τ to the i-th Lagrange
+/// basis polynomial of a step of length h), with e^{λτ} and τ φ₁(λτ).
+fn pcoef(l: &[[f64; S]; S], lam: C64, tau: f64, h: f64) -> ([C64; S], C64, C64) {
+    let ph = phis(lam * tau);
+    let mut m = [C64::new(0.0, 0.0); S];
+    let mut r = 1.0;
+    for (q, mq) in m.iter_mut().enumerate() {
+        *mq = ph[q + 1] * (r * tau * fact(q));
+        r *= tau / h;
+    }
+    let mut p = [C64::new(0.0, 0.0); S];
+    for i in 0..S {
+        p[i] = (0..S).map(|q| m[q] * l[i][q]).sum();
+    }
+    (p, ph[0], ph[1] * tau)
 }
 
 fn fact(k: usize) -> f64 {
@@ -400,8 +465,7 @@ impl Modal {
             d2: vec![],
             rows: [vec![], vec![], vec![]],
             vmax: vec![],
-            vfr: vec![],
-            vfi: vec![],
+            vf: DMatrix::zeros(0, 0),
             lagrange: lagrange_coefficients(),
             err_weight: 0.0,
             cache: Vec::new(),
@@ -411,6 +475,8 @@ impl Modal {
             psi0: 0.0,
             out: [0.0; 3],
             coeff_builds: 0,
+            dense: Vec::new(),
+            prev: None,
         };
         // the input directions in ξ
         let mut bu = vec![0.0; dim];
@@ -445,13 +511,12 @@ impl Modal {
             }
             me.vmax.push(mx * me.wt[j]);
         }
-        me.vfr = vec![0.0; (me.n + 1) * kk];
-        me.vfi = vec![0.0; (me.n + 1) * kk];
-        for i in 0..=me.n {
-            for j in 0..kk {
+        me.vf = DMatrix::zeros(me.n + 1, 2 * kk);
+        for j in 0..kk {
+            for i in 0..=me.n {
                 let c = me.v[j * dim + nf + 2 * i] * me.wt[j];
-                me.vfr[i * kk + j] = c.re;
-                me.vfi[i * kk + j] = c.im;
+                me.vf[(i, j)] = c.re;
+                me.vf[(i, kk + j)] = -c.im;
             }
         }
         for (sn, row) in me.quad.iter_mut().enumerate() {
@@ -526,6 +591,7 @@ impl Modal {
     }
 
     fn set_time_state(&mut self, cl: &ClosedLoop, inp: &Inputs, x: &[f64]) {
+        self.prev = None;
         if let Ctl::Pfc { .. } = self.ctl {
             let np = cl.np();
             let nf = self.nf;
@@ -574,6 +640,8 @@ impl Modal {
     /// A new segment: the inputs changed, the state did not (y_r − r shifts with r).
     pub fn begin_segment(&mut self, old_r: f64, inp: &Inputs) {
         self.ya += old_r - inp.r;
+        // w = y_r − y − c x_F moves with the noise sample: so does μ
+        self.mu0 = self.mismatch(self.kcur) * self.w_now(inp);
     }
 
     /// The simulation's state x from the modal one (plant, controller; y_r = r + ya; k as it is).
@@ -597,19 +665,29 @@ impl Modal {
 
     /// The loop outputs at the current time (as [`ClosedLoop::outputs`] would give them).
     pub fn outputs(&self, inp: &Inputs) -> LoopOutputs {
-        let y = self.out[R0] + inp.noise;
+        self.outputs_of(&Sample { out: self.out, ya: self.ya, k: self.kcur }, inp)
+    }
+
+    /// The samples inside the last step: ω₀, ω_L and the loop outputs at t₀ + m h / sub,
+    /// m = 1 … sub − 1 (none if the step was taken with sub = 1).
+    pub fn dense_outputs<'m>(&'m self, inp: &'m Inputs) -> impl Iterator<Item = (f64, f64, LoopOutputs)> + 'm {
+        self.dense.iter().map(move |s| (s.out[R0], s.out[RL], self.outputs_of(s, inp)))
+    }
+
+    fn outputs_of(&self, s: &Sample, inp: &Inputs) -> LoopOutputs {
+        let y = s.out[R0] + inp.noise;
         match &self.ctl {
             Ctl::Pfc { sign, d, cscale, .. } => {
-                let k = self.kcur;
-                let yr = inp.r + self.ya;
-                let cf = cscale * self.out[RC];
+                let k = s.k;
+                let yr = inp.r + s.ya;
+                let cf = cscale * s.out[RC];
                 let e = (yr - y - cf) / (1.0 + sign * k * d);
                 let u = sign * k * e;
                 LoopOutputs { u, e, ytilde: y + cf + d * u, yr, k }
             }
             Ctl::Pi { kp, ti } => {
                 let e = inp.r - y;
-                LoopOutputs { u: kp * (e + self.out[RC] / ti), e, ytilde: y, yr: inp.r, k: *kp }
+                LoopOutputs { u: kp * (e + s.out[RC] / ti), e, ytilde: y, yr: inp.r, k: *kp }
             }
             Ctl::None => LoopOutputs { u: 0.0, e: inp.r - y, ytilde: y, yr: inp.r, k: 0.0 },
         }
@@ -627,21 +705,29 @@ impl Modal {
 
     /// The node speeds φ̇(z_i) now, into `out` (n + 1 values).
     pub fn field(&self, out: &mut [f64]) {
-        let kk = self.lam.len();
-        let zr: Vec<f64> = self.z.iter().map(|z| z.re).collect();
-        let zi: Vec<f64> = self.z.iter().map(|z| z.im).collect();
-        for (i, o) in out.iter_mut().enumerate().take(self.n + 1) {
-            let (a, b) = (&self.vfr[i * kk..(i + 1) * kk], &self.vfi[i * kk..(i + 1) * kk]);
-            let mut s = 0.0;
-            for j in 0..kk {
-                s += a[j] * zr[j] - b[j] * zi[j];
-            }
-            *o = s;
-        }
+        let mut snap = Vec::new();
+        self.snapshot_into(&mut snap);
+        let f = self.fields(&snap);
+        out[..f.nrows()].copy_from_slice(f.as_slice());
     }
 
-    fn coeffs_index(&mut self, h: f64, tp: f64) -> usize {
-        let key = ((h * 1e12).round() as u64, tp.to_bits());
+    /// Appends the modal state now, [Re z; Im z], to `snaps` (for [`Modal::fields`]).
+    pub fn snapshot_into(&self, snaps: &mut Vec<f64>) {
+        snaps.extend(self.z.iter().map(|z| z.re));
+        snaps.extend(self.z.iter().map(|z| z.im));
+    }
+
+    /// The node speeds of snapshots taken in this basis (appended one after the other to
+    /// `snaps`), one column each, (n + 1) × count: one matrix product for a batch of frames
+    /// (a frame at a time is a matrix–vector product each, several times slower at n = 100).
+    pub fn fields(&self, snaps: &[f64]) -> DMatrix<f64> {
+        let kk2 = self.vf.ncols();
+        let zm = nalgebra::DMatrixView::from_slice(snaps, kk2, snaps.len() / kk2.max(1));
+        &self.vf * zm
+    }
+
+    fn coeffs_index(&mut self, h: f64, tp: f64, sub: usize) -> usize {
+        let key = ((h * 1e12).round() as u64, tp.to_bits(), sub);
         if let Some(i) = self.cache.iter().position(|c| c.key == key) {
             return i;
         }
@@ -659,25 +745,10 @@ impl Modal {
         }
     }
 
-    fn build(&self, h: f64, tp: f64, key: (u64, u64)) -> Coeffs {
+    fn build(&self, h: f64, tp: f64, key: (u64, u64, usize)) -> Coeffs {
         let kk = self.lam.len();
         let mu = -1.0 / tp;
         let l = &self.lagrange;
-        // P_i(λ, τ) = Σ_q L[i][q] (τ/h)^q τ q! φ_{q+1}(λτ)
-        let pcoef = |lam: C64, tau: f64| -> ([C64; S], C64, C64) {
-            let ph = phis(lam * tau);
-            let mut m = [C64::new(0.0, 0.0); S];
-            let mut r = 1.0;
-            for (q, mq) in m.iter_mut().enumerate() {
-                *mq = ph[q + 1] * (r * tau * fact(q));
-                r *= tau / h;
-            }
-            let mut p = [C64::new(0.0, 0.0); S];
-            for i in 0..S {
-                p[i] = (0..S).map(|q| m[q] * l[i][q]).sum();
-            }
-            (p, ph[0], ph[1] * tau)
-        };
         let mut e1 = Vec::with_capacity(kk);
         let mut g1 = Vec::with_capacity(kk);
         let mut y1 = Vec::with_capacity(kk);
@@ -690,7 +761,7 @@ impl Modal {
         let mut qm = vec![];
         let mut ey = vec![];
         for &lam in &self.lam {
-            let (p, e, g) = pcoef(lam, h);
+            let (p, e, g) = pcoef(l, lam, h, h);
             e1.push(e);
             g1.push(g);
             y1.push(exp_input(lam, mu, h));
@@ -708,37 +779,31 @@ impl Modal {
             }
         }
         for &c in &NODES[1..] {
-            let tau = c * h;
-            let mut rek: [Vec<C64>; 3] = Default::default();
-            let mut a = [[0.0; 3]; 4];
-            let mut qk = [[0.0; S]; 3];
-            let mut qmk = [[0.0; S]; 3];
-            for j in 0..kk {
-                let lam = self.lam[j];
-                let (p, e, g) = if c == 1.0 { ([p1[0][j], p1[1][j], p1[2][j], p1[3][j]], e1[j], g1[j]) } else { pcoef(lam, tau) };
-                let y = if c == 1.0 { y1[j] } else { exp_input(lam, mu, tau) };
+            let pt = if c == 1.0 { self.point(h, tp, c, Some((&p1, &e1, &g1, &y1))) } else { self.point(h, tp, c, None) };
+            let [rr0, rr1, rr2] = pt.rows;
+            re.push([rr0, rr1, rr2]);
+            sbu.push(pt.inputs[0]);
+            sd1.push(pt.inputs[1]);
+            sd2.push(pt.inputs[2]);
+            sy.push(pt.inputs[3]);
+            q.push(pt.q);
+            qm.push(pt.qm);
+            ey.push(pt.ey);
+        }
+        let sub = key.2.max(1);
+        let pts: Vec<Point> = (1..sub).map(|m| self.point(h, tp, m as f64 / sub as f64, None)).collect();
+        let nd = 3 * pts.len();
+        let mut dra = vec![0.0; kk * nd];
+        let mut drb = vec![0.0; kk * nd];
+        for j in 0..kk {
+            for (m, pt) in pts.iter().enumerate() {
                 for r in 0..3 {
-                    let row = self.rows[r][j];
-                    rek[r].push(row * e);
-                    a[0][r] += (row * g * self.bu[j]).re;
-                    a[1][r] += (row * g * self.d1[j]).re;
-                    a[2][r] += (row * g * self.d2[j]).re;
-                    a[3][r] += (row * y * self.bu[j]).re;
-                    for i in 0..S {
-                        qk[r][i] -= (row * self.d2[j] * p[i]).re;
-                        qmk[r][i] += (row * self.bh[j] * p[i]).re;
-                    }
+                    dra[j * nd + 3 * m + r] = pt.rows[r][j].re;
+                    drb[j * nd + 3 * m + r] = pt.rows[r][j].im;
                 }
             }
-            re.push(rek);
-            sbu.push(a[0]);
-            sd1.push(a[1]);
-            sd2.push(a[2]);
-            sy.push(a[3]);
-            q.push(qk);
-            qm.push(qmk);
-            ey.push((mu * tau).exp());
         }
+        let dense = Dense { ra: dra, rb: drb, pts };
         let mut ra = vec![0.0; kk * 9];
         let mut rb = vec![0.0; kk * 9];
         for j in 0..kk {
@@ -749,14 +814,53 @@ impl Modal {
                 }
             }
         }
-        Coeffs { key, e1, gbu, gd1, gd2, ybu, pd, pm, ra, rb, sbu, sd1, sd2, sy, q, qm, ey }
+        Coeffs { key, dense, e1, gbu, gd1, gd2, ybu, pd, pm, ra, rb, sbu, sd1, sd2, sy, q, qm, ey }
+    }
+
+    /// The response at θh inside a step of length h (θ ∈ (0, 1]); `end` passes the step
+    /// end's P_i, e^{λh}, h φ₁ and precompensator terms when they are already made (θ = 1).
+    #[allow(clippy::type_complexity)]
+    fn point(&self, h: f64, tp: f64, theta: f64, end: Option<(&[Vec<C64>; S], &[C64], &[C64], &[C64])>) -> Point {
+        let mu = -1.0 / tp;
+        let tau = theta * h;
+        let l = &self.lagrange;
+        let mut rows: [Vec<C64>; 3] = Default::default();
+        let mut a = [[0.0; 3]; 4];
+        let mut q = [[0.0; S]; 3];
+        let mut qm = [[0.0; S]; 3];
+        for (j, &lam) in self.lam.iter().enumerate() {
+            let (p, e, g, y) = match end {
+                Some((p1, e1, g1, y1)) => ([p1[0][j], p1[1][j], p1[2][j], p1[3][j]], e1[j], g1[j], y1[j]),
+                None => {
+                    let (p, e, g) = pcoef(l, lam, tau, h);
+                    (p, e, g, exp_input(lam, mu, tau))
+                }
+            };
+            for r in 0..3 {
+                let row = self.rows[r][j];
+                rows[r].push(row * e);
+                a[0][r] += (row * g * self.bu[j]).re;
+                a[1][r] += (row * g * self.d1[j]).re;
+                a[2][r] += (row * g * self.d2[j]).re;
+                a[3][r] += (row * y * self.bu[j]).re;
+                for i in 0..S {
+                    q[r][i] -= (row * self.d2[j] * p[i]).re;
+                    qm[r][i] += (row * self.bh[j] * p[i]).re;
+                }
+            }
+        }
+        let quad = std::array::from_fn(|j| (0..S).map(|qq| l[j][qq] * theta.powi(qq as i32 + 1) / (qq + 1) as f64).sum());
+        Point { rows, inputs: a, q, qm, ey: (mu * tau).exp(), quad }
     }
 
     /// One step of length h from the current state on a segment with inputs `inp`, if it
-    /// passes the error test (rtol, atol in rad/s) and |e| ≤ λ at the stage points. On success
-    /// the state moves on and the scaled error estimate is returned.
-    pub fn step(&mut self, cl: &ClosedLoop, inp: &Inputs, h: f64, rtol: f64, atol: f64) -> Result<f64, Refusal> {
-        let ci = self.coeffs_index(h, inp.tp);
+    /// passes the error test (rtol, atol in rad/s) and κ(k) stays within [`DRIFT_LIMIT`]. On
+    /// success the state moves on and the scaled error estimate is returned; with `sub` > 1 the
+    /// outputs at t + m h / sub (m = 1 … sub − 1) are kept for [`Modal::dense_outputs`] (the
+    /// collocation polynomials of ψ, μ and k̇ integrated to those points, exactly as to the
+    /// stage points).
+    pub fn step(&mut self, cl: &ClosedLoop, inp: &Inputs, h: f64, rtol: f64, atol: f64, sub: usize) -> Result<f64, Refusal> {
+        let ci = self.coeffs_index(h, inp.tp, sub);
         let co = &self.cache[ci];
         let kk = self.lam.len();
         // stage outputs without the unknown ψ_1..ψ_3
@@ -792,6 +896,27 @@ impl Modal {
         let mut psi = [self.psi0; S];
         let mut mu = [self.mu0; S];
         let mut kg = [self.kcur; S];
+        // the first guess: the last step's polynomials of ψ and μ, extrapolated (up to twice its
+        // length; beyond that a cubic extrapolation is worse than a constant)
+        if let Some((hp, pp, mp)) = self.prev {
+            if h <= 2.0 * hp {
+                for i in 1..S {
+                    let x = 1.0 + NODES[i] * h / hp;
+                    let (mut a, mut b) = (0.0, 0.0);
+                    for j in 0..S {
+                        let lj = self.lagrange[j][0] + x * (self.lagrange[j][1] + x * (self.lagrange[j][2] + x * self.lagrange[j][3]));
+                        a += pp[j] * lj;
+                        b += mp[j] * lj;
+                    }
+                    psi[i] = a;
+                    mu[i] = b;
+                }
+            }
+        }
+        // Newton stops when its last update moves the speeds by less than a thousandth of the
+        // error test's scale (what is left after it is of the order of its square)
+        let sc_l = atol + rtol * self.out[RL].abs();
+        let sc_0 = atol + rtol * self.out[R0].abs();
         let yr: [f64; S] = std::array::from_fn(|s| inp.r + self.ya * if s == 0 { 1.0 } else { co.ey[s - 1] });
         let w0 = self.w_now(inp);
         // k̇ = ξ max(|e| − λ, 0)², e = w / den(k), and its partials in w and k
@@ -871,19 +996,22 @@ impl Modal {
             }
             let dx = solve_n(&jm, &res, nu);
             let mut mx = 0.0f64;
+            let mut eff = 0.0f64;
             for i in 0..S - 1 {
                 psi[i + 1] -= dx[i];
                 mx = mx.max(dx[i].abs() / tscale);
+                eff = eff.max(self.bl * h * dx[i].abs() / sc_l);
                 if pfc {
                     mu[i + 1] -= dx[S - 1 + i];
                     kg[i + 1] -= dx[2 * (S - 1) + i];
                     mx = mx.max(dx[S - 1 + i].abs() / tscale).max(dx[2 * (S - 1) + i].abs() / self.kcur.abs().max(1.0));
+                    eff = eff.max(cl.shaft.bu0 * h * dx[S - 1 + i].abs() / sc_0).max(dx[2 * (S - 1) + i].abs() / (rtol * self.kcur.abs()).max(1e-300));
                 }
             }
-            if !mx.is_finite() {
+            if !(mx.is_finite() && eff.is_finite()) {
                 break;
             }
-            if mx <= 1e-13 {
+            if mx <= 1e-13 || eff <= 1e-3 {
                 converged = true;
                 break;
             }
@@ -911,8 +1039,34 @@ impl Modal {
             let f = if err.is_finite() { (0.9 * err.powf(-1.0 / S as f64)).clamp(0.1, 0.5) } else { 0.1 };
             return Err(Refusal::Shorter(h * f));
         }
-        if pfc && self.drift(kg[S - 1]) > 0.25 {
+        if pfc && self.drift(kg[S - 1]) > DRIFT_LIMIT {
             return Err(Refusal::Adapting);
+        }
+        // the samples inside the step, from the state at its start
+        self.dense.clear();
+        let dn = &co.dense;
+        if !dn.pts.is_empty() {
+            let nd = 3 * dn.pts.len();
+            let mut acc = vec![0.0f64; nd];
+            for (j, z) in self.z.iter().enumerate() {
+                let (a, b) = (&dn.ra[j * nd..(j + 1) * nd], &dn.rb[j * nd..(j + 1) * nd]);
+                for q in 0..nd {
+                    acc[q] += a[q] * z.re - b[q] * z.im;
+                }
+            }
+            for (m, pt) in dn.pts.iter().enumerate() {
+                let mut out = [0.0; 3];
+                for r in 0..3 {
+                    out[r] = acc[3 * m + r]
+                        + rn * pt.inputs[0][r]
+                        + inp.tau_d1 * pt.inputs[1][r]
+                        + inp.tau_d2 * pt.inputs[2][r]
+                        + self.ya * pt.inputs[3][r]
+                        + (0..S).map(|i| pt.q[r][i] * psi[i] + pt.qm[r][i] * mu[i]).sum::<f64>();
+                }
+                let k = if pfc { (self.kcur + h * (0..S).map(|j| pt.quad[j] * gdot[j]).sum::<f64>()).max(self.kcur) } else { self.kcur };
+                self.dense.push(Sample { out, ya: self.ya * pt.ey, k });
+            }
         }
         // accept: z ← e^{λh} z + h φ₁ g + (y_r − r) Y b_u + β Σ P_i ψ_i
         let (d1, d2, ya) = (inp.tau_d1, inp.tau_d2, self.ya);
@@ -930,6 +1084,7 @@ impl Modal {
         self.out = outs[S - 2];
         self.psi0 = psi[S - 1];
         self.mu0 = mu[S - 1];
+        self.prev = Some((h, psi, mu));
         if pfc {
             self.kcur = kg[S - 1].max(self.kcur);
         }
@@ -981,14 +1136,28 @@ fn solve_n(a: &[[f64; 3 * (S - 1)]; 3 * (S - 1)], b: &[f64; 3 * (S - 1)], n: usi
 
 /// What the driver reports to: the sampler of a run.
 pub trait Output {
+    /// The interval of the signal grid \[s\].
+    fn signal_dt(&self) -> f64;
+    /// The time of the signal sample `ahead` samples after the next one (0: the next), or ∞
+    /// past the end of the run.
+    fn signal_time(&self, ahead: usize) -> f64;
+    /// The next time at which a field frame is due, or ∞.
+    fn next_field(&self) -> f64;
     /// The next time at which a sample (signals or field) is due, or ∞.
-    fn next_target(&self) -> f64;
+    fn next_target(&self) -> f64 {
+        self.signal_time(0).min(self.next_field())
+    }
+    /// The next signal sample, inside a modal step that spans it (see [`Modal::dense_outputs`]).
+    fn dense(&mut self, omega0: f64, omega_l: f64, o: &LoopOutputs, inp: &Inputs);
     /// An accepted Rodas4 step from (ta, xa, fa) to (tb, xb, fb): samples inside it by
     /// interpolation.
     #[allow(clippy::too_many_arguments)]
     fn interpolated(&mut self, ta: f64, xa: &[f64], fa: &[f64], tb: f64, xb: &[f64], fb: &[f64], inp: &Inputs);
     /// A modal step ended at t: the samples due at t, exactly.
     fn exact(&mut self, t: f64, m: &Modal, inp: &Inputs);
+    /// The basis `m` is about to be dropped (a new decomposition, or the run ends): samples
+    /// kept in its modal coordinates (the field) must be made now.
+    fn flush(&mut self, m: &Modal);
 }
 
 /// Integrates the loop from `x` at t = 0 to the last breakpoint with the modal method, and
@@ -1005,7 +1174,10 @@ pub fn integrate(
 ) -> crate::error::Result<(super::integrate::Stats, Option<super::integrate::Divergence>)> {
     use super::integrate::{node_signal, Attempt, Divergence, Rodas4, MAX_STEPS};
     use crate::error::Error;
-    let mut rodas = Rodas4::new(cl, tol);
+    // Rodas4 (during adaptation) samples by Hermite interpolation: steps of one signal
+    // interval at most, as before the modal steps could span several
+    let dt = out.signal_dt();
+    let mut rodas = Rodas4::new(cl, super::integrate::Tolerances { max_step: tol.max_step.min(dt), ..tol });
     let mut modal: Option<Modal> = None;
     // in Rodas4 mode until `rodas_until`; then the modal method is tried again
     let mut in_modal = true;
@@ -1016,7 +1188,17 @@ pub fn integrate(
     let mut rodas_since = 0.0;
     let mut modal_since = 0.0;
     let mut t = 0.0;
-    let hmax = tol.max_step;
+    // modal steps: up to dt·2^p ≤ max_step (spanning 2^p signal samples, which are made from the
+    // step's collocation polynomials), and never past a field frame or a breakpoint
+    let hmax = if tol.max_step >= dt {
+        let mut hm = dt;
+        while 2.0 * hm <= tol.max_step * (1.0 + 1e-9) && hm < 64.0 * dt {
+            hm *= 2.0;
+        }
+        hm
+    } else {
+        tol.max_step
+    };
     let mut h = hmax;
     let (mut msteps, mut mrejected, mut decomps) = (0usize, 0usize, 0usize);
     let mut field = vec![0.0; cl.shaft.n + 1];
@@ -1057,6 +1239,9 @@ pub fn integrate(
                             eprintln!("modal: no decomposition at t = {t}: {e}");
                         }
                     }
+                    if let Some(old) = modal.as_ref() {
+                        out.flush(old);
+                    }
                     modal = made.ok();
                     if modal.is_none() {
                         modal_usable = false;
@@ -1071,18 +1256,35 @@ pub fn integrate(
                     rodas.begin_segment(cl, &inp, x);
                     continue;
                 };
-                let target = out.next_target().min(t_seg_end);
+                let ts = out.signal_time(0);
+                let tf = out.next_field().min(t_seg_end);
+                let mut target = ts.min(tf);
                 let rest = target - t;
-                let (hh, to_target) = if h >= rest * (1.0 - 1e-9) { (rest, true) } else { (h, false) };
-                match m.step(cl, &inp, hh, tol.rtol, tol.atol) {
+                let (mut hh, mut to_target) = if h >= rest * (1.0 - 1e-9) { (rest, true) } else { (h, false) };
+                // on the signal grid (the sample at t is taken): span 2^p samples if h allows,
+                // up to the next frame or breakpoint
+                let mut sub = 1;
+                if h >= 2.0 * dt * (1.0 - 1e-9) && (ts - t - dt).abs() <= 1e-6 * dt {
+                    while (2 * sub) as f64 * dt <= h * (1.0 + 1e-9) && out.signal_time(2 * sub - 1) <= tf + 1e-9 * dt {
+                        sub *= 2;
+                    }
+                    if sub > 1 {
+                        target = out.signal_time(sub - 1);
+                        (hh, to_target) = (target - t, true);
+                    }
+                }
+                match m.step(cl, &inp, hh, tol.rtol, tol.atol, sub) {
                     Ok(err) => {
                         msteps += 1;
-                        t = if to_target { target } else { t + hh };
                         // the next step: grow by doubling at most, never beyond the cap
                         let grow = if err == 0.0 { 2.0 } else { (0.9 * err.powf(-0.25)).min(2.0) };
-                        if !to_target || grow < 1.0 {
+                        if hh >= h * (1.0 - 1e-9) || grow < 1.0 {
                             h = ladder(hh * grow, hmax);
                         }
+                        for (w0, wl, o) in m.dense_outputs(&inp) {
+                            out.dense(w0, wl, &o, &inp);
+                        }
+                        t = if to_target { target } else { t + hh };
                         out.exact(t, m, &inp);
                         let (w0, wl) = m.speeds();
                         let diverged = if !(w0.abs() <= bound) {
@@ -1097,6 +1299,7 @@ pub fn integrate(
                         };
                         if let Some((i, v)) = diverged {
                             m.write_state(cl, &inp, x);
+                            out.flush(m);
                             return Ok((finish(&rodas, msteps, mrejected, decomps), Some(Divergence { signal: node_signal(i, cl.shaft.n), t, value: v })));
                         }
                         if msteps % 64 == 0 && cancel() {
@@ -1138,7 +1341,12 @@ pub fn integrate(
                 };
                 match rodas.attempt(cl, &inp, &mut t, t_seg_end, x, bound, &mut on_step)? {
                     Attempt::Rejected => {}
-                    Attempt::Diverged(d) => return Ok((finish(&rodas, msteps, mrejected, decomps), Some(d))),
+                    Attempt::Diverged(d) => {
+                        if let Some(m) = modal.as_ref() {
+                            out.flush(m);
+                        }
+                        return Ok((finish(&rodas, msteps, mrejected, decomps), Some(d)));
+                    }
                     Attempt::Accepted => {
                         if rodas.stats.steps % 64 == 0 && cancel() {
                             return Err(Error::Cancelled);
@@ -1157,10 +1365,10 @@ pub fn integrate(
                                 in_modal = true;
                                 modal_since = t;
                                 h = ladder(rodas.h.max(1e-6), hmax);
-                                // the decomposition serves while κ(k) is within a quarter of its own
+                                // the decomposition serves while κ(k) is within DRIFT_LIMIT of its own
                                 let k = cl.gain_index().map_or(0.0, |i| x[i]);
                                 match modal.as_mut() {
-                                    Some(m) if m.drift(k) <= 0.25 => m.set_state(cl, &inp, x),
+                                    Some(m) if m.drift(k) <= DRIFT_LIMIT => m.set_state(cl, &inp, x),
                                     _ => need_decomp = true,
                                 }
                             }
@@ -1173,6 +1381,9 @@ pub fn integrate(
     if let (true, Some(m)) = (in_modal, modal.as_ref()) {
         let inp = sig.at(t);
         m.write_state(cl, &inp, x);
+    }
+    if let Some(m) = modal.as_ref() {
+        out.flush(m);
     }
     if std::env::var_os("PFCLAB_DEBUG_MODAL").is_some() {
         let builds = modal.as_ref().map_or(0, |m| m.coeff_builds);
