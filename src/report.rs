@@ -268,6 +268,12 @@ fn speed_metrics(case: &CaseResult, s: Signal) -> &StepMetrics {
     }
 }
 
+/// The units of the measure tables ([`run_text`], [`summary_text`]): their columns carry
+/// short names only, the unit of the gain comes from [`Signal::K`].
+fn units_line() -> String {
+    format!("units: times in s, overshoots in % of the step, k_final in {}", Signal::K.unit())
+}
+
 /// The text report of one scenario.
 pub fn run_text(sc: &Scenario, cases: &[CaseResult]) -> String {
     let mut s = String::new();
@@ -275,6 +281,7 @@ pub fn run_text(sc: &Scenario, cases: &[CaseResult]) -> String {
     let run = sc.paper_run;
     let table2 = run == PaperRun::Scenario3;
     let _ = writeln!(s, "measures after the step at t = {} s (rise to 98 %, settle to ±2 %, overshoot){}", sc.measure_from(), if table2 { "; paper Table 2 (φ̇0) in brackets" } else { "" });
+    let _ = writeln!(s, "{}", units_line());
     let _ = writeln!(s, "{:<22} {:>15} {:>15} {:>15} {:>8} {:>8} {:>8} {:>11} {:>9}  verdict", "case", "φ̇0 t_rise", "φ̇0 t_settle", "φ̇0 overshoot%", "φ̇L rise", "φ̇L set", "φ̇L os%", "k_final", "t_adapt");
     for (i, case) in cases.iter().enumerate() {
         let paper_value = |v: &[f64; 9]| if table2 && i < 9 { format!(" [{:.2}]", v[i]) } else { String::new() };
@@ -382,6 +389,7 @@ pub fn summary_text(runs: &[(Scenario, Vec<CaseResult>)]) -> String {
             );
         }
     }
+    let _ = writeln!(s, "{}", units_line());
     s
 }
 

@@ -1,8 +1,9 @@
 //! One name per signal: the sampled signals of a run ([`Trace`]) with the name, label and
 //! unit every output takes from here: the CSV header and the JSON keys of `pfclab run`
-//! ([`Signal::key`]), the Rerun entities `signals/<name>` and the oscillation, ripple and
-//! divergence reports ([`Signal::name`]), the axis and legend texts ([`Signal::label`],
-//! [`Signal::unit`]).
+//! ([`Signal::key`]), the Rerun entities `cases/<case>/signals/<name>` and the oscillation,
+//! ripple and divergence reports ([`Signal::name`]), the legend and title texts
+//! ([`Signal::label`], [`Signal::description`], [`Signal::unit`]: the recordings' series
+//! names and view titles, the units line of the run report).
 //!
 //! The signals are those of the closed loop of §4: reference r, reference model output y_r,
 //! the motor and load speeds φ̇₀ = φ̇(0, t) and φ̇_L = φ̇(L, t) of (1)-(3), the augmented
@@ -47,13 +48,13 @@ impl Signal {
             Signal::OmegaL => ("omega_L", "omegaL", "φ̇_L", "rad/s", "φ̇_L (load)"),
             Signal::Ytilde => ("ytilde", "ytilde", "ỹ", "rad/s", "ỹ = φ̇₀ + F u"),
             Signal::E => ("e", "e", "e", "rad/s", "e = y_r − ỹ"),
-            Signal::U => ("u", "u", "u", "N m", "u [N m]"),
-            Signal::K => ("k", "k", "k", "1", "k(t)"),
+            Signal::U => ("u", "u", "u", "N m", "u (control torque)"),
+            Signal::K => ("k", "k", "k", "N m s/rad", "k(t) (adaptive gain)"),
         }
     }
 
-    /// The name: Rerun entity `signals/<name>`, and the `signal` of oscillation, ripple and
-    /// divergence reports (e.g. `omega_0`, `omega_L`).
+    /// The name: Rerun entity `cases/<case>/signals/<name>`, and the `signal` of oscillation,
+    /// ripple and divergence reports (e.g. `omega_0`, `omega_L`).
     pub const fn name(self) -> &'static str {
         self.info().0
     }
@@ -69,12 +70,16 @@ impl Signal {
         self.info().2
     }
 
-    /// The unit.
+    /// The unit: `rad/s` for the speeds, the reference and the error, `N m` for u, `N m s/rad`
+    /// for k (u = ∓k e, like k0 and k_P in the scenario). Shown in brackets after the
+    /// [`Signal::description`] in the recordings' legends and in their views' titles, and in
+    /// the units line of the run report; never in a key or a name (the CSV header, the JSON
+    /// keys and the entity paths stay plain identifiers).
     pub const fn unit(self) -> &'static str {
         self.info().3
     }
 
-    /// What a legend says: the symbol and what it is (e.g. `φ̇₀ (motor)`).
+    /// What a legend says: the symbol and what it is (e.g. `φ̇₀ (motor)`), without the unit.
     pub const fn description(self) -> &'static str {
         self.info().4
     }
@@ -133,5 +138,8 @@ mod tests {
         }
         // the keys of the existing CSV header and JSON
         assert_eq!(Signal::TRACE.map(Signal::key).join(","), "r,yr,omega0,omegaL,ytilde,e,u,k");
+        // units: the speeds, r and e in rad/s, u a torque, k = |u/e| (like k0 and k_P)
+        assert_eq!(Signal::TRACE.map(Signal::unit), ["rad/s", "rad/s", "rad/s", "rad/s", "rad/s", "rad/s", "N m", "N m s/rad"]);
+        assert!(Signal::TRACE.iter().all(|s| !s.description().contains('[')), "the unit is not in the description");
     }
 }

@@ -63,7 +63,7 @@ fn recordings_have_the_same_content() {
     }
     let (a, b) = (pfclab::record::Rrd::open(&r1).unwrap(), pfclab::record::Rrd::open(&r2).unwrap());
     let (ca, cb) = (a.content(), b.content());
-    assert!(ca.keys().any(|k| k.starts_with("signals/omega_0")), "{:?}", ca.keys().collect::<Vec<_>>());
+    assert!(ca.keys().any(|k| k.starts_with("cases/scenario2-noise/signals/omega_0 ")), "{:?}", ca.keys().collect::<Vec<_>>());
     assert!(ca.values().map(Vec::len).sum::<usize>() > 1000);
     assert_eq!(ca.keys().collect::<Vec<_>>(), cb.keys().collect::<Vec<_>>());
     // the report's `integration:` line holds the wall time of the run: compared without it

@@ -28,6 +28,20 @@ fn nanos(t: f64) -> i64 {
 
 const SIGNALS: [&str; 8] = ["r", "y_r", "omega_0", "omega_L", "ytilde", "e", "u", "k"];
 
+/// The one shape of a recording's entities: per-case data under `cases/<case>/{signals,shaft,
+/// verdict}/…`, the scenario's analysis and report at the top, nothing else.
+fn assert_one_shape(r: &Rrd) {
+    for e in r.entity_paths() {
+        let parts: Vec<&str> = e.split('/').collect();
+        let ok = match parts[0] {
+            "cases" => parts.len() > 3 && ["signals", "shaft", "verdict"].contains(&parts[2]),
+            "analysis" | "report" | "__properties" => true,
+            _ => false,
+        };
+        assert!(ok, "{e} is not of the one shape");
+    }
+}
+
 #[test]
 fn run_recording_holds_the_simulated_signals_and_field() {
     let sc = scenario("scenario1-tracking.toml", 12.0, 40);
@@ -37,32 +51,53 @@ fn run_recording_holds_the_simulated_signals_and_field() {
     record::record_run(&Sink::Save(path.clone()), &sc, &cases).unwrap();
     let r = Rrd::open(&path).unwrap();
 
+    // one case, the same shape as several: cases/<the scenario's name>/…
+    const P: &str = "cases/scenario1-tracking/";
+    assert_eq!(record::case_prefixes(&cases), [P]);
+    assert_one_shape(&r);
+    assert_eq!(r.cases().into_iter().collect::<Vec<_>>(), ["scenario1-tracking"]);
     let ents = r.entity_paths();
     for k in SIGNALS {
-        assert!(ents.contains(&format!("signals/{k}")), "signals/{k} missing: {ents:?}");
+        assert!(ents.contains(&format!("{P}signals/{k}")), "{P}signals/{k} missing: {ents:?}");
     }
-    for e in ["shaft/profile", "shaft/heatmap", "analysis/pz/plant/poles", "analysis/pz/plant/zeros", "analysis/pz/pfc/poles", "report"] {
+    for e in [&format!("{P}shaft/profile"), &format!("{P}shaft/heatmap"), "analysis/pz/plant/poles", "analysis/pz/plant/zeros", "analysis/pz/pfc/poles", "report"] {
         assert!(ents.contains(e), "{e} missing: {ents:?}");
     }
+    // the series are named with their units (Signal::description, Signal::unit)
+    assert_eq!(r.labels(&format!("{P}signals/omega_0"), "SeriesLines:names"), ["φ̇₀ (motor) [rad/s]"]);
+    assert_eq!(r.labels(&format!("{P}signals/u"), "SeriesLines:names"), ["u (control torque) [N m]"]);
+    assert_eq!(r.labels(&format!("{P}signals/k"), "SeriesLines:names"), ["k(t) (adaptive gain) [N m s/rad]"]);
     assert!(r.has_blueprint(), "no blueprint in the recording");
     assert_eq!(r.recordings, 1);
     // the default layout: signals, field (profile and heat map), pole-zero map, report
     let views = r.blueprint_views();
     let has = |class: &str, origin: &str| views.iter().any(|v| v.0 == class && v.1 == origin);
     assert_eq!(views.iter().filter(|v| v.0 == "TimeSeries").count(), 4, "{views:?}");
-    assert!(has("BarChart", "/shaft/profile") && has("Tensor", "/shaft/heatmap"), "{views:?}");
+    assert!(has("BarChart", &format!("/{P}shaft/profile")) && has("Tensor", &format!("/{P}shaft/heatmap")), "{views:?}");
     assert!(has("2D", "/analysis/pz") && has("TextDocument", "/report"), "{views:?}");
     // the full-order closed loop at the end state (the verdict's evidence)
-    assert!(has("2D", "/verdict/closed_loop"), "{views:?}");
-    assert!(ents.contains("verdict/closed_loop/stable") && ents.contains("verdict/closed_loop/unstable"), "{ents:?}");
-    assert!(has("3D", "/shaft/3d"), "the shaft in 3D: {views:?}");
+    assert!(has("2D", &format!("/{P}verdict/closed_loop")), "{views:?}");
+    assert!(ents.contains(&format!("{P}verdict/closed_loop/stable")) && ents.contains(&format!("{P}verdict/closed_loop/unstable")), "{ents:?}");
+    assert!(has("3D", &format!("/{P}shaft/3d")), "the shaft in 3D: {views:?}");
     assert_eq!(views.len(), 10, "{views:?}");
+    // every view shows data: each of its queries selects an entity of the recording
+    let queries = r.blueprint_view_queries();
+    assert_eq!(queries.len(), 10);
+    for (class, name, q) in &queries {
+        assert!(!q.is_empty() && q.iter().all(|q| !r.matching(q).is_empty()), "{class} '{name}': {q:?}");
+    }
+    let titles: Vec<&str> = queries.iter().filter(|v| v.0 == "TimeSeries").map(|v| v.1.as_str()).collect();
+    for t in ["speeds r, y_r, φ̇0, φ̇L, ỹ [rad/s]", "error e [rad/s]", "control u [N m]", "adaptive gain k(t) [N m s/rad]"] {
+        assert!(titles.contains(&t), "{t}: {titles:?}");
+    }
+    assert!(queries.iter().any(|v| v.1 == "error e [rad/s]" && v.2 == [format!("/{P}signals/e")]), "{queries:?}");
     // the 3D shaft: static disks, one row of colours and stripes per field frame
-    assert_eq!(r.static_rows("shaft/3d/disks"), 1);
-    assert_eq!(r.rows("shaft/3d/disks", "sim_time"), r.rows("shaft/profile", "sim_time"));
-    assert!(r.rows("shaft/3d/disks", "sim_time") > 10);
+    assert_eq!(r.static_rows(&format!("{P}shaft/3d/disks")), 1);
+    assert_eq!(r.rows(&format!("{P}shaft/3d/disks"), "sim_time"), r.rows(&format!("{P}shaft/profile"), "sim_time"));
+    assert!(r.rows(&format!("{P}shaft/3d/disks"), "sim_time") > 10);
     assert!(r.timelines().contains("sim_time"));
-    shaft_in_3d(&r, &sc, tr, "", 41);
+    shaft_in_3d(&r, &sc, tr, P, 41);
+    assert!(record::read::verify(&path).unwrap().contains("1 case(s) under cases/"));
 
     // every signal: one row per output sample, times and values exactly the trace's
     let by_key = |k: &str| -> &Vec<f64> {
@@ -79,9 +114,9 @@ fn run_recording_holds_the_simulated_signals_and_field() {
     };
     assert_eq!(tr.t.len(), 1201, "12 s at output_dt = 0.01 s");
     for k in SIGNALS {
-        let s = r.scalars(&format!("signals/{k}"), "sim_time");
+        let s = r.scalars(&format!("{P}signals/{k}"), "sim_time");
         assert_eq!(s.len(), tr.t.len(), "rows of signals/{k}");
-        assert_eq!(r.rows(&format!("signals/{k}"), "sim_time"), tr.t.len());
+        assert_eq!(r.rows(&format!("{P}signals/{k}"), "sim_time"), tr.t.len());
         for (i, (t, v)) in s.iter().enumerate() {
             assert_eq!(*t, nanos(tr.t[i]), "time of row {i} of {k}");
             assert_eq!(*v, by_key(k)[i], "value of row {i} of {k}");
@@ -89,7 +124,7 @@ fn run_recording_holds_the_simulated_signals_and_field() {
     }
 
     // the field: one bar chart per frame (25 frames/s of sim time), n + 1 values each
-    let frames = r.tensors("shaft/profile", "BarChart:values", Some("sim_time"));
+    let frames = r.tensors(&format!("{P}shaft/profile"), "BarChart:values", Some("sim_time"));
     assert_eq!(tr.field.len(), 301, "12 s at 25 frames/s, both ends");
     assert_eq!(frames.len(), tr.field.len());
     for (j, (t, shape, v)) in frames.iter().enumerate() {
@@ -97,13 +132,13 @@ fn run_recording_holds_the_simulated_signals_and_field() {
         assert_eq!(shape, &vec![41u64], "n + 1 = 41 nodes");
         assert_eq!(v, &tr.field[j]);
     }
-    let z = r.tensors("shaft/profile", "BarChart:abscissa", None);
+    let z = r.tensors(&format!("{P}shaft/profile"), "BarChart:abscissa", None);
     assert_eq!(z.len(), 1);
     assert_eq!(z[0].2.len(), 41);
     assert!((z[0].2[40] - sc.plant.l).abs() < 1e-9 * sc.plant.l, "abscissa ends at z = L");
 
     // the heat map: [n + 1, frames], f32
-    let h = r.tensors("shaft/heatmap", "Tensor:data", None);
+    let h = r.tensors(&format!("{P}shaft/heatmap"), "Tensor:data", None);
     assert_eq!(h.len(), 1);
     assert_eq!(h[0].1, vec![41u64, 301]);
     let (i, j) = (17, 250);
@@ -112,6 +147,7 @@ fn run_recording_holds_the_simulated_signals_and_field() {
     // the report names the scenario and carries the measures and the design
     let text = r.text("report").unwrap();
     assert!(text.contains("scenario1-tracking") && text.contains("Measures") && text.contains("F(s)"), "{text}");
+    assert!(text.contains("units: times in s, overshoots in % of the step, k_final in N m s/rad"), "{text}");
     // poles of the design's full model below the cutoff
     let core = pfclab::analysis::core(&sc).unwrap();
     let p = r.positions("analysis/pz/plant/poles", None);
@@ -119,7 +155,7 @@ fn run_recording_holds_the_simulated_signals_and_field() {
     assert_eq!(p[0].1.len(), core.poles.iter().filter(|z| z.norm() < 25.0).count());
 }
 
-/// The 3D shaft of a run recording (`p`: the case prefix, `n1` = n + 1 nodes): n + 1 disks
+/// The 3D shaft of a run recording (`p`: the case prefix `cases/<case>/`, `n1` = n + 1 nodes): n + 1 disks
 /// over the drawn length, coloured by φ̇ over the fixed range, two stripes turned by the
 /// twist relative to the motor times the factor on the load label, and the default camera
 /// and floor grid in the blueprint.
@@ -178,7 +214,7 @@ fn stick_slip_is_visible_on_the_3d_shaft() {
     let path = tmp("stick-slip.rrd");
     record::record_run(&Sink::Save(path.clone()), &sc, &cases).unwrap();
     let r = Rrd::open(&path).unwrap();
-    let f = shaft_in_3d(&r, &sc, tr, "", 21);
+    let f = shaft_in_3d(&r, &sc, tr, "cases/pi-kp2e5/", 21);
     // over the last 10 s the load end's drawn twist swings by more than 20°, and its colour
     // runs from standstill (φ̇_L < 0.5 rad/s) to faster than the motor
     let keep: Vec<usize> = (0..tr.field.len()).collect();
@@ -274,20 +310,77 @@ fn every_case_of_scenario3_has_its_own_path() {
     let path = tmp("cases.rrd");
     record::record_run(&Sink::Save(path.clone()), &sc, &cases).unwrap();
     let r = Rrd::open(&path).unwrap();
+    // the same shape as one case: cases/<the slug of the case's name>/…
+    let slugs = ["case_1_nominal", "case_2_0_5_0_5", "case_3_0_5_1_0", "case_4_0_5_1_5", "case_5_1_0_0_5", "case_6_1_0_1_5", "case_7_1_5_0_5", "case_8_1_5_1_0", "case_9_1_5_1_5"];
+    assert_eq!(record::case_slugs(&cases.iter().map(|c| c.name.as_str()).collect::<Vec<_>>()), slugs);
+    assert_eq!(r.cases().into_iter().collect::<Vec<_>>(), slugs);
+    assert_one_shape(&r);
     for (i, c) in cases.iter().enumerate() {
-        let s = r.scalars(&format!("cases/case_{}/signals/omega_0", i + 1), "sim_time");
+        let p = format!("cases/{}/", slugs[i]);
+        let s = r.scalars(&format!("{p}signals/omega_0"), "sim_time");
         assert_eq!(s.len(), c.trace.t.len());
         assert!(s.iter().zip(&c.trace.omega0).all(|(a, b)| a.1 == *b), "case {}", i + 1);
+        for k in SIGNALS {
+            assert!(r.rows(&format!("{p}signals/{k}"), "sim_time") > 0, "{p}signals/{k}");
+        }
         // the profile for the nominal case only, the heat map for every case
-        let f = r.tensors(&format!("cases/case_{}/shaft/profile", i + 1), "BarChart:values", Some("sim_time"));
+        let f = r.tensors(&format!("{p}shaft/profile"), "BarChart:values", Some("sim_time"));
         assert_eq!(f.len(), if i == 0 { c.trace.field.len() } else { 0 });
         assert!(f.iter().all(|x| x.1 == vec![21u64]));
-        let h = r.tensors(&format!("cases/case_{}/shaft/heatmap", i + 1), "Tensor:data", None);
+        let h = r.tensors(&format!("{p}shaft/heatmap"), "Tensor:data", None);
         assert_eq!(h[0].1, vec![21u64, c.trace.field.len() as u64]);
+        // the legend names the case
+        assert_eq!(r.labels(&format!("{p}signals/omega_0"), "SeriesLines:names"), [format!("φ̇₀ (motor) [rad/s]: {}", c.name)]);
     }
-    assert!(!r.entity_paths().contains("signals/omega_0"), "no top-level signals with several cases");
     assert_eq!(record::nominal_case(&sc), 0);
     assert!(r.has_blueprint());
+    // the views: every case's φ̇0, φ̇L and k(t), the nominal case's field, 3D shaft and poles;
+    // each query selects data
+    let queries = r.blueprint_view_queries();
+    assert_eq!(queries.len(), 10, "{queries:?}");
+    for (class, name, q) in &queries {
+        assert!(!q.is_empty() && q.iter().all(|q| !r.matching(q).is_empty()), "{class} '{name}': {q:?}");
+    }
+    let every = queries.iter().find(|v| v.1.starts_with("φ̇0 [rad/s] of every case")).expect("the Fig. 16 view");
+    assert_eq!(every.2, slugs.map(|c| format!("/cases/{c}/signals/omega_0")));
+    let views = r.blueprint_views();
+    let has = |class: &str, origin: &str| views.iter().any(|v| v.0 == class && v.1 == origin);
+    let nom = "/cases/case_1_nominal/";
+    assert!(has("BarChart", &format!("{nom}shaft/profile")) && has("Tensor", &format!("{nom}shaft/heatmap")) && has("2D", &format!("{nom}verdict/closed_loop")), "{views:?}");
+    shaft_in_3d(&r, &sc, &cases[0].trace, "cases/case_1_nominal/", 21);
+    assert!(record::read::verify(&path).unwrap().contains("9 case(s) under cases/"));
+}
+
+#[test]
+fn verify_refuses_per_case_data_at_the_top_and_views_without_data() {
+    use rerun::blueprint::{Blueprint, Horizontal, TextDocumentView, TimeSeriesView};
+    let write = |name: &str, entity: &str, view_of: &str| -> PathBuf {
+        let p = tmp(name);
+        let bp = Blueprint::new(Horizontal::new([
+            TextDocumentView::new("report").with_origin("/report").into(),
+            TimeSeriesView::new("speeds").with_origin("/").with_contents([format!("+ /{view_of}")]).into(),
+        ]));
+        let rec = rerun::RecordingStreamBuilder::new(record::APP_ID).with_blueprint(bp).save(&p).unwrap();
+        rec.log_static("report", &rerun::TextDocument::new("a report")).unwrap();
+        rec.set_duration_secs(record::SIM_TIME, 0.0);
+        rec.log(entity, &rerun::Scalars::single(1.0)).unwrap();
+        rec.flush_blocking().unwrap();
+        drop(rec);
+        p
+    };
+    let good = write("shape-good.rrd", "cases/a/signals/omega_0", "cases/a/signals/omega_0");
+    let ok = record::read::verify(&good).unwrap();
+    assert!(ok.contains(": ok,") && ok.contains("1 case(s)"), "{ok}");
+    let top = write("shape-top.rrd", "signals/omega_0", "signals/omega_0");
+    let e = record::read::verify(&top).unwrap_err().to_string();
+    assert!(e.contains("per-case data at the top (signals/omega_0)"), "{e}");
+    let odd = write("shape-odd.rrd", "cases/a/omega_0", "cases/a/omega_0");
+    let e = record::read::verify(&odd).unwrap_err().to_string();
+    assert!(e.contains("cases/a/omega_0 is not of the shape"), "{e}");
+    // a view of a path that has no data: the panel would be empty
+    let empty = write("shape-empty.rrd", "cases/a/signals/omega_0", "cases/b/signals/omega_0");
+    let e = record::read::verify(&empty).unwrap_err().to_string();
+    assert!(e.contains("'speeds' shows an entity that has no data: /cases/b/signals/omega_0"), "{e}");
 }
 
 #[test]
@@ -303,14 +396,17 @@ fn the_same_scenario_gives_the_same_logged_values() {
     let (a, b) = (&files[0], &files[1]);
     assert_eq!(a.entity_paths(), b.entity_paths());
     assert_eq!(a.rows_per_timeline(), b.rows_per_timeline());
+    const P: &str = "cases/scenario2-noise/";
     for k in SIGNALS {
-        let e = format!("signals/{k}");
+        let e = format!("{P}signals/{k}");
         let (x, y) = (a.scalars(&e, "sim_time"), b.scalars(&e, "sim_time"));
         assert!(!x.is_empty());
         assert_eq!(x, y, "{e}");
     }
-    assert_eq!(a.tensors("shaft/profile", "BarChart:values", Some("sim_time")), b.tensors("shaft/profile", "BarChart:values", Some("sim_time")));
-    assert_eq!(a.tensors("shaft/heatmap", "Tensor:data", None), b.tensors("shaft/heatmap", "Tensor:data", None));
+    let (profile, heat) = (format!("{P}shaft/profile"), format!("{P}shaft/heatmap"));
+    assert!(!a.tensors(&profile, "BarChart:values", Some("sim_time")).is_empty());
+    assert_eq!(a.tensors(&profile, "BarChart:values", Some("sim_time")), b.tensors(&profile, "BarChart:values", Some("sim_time")));
+    assert_eq!(a.tensors(&heat, "Tensor:data", None), b.tensors(&heat, "Tensor:data", None));
     // the report too, except for the wall-clock times it states
     let strip = |t: Option<String>| t.unwrap().lines().filter(|l| !l.contains("wall") && !l.contains("timing:")).collect::<Vec<_>>().join("\n");
     assert_eq!(strip(a.text("report")), strip(b.text("report")));
@@ -333,12 +429,12 @@ fn record_cli_writes_one_file_per_scenario_and_verifies_it() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(stdout.lines().filter(|l| l.contains(": ok,")).count(), 2, "{stdout}");
-    for f in ["scenario1-tracking.rrd", "pi-kp405.rrd"] {
-        let p = dir.join(f);
+    for name in ["scenario1-tracking", "pi-kp405"] {
+        let p = dir.join(format!("{name}.rrd"));
         let v = pfclab(&["record", "--verify", p.to_str().unwrap()], None);
         assert!(v.status.success(), "{}", String::from_utf8_lossy(&v.stderr));
         let r = Rrd::open(&p).unwrap();
-        assert_eq!(r.scalars("signals/omega_0", "sim_time").len(), 201);
+        assert_eq!(r.scalars(&format!("cases/{name}/signals/omega_0"), "sim_time").len(), 201);
     }
     // a file that is not a recording: a clear error naming it
     let bogus = tmp("bogus.rrd");

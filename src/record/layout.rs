@@ -1,7 +1,7 @@
 //! The default layouts (blueprints) sent with each recording: a newcomer sees the signals,
 //! the shaft's field, the pole–zero map and the report without arranging anything.
 
-use super::{case_prefix, nominal_case, shaft3d, Kind, KFR, SIM_TIME};
+use super::{nominal_case, shaft3d, Kind, KFR, SIM_TIME};
 use crate::scenario::Scenario;
 use crate::signal::Signal;
 use rerun::external::re_sdk_types::blueprint::archetypes::{EyeControls3D, LineGrid3D};
@@ -17,32 +17,42 @@ fn ts(name: &str, contents: Vec<String>) -> ContainerLike {
     TimeSeriesView::new(name).with_origin("/").with_contents(contents).into()
 }
 
-fn signals(prefix: &str, keys: &[&str]) -> Vec<String> {
-    keys.iter().map(|k| format!("+ /{prefix}signals/{k}")).collect()
+fn signals(prefix: &str, sigs: &[Signal]) -> Vec<String> {
+    sigs.iter().map(|k| format!("+ /{prefix}signals/{}", k.name())).collect()
+}
+
+/// The unit of signals that share one (the speeds: rad/s), for a view's title.
+fn unit_of(sigs: &[Signal]) -> &'static str {
+    let u = sigs[0].unit();
+    debug_assert!(sigs.iter().all(|s| s.unit() == u), "one view, one unit");
+    u
 }
 
 /// Signals | field (profile at the cursor, space–time heat map) | pole–zero map, report;
-/// with the blueprint path of the 3D shaft view (its camera is set by [`send`]).
-fn run_layout(sc: &Scenario, n_cases: usize) -> (ContainerLike, EntityPath) {
-    let speeds = [Signal::R, Signal::Yr, Signal::Omega0, Signal::OmegaL, Signal::Ytilde].map(Signal::name);
-    let nom = if n_cases > 1 { nominal_case(sc) } else { 0 };
-    let p = case_prefix(nom, n_cases);
+/// with the blueprint path of the 3D shaft view (its camera is set by [`send`]). `cases`:
+/// the prefixes `cases/<case>/` of the run's cases ([`super::case_prefixes`]); the views of
+/// one case show the nominal one ([`nominal_case`]).
+fn run_layout(sc: &Scenario, cases: &[String]) -> (ContainerLike, EntityPath) {
+    let speeds = [Signal::R, Signal::Yr, Signal::Omega0, Signal::OmegaL, Signal::Ytilde];
+    let n_cases = cases.len();
+    let nom = if n_cases > 1 { nominal_case(sc).min(n_cases - 1) } else { 0 };
+    let p = cases.get(nom).cloned().unwrap_or_default();
     let left: ContainerLike = if n_cases <= 1 {
         Vertical::new([
-            ts("speeds r, y_r, φ̇0, φ̇L, ỹ [rad/s]", signals("", &speeds)),
-            ts("error e [rad/s]", signals("", &[Signal::E.name()])),
-            ts("control u [N m]", signals("", &[Signal::U.name()])),
-            ts("adaptive gain k(t)", signals("", &[Signal::K.name()])),
+            ts(&format!("speeds r, y_r, φ̇0, φ̇L, ỹ [{}]", unit_of(&speeds)), signals(&p, &speeds)),
+            ts(&format!("error e [{}]", Signal::E.unit()), signals(&p, &[Signal::E])),
+            ts(&format!("control u [{}]", Signal::U.unit()), signals(&p, &[Signal::U])),
+            ts(&format!("adaptive gain k(t) [{}]", Signal::K.unit()), signals(&p, &[Signal::K])),
         ])
         .with_row_shares([3.0, 1.0, 1.0, 1.0])
         .into()
     } else {
-        let all = |k: &str| (0..n_cases).map(|i| format!("+ /{}signals/{k}", case_prefix(i, n_cases))).collect::<Vec<_>>();
+        let all = |k: Signal| cases.iter().map(|c| format!("+ /{c}signals/{}", k.name())).collect::<Vec<_>>();
         Vertical::new([
-            ts("φ̇0 [rad/s] of every case (Fig. 16), nominal wide", all(Signal::Omega0.name())),
-            ts("φ̇L [rad/s] of every case", all(Signal::OmegaL.name())),
-            ts("k(t) of every case", all(Signal::K.name())),
-            ts("nominal case: r, y_r, φ̇0, φ̇L, ỹ [rad/s]", signals(&p, &speeds)),
+            ts(&format!("φ̇0 [{}] of every case (Fig. 16), nominal wide", Signal::Omega0.unit()), all(Signal::Omega0)),
+            ts(&format!("φ̇L [{}] of every case", Signal::OmegaL.unit()), all(Signal::OmegaL)),
+            ts(&format!("k(t) [{}] of every case", Signal::K.unit()), all(Signal::K)),
+            ts(&format!("nominal case: r, y_r, φ̇0, φ̇L, ỹ [{}]", unit_of(&speeds)), signals(&p, &speeds)),
         ])
         .with_row_shares([2.0, 1.0, 1.0, 1.5])
         .into()
@@ -108,16 +118,16 @@ fn analysis_layout() -> ContainerLike {
 }
 
 /// The blueprint of a recording of `kind`, with the blueprint path of the 3D shaft view (if
-/// the layout has one).
-pub fn blueprint(kind: Kind, sc: &Scenario, n_cases: usize) -> (Blueprint, Option<EntityPath>) {
+/// the layout has one); `cases`: the prefixes `cases/<case>/` of the run's cases.
+pub fn blueprint(kind: Kind, sc: &Scenario, cases: &[String]) -> (Blueprint, Option<EntityPath>) {
     let (root, timeline, eye): (ContainerLike, &str, Option<EntityPath>) = match kind {
         Kind::Run => {
-            let (run, eye) = run_layout(sc, n_cases);
+            let (run, eye) = run_layout(sc, cases);
             (run, SIM_TIME, Some(eye))
         }
         Kind::Analysis => (analysis_layout(), KFR, None),
         Kind::Full => {
-            let (run, eye) = run_layout(sc, n_cases);
+            let (run, eye) = run_layout(sc, cases);
             (Tabs::new([run, analysis_layout()]).into(), SIM_TIME, Some(eye))
         }
     };
@@ -159,8 +169,8 @@ pub fn time_panel(timeline: &str, at_end: bool) -> TimePanel {
 /// memory first and the two view properties are logged into the same blueprint store, at
 /// `<view path>/EyeControls3D` and `<view path>/LineGrid3D` as the builder logs the
 /// properties it has, before the activation command.
-pub fn send(rec: &RecordingStream, kind: Kind, sc: &Scenario, n_cases: usize) -> RecordingStreamResult<()> {
-    let (bp, eye) = blueprint(kind, sc, n_cases);
+pub fn send(rec: &RecordingStream, kind: Kind, sc: &Scenario, cases: &[String]) -> RecordingStreamResult<()> {
+    let (bp, eye) = blueprint(kind, sc, cases);
     let activation = BlueprintActivation { make_active: true, make_default: true };
     let Some(eye) = eye else { return bp.send(rec, activation) };
     let app = rec.store_info().map(|i| i.application_id().clone()).unwrap_or_else(|| "pfclab".into());

@@ -2,7 +2,7 @@
 //! Time series and per-frame data go in column batches (`send_columns`); everything that
 //! does not change with a timeline is logged static. Non-finite values are left out.
 
-use super::{case_prefix, kfr_scale, kfr_tick, nominal_case, KFR, SIM_TIME};
+use super::{case_prefixes, kfr_scale, kfr_tick, nominal_case, KFR, SIM_TIME};
 use crate::analysis::{self, Analysis, Core};
 use crate::design::pfc::AsprCheck;
 use crate::linear::freq::log_gains;
@@ -41,20 +41,21 @@ fn series(rec: &RecordingStream, path: &str, time: TimeColumn, v: Vec<f64>, name
     Ok(())
 }
 
-/// Signals and field of every case; for several cases each under `cases/case_<i>/`, the
-/// nominal one drawn wide in the signal colors, the others in one color per case.
+/// Signals and field of every case, each under `cases/<case>/` ([`super::case_prefixes`]);
+/// with several cases the nominal one drawn wide in the signal colors, the others in one
+/// color per case. A series is named by its [`Signal::description`] and [`Signal::unit`]
+/// (and the case's name when there are several), which the views' legends show.
 pub fn run(rec: &RecordingStream, sc: &Scenario, cases: &[CaseResult]) -> R<()> {
     let n = cases.len();
     let nom = nominal_case(sc);
-    for (i, c) in cases.iter().enumerate() {
-        let p = case_prefix(i, n);
+    for ((i, c), p) in cases.iter().enumerate().zip(case_prefixes(cases)) {
         let nominal = n <= 1 || i == nom;
         let tr = &c.trace;
         for sig in Signal::TRACE {
             let (t, v) = finite_rows(&tr.t, sig.of(tr));
-            let (name, color) = (sig.description(), signal_color(sig));
+            let (name, color) = (format!("{} [{}]", sig.description(), sig.unit()), signal_color(sig));
             let (name, color, width) = if n <= 1 {
-                (name.to_string(), color, 1.5)
+                (name, color, 1.5)
             } else if nominal {
                 (format!("{name}: {}", c.name), color, 3.0)
             } else {

@@ -2,13 +2,25 @@
 //! Rerun (DESIGN.md: "one module logs a result"). Nothing outside this module sees a Rerun
 //! type; the numerics hand over `Analysis`, `CaseResult` and `Scenario` values.
 //!
-//! Entity paths (multi-case scenarios put the per-case parts under `cases/<case_i>/`):
-//! - `signals/<name>` for each [`Signal::name`](crate::signal::Signal::name) of
+//! Entity paths. What belongs to one case of a run is under `cases/<case>/`, one shape
+//! whatever the number of cases (like Rerun's `stocks/{ticker}/…`), where `<case>` is the
+//! [`slug`] of the case's name, the name in the CSV's `case` column and the JSON's
+//! `cases[].name` ([`case_slugs`]): the scenario's name for a scenario without `[[case]]`
+//! (`cases/scenario1-tracking/…`), else the case's `name` (`cases/case_1_nominal/…`,
+//! `cases/j2_x_0_3/…`; `case_<i>` for a case without one), with `_2`, `_3`, … appended to a
+//! slug that an earlier case of the scenario already has:
+//! - `cases/<case>/signals/<name>` for each [`Signal::name`](crate::signal::Signal::name) of
 //!   [`Signal::TRACE`](crate::signal::Signal::TRACE) (`r`, `y_r`, `omega_0`, `omega_L`,
 //!   `ytilde`, `e`, `u`, `k`): Scalars on the `sim_time` timeline, styled by a static
-//!   SeriesLines (name, color, width);
-//! - `shaft/profile`: BarChart of φ̇(z_i) over z \[m\] per field frame (`sim.field_fps`) on
-//!   `sim_time`; `shaft/heatmap`: static Tensor [z, t] of φ̇(z, t) (Fig. 12);
+//!   SeriesLines (name with the [`Signal::unit`](crate::signal::Signal::unit), color, width);
+//! - `cases/<case>/shaft/profile`: BarChart of φ̇(z_i) over z \[m\] per field frame
+//!   (`sim.field_fps`) on `sim_time` (the nominal case only, [`nominal_case`]);
+//!   `cases/<case>/shaft/heatmap`: static Tensor [z, t] of φ̇(z, t) (Fig. 12);
+//!   `cases/<case>/shaft/3d/…`: the shaft in 3D (the nominal case only, [`shaft3d`]);
+//! - `cases/<case>/verdict/closed_loop/{stable,unstable,unstable_conj,axes}`: static Points2D
+//!   of the full-order closed loop at the end state (the verdict's evidence);
+//!
+//! and what belongs to the scenario (its analysis and its report) at the top:
 //! - `analysis/pz/{plant,reduced,p_tilde,pfc}/{poles,zeros}`: static Points2D in the complex
 //!   plane (|s| below a cutoff), with `analysis/pz/axes` and a colored `analysis/pz/legend`;
 //! - `analysis/sweep/map/{poles,zeros}`: Points2D on the `k_fr` timeline (RHP points red),
@@ -198,9 +210,10 @@ impl Recorder {
         log::report(&self.rec, markdown).map_err(|e| rerr("logging the report", e))
     }
 
-    /// Sends the default layout for what was logged (with the 3D view's camera, `layout::send`).
-    pub fn blueprint(&self, kind: Kind, sc: &Scenario, n_cases: usize) -> Result<()> {
-        layout::send(&self.rec, kind, sc, n_cases).map_err(|e| rerr("sending the blueprint", e))
+    /// Sends the default layout for what was logged (with the 3D view's camera, `layout::send`);
+    /// `cases`: the run's cases, whose paths the run views show (none for an analysis).
+    pub fn blueprint(&self, kind: Kind, sc: &Scenario, cases: &[CaseResult]) -> Result<()> {
+        layout::send(&self.rec, kind, sc, &case_prefixes(cases)).map_err(|e| rerr("sending the blueprint", e))
     }
 
     /// Flushes everything to the sink; for a file, writes its footer.
@@ -235,7 +248,7 @@ impl Recorder {
 /// Records an analysis: pole–zero map, sweep, friction, Bode, root loci, report, layout.
 pub fn record_analysis(sink: &Sink, sc: &Scenario, a: &Analysis) -> Result<()> {
     let r = open(sink, &format!("{} (analysis)", sc.name), None)?;
-    r.blueprint(Kind::Analysis, sc, 0)?;
+    r.blueprint(Kind::Analysis, sc, &[])?;
     r.analysis(sc, a)?;
     r.report(&log::analysis_markdown(sc, a))?;
     r.finish()
@@ -244,7 +257,7 @@ pub fn record_analysis(sink: &Sink, sc: &Scenario, a: &Analysis) -> Result<()> {
 /// Records a run: signals and field of every case, the design's pole–zero map, report, layout.
 pub fn record_run(sink: &Sink, sc: &Scenario, cases: &[CaseResult]) -> Result<()> {
     let r = open(sink, &format!("{} (run)", sc.name), None)?;
-    r.blueprint(Kind::Run, sc, cases.len())?;
+    r.blueprint(Kind::Run, sc, cases)?;
     // one core analysis (~10 ms at n = 100) for the pole-zero map and the report's design
     let core = crate::analysis::core(sc);
     if let Ok(c) = &core {
@@ -258,7 +271,7 @@ pub fn record_run(sink: &Sink, sc: &Scenario, cases: &[CaseResult]) -> Result<()
 /// Records analysis and run of one scenario into one recording (the CI snapshot).
 pub fn record_full(sink: &Sink, sc: &Scenario, a: &Analysis, cases: &[CaseResult]) -> Result<()> {
     let r = open(sink, &sc.name, None)?;
-    r.blueprint(Kind::Full, sc, cases.len())?;
+    r.blueprint(Kind::Full, sc, cases)?;
     r.analysis(sc, a)?;
     r.run(sc, cases)?;
     r.report(&log::run_markdown(sc, cases, &Ok(a.core.clone()), Some(a)))?;
@@ -279,9 +292,38 @@ pub fn slug(name: &str) -> String {
     if s.is_empty() { "unnamed".into() } else { s }
 }
 
-/// The entity-path prefix of case `i` of `n` ("" for a single case).
-pub fn case_prefix(i: usize, n: usize) -> String {
-    if n <= 1 { String::new() } else { format!("cases/case_{}/", i + 1) }
+/// The `<case>` of the entity paths `cases/<case>/…` of a run's cases, given their names
+/// in order (`CaseResult::name`: the CSV's `case` column, the JSON's `cases[].name`): the
+/// [`slug`] of each name, with `_2`, `_3`, … appended to a slug that an earlier case already
+/// has, so that two cases never share a path. The slug follows the case's name, not its
+/// position: a path names the same case when cases are added or reordered, and the streams
+/// panel reads like the report's table.
+pub fn case_slugs<S: AsRef<str>>(names: &[S]) -> Vec<String> {
+    let mut seen = std::collections::HashSet::new();
+    names
+        .iter()
+        .map(|n| {
+            let s = slug(n.as_ref());
+            let mut t = s.clone();
+            let mut k = 2;
+            while seen.contains(&t) {
+                t = format!("{s}_{k}");
+                k += 1;
+            }
+            seen.insert(t.clone());
+            t
+        })
+        .collect()
+}
+
+/// The entity-path prefix `cases/<case>/` of the case with slug `case` ([`case_slugs`]).
+pub fn case_prefix(case: &str) -> String {
+    format!("cases/{case}/")
+}
+
+/// The prefixes `cases/<case>/` of the cases of a run, in their order.
+pub fn case_prefixes(cases: &[CaseResult]) -> Vec<String> {
+    case_slugs(&cases.iter().map(|c| c.name.as_str()).collect::<Vec<_>>()).iter().map(|c| case_prefix(c)).collect()
 }
 
 /// Index of the nominal case of a multi-case scenario: the first case without parameter
@@ -332,8 +374,10 @@ mod tests {
         assert_eq!(slug("case 2 (0.5, 0.5)"), "case_2_0_5_0_5");
         assert_eq!(slug("scenario1-tracking"), "scenario1-tracking");
         assert_eq!(slug("  "), "unnamed");
-        assert_eq!(case_prefix(0, 1), "");
-        assert_eq!(case_prefix(8, 9), "cases/case_9/");
+        assert_eq!(case_prefix("scenario1-tracking"), "cases/scenario1-tracking/");
+        assert_eq!(case_slugs(&["case 1 (nominal)", "J2 x 0.3", "tau_st x 3"]), ["case_1_nominal", "j2_x_0_3", "tau_st_x_3"]);
+        // unique even when names give the same slug, or a suffix meets a later name
+        assert_eq!(case_slugs(&["a b", "a-b", "a_b", "a b", "a_b_2", ""]), ["a_b", "a-b", "a_b_2", "a_b_3", "a_b_2_2", "unnamed"]);
         let s = Sink::Save(PathBuf::from("/tmp/runs.rrd"));
         assert_eq!(s.for_scenario("scenario 3", true), Sink::Save(PathBuf::from("/tmp/runs-scenario_3.rrd")));
         assert_eq!(s.for_scenario("scenario 3", false), s);

@@ -214,6 +214,69 @@ impl Rrd {
         out
     }
 
+    /// What every view of the blueprint selects: (class, display name, queries), the queries
+    /// being the `+ …` expressions of its contents with `$origin` put in (e.g.
+    /// `/cases/paper/signals/omega_0`, or `/report/**` for a view of its origin's subtree),
+    /// sorted by view.
+    pub fn blueprint_view_queries(&self) -> Vec<(String, String, Vec<String>)> {
+        let texts = |c: &Chunk, comp: &str| -> Vec<String> {
+            c.components()
+                .0
+                .values()
+                .filter(|col| col.descriptor.component.as_str() == comp)
+                .flat_map(|col| {
+                    let la = &col.list_array;
+                    (0..la.len()).filter(|i| !la.is_null(*i)).filter_map(|i| rerun::components::Text::from_arrow(&*la.value(i)).ok()).flatten().map(|t| t.as_str().to_string()).collect::<Vec<_>>()
+                })
+                .collect()
+        };
+        // view/<id> → (class, origin, name, queries)
+        let mut views: BTreeMap<String, (Option<String>, Option<String>, Option<String>, Vec<String>)> = BTreeMap::new();
+        for c in &self.blueprint {
+            let e = ent(c);
+            let parts: Vec<&str> = e.split('/').collect();
+            match parts.as_slice() {
+                ["view", id] => {
+                    let v = views.entry(format!("view/{id}")).or_default();
+                    v.0 = v.0.take().or_else(|| texts(c, "ViewBlueprint:class_identifier").pop());
+                    v.1 = v.1.take().or_else(|| texts(c, "ViewBlueprint:space_origin").pop());
+                    v.2 = v.2.take().or_else(|| texts(c, "ViewBlueprint:display_name").pop());
+                }
+                ["view", id, "ViewContents"] => views.entry(format!("view/{id}")).or_default().3.extend(texts(c, "ViewContents:query")),
+                _ => {}
+            }
+        }
+        views
+            .into_values()
+            .filter_map(|(class, origin, name, queries)| {
+                let origin = origin.unwrap_or_else(|| "/".into());
+                let origin = origin.trim_end_matches('/');
+                let q = queries
+                    .iter()
+                    .flat_map(|q| q.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('-')).map(|l| l.trim_start_matches('+').trim().replace("$origin", origin)).collect::<Vec<_>>())
+                    .collect();
+                Some((class?, name.unwrap_or_default(), q))
+            })
+            .collect()
+    }
+
+    /// The entities with data that a view query (`/a/b`, `/a/b/**`) selects.
+    pub fn matching(&self, query: &str) -> Vec<String> {
+        let (path, subtree) = match query.strip_suffix("/**").or_else(|| query.strip_suffix("**")) {
+            Some(p) => (p.trim_matches('/'), true),
+            None => (query.trim_matches('/'), false),
+        };
+        self.entity_paths()
+            .into_iter()
+            .filter(|e| e == path || (subtree && (path.is_empty() || e.starts_with(&format!("{path}/")))))
+            .collect()
+    }
+
+    /// The `<case>`s of the entity paths `cases/<case>/…` ([`super::case_slugs`]).
+    pub fn cases(&self) -> BTreeSet<String> {
+        self.entity_paths().iter().filter_map(|e| e.strip_prefix("cases/")).filter_map(|e| e.split('/').next()).map(str::to_string).collect()
+    }
+
     /// The blueprint path (`view/<id>`) of the view of `class` with `origin`.
     pub fn blueprint_view_path(&self, class: &str, origin: &str) -> Option<String> {
         let text = |c: &Chunk, comp: &str| -> Vec<String> {
@@ -308,8 +371,13 @@ impl Rrd {
     }
 }
 
+/// The parts of a case's entity paths: `cases/<case>/{signals,shaft,verdict}/…`.
+const CASE_PARTS: [&str; 3] = ["signals", "shaft", "verdict"];
+
 /// Reads `path` back and checks that it holds a recording with data, the report and an
-/// active blueprint; returns a one-line summary.
+/// active blueprint whose every view shows data, with the per-case data in the one shape
+/// `cases/<case>/{signals,shaft,verdict}/…` (none of it at the top, whatever the number of
+/// cases); returns a one-line summary.
 pub fn verify(path: &Path) -> Result<String> {
     let r = Rrd::open(path)?;
     let bad = |reason: &str| Error::Other(format!("the recording {} is not complete: {reason}", path.display()));
@@ -326,11 +394,28 @@ pub fn verify(path: &Path) -> Result<String> {
     if !r.has_blueprint() || views.is_empty() {
         return Err(bad("no blueprint (default layout) with views"));
     }
+    let ents = r.entity_paths();
+    if let Some(e) = ents.iter().find(|e| CASE_PARTS.iter().any(|p| e.split('/').next() == Some(p))) {
+        return Err(bad(&format!("per-case data at the top ({e}); it belongs under cases/<case>/")));
+    }
+    if let Some(e) = ents.iter().find(|e| e.starts_with("cases/") && !CASE_PARTS.iter().any(|p| e.split('/').nth(2) == Some(p))) {
+        return Err(bad(&format!("{e} is not of the shape cases/<case>/{{{}}}/…", CASE_PARTS.join(","))));
+    }
+    for (class, name, queries) in r.blueprint_view_queries() {
+        if queries.is_empty() {
+            return Err(bad(&format!("the {class} view '{name}' has no contents")));
+        }
+        if let Some(q) = queries.iter().find(|q| r.matching(q).is_empty()) {
+            return Err(bad(&format!("the {class} view '{name}' shows an entity that has no data: {q}")));
+        }
+    }
     let rows: Vec<String> = r.rows_per_timeline().iter().map(|(k, v)| format!("{k} {v}")).collect();
+    let cases = r.cases();
     Ok(format!(
-        "{}: ok, {} entities, rows: {}, blueprint with {} views, {:.2} MB",
+        "{}: ok, {} entities, {} case(s) under cases/, rows: {}, blueprint with {} views, {:.2} MB",
         path.display(),
-        r.entity_paths().len(),
+        ents.len(),
+        cases.len(),
         rows.join(", "),
         views.len(),
         r.bytes as f64 / 1e6

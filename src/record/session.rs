@@ -11,6 +11,11 @@
 //!   [`Signal::name`]s);
 //! - `scenario`: TextDocument with the scenario TOML of that step (what `pfclab run` needs).
 //!
+//! The measures and responses are of "the shown case", the first case of whatever scenario
+//! the app holds at that step, so they keep one path at the top instead of the runs'
+//! `cases/<case>/…` ([`super`]): a path per case name would change when another scenario is
+//! loaded, and a view of it would keep showing the old scenario's last step.
+//!
 //! Entity names, the app id, the colours and the opener ([`super::open`]) are the rest of the
 //! adapter's ([`super::style`]).
 
