@@ -51,6 +51,8 @@ const S: usize = 4;
 /// Output rows evaluated at the stage points: ω₀, ω_L and the controller row
 /// (PFC: the last state of F's tridiagonal form; PI: the integrator).
 const R0: usize = 0;
+/// Inputs of the end-state update: (r − noise), (y_r − r), ψ_i, μ_i, τ_d1, τ_d2.
+const UPD: usize = 4 + 2 * S;
 /// How far κ(k) may move from the decomposition's κ_ref (relative) before the loop needs a new
 /// decomposition (or Rodas4). The mismatch μ = (κ(k) − κ_ref)·w is collocated with ψ, so this
 /// is a matter of cost, not of accuracy (the error test sees μ's cubic term). Measured on
@@ -107,16 +109,12 @@ struct Sample {
 struct Coeffs {
     key: (u64, u64, usize),
     dense: Dense,
-    e1: Vec<C64>,
-    /// the end state's responses to (r − noise), τ_d1, τ_d2, (y_r − r) and ψ_i, per mode
-    gbu: Vec<C64>,
-    gd1: Vec<C64>,
-    gd2: Vec<C64>,
-    ybu: Vec<C64>,
-    pd: [Vec<C64>; S],
-    /// the end state's response to μ_i (the gain mismatch channel)
-    pm: [Vec<C64>; S],
-    /// stage k (1..S) × row: wt · row · e^{λ c_k h}
+    /// e^{λh}, real and imaginary parts
+    e1r: Vec<f64>,
+    e1i: Vec<f64>,
+    /// the end state's responses to the step's inputs, one row [Re; Im] (2K) per input in the
+    /// order (r − noise), (y_r − r), ψ_0…ψ_3, μ_0…μ_3, τ_d1, τ_d2
+    upd: Vec<f64>,
     /// wt · row · e^{λ c_k h} for stage k and row r, mode-major and split: ra/rb[j·9 + 3k + r] = Re/Im of re[k][r][j]
     ra: Vec<f64>,
     rb: Vec<f64>,
@@ -175,8 +173,10 @@ pub struct Modal {
     err_weight: f64,
     cache: Vec<Coeffs>,
     cache_next: usize,
-    /// modal coordinates of the run's state
-    pub z: Vec<C64>,
+    /// modal coordinates of the run's state, real and imaginary parts apart (the step's loops
+    /// over the modes are then plain real vector operations)
+    zr: Vec<f64>,
+    zi: Vec<f64>,
     /// y_r − r at the current time (PFC)
     pub ya: f64,
     /// ψ at the current time
@@ -470,7 +470,8 @@ impl Modal {
             err_weight: 0.0,
             cache: Vec::new(),
             cache_next: 0,
-            z: vec![],
+            zr: vec![],
+            zi: vec![],
             ya: 0.0,
             psi0: 0.0,
             out: [0.0; 3],
@@ -538,14 +539,14 @@ impl Modal {
             eprintln!("modal: eigenvalues {t_eig:.2} ms, eigenvectors and rows {t_vec:.2} ms");
         }
         let probe: Vec<f64> = (0..dim).map(|i| (0.7 * i as f64 + 0.3).sin() * dsc[i]).collect();
-        me.z = me.project(&probe);
+        me.set_z(&me.project(&probe));
         let back = me.reconstruct();
         let e = probe.iter().zip(&back).zip(&dsc).fold(0.0f64, |a, ((p, q), d)| a.max((p - q).abs() / d));
         if !(e <= 1e-8) {
             return Err(format!("the modal basis reproduces a probe state to {e:e} only"));
         }
         let xi = me.xi_from_x(cl, x);
-        me.z = me.project(&xi);
+        me.set_z(&me.project(&xi));
         me.set_time_state(cl, inp, x);
         Ok(me)
     }
@@ -568,14 +569,19 @@ impl Modal {
         xi
     }
 
+    fn set_z(&mut self, z: &[C64]) {
+        self.zr = z.iter().map(|c| c.re).collect();
+        self.zi = z.iter().map(|c| c.im).collect();
+    }
+
     fn project(&self, xi: &[f64]) -> Vec<C64> {
         (0..self.lam.len()).map(|j| self.w[j * self.dim..(j + 1) * self.dim].iter().zip(xi).map(|(a, b)| a * b).sum()).collect()
     }
 
     fn reconstruct(&self) -> Vec<f64> {
         let mut xi = vec![0.0; self.dim];
-        for (j, zj) in self.z.iter().enumerate() {
-            let c = zj * self.wt[j];
+        for j in 0..self.zr.len() {
+            let c = C64::new(self.zr[j], self.zi[j]) * self.wt[j];
             for (o, vv) in xi.iter_mut().zip(&self.v[j * self.dim..(j + 1) * self.dim]) {
                 *o += (vv * c).re;
             }
@@ -586,7 +592,7 @@ impl Modal {
     /// Takes the state x of the run (at the start of a segment or after Rodas4 steps).
     pub fn set_state(&mut self, cl: &ClosedLoop, inp: &Inputs, x: &[f64]) {
         let xi = self.xi_from_x(cl, x);
-        self.z = self.project(&xi);
+        self.set_z(&self.project(&xi));
         self.set_time_state(cl, inp, x);
     }
 
@@ -628,7 +634,7 @@ impl Modal {
 
     fn refresh_outputs(&mut self, cl: &ClosedLoop) {
         for r in 0..3 {
-            self.out[r] = dotc(&self.rows[r], &self.z).re;
+            self.out[r] = self.rows[r].iter().zip(self.zr.iter().zip(&self.zi)).map(|(w, (a, b))| w.re * a - w.im * b).sum();
         }
         self.psi0 = self.psi(cl, self.out[RL]);
     }
@@ -700,7 +706,7 @@ impl Modal {
 
     /// A bound of max_i |ω_i| over the shaft nodes (O(number of modes)).
     pub fn speed_bound(&self) -> f64 {
-        self.z.iter().zip(&self.vmax).map(|(z, m)| (z.re.abs() + z.im.abs()) * m).sum()
+        self.zr.iter().zip(&self.zi).zip(&self.vmax).map(|((a, b), m)| (a.abs() + b.abs()) * m).sum()
     }
 
     /// The node speeds φ̇(z_i) now, into `out` (n + 1 values).
@@ -713,8 +719,8 @@ impl Modal {
 
     /// Appends the modal state now, [Re z; Im z], to `snaps` (for [`Modal::fields`]).
     pub fn snapshot_into(&self, snaps: &mut Vec<f64>) {
-        snaps.extend(self.z.iter().map(|z| z.re));
-        snaps.extend(self.z.iter().map(|z| z.im));
+        snaps.extend_from_slice(&self.zr);
+        snaps.extend_from_slice(&self.zi);
     }
 
     /// The node speeds of snapshots taken in this basis (appended one after the other to
@@ -814,7 +820,15 @@ impl Modal {
                 }
             }
         }
-        Coeffs { key, dense, e1, gbu, gd1, gd2, ybu, pd, pm, ra, rb, sbu, sd1, sd2, sy, q, qm, ey }
+        let mut upd = Vec::with_capacity(UPD * 2 * kk);
+        let ins: Vec<&Vec<C64>> = [&gbu, &ybu].into_iter().chain(pd.iter()).chain(pm.iter()).chain([&gd1, &gd2]).collect();
+        for v in ins {
+            upd.extend(v.iter().map(|c| c.re));
+            upd.extend(v.iter().map(|c| c.im));
+        }
+        let e1r = e1.iter().map(|c| c.re).collect();
+        let e1i = e1.iter().map(|c| c.im).collect();
+        Coeffs { key, dense, e1r, e1i, upd, ra, rb, sbu, sd1, sd2, sy, q, qm, ey }
     }
 
     /// The response at θh inside a step of length h (θ ∈ (0, 1]); `end` passes the step
@@ -867,10 +881,9 @@ impl Modal {
         let rn = inp.r - inp.noise;
         // the free responses at the stage points: one pass over the modes for all nine
         let mut acc = [0.0f64; 9];
-        for (j, z) in self.z.iter().enumerate() {
-            let (a, b) = (&co.ra[j * 9..j * 9 + 9], &co.rb[j * 9..j * 9 + 9]);
+        for ((a, b), (zr, zi)) in co.ra.chunks_exact(9).zip(co.rb.chunks_exact(9)).zip(self.zr.iter().zip(&self.zi)) {
             for q in 0..9 {
-                acc[q] += a[q] * z.re - b[q] * z.im;
+                acc[q] += a[q] * zr - b[q] * zi;
             }
         }
         let mut base = [[0.0; 3]; S - 1];
@@ -994,7 +1007,10 @@ impl Modal {
                     res[rowk] = kg[k + 1] - self.kcur - h * quadsum;
                 }
             }
-            let dx = solve_n(&jm, &res, nu);
+            // while k does not move (|e| ≤ λ at every stage, k at k₀) its rows are the identity
+            // with a zero residual: the leading ψ, μ block alone gives the same update
+            let k_still = pfc && (0..S - 1).all(|k| res[2 * (S - 1) + k] == 0.0 && dg[k + 1] == (0.0, 0.0));
+            let dx = solve_n(&jm, &res, if k_still { 2 * (S - 1) } else { nu });
             let mut mx = 0.0f64;
             let mut eff = 0.0f64;
             for i in 0..S - 1 {
@@ -1048,10 +1064,9 @@ impl Modal {
         if !dn.pts.is_empty() {
             let nd = 3 * dn.pts.len();
             let mut acc = vec![0.0f64; nd];
-            for (j, z) in self.z.iter().enumerate() {
-                let (a, b) = (&dn.ra[j * nd..(j + 1) * nd], &dn.rb[j * nd..(j + 1) * nd]);
+            for ((a, b), (zr, zi)) in dn.ra.chunks_exact(nd).zip(dn.rb.chunks_exact(nd)).zip(self.zr.iter().zip(&self.zi)) {
                 for q in 0..nd {
-                    acc[q] += a[q] * z.re - b[q] * z.im;
+                    acc[q] += a[q] * zr - b[q] * zi;
                 }
             }
             for (m, pt) in dn.pts.iter().enumerate() {
@@ -1069,16 +1084,28 @@ impl Modal {
             }
         }
         // accept: z ← e^{λh} z + h φ₁ g + (y_r − r) Y b_u + β Σ P_i ψ_i
+        // (real vector operations over [Re z; Im z]: the free part, then one axpy per input)
         let (d1, d2, ya) = (inp.tau_d1, inp.tau_d2, self.ya);
         for j in 0..kk {
-            let mut zn = co.e1[j] * self.z[j] + co.gbu[j] * rn + co.ybu[j] * ya;
-            for i in 0..S {
-                zn += co.pd[i][j] * psi[i] + co.pm[i][j] * mu[i];
+            let (a, b) = (self.zr[j], self.zi[j]);
+            self.zr[j] = co.e1r[j] * a - co.e1i[j] * b;
+            self.zi[j] = co.e1r[j] * b + co.e1i[j] * a;
+        }
+        let mut scal = [0.0; UPD];
+        scal[0] = rn;
+        scal[1] = ya;
+        scal[2..2 + S].copy_from_slice(&psi);
+        scal[2 + S..2 + 2 * S].copy_from_slice(&mu);
+        scal[2 + 2 * S] = d1;
+        scal[3 + 2 * S] = d2;
+        for (c, &v) in co.upd.chunks_exact(2 * kk).zip(&scal) {
+            if v != 0.0 {
+                let (cr, ci) = c.split_at(kk);
+                for ((zr, zi), (ar, ai)) in self.zr.iter_mut().zip(self.zi.iter_mut()).zip(cr.iter().zip(ci)) {
+                    *zr += ar * v;
+                    *zi += ai * v;
+                }
             }
-            if d1 != 0.0 || d2 != 0.0 {
-                zn += co.gd1[j] * d1 + co.gd2[j] * d2;
-            }
-            self.z[j] = zn;
         }
         self.ya *= co.ey[S - 2];
         self.out = outs[S - 2];
