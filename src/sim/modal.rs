@@ -47,7 +47,9 @@ use nalgebra::DMatrix;
 
 /// The Lobatto points of a step (fractions of h): 0, (5 ∓ √5)/10, 1.
 pub const NODES: [f64; 4] = [0.0, 0.276_393_202_250_021, 0.723_606_797_749_979, 1.0];
-const S: usize = 4;
+const S: usize = NODES.len();
+/// Stage rows: three outputs at each of the S − 1 new points.
+const NR: usize = 3 * (S - 1);
 /// Output rows evaluated at the stage points: ω₀, ω_L and the controller row
 /// (PFC: the last state of F's tridiagonal form; PI: the integrator).
 const R0: usize = 0;
@@ -115,7 +117,7 @@ struct Coeffs {
     /// the end state's responses to the step's inputs, one row [Re; Im] (2K) per input in the
     /// order (r − noise), (y_r − r), ψ_0…ψ_3, μ_0…μ_3, τ_d1, τ_d2
     upd: Vec<f64>,
-    /// wt · row · e^{λ c_k h} for stage k and row r, mode-major and split: ra/rb[j·9 + 3k + r] = Re/Im of re[k][r][j]
+    /// wt · row · e^{λ c_k h} for stage k and row r, mode-major and split: ra/rb[j·NR + 3k + r] = Re/Im of re[k][r][j]
     ra: Vec<f64>,
     rb: Vec<f64>,
     /// stage scalars: responses to (r − noise), τ_d1, τ_d2, (y_r − r) and ψ_i
@@ -810,13 +812,13 @@ impl Modal {
             }
         }
         let dense = Dense { ra: dra, rb: drb, pts };
-        let mut ra = vec![0.0; kk * 9];
-        let mut rb = vec![0.0; kk * 9];
+        let mut ra = vec![0.0; kk * NR];
+        let mut rb = vec![0.0; kk * NR];
         for j in 0..kk {
             for k in 0..S - 1 {
                 for r in 0..3 {
-                    ra[j * 9 + 3 * k + r] = re[k][r][j].re;
-                    rb[j * 9 + 3 * k + r] = re[k][r][j].im;
+                    ra[j * NR + 3 * k + r] = re[k][r][j].re;
+                    rb[j * NR + 3 * k + r] = re[k][r][j].im;
                 }
             }
         }
@@ -844,7 +846,7 @@ impl Modal {
         let mut qm = [[0.0; S]; 3];
         for (j, &lam) in self.lam.iter().enumerate() {
             let (p, e, g, y) = match end {
-                Some((p1, e1, g1, y1)) => ([p1[0][j], p1[1][j], p1[2][j], p1[3][j]], e1[j], g1[j], y1[j]),
+                Some((p1, e1, g1, y1)) => (std::array::from_fn(|i| p1[i][j]), e1[j], g1[j], y1[j]),
                 None => {
                     let (p, e, g) = pcoef(l, lam, tau, h);
                     (p, e, g, exp_input(lam, mu, tau))
@@ -880,9 +882,9 @@ impl Modal {
         // stage outputs without the unknown ψ_1..ψ_3
         let rn = inp.r - inp.noise;
         // the free responses at the stage points: one pass over the modes for all nine
-        let mut acc = [0.0f64; 9];
-        for ((a, b), (zr, zi)) in co.ra.chunks_exact(9).zip(co.rb.chunks_exact(9)).zip(self.zr.iter().zip(&self.zi)) {
-            for q in 0..9 {
+        let mut acc = [0.0f64; NR];
+        for ((a, b), (zr, zi)) in co.ra.chunks_exact(NR).zip(co.rb.chunks_exact(NR)).zip(self.zr.iter().zip(&self.zi)) {
+            for q in 0..NR {
                 acc[q] += a[q] * zr - b[q] * zi;
             }
         }
@@ -917,7 +919,7 @@ impl Modal {
                     let x = 1.0 + NODES[i] * h / hp;
                     let (mut a, mut b) = (0.0, 0.0);
                     for j in 0..S {
-                        let lj = self.lagrange[j][0] + x * (self.lagrange[j][1] + x * (self.lagrange[j][2] + x * self.lagrange[j][3]));
+                        let lj = self.lagrange[j].iter().rev().fold(0.0, |acc, c| acc * x + c);
                         a += pp[j] * lj;
                         b += mp[j] * lj;
                     }
@@ -1304,7 +1306,7 @@ pub fn integrate(
                     Ok(err) => {
                         msteps += 1;
                         // the next step: grow by doubling at most, never beyond the cap
-                        let grow = if err == 0.0 { 2.0 } else { (0.9 * err.powf(-0.25)).min(2.0) };
+                        let grow = if err == 0.0 { 2.0 } else { (0.9 * err.powf(-1.0 / S as f64)).min(2.0) };
                         if hh >= h * (1.0 - 1e-9) || grow < 1.0 {
                             h = ladder(hh * grow, hmax);
                         }
