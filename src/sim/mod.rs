@@ -5,6 +5,7 @@ pub mod closed_loop;
 pub mod integrate;
 pub mod metrics;
 pub mod modal;
+pub mod rodas4;
 pub mod signals;
 pub mod verdict;
 pub mod wsolve;
@@ -150,7 +151,7 @@ fn simulate_loop_cancellable(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, na
             let mut on_step = |ta: f64, xa: &[f64], fa: &[f64], tb: f64, xb: &[f64], fb: &[f64], inp: &signals::Inputs| {
                 modal::Output::interpolated(&mut sink, ta, xa, fa, tb, xb, fb, inp);
             };
-            integrate::integrate_cancellable(cl, &sig, &mut x, tol, s.divergence_bound, &mut on_step, cancel)?
+            integrate::integrate(cl, &sig, &mut x, &tol.into(), s.divergence_bound, &mut on_step, Some(cancel))?
         }
         crate::scenario::Method::Modal => modal::integrate(cl, &sig, &mut x, tol, s.divergence_bound, &mut sink, cancel)?,
     };

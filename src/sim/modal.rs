@@ -1003,9 +1003,10 @@ pub fn integrate(
     out: &mut dyn Output,
     cancel: &dyn Fn() -> bool,
 ) -> crate::error::Result<(super::integrate::Stats, Option<super::integrate::Divergence>)> {
-    use super::integrate::{node_signal, Attempt, Divergence, Rodas4, MAX_STEPS};
+    use super::integrate::{node_signal, Attempt, Divergence, LoopSegment, Rodas4, MAX_STEPS};
     use crate::error::Error;
-    let mut rodas = Rodas4::new(cl, tol);
+    let mut seg = LoopSegment::new(cl, bound);
+    let mut rodas = Rodas4::new(&seg, tol.into());
     let mut modal: Option<Modal> = None;
     // in Rodas4 mode until `rodas_until`; then the modal method is tried again
     let mut in_modal = true;
@@ -1036,7 +1037,7 @@ pub fn integrate(
         if let (true, Some(m)) = (in_modal, modal.as_mut()) {
             m.begin_segment(prev_r, &inp);
         } else {
-            rodas.begin_segment(cl, &inp, x);
+            rodas.begin_segment(seg.at(&inp), x);
         }
         prev_r = inp.r;
         while t < t_seg_end {
@@ -1061,14 +1062,14 @@ pub fn integrate(
                     if modal.is_none() {
                         modal_usable = false;
                         in_modal = false;
-                        rodas.begin_segment(cl, &inp, x);
+                        rodas.begin_segment(seg.at(&inp), x);
                         continue;
                     }
                 }
                 let Some(m) = modal.as_mut() else {
                     modal_usable = false;
                     in_modal = false;
-                    rodas.begin_segment(cl, &inp, x);
+                    rodas.begin_segment(seg.at(&inp), x);
                     continue;
                 };
                 let target = out.next_target().min(t_seg_end);
@@ -1129,14 +1130,14 @@ pub fn integrate(
                         in_modal = false;
                         rodas_since = t;
                         rodas.h = rodas.h.min(h);
-                        rodas.begin_segment(cl, &inp, x);
+                        rodas.begin_segment(seg.at(&inp), x);
                     }
                 }
             } else {
-                let mut on_step = |ta: f64, xa: &[f64], fa: &[f64], tb: f64, xb: &[f64], fb: &[f64], inp: &Inputs| {
-                    out.interpolated(ta, xa, fa, tb, xb, fb, inp);
+                let mut on_step = |ta: f64, xa: &[f64], fa: &[f64], tb: f64, xb: &[f64], fb: &[f64]| {
+                    out.interpolated(ta, xa, fa, tb, xb, fb, &inp);
                 };
-                match rodas.attempt(cl, &inp, &mut t, t_seg_end, x, bound, &mut on_step)? {
+                match rodas.attempt(seg.at(&inp), &mut t, t_seg_end, x, &mut on_step)? {
                     Attempt::Rejected => {}
                     Attempt::Diverged(d) => return Ok((finish(&rodas, msteps, mrejected, decomps), Some(d))),
                     Attempt::Accepted => {

@@ -58,11 +58,11 @@ fn setup() -> (Scenario, ClosedLoop, Signals, Vec<f64>) {
 fn run_rodas4(cl: &ClosedLoop, sig: &Signals, x0: &[f64], rtol: f64, atol: f64) -> Run {
     let mut x = x0.to_vec();
     let t0 = Instant::now();
-    let (st, div) = integrate(cl, sig, &mut x, Tolerances { rtol, atol, max_step: MAX_STEP }, 1e3, &mut |_, _, _, t1, x1, _, _| {
+    let (st, div) = integrate(cl, sig, &mut x, &Tolerances { rtol, atol, max_step: MAX_STEP }.into(), 1e3, &mut |_, _, _, t1, x1, _, _| {
         if debug() >= 1 && sig.breakpoints().iter().any(|b| (b - t1).abs() < 1e-12) {
             eprintln!("rodas4 seg end {t1}: w0 {} wL {} k {}", x1[0], x1[cl.idx_load()], x1[cl.gain_index().unwrap()]);
         }
-    })
+    }, None)
         .expect("pfclab integrate");
     let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
     let t_end = *sig.breakpoints().last().unwrap();
@@ -400,7 +400,7 @@ fn main() {
         let mut x = x0.clone();
         let marks = [4.99, 9.99, 29.99, 59.99];
         let mut seen = vec![false; marks.len()];
-        let _ = integrate(&cl, &sig, &mut x, Tolerances { rtol: 1e-8, atol: 1e-9, max_step: MAX_STEP }, 1e3, &mut |_, _, _, t1, x1, _, inp| {
+        let _ = integrate(&cl, &sig, &mut x, &Tolerances { rtol: 1e-8, atol: 1e-9, max_step: MAX_STEP }.into(), 1e3, &mut |_, _, _, t1, x1, _, inp| {
             for (i, &m) in marks.iter().enumerate() {
                 if !seen[i] && t1 >= m {
                     seen[i] = true;
@@ -414,7 +414,7 @@ fn main() {
                     println!("t={t1:.3} k={:.1}: min Re = {most_neg:.4e}, max Re = {max_re:.3e}, max |Im| = {max_im:.4e}, max |lambda| = {max_abs:.4e} (lambda = {:.4e}{:+.4e}i)", x1[cl.gain_index().unwrap()], big.re, big.im);
                 }
             }
-        });
+        }, None);
         return;
     }
     let (r0, rl) = reference(&cl, &sig, &x0);
