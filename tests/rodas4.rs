@@ -175,17 +175,18 @@ fn one_step(p: &mut Dense, y0: &[f64], h: f64, exact: &dyn Fn(f64) -> Vec<f64>) 
 /// the local error of the order-4 solution falls as h⁵.
 #[test]
 fn embedded_estimate_is_order_three() {
-    let cases: Vec<(&str, Box<dyn Fn() -> Dense>, Vec<f64>, Box<dyn Fn(f64) -> Vec<f64>>)> = vec![
-        ("y' = -y", Box::new(|| Dense::linear(DMatrix::from_element(1, 1, -1.0))), vec![1.0], Box::new(|t: f64| vec![(-t).exp()])),
-        ("Kaps", Box::new(kaps), vec![1.0, 1.0], Box::new(kaps_exact)),
+    type Case = (&'static str, fn() -> Dense, &'static [f64], fn(f64) -> Vec<f64>);
+    let cases: [Case; 2] = [
+        ("y' = -y", || Dense::linear(DMatrix::from_element(1, 1, -1.0)), &[1.0], |t| vec![(-t).exp()]),
+        ("Kaps", kaps, &[1.0, 1.0], kaps_exact),
     ];
-    for (name, mk, y0, exact) in &cases {
+    for (name, mk, y0, exact) in cases {
         let (mut est, mut loc) = (vec![], vec![]);
         // h = 1/40, 1/80, 1/160: the local error of y' = -y is 7e-15 at the last, still
         // above rounding
         for j in 0..3 {
             let h = 0.025 / f64::from(1 << j);
-            let (e, l) = one_step(&mut mk(), y0, h, exact.as_ref());
+            let (e, l) = one_step(&mut mk(), y0, h, &exact);
             est.push(e);
             loc.push(l);
         }

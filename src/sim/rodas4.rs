@@ -313,10 +313,10 @@ impl Rodas4 {
         }
         // y_new = y + Σ a_5j k_j + k_5 + k_6 (stiffly accurate); error estimate k_6
         let mut sum = 0.0;
-        for i in 0..n {
-            xn[i] = xt[i] + k[5][i];
-            let sc = self.aw[i] + o.rtol * x[i].abs().max(xn[i].abs());
-            let ei = k[5][i] / sc;
+        for ((((xni, &xti), &k6), &xi), &awi) in xn.iter_mut().zip(xt.iter()).zip(&k[5]).zip(x.iter()).zip(&self.aw) {
+            *xni = xti + k6;
+            let sc = awi + o.rtol * xi.abs().max(xni.abs());
+            let ei = k6 / sc;
             sum += ei * ei;
         }
         let err = if sum.is_finite() { (sum / n as f64).sqrt() } else { f64::INFINITY };
