@@ -2,14 +2,17 @@
 //! accurate, L-stable Rosenbrock method Rodas4 (Hairer & Wanner, Solving ODEs II, §IV.7; 6
 //! stages, order 4 with an embedded order-3 estimate). The method itself, apart from the
 //! problem, is [`super::rodas4`]; here the closed loop on a segment of constant inputs is its
-//! problem ([`LoopSegment`]) and [`integrate`] runs it over the segments. (A first version used ode23s, order 2: on
-//! scenario 1 it needed 30 000 steps at rtol 1e-6 and changed φ̇0 by 1e-2 rad/s when rtol
-//! went to 1e-9, because the lightly damped shaft modes must be resolved.) Why implicit: the shaft's highest mode (≈ 2c/h, 420 rad/s at
+//! problem ([`LoopSegment`]), and [`integrate`] runs it over the segments.
+//!
+//! (A first version used ode23s, order 2: on scenario 1 it needed 30 000 steps at rtol 1e-6
+//! and changed φ̇0 by 1e-2 rad/s when rtol went to 1e-9, because the lightly damped shaft
+//! modes must be resolved.) Why implicit: the shaft's highest mode (≈ 2c/h, 420 rad/s at
 //! n = 100, growing with n) and the fast adapted-gain pole make an explicit method
-//! stability-bound ([numerical character of the loop](crate::model::choices#numerical-character-of-the-loop)). Why this method: one Jacobian and one O(n) factorization per
-//! step (the Jacobian is tridiagonal plus a rank-structured controller border, see
-//! [`super::closed_loop::WSolver`]), no Newton iteration that could fail at the tanh and
-//! max(·) corners; six f evaluations per step (f at the new point serves the next step).
+//! stability-bound ([numerical character of the loop](crate::model::choices#numerical-character-of-the-loop)).
+//! Why this method: one Jacobian and one O(n) factorization per step (the Jacobian is
+//! tridiagonal plus a rank-structured controller border, see [`WSolver`]), no Newton
+//! iteration that could fail at the tanh and max(·) corners; six f evaluations per step (f at
+//! the new point serves the next step).
 //!
 //! The integrator steps exactly onto every breakpoint (reference switches, T_p switch,
 //! noise samples, disturbance edges) and treats the inputs as constant in between.
