@@ -19,12 +19,14 @@
 //!
 //! exact for the linear part whatever h: the lightly damped and the slowly growing shaft modes
 //! keep their frequency and growth rate, and the fast ones cost nothing. Only ψ(t) is
-//! approximated: by its interpolation polynomial at the four Lobatto points of the step
-//! (exponential collocation; ψ at the three new points solves a 3 × 3 Newton iteration,
-//! because ω_L at the stage points is affine in them), integrated exactly against e^{λ(τ−σ)}
-//! with the φ-functions. The local error is estimated from the polynomial's cubic coefficient
-//! (what a quadratic would have missed), as the speed change b_L ∫ δψ dt it causes at the
-//! load, measured with `rtol`/`atol`.
+//! approximated: by its interpolation polynomial at the S = 5 Lobatto points of the step
+//! (exponential collocation; ψ at the four new points solves a Newton iteration, because ω_L
+//! at the stage points is affine in them; for PFC the gain mismatch μ and k join it, 12
+//! unknowns), integrated exactly against e^{λ(τ−σ)} with the φ-functions. The local error is
+//! estimated from the polynomial's leading (quartic) coefficient, what one degree less would
+//! have missed, as the speed change b_L ∫ δψ dt it causes at the load, measured with
+//! `rtol`/`atol`. (Measured against four points, `pfclab bench --sim`: half the steps, 40 006
+//! instead of 79 730 over the 400 s run, for about 40 % more work per step.)
 //!
 //! Steps land on the output and field grids. A step that starts on the signal grid may span
 //! 2^p signal intervals (up to `max_step`, never past a field frame or a breakpoint): the
@@ -45,8 +47,8 @@ use super::signals::Inputs;
 use crate::linear::tridiag::{TriLu, Tridiag, C64};
 use nalgebra::DMatrix;
 
-/// The Lobatto points of a step (fractions of h): 0, (5 ∓ √5)/10, 1.
-pub const NODES: [f64; 4] = [0.0, 0.276_393_202_250_021, 0.723_606_797_749_979, 1.0];
+/// The Lobatto points of a step (fractions of h): 0, (1 ∓ √(3/7))/2, 1/2, 1.
+pub const NODES: [f64; 5] = [0.0, 0.172_673_164_646_011_4, 0.5, 0.827_326_835_353_988_6, 1.0];
 const S: usize = NODES.len();
 /// Stage rows: three outputs at each of the S − 1 new points.
 const NR: usize = 3 * (S - 1);
@@ -57,7 +59,7 @@ const R0: usize = 0;
 const UPD: usize = 4 + 2 * S;
 /// How far κ(k) may move from the decomposition's κ_ref (relative) before the loop needs a new
 /// decomposition (or Rodas4). The mismatch μ = (κ(k) − κ_ref)·w is collocated with ψ, so this
-/// is a matter of cost, not of accuracy (the error test sees μ's cubic term). Measured on
+/// is a matter of cost, not of accuracy (the error test sees μ's leading term). Measured on
 /// scenario 1 (n = 100, rtol 1e-6; `pfclab bench --methods`): 0.25 → 4 decompositions and
 /// 1.6e-6 rad/s error in φ̇₀; 0.5 → 3 and 3.3e-7; 1 → 2 and 1.7e-7; 2 and 4 → still 2.
 const DRIFT_LIMIT: f64 = 1.0;
@@ -527,7 +529,7 @@ impl Modal {
                 *a = (0..S).map(|q| me.lagrange[j][q] * NODES[sn].powi(q as i32 + 1) / (q + 1) as f64).sum();
             }
         }
-        // ∫₀¹ |Π_{i<S−1} (x − c_i)| dx: the weight of the cubic coefficient in the error
+        // ∫₀¹ |Π_{i<S−1} (x − c_i)| dx: the weight of the leading coefficient in the error
         let mut acc = 0.0;
         let steps = 2000;
         for q in 0..steps {
@@ -894,7 +896,7 @@ impl Modal {
                 bk[r] = acc[3 * k + r] + rn * co.sbu[k][r] + inp.tau_d1 * co.sd1[k][r] + inp.tau_d2 * co.sd2[k][r] + self.ya * co.sy[k][r] + co.q[k][r][0] * self.psi0;
             }
         }
-        // Newton on the unknowns at the three new Lobatto points: ψ (friction), and for PFC μ
+        // Newton on the unknowns at the S − 1 new Lobatto points: ψ (friction), and for PFC μ
         // (the gain mismatch, u − κ_ref w) and k (27); the stage outputs are affine in ψ and μ
         let (pfc, cscale, sign, dd, lambda, xi) = match &self.ctl {
             Ctl::Pfc { cscale, sign, d, lambda, .. } => {
@@ -912,7 +914,7 @@ impl Modal {
         let mut mu = [self.mu0; S];
         let mut kg = [self.kcur; S];
         // the first guess: the last step's polynomials of ψ and μ, extrapolated (up to twice its
-        // length; beyond that a cubic extrapolation is worse than a constant)
+        // length; beyond that a polynomial extrapolation is worse than a constant)
         if let Some((hp, pp, mp)) = self.prev {
             if h <= 2.0 * hp {
                 for i in 1..S {
@@ -1042,16 +1044,16 @@ impl Modal {
                 outs[k][r] = base[k][r] + (1..S).map(|i| co.q[k][r][i] * psi[i] + co.qm[k][r][i] * mu[i]).sum::<f64>() + co.qm[k][r][0] * self.mu0;
             }
         }
-        // error: the speed change that the cubic terms of ψ (at the load) and μ (at the motor)
+        // error: the speed change that the leading terms of ψ (at the load) and μ (at the motor)
         // make over the step, and the change of k
-        let cubic = |v: &[f64; S]| -> f64 { (0..S).map(|i| v[i] * self.lagrange[i][S - 1]).sum::<f64>().abs() };
+        let lead = |v: &[f64; S]| -> f64 { (0..S).map(|i| v[i] * self.lagrange[i][S - 1]).sum::<f64>().abs() };
         let sc = atol + rtol * self.out[RL].abs().max(outs[S - 2][RL].abs());
-        let mut err = self.bl * h * cubic(&psi) * self.err_weight / sc;
+        let mut err = self.bl * h * lead(&psi) * self.err_weight / sc;
         if pfc {
             let sc0 = atol + rtol * self.out[R0].abs().max(outs[S - 2][R0].abs());
             let b0 = cl.shaft.bu0;
-            err = err.max(b0 * h * cubic(&mu) * self.err_weight / sc0);
-            err = err.max(h * cubic(&gdot) * self.err_weight / (rtol * self.kcur.abs()).max(1e-300));
+            err = err.max(b0 * h * lead(&mu) * self.err_weight / sc0);
+            err = err.max(h * lead(&gdot) * self.err_weight / (rtol * self.kcur.abs()).max(1e-300));
         }
         if !(err <= 1.0) {
             let f = if err.is_finite() { (0.9 * err.powf(-1.0 / S as f64)).clamp(0.1, 0.5) } else { 0.1 };
@@ -1071,6 +1073,8 @@ impl Modal {
                     acc[q] += a[q] * zr - b[q] * zi;
                 }
             }
+            let k_end = kg[S - 1].max(self.kcur);
+            let mut k_prev = self.kcur;
             for (m, pt) in dn.pts.iter().enumerate() {
                 let mut out = [0.0; 3];
                 for r in 0..3 {
@@ -1081,18 +1085,16 @@ impl Modal {
                         + self.ya * pt.inputs[3][r]
                         + (0..S).map(|i| pt.q[r][i] * psi[i] + pt.qm[r][i] * mu[i]).sum::<f64>();
                 }
-                let k = if pfc { (self.kcur + h * (0..S).map(|j| pt.quad[j] * gdot[j]).sum::<f64>()).max(self.kcur) } else { self.kcur };
+                // k is non-decreasing (27), the interpolant of k̇ need not be: keep k between the
+                // last sample's and the step end's
+                let k = if pfc { (self.kcur + h * (0..S).map(|j| pt.quad[j] * gdot[j]).sum::<f64>()).clamp(k_prev, k_end) } else { self.kcur };
+                k_prev = k;
                 self.dense.push(Sample { out, ya: self.ya * pt.ey, k });
             }
         }
         // accept: z ← e^{λh} z + h φ₁ g + (y_r − r) Y b_u + β Σ P_i ψ_i
         // (real vector operations over [Re z; Im z]: the free part, then one axpy per input)
         let (d1, d2, ya) = (inp.tau_d1, inp.tau_d2, self.ya);
-        for j in 0..kk {
-            let (a, b) = (self.zr[j], self.zi[j]);
-            self.zr[j] = co.e1r[j] * a - co.e1i[j] * b;
-            self.zi[j] = co.e1r[j] * b + co.e1i[j] * a;
-        }
         let mut scal = [0.0; UPD];
         scal[0] = rn;
         scal[1] = ya;
@@ -1100,14 +1102,20 @@ impl Modal {
         scal[2 + S..2 + 2 * S].copy_from_slice(&mu);
         scal[2 + 2 * S] = d1;
         scal[3 + 2 * S] = d2;
-        for (c, &v) in co.upd.chunks_exact(2 * kk).zip(&scal) {
-            if v != 0.0 {
-                let (cr, ci) = c.split_at(kk);
-                for ((zr, zi), (ar, ai)) in self.zr.iter_mut().zip(self.zi.iter_mut()).zip(cr.iter().zip(ci)) {
-                    *zr += ar * v;
-                    *zi += ai * v;
-                }
+        // one pass over the modes for all inputs (the inputs' rows side by side)
+        let rows: [&[f64]; UPD] = std::array::from_fn(|q| &co.upd[q * 2 * kk..(q + 1) * 2 * kk]);
+        let (zr, zi) = (&mut self.zr[..kk], &mut self.zi[..kk]);
+        let (e1r, e1i) = (&co.e1r[..kk], &co.e1i[..kk]);
+        for j in 0..kk {
+            let (a, b) = (zr[j], zi[j]);
+            let mut nr = e1r[j] * a - e1i[j] * b;
+            let mut ni = e1r[j] * b + e1i[j] * a;
+            for q in 0..UPD {
+                nr += rows[q][j] * scal[q];
+                ni += rows[q][kk + j] * scal[q];
             }
+            zr[j] = nr;
+            zi[j] = ni;
         }
         self.ya *= co.ey[S - 2];
         self.out = outs[S - 2];
