@@ -201,16 +201,18 @@ pub struct Modal {
 fn phis(z: C64) -> [C64; S + 1] {
     // φ_0 … φ_S; Taylor series for small |z| (no cancellation), recurrence otherwise
     let mut out = [C64::new(0.0, 0.0); S + 1];
-    if z.norm() < 1.0 {
-        for (k, o) in out.iter_mut().enumerate() {
-            // Σ_j z^j / (j + k)!
-            let mut term = C64::new(1.0 / fact(k), 0.0);
-            let mut sum = term;
-            for j in 1..20 {
-                term = term * z / (j + k) as f64;
-                sum += term;
-            }
-            *o = sum;
+    if z.norm_sqr() < 1.0 {
+        // φ_S = Σ_j z^j / (j + S)!, then φ_k = z φ_{k+1} + 1/k! downwards (stable for |z| < 1:
+        // each step multiplies the error by |z|)
+        let mut term = C64::new(1.0 / fact(S), 0.0);
+        let mut sum = term;
+        for j in 1..20 {
+            term = term * z / (j + S) as f64;
+            sum += term;
+        }
+        out[S] = sum;
+        for k in (0..S).rev() {
+            out[k] = z * out[k + 1] + 1.0 / fact(k);
         }
     } else {
         out[0] = z.exp();
@@ -302,7 +304,7 @@ fn eigvec(lower: &[f64], diag: &[f64], upper: &[f64], lam: C64, norm: f64) -> Op
     .ok()?;
     let solve = |b: &mut [C64]| lu.solve_in_place(b);
     let mut v: Vec<C64> = (0..m).map(|i| C64::new(1.0 + 0.1 * (i as f64 * 0.7).sin(), 0.0)).collect();
-    for it in 0..4 {
+    for _ in 0..4 {
         solve(&mut v);
         let mx = v.iter().fold(0.0f64, |a, x| a.max(l1(*x)));
         if !(mx > 0.0 && mx.is_finite()) {
@@ -312,10 +314,7 @@ fn eigvec(lower: &[f64], diag: &[f64], upper: &[f64], lam: C64, norm: f64) -> Op
         for x in v.iter_mut() {
             *x *= inv;
         }
-        if it == 0 {
-            continue;
-        }
-        // residual ‖T v − λ v‖
+        // residual ‖T v − λ v‖ (one solve is usually enough: the shift is λ to 1e-13 ‖T‖)
         let mut res = 0.0f64;
         for i in 0..m {
             let mut r = (C64::new(diag[i], 0.0) - lam) * v[i];
@@ -1437,4 +1436,34 @@ fn ladder(h: f64, hmax: f64) -> f64 {
         s *= 0.5;
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// φ_k(z) = Σ_j z^j / (j + k)! by a long series (no cancellation, any |z| here).
+    fn phi_series(z: C64, k: usize) -> C64 {
+        let mut term = C64::new(1.0 / fact(k), 0.0);
+        let mut sum = term;
+        for j in 1..80 {
+            term = term * z / (j + k) as f64;
+            sum += term;
+        }
+        sum
+    }
+
+    #[test]
+    fn phi_functions_match_their_series_on_both_branches() {
+        // inside |z| < 1 (downward recurrence) and outside (upward), including near the switch
+        for &(re, im) in &[(0.3, 0.0), (-0.7, 0.5), (0.0, 0.999), (0.0, 1.001), (-1.5, 2.0), (-3.0, 0.1), (0.9, -0.4)] {
+            let z = C64::new(re, im);
+            let p = phis(z);
+            for k in 0..=S {
+                let want = phi_series(z, k);
+                let err = (p[k] - want).norm() / want.norm();
+                assert!(err < 1e-12, "φ_{k}({z}) = {} vs {want}: relative error {err:e}", p[k]);
+            }
+        }
+    }
 }
