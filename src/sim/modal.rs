@@ -62,7 +62,7 @@ const UPD: usize = 4 + 2 * S;
 /// is a matter of cost, not of accuracy (the error test sees μ's leading term). Measured on
 /// scenario 1 (n = 100, rtol 1e-6; `pfclab bench --methods`): 0.25 → 4 decompositions and
 /// 1.6e-6 rad/s error in φ̇₀; 0.5 → 3 and 3.3e-7; 1 → 2 and 1.7e-7; 2 and 4 → still 2.
-const DRIFT_LIMIT: f64 = 1.0;
+pub const DRIFT_LIMIT: f64 = 1.0;
 const RL: usize = 1;
 const RC: usize = 2;
 
