@@ -28,6 +28,19 @@ fn ent(c: &Chunk) -> String {
     c.entity_path().to_string().trim_start_matches('/').to_string()
 }
 
+/// Every text of component `comp` in a chunk, row after row.
+fn texts(c: &Chunk, comp: &str) -> Vec<String> {
+    c.components()
+        .0
+        .values()
+        .filter(|col| col.descriptor.component.as_str() == comp)
+        .flat_map(|col| {
+            let la = &col.list_array;
+            (0..la.len()).filter(|i| !la.is_null(*i)).filter_map(|i| rerun::components::Text::from_arrow(&*la.value(i)).ok()).flatten().map(|t| t.as_str().to_string()).collect::<Vec<_>>()
+        })
+        .collect()
+}
+
 /// One decoded row: its time on the timeline asked for (0 for static data) and the
 /// component's array of that row.
 type Row = (i64, rerun::external::arrow::array::ArrayRef);
@@ -219,17 +232,6 @@ impl Rrd {
     /// `/cases/paper/signals/omega_0`, or `/report/**` for a view of its origin's subtree),
     /// sorted by view.
     pub fn blueprint_view_queries(&self) -> Vec<(String, String, Vec<String>)> {
-        let texts = |c: &Chunk, comp: &str| -> Vec<String> {
-            c.components()
-                .0
-                .values()
-                .filter(|col| col.descriptor.component.as_str() == comp)
-                .flat_map(|col| {
-                    let la = &col.list_array;
-                    (0..la.len()).filter(|i| !la.is_null(*i)).filter_map(|i| rerun::components::Text::from_arrow(&*la.value(i)).ok()).flatten().map(|t| t.as_str().to_string()).collect::<Vec<_>>()
-                })
-                .collect()
-        };
         // view/<id> → (class, origin, name, queries)
         let mut views: BTreeMap<String, (Option<String>, Option<String>, Option<String>, Vec<String>)> = BTreeMap::new();
         for c in &self.blueprint {
@@ -279,24 +281,13 @@ impl Rrd {
 
     /// The blueprint path (`view/<id>`) of the view of `class` with `origin`.
     pub fn blueprint_view_path(&self, class: &str, origin: &str) -> Option<String> {
-        let text = |c: &Chunk, comp: &str| -> Vec<String> {
-            c.components()
-                .0
-                .values()
-                .filter(|col| col.descriptor.component.as_str() == comp)
-                .flat_map(|col| {
-                    let la = &col.list_array;
-                    (0..la.len()).filter(|i| !la.is_null(*i)).filter_map(|i| rerun::components::Text::from_arrow(&*la.value(i)).ok()).flatten().map(|t| t.as_str().to_string()).collect::<Vec<_>>()
-                })
-                .collect()
-        };
         let mut classes: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
         let mut origins: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
         for c in &self.blueprint {
             let e = ent(c);
             if e.starts_with("view/") && e.matches('/').count() == 1 {
-                classes.entry(e.clone()).or_default().extend(text(c, "ViewBlueprint:class_identifier"));
-                origins.entry(e).or_default().extend(text(c, "ViewBlueprint:space_origin"));
+                classes.entry(e.clone()).or_default().extend(texts(c, "ViewBlueprint:class_identifier"));
+                origins.entry(e).or_default().extend(texts(c, "ViewBlueprint:space_origin"));
             }
         }
         classes.into_iter().find(|(e, cl)| cl.contains(class) && origins.get(e).is_some_and(|o| o.contains(origin))).map(|(e, _)| e)
