@@ -55,6 +55,8 @@ const NR: usize = 3 * (S - 1);
 /// Output rows evaluated at the stage points: ω₀, ω_L and the controller row
 /// (PFC: the last state of F's tridiagonal form; PI: the integrator).
 const R0: usize = 0;
+/// Signal intervals one modal step spans at most (a power of two).
+const MAX_SUB: usize = 64;
 /// Inputs of the end-state update: (r − noise), (y_r − r), ψ_i, μ_i, τ_d1, τ_d2.
 const UPD: usize = 4 + 2 * S;
 /// How far κ(k) may move from the decomposition's κ_ref (relative) before the loop needs a new
@@ -117,7 +119,7 @@ struct Coeffs {
     e1r: Vec<f64>,
     e1i: Vec<f64>,
     /// the end state's responses to the step's inputs, one row [Re; Im] (2K) per input in the
-    /// order (r − noise), (y_r − r), ψ_0…ψ_3, μ_0…μ_3, τ_d1, τ_d2
+    /// order (r − noise), (y_r − r), ψ_0…ψ_{S−1}, μ_0…μ_{S−1}, τ_d1, τ_d2 ([`UPD`] rows)
     upd: Vec<f64>,
     /// wt · row · e^{λ c_k h} for stage k and row r, mode-major and split: ra/rb[j·NR + 3k + r] = Re/Im of re[k][r][j]
     ra: Vec<f64>,
@@ -884,11 +886,7 @@ impl Modal {
         let rn = inp.r - inp.noise;
         // the free responses at the stage points: one pass over the modes for all nine
         let mut acc = [0.0f64; NR];
-        for ((a, b), (zr, zi)) in co.ra.chunks_exact(NR).zip(co.rb.chunks_exact(NR)).zip(self.zr.iter().zip(&self.zi)) {
-            for q in 0..NR {
-                acc[q] += a[q] * zr - b[q] * zi;
-            }
-        }
+        free_rows(&co.ra, &co.rb, &self.zr, &self.zi, &mut acc);
         let mut base = [[0.0; 3]; S - 1];
         for (k, bk) in base.iter_mut().enumerate() {
             for r in 0..3 {
@@ -1065,13 +1063,9 @@ impl Modal {
         self.dense.clear();
         let dn = &co.dense;
         if !dn.pts.is_empty() {
-            let nd = 3 * dn.pts.len();
-            let mut acc = vec![0.0f64; nd];
-            for ((a, b), (zr, zi)) in dn.ra.chunks_exact(nd).zip(dn.rb.chunks_exact(nd)).zip(self.zr.iter().zip(&self.zi)) {
-                for q in 0..nd {
-                    acc[q] += a[q] * zr - b[q] * zi;
-                }
-            }
+            let mut buf = [0.0f64; 3 * (MAX_SUB - 1)];
+            let acc = &mut buf[..3 * dn.pts.len()];
+            free_rows(&dn.ra, &dn.rb, &self.zr, &self.zi, acc);
             let k_end = kg[S - 1].max(self.kcur);
             let mut k_prev = self.kcur;
             for (m, pt) in dn.pts.iter().enumerate() {
@@ -1133,6 +1127,18 @@ impl Modal {
     }
 }
 
+/// acc[q] += Σ_j Re(row_{j,q} z_j) for rows stored mode-major and split (ra/rb[j·w + q], w =
+/// acc.len()): the free responses at the stage or sample points, one pass over the modes.
+#[inline]
+fn free_rows(ra: &[f64], rb: &[f64], zr: &[f64], zi: &[f64], acc: &mut [f64]) {
+    let w = acc.len();
+    for ((a, b), (zr, zi)) in ra.chunks_exact(w).zip(rb.chunks_exact(w)).zip(zr.iter().zip(zi)) {
+        for q in 0..w {
+            acc[q] += a[q] * zr - b[q] * zi;
+        }
+    }
+}
+
 /// Solves the leading n × n block of a x = b (Gaussian elimination, partial pivoting).
 fn solve_n(a: &[[f64; 3 * (S - 1)]; 3 * (S - 1)], b: &[f64; 3 * (S - 1)], n: usize) -> [f64; 3 * (S - 1)] {
     const M: usize = 3 * (S - 1);
@@ -1179,10 +1185,6 @@ pub trait Output {
     fn signal_time(&self, ahead: usize) -> f64;
     /// The next time at which a field frame is due, or ∞.
     fn next_field(&self) -> f64;
-    /// The next time at which a sample (signals or field) is due, or ∞.
-    fn next_target(&self) -> f64 {
-        self.signal_time(0).min(self.next_field())
-    }
     /// The next signal sample, inside a modal step that spans it (see [`Modal::dense_outputs`]).
     fn dense(&mut self, omega0: f64, omega_l: f64, o: &LoopOutputs, inp: &Inputs);
     /// An accepted Rodas4 step from (ta, xa, fa) to (tb, xb, fb): samples inside it by
@@ -1229,7 +1231,7 @@ pub fn integrate(
     // step's collocation polynomials), and never past a field frame or a breakpoint
     let hmax = if tol.max_step >= dt {
         let mut hm = dt;
-        while 2.0 * hm <= tol.max_step * (1.0 + 1e-9) && hm < 64.0 * dt {
+        while 2.0 * hm <= tol.max_step * (1.0 + 1e-9) && hm < MAX_SUB as f64 * dt {
             hm *= 2.0;
         }
         hm
