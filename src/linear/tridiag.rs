@@ -77,7 +77,7 @@ impl Tridiag {
     /// tridiagonal matrix (off-diagonals √(lower·upper)); falls back to a dense Schur
     /// decomposition if QL breaks down. Conjugate pairs are returned exactly conjugate.
     pub fn eigenvalues(&self) -> Result<Vec<C64>> {
-        let v = match cs_ql_eigenvalues(self) {
+        let v = match cs_pwk_eigenvalues(self).or_else(|| cs_ql_eigenvalues(self)) {
             Some(v) => v,
             None => dense_eigenvalues(&self.to_dense())?,
         };
@@ -167,6 +167,90 @@ pub fn dense_eigenvalues(m: &DMatrix<f64>) -> Result<Vec<C64>> {
         Error::NoConvergence { what: "Schur decomposition".into(), detail: format!("{n}×{n} matrix") }
     })?;
     Ok(schur.complex_eigenvalues().iter().copied().collect())
+}
+
+/// The square-root-free QL of Pal, Walker and Kahan (LAPACK's `dsterf`) in complex
+/// arithmetic: the complex-symmetric form with off-diagonals e_k = √(l_k u_k) enters only
+/// through e_k² = l_k u_k, which is real, and a rotation needs one complex reciprocal and
+/// one division, no square root (the shift takes one per sweep). It is the same QL sweep with
+/// the same Wilkinson shift as [`cs_ql_eigenvalues`], carried in c², s² and e²; `None` on a
+/// (near-)isotropic rotation or slow convergence, where the caller falls back to that one.
+fn cs_pwk_eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
+    let n = t.dim();
+    if n == 0 {
+        return Some(vec![]);
+    }
+    let zero = C64::new(0.0, 0.0);
+    let one = C64::new(1.0, 0.0);
+    let mut d: Vec<C64> = t.diag.iter().map(|&x| C64::new(x, 0.0)).collect();
+    let mut e2: Vec<C64> = (0..n).map(|k| if k + 1 < n { C64::new(t.lower[k] * t.upper[k], 0.0) } else { zero }).collect();
+    if d.iter().chain(e2.iter()).any(|x| !(x.re.is_finite() && x.im.is_finite())) {
+        return None;
+    }
+    let anorm = d.iter().map(|x| x.norm()).fold(0.0, f64::max) + 2.0 * e2.iter().map(|x| x.norm().sqrt()).fold(0.0, f64::max);
+    let eps = f64::EPSILON;
+    // the deflation tests of `cs_ql_eigenvalues`, squared
+    let tiny = (0.5 * eps * anorm) * (0.5 * eps * anorm);
+    let two = C64::new(2.0, 0.0);
+    for l in 0..n {
+        let mut iter = 0;
+        loop {
+            let mut m = l;
+            while m + 1 < n {
+                let dd = eps * (l1(d[m]) + l1(d[m + 1]));
+                let em = l1(e2[m]);
+                if em <= dd * dd || em <= tiny {
+                    break;
+                }
+                m += 1;
+            }
+            if m == l {
+                break;
+            }
+            iter += 1;
+            if iter > 60 {
+                return None;
+            }
+            // the Wilkinson shift: the eigenvalue of the leading 2 × 2 nearer d_l
+            let p = d[l];
+            let rte = csqrt(e2[l]);
+            let g = (d[l + 1] - p) / (two * rte);
+            let r = csqrt(g * g + one);
+            let gp = if (g + r).norm_sqr() >= (g - r).norm_sqr() { g + r } else { g - r };
+            let sigma = p - rte / gp;
+            let (mut c, mut s) = (one, zero);
+            let mut gamma = d[m] - sigma;
+            let mut pp = gamma * gamma;
+            for i in (l..m).rev() {
+                let bb = e2[i];
+                let r = pp + bb;
+                // |r| is the square of the rotation's norm: the test of `cs_ql_eigenvalues`
+                // (|r| < 1e-8 (|f| + |g|), an ill-conditioned complex rotation), squared
+                let q = r.norm_sqr();
+                if !(l1(r) >= 1e-16 * (l1(pp) + l1(bb))) || !q.is_normal() {
+                    return None;
+                }
+                let ri = r.conj() / q;
+                if i + 1 != m {
+                    e2[i + 1] = s * r;
+                }
+                let oldc = c;
+                c = pp * ri;
+                s = bb * ri;
+                let oldgam = gamma;
+                let alpha = d[i];
+                gamma = c * (alpha - sigma) - s * oldgam;
+                d[i + 1] = oldgam + (alpha - gamma);
+                pp = if c != zero { gamma * gamma / c } else { oldc * bb };
+            }
+            e2[l] = s * pp;
+            d[l] = sigma + gamma;
+        }
+    }
+    if d.iter().any(|x| !x.norm().is_finite()) {
+        return None;
+    }
+    Some(d)
 }
 
 /// Complex-symmetric implicit QL (tqli with complex orthogonal rotations). `None` on
@@ -355,6 +439,25 @@ mod tests {
             let a = t.eigenvalues().unwrap();
             let b = dense_eigenvalues(&t.to_dense()).unwrap();
             assert_eq!(a.len(), n);
+            let err = max_match_err(&a, &b).max(max_match_err(&b, &a));
+            assert!(err < 1e-9, "n={n}: {err}");
+        }
+    }
+
+    /// The square-root-free sweep and the rotation QL find the same spectrum (each within
+    /// 1e-9 of the other, on shaft-like matrices of growing size).
+    #[test]
+    fn square_root_free_ql_matches_rotation_ql() {
+        let mut seed = 11u64;
+        for trial in 0..12 {
+            let n = 10 + trial * 37;
+            let t = Tridiag {
+                lower: (0..n - 1).map(|k| if k % 7 == 2 { 0.5 + lcg(&mut seed) } else { -1.0 - lcg(&mut seed) }).collect(),
+                diag: (0..n).map(|k| if k % 2 == 1 { 0.0 } else { -0.05 + 0.02 * lcg(&mut seed) }).collect(),
+                upper: (0..n - 1).map(|_| 3.0 + lcg(&mut seed)).collect(),
+            };
+            let a = cs_pwk_eigenvalues(&t).expect("square-root-free QL");
+            let b = cs_ql_eigenvalues(&t).expect("rotation QL");
             let err = max_match_err(&a, &b).max(max_match_err(&b, &a));
             assert!(err < 1e-9, "n={n}: {err}");
         }

@@ -317,22 +317,149 @@ fn eigvec(lower: &[f64], diag: &[f64], upper: &[f64], lam: C64, norm: f64) -> Op
             *x *= inv;
         }
         // residual ‖T v − λ v‖ (one solve is usually enough: the shift is λ to 1e-13 ‖T‖)
-        let mut res = 0.0f64;
-        for i in 0..m {
-            let mut r = (C64::new(diag[i], 0.0) - lam) * v[i];
-            if i > 0 {
-                r += lower[i - 1] * v[i - 1];
-            }
-            if i + 1 < m {
-                r += upper[i] * v[i + 1];
-            }
-            res = res.max(l1(r));
-        }
-        if res <= 1e-9 * norm {
+        if residual(lower, diag, upper, lam, &v) <= 1e-9 * norm {
             return Some(v);
         }
     }
     None
+}
+
+/// The residual max_i |(T v − λ v)_i| (in |re| + |im|) of a tridiagonal T.
+fn residual(lower: &[f64], diag: &[f64], upper: &[f64], lam: C64, v: &[C64]) -> f64 {
+    let m = diag.len();
+    let mut res = 0.0f64;
+    for i in 0..m {
+        let mut r = (C64::new(diag[i], 0.0) - lam) * v[i];
+        if i > 0 {
+            r += lower[i - 1] * v[i - 1];
+        }
+        if i + 1 < m {
+            r += upper[i] * v[i + 1];
+        }
+        res = res.max(l1(r));
+    }
+    res
+}
+
+/// Interleaved inverse iterations.
+const LANES: usize = 4;
+
+/// [`eigvec`] for many eigenvalues: the factorization and solve of [`eigvec`] (the same
+/// partial pivoting, the same start vector), for [`LANES`] shifts at a time. Each one's
+/// recurrences are serial (a division per row feeds the next row); several independent ones
+/// side by side keep the core busy. Up to four solves, as [`eigvec`]; a lane that fails
+/// (a zero pivot, no convergence) is redone by [`eigvec`] alone.
+fn eigvecs(lower: &[f64], diag: &[f64], upper: &[f64], lams: &[C64], norm: f64) -> Vec<Option<Vec<C64>>> {
+    let m = diag.len();
+    let zero = C64::new(0.0, 0.0);
+    let mut out = Vec::with_capacity(lams.len());
+    if m < 2 {
+        return lams.iter().map(|&l| eigvec(lower, diag, upper, l, norm)).collect();
+    }
+    let mut d = vec![[zero; LANES]; m];
+    let mut du = vec![[zero; LANES]; m];
+    let mut du2 = vec![[zero; LANES]; m];
+    let mut fact = vec![[zero; LANES]; m];
+    let mut swapped = vec![[false; LANES]; m];
+    let mut b = vec![[zero; LANES]; m];
+    for chunk in lams.chunks(LANES) {
+        let shift: [C64; LANES] = std::array::from_fn(|q| chunk[q.min(chunk.len() - 1)] + C64::new(1e-13 * norm, 1e-13 * norm));
+        for i in 0..m {
+            d[i] = shift.map(|s| C64::new(diag[i], 0.0) - s);
+            du[i] = [C64::new(if i + 1 < m { upper[i] } else { 0.0 }, 0.0); LANES];
+            du2[i] = [zero; LANES];
+        }
+        let mut ok = [true; LANES];
+        for i in 0..m - 1 {
+            let dl = lower[i];
+            for q in 0..LANES {
+                let di = d[i][q];
+                if l1(di) >= dl.abs() {
+                    let ns = di.norm_sqr();
+                    if !(ns > 0.0) {
+                        ok[q] = false;
+                        d[i][q] = C64::new(1.0, 0.0);
+                        continue;
+                    }
+                    let f = di.conj() * (dl / ns);
+                    fact[i][q] = f;
+                    swapped[i][q] = false;
+                    let t = f * du[i][q];
+                    d[i + 1][q] -= t;
+                } else {
+                    let f = di / dl;
+                    fact[i][q] = f;
+                    swapped[i][q] = true;
+                    d[i][q] = C64::new(dl, 0.0);
+                    let temp = d[i + 1][q];
+                    d[i + 1][q] = du[i][q] - f * temp;
+                    if i + 2 < m {
+                        du2[i][q] = du[i + 1][q];
+                        du[i + 1][q] = -f * du[i + 1][q];
+                    }
+                    du[i][q] = temp;
+                }
+            }
+        }
+        for i in 0..m {
+            b[i] = [C64::new(1.0 + 0.1 * (i as f64 * 0.7).sin(), 0.0); LANES];
+        }
+        let mut found: [Option<Vec<C64>>; LANES] = Default::default();
+        for _ in 0..4 {
+            for i in 0..m - 1 {
+                for q in 0..LANES {
+                    if swapped[i][q] {
+                        let tb = b[i][q];
+                        b[i][q] = b[i + 1][q];
+                        b[i + 1][q] = tb - fact[i][q] * b[i + 1][q];
+                    } else {
+                        let t = fact[i][q] * b[i][q];
+                        b[i + 1][q] -= t;
+                    }
+                }
+            }
+            for q in 0..LANES {
+                b[m - 1][q] /= d[m - 1][q];
+                b[m - 2][q] = (b[m - 2][q] - du[m - 2][q] * b[m - 1][q]) / d[m - 2][q];
+            }
+            for i in (0..m - 2).rev() {
+                for q in 0..LANES {
+                    b[i][q] = (b[i][q] - du[i][q] * b[i + 1][q] - du2[i][q] * b[i + 2][q]) / d[i][q];
+                }
+            }
+            // normalize every lane (a finished one too, so that nothing overflows), then test
+            let mut inv = [0.0; LANES];
+            for q in 0..LANES {
+                let mx = b.iter().fold(0.0f64, |a, x| a.max(l1(x[q])));
+                if !(mx > 0.0 && mx.is_finite()) {
+                    ok[q] = false;
+                }
+                inv[q] = if ok[q] { 1.0 / mx } else { 0.0 };
+            }
+            for x in b.iter_mut() {
+                for q in 0..LANES {
+                    x[q] *= inv[q];
+                }
+            }
+            for (q, &lam) in chunk.iter().enumerate() {
+                if ok[q] && found[q].is_none() {
+                    let v: Vec<C64> = b.iter().map(|x| x[q]).collect();
+                    if residual(lower, diag, upper, lam, &v) <= 1e-9 * norm {
+                        found[q] = Some(v);
+                    }
+                }
+            }
+            if (0..chunk.len()).all(|q| found[q].is_some() || !ok[q]) {
+                break;
+            }
+        }
+        // a lane without a vector: its own inverse iteration (a singular pivot here is an exact
+        // zero of the interleaved factorization, which the scalar one meets too)
+        for (q, &lam) in chunk.iter().enumerate() {
+            out.push(found[q].take().or_else(|| eigvec(lower, diag, upper, lam, norm)));
+        }
+    }
+    out
 }
 
 impl Modal {
@@ -433,22 +560,26 @@ impl Modal {
         for i in 0..dim.saturating_sub(1) {
             sig[i + 1] = sig[i] * (sl[i] * su[i]).signum();
         }
-        for &l in &lam {
-            let vr = eigvec(&sl, &t.diag, &su, l, snorm).ok_or_else(|| format!("no right eigenvector for {l}"))?;
+        let dinv: Vec<f64> = dsc.iter().map(|d| 1.0 / d).collect();
+        let right = eigvecs(&sl, &t.diag, &su, &lam, snorm);
+        for (&l, vr) in lam.iter().zip(right) {
+            let vr = vr.ok_or_else(|| format!("no right eigenvector for {l}"))?;
             let wl = if balanced {
                 vr.iter().zip(&sig).map(|(x, s)| x * *s).collect()
             } else {
                 eigvec(&su, &t.diag, &sl, l, snorm).ok_or_else(|| format!("no left eigenvector for {l}"))?
             };
             let s = dotc(&wl, &vr);
-            let vn = vr.iter().fold(0.0f64, |a, x| a.max(x.norm()));
-            let wn = wl.iter().fold(0.0f64, |a, x| a.max(x.norm()));
+            // max |x| as √(max |x|²): no hypot per element
+            let vn = vr.iter().fold(0.0f64, |a, x| a.max(x.norm_sqr())).sqrt();
+            let wn = wl.iter().fold(0.0f64, |a, x| a.max(x.norm_sqr())).sqrt();
             if !(s.norm() > 1e-10 * vn * wn) {
                 return Err(format!("eigenvalue {l} is (nearly) defective: |wᵀv| = {:e}", s.norm() / (vn * wn)));
             }
             // back to ξ: v = D v', w = D⁻¹ w' / (w'ᵀ v')
             v.extend(vr.iter().zip(&dsc).map(|(x, d)| x * *d));
-            w.extend(wl.iter().zip(&dsc).map(|(x, d)| x / (s * *d)));
+            let si = s.inv();
+            w.extend(wl.iter().zip(&dinv).map(|(x, di)| x * (si * *di)));
         }
         let mut me = Modal {
             ctl,
@@ -513,9 +644,9 @@ impl Modal {
             me.rows[RC].push(if nf > 0 { vj[rowc] * me.wt[j] } else { C64::new(0.0, 0.0) });
             let mut mx = 0.0f64;
             for i in 0..=me.n {
-                mx = mx.max(vj[nf + 2 * i].norm());
+                mx = mx.max(vj[nf + 2 * i].norm_sqr());
             }
-            me.vmax.push(mx * me.wt[j]);
+            me.vmax.push(mx.sqrt() * me.wt[j]);
         }
         me.vf = DMatrix::zeros(me.n + 1, 2 * kk);
         for j in 0..kk {
@@ -1218,8 +1349,11 @@ pub fn integrate(
     let mut seg = LoopSegment::new(cl, bound);
     let mut rodas = Rodas4::new(&seg, super::integrate::Tolerances { max_step: tol.max_step.min(dt), ..tol }.into());
     let mut modal: Option<Modal> = None;
-    // in Rodas4 mode until `rodas_until`; then the modal method is tried again
-    let mut in_modal = true;
+    // an adaptive loop (λ-tracking) starts in Rodas4: a step of r at t = 0 makes |e| > λ almost
+    // at once (scenario 1: at t = 0.053 s), and a decomposition at t = 0 would serve only until
+    // then (4.5 ms at n = 100 for 0.05 s of modal steps); it hands over to the modal method
+    // once the gain has held for `hold`, as after any adaptation
+    let mut in_modal = !matches!(cl.controller, Controller::Pfc { .. });
     let mut modal_usable = true;
     // back from Rodas4 once the gain has held (|e| ≤ λ) this long; doubled when a modal phase
     // ends soon after (measured: 0.25 s beats 1 s on scenario 1, 50 vs 60 ms)
@@ -1359,6 +1493,9 @@ pub fn integrate(
                         // the gain has moved far from the decomposition's: a new one if the last
                         // is old enough, else Rodas4 through the adaptation
                         m.write_state(cl, &inp, x);
+                        if std::env::var_os("PFCLAB_DEBUG_MODAL").is_some() {
+                            eprintln!("modal: the gain adapts at t = {t:.4} (decomposition of t = {last_decomp:.4})");
+                        }
                         if t - last_decomp >= 1.0 {
                             need_decomp = true;
                             continue;
