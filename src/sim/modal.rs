@@ -1226,21 +1226,7 @@ impl Modal {
         scal[2 + S..2 + 2 * S].copy_from_slice(&mu);
         scal[2 + 2 * S] = d1;
         scal[3 + 2 * S] = d2;
-        // one pass over the modes for all inputs (the inputs' rows side by side)
-        let rows: [&[f64]; UPD] = std::array::from_fn(|q| &co.upd[q * 2 * kk..(q + 1) * 2 * kk]);
-        let (zr, zi) = (&mut self.zr[..kk], &mut self.zi[..kk]);
-        let (e1r, e1i) = (&co.e1r[..kk], &co.e1i[..kk]);
-        for j in 0..kk {
-            let (a, b) = (zr[j], zi[j]);
-            let mut nr = e1r[j] * a - e1i[j] * b;
-            let mut ni = e1r[j] * b + e1i[j] * a;
-            for q in 0..UPD {
-                nr += rows[q][j] * scal[q];
-                ni += rows[q][kk + j] * scal[q];
-            }
-            zr[j] = nr;
-            zi[j] = ni;
-        }
+        update_modes(&co.upd, &co.e1r[..kk], &co.e1i[..kk], &scal, &mut self.zr[..kk], &mut self.zi[..kk]);
         self.ya *= co.ey[S - 2];
         self.out = outs[S - 2];
         self.psi0 = psi[S - 1];
@@ -1258,14 +1244,61 @@ impl Modal {
     }
 }
 
-/// acc[q] += Σ_j Re(row_{j,q} z_j) for rows stored mode-major and split (ra/rb[j·w + q], w =
-/// acc.len()): the free responses at the stage or sample points, one pass over the modes.
-#[inline]
-fn free_rows(ra: &[f64], rb: &[f64], zr: &[f64], zi: &[f64], acc: &mut [f64]) {
-    let w = acc.len();
-    for ((a, b), (zr, zi)) in ra.chunks_exact(w).zip(rb.chunks_exact(w)).zip(zr.iter().zip(zi)) {
-        for q in 0..w {
-            acc[q] += a[q] * zr - b[q] * zi;
+/// The two per-mode loops of a step, compiled for the baseline target and, on x86-64, again
+/// with AVX2 (four lanes instead of SSE2's two), chosen at run time. Each lane computes the
+/// same operations in the same order (no reduction is reordered, no mul-add is fused), so
+/// both give the same bits.
+macro_rules! dispatch {
+    ($(#[$m:meta])* fn $name:ident / $wide:ident ( $($a:ident : $t:ty),* ) $body:block) => {
+        $(#[$m])*
+        fn $name($($a: $t),*) {
+            #[inline(always)]
+            fn body($($a: $t),*) $body
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            fn $wide($($a: $t),*) {
+                body($($a),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked just above)
+                return unsafe { $wide($($a),*) };
+            }
+            body($($a),*)
+        }
+    };
+}
+
+dispatch! {
+    /// acc[q] += Σ_j Re(row_{j,q} z_j) for rows stored mode-major and split (ra/rb[j·w + q], w =
+    /// acc.len()): the free responses at the stage or sample points, one pass over the modes.
+    fn free_rows / free_rows_avx2(ra: &[f64], rb: &[f64], zr: &[f64], zi: &[f64], acc: &mut [f64]) {
+        let w = acc.len();
+        for ((a, b), (zr, zi)) in ra.chunks_exact(w).zip(rb.chunks_exact(w)).zip(zr.iter().zip(zi)) {
+            for q in 0..w {
+                acc[q] += a[q] * zr - b[q] * zi;
+            }
+        }
+    }
+}
+
+dispatch! {
+    /// z ← e^{λh} z + Σ_q upd_q scal_q over [Re z; Im z] (`upd` holds the UPD inputs' rows, each
+    /// 2·kk long, real parts then imaginary): the step-end update, one pass over the modes.
+    fn update_modes / update_modes_avx2(upd: &[f64], e1r: &[f64], e1i: &[f64], scal: &[f64; UPD], zr: &mut [f64], zi: &mut [f64]) {
+        let kk = zr.len();
+        let rows: [&[f64]; UPD] = std::array::from_fn(|q| &upd[q * 2 * kk..(q + 1) * 2 * kk]);
+        let (e1r, e1i, zi) = (&e1r[..kk], &e1i[..kk], &mut zi[..kk]);
+        for j in 0..kk {
+            let (a, b) = (zr[j], zi[j]);
+            let mut nr = e1r[j] * a - e1i[j] * b;
+            let mut ni = e1r[j] * b + e1i[j] * a;
+            for q in 0..UPD {
+                nr += rows[q][j] * scal[q];
+                ni += rows[q][kk + j] * scal[q];
+            }
+            zr[j] = nr;
+            zi[j] = ni;
         }
     }
 }
