@@ -1017,7 +1017,7 @@ impl Modal {
         let rn = inp.r - inp.noise;
         // the free responses at the stage points: one pass over the modes for all nine
         let mut acc = [0.0f64; NR];
-        free_rows(&co.ra, &co.rb, &self.zr, &self.zi, &mut acc);
+        free_rows_stage(&co.ra, &co.rb, &self.zr, &self.zi, &mut acc);
         let mut base = [[0.0; 3]; S - 1];
         for (k, bk) in base.iter_mut().enumerate() {
             for r in 0..3 {
@@ -1080,7 +1080,7 @@ impl Modal {
         let mut converged = false;
         let mut outs = [[0.0; 3]; S - 1];
         let mut gdot = [g0; S];
-        for _ in 0..20 {
+        for _it in 0..20 {
             for k in 0..S - 1 {
                 for r in 0..3 {
                     outs[k][r] = base[k][r] + (1..S).map(|i| co.q[k][r][i] * psi[i] + co.qm[k][r][i] * mu[i]).sum::<f64>() + co.qm[k][r][0] * self.mu0;
@@ -1160,6 +1160,7 @@ impl Modal {
                 break;
             }
             if mx <= 1e-13 || eff <= 1e-3 {
+                if std::env::var_os("PFCLAB_DEBUG_NEWTON").is_some() { eprintln!("newton {} {}", _it, k_still); }
                 converged = true;
                 break;
             }
@@ -1278,6 +1279,22 @@ dispatch! {
             for q in 0..w {
                 acc[q] += a[q] * zr - b[q] * zi;
             }
+        }
+    }
+}
+
+dispatch! {
+    /// [`free_rows`] for the NR stage rows: the accumulators, a fixed dozen, stay in registers
+    /// (the general one keeps them in memory; measured: half the time of the stage rows).
+    fn free_rows_stage / free_rows_stage_avx2(ra: &[f64], rb: &[f64], zr: &[f64], zi: &[f64], out: &mut [f64; NR]) {
+        let mut acc = [0.0f64; NR];
+        for ((a, b), (zr, zi)) in ra.chunks_exact(NR).zip(rb.chunks_exact(NR)).zip(zr.iter().zip(zi)) {
+            for q in 0..NR {
+                acc[q] += a[q] * zr - b[q] * zi;
+            }
+        }
+        for q in 0..NR {
+            out[q] += acc[q];
         }
     }
 }
