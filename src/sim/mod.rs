@@ -127,18 +127,65 @@ pub fn simulate(plant_sc: &Scenario, controller: Controller, name: &str) -> Resu
 
 /// [`simulate`] that stops with [`Error::Cancelled`] as soon as `cancel()` says so.
 pub fn simulate_cancellable(plant_sc: &Scenario, controller: Controller, name: &str, cancel: &dyn Fn() -> bool) -> Result<CaseResult> {
-    let shaft = Shaft::new(&plant_sc.plant);
-    let cl = ClosedLoop::new(shaft, Friction::from(&plant_sc.friction), controller);
-    let x0 = cl.initial_state(plant_sc.sim.initial_speed);
-    simulate_loop_cancellable(plant_sc, &cl, x0, name, cancel)
+    Ok(integrate_case(plant_sc, controller, name, cancel)?.evaluate())
 }
 
 /// Simulates a prepared loop from `x0`.
 pub fn simulate_loop(sc: &Scenario, cl: &ClosedLoop, x: Vec<f64>, name: &str) -> Result<CaseResult> {
-    simulate_loop_cancellable(sc, cl, x, name, &|| false)
+    let (trace, stats, wall_ms, divergence) = integrate_loop(sc, cl, x, &|| false)?;
+    Ok(evaluate(sc, cl, name, trace, stats, wall_ms, divergence))
 }
 
-fn simulate_loop_cancellable(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, name: &str, cancel: &dyn Fn() -> bool) -> Result<CaseResult> {
+/// One case integrated, its verdict not yet made: the time responses are ready, the
+/// end-state verdict ([`Run::evaluate`], the full-order loop at the end state, as long as
+/// the integration at n = 100) is left to the caller. The app shows the traces first.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// The case's scenario and closed loop (the verdict needs them).
+    pub sc: Scenario,
+    pub cl: ClosedLoop,
+    pub name: String,
+    pub trace: Trace,
+    pub stats: Stats,
+    /// Wall time of the integration \[ms\].
+    pub wall_ms: f64,
+    pub divergence: Option<Divergence>,
+}
+
+/// The step measures of a run (cheap: no eigenvalues).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measures {
+    pub omega0: StepMetrics,
+    pub omega_l: StepMetrics,
+    /// The time after which |e| ≤ λ (PFC only).
+    pub t_adapted: Option<f64>,
+    pub k_final: f64,
+}
+
+impl Run {
+    /// The step measures (as [`CaseResult`] has them).
+    pub fn measures(&self) -> Measures {
+        measures(&self.sc, &self.cl, &self.trace)
+    }
+
+    /// The case's result with its verdict ([`verdict::assess`]); exactly what
+    /// [`simulate`] returns.
+    pub fn evaluate(self) -> CaseResult {
+        evaluate(&self.sc, &self.cl, &self.name, self.trace, self.stats, self.wall_ms, self.divergence)
+    }
+}
+
+/// Integrates the plant of `plant_sc` with `controller` (as [`simulate_cancellable`]) and
+/// stops before the verdict.
+pub fn integrate_case(plant_sc: &Scenario, controller: Controller, name: &str, cancel: &dyn Fn() -> bool) -> Result<Run> {
+    let shaft = Shaft::new(&plant_sc.plant);
+    let cl = ClosedLoop::new(shaft, Friction::from(&plant_sc.friction), controller);
+    let x0 = cl.initial_state(plant_sc.sim.initial_speed);
+    let (trace, stats, wall_ms, divergence) = integrate_loop(plant_sc, &cl, x0, cancel)?;
+    Ok(Run { sc: plant_sc.clone(), cl, name: name.into(), trace, stats, wall_ms, divergence })
+}
+
+fn integrate_loop(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, cancel: &dyn Fn() -> bool) -> Result<(Trace, Stats, f64, Option<Divergence>)> {
     let t0 = Instant::now();
     let s = &sc.sim;
     let sig = Signals::new(sc, s.t_end);
@@ -155,7 +202,7 @@ fn simulate_loop_cancellable(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, na
         crate::scenario::Method::Modal => modal::integrate(cl, &sig, &mut x, tol, s.divergence_bound, &mut sink, cancel)?,
     };
     let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
-    Ok(evaluate(sc, cl, name, sink.tr, stats, wall_ms, divergence))
+    Ok((sink.tr, stats, wall_ms, divergence))
 }
 
 /// Collects the samples of a run on its output grids (signals every `output_dt`, the field
@@ -320,7 +367,7 @@ fn push(tr: &mut Trace, t: f64, omega0: f64, omega_l: f64, o: &closed_loop::Loop
     tr.k.push(o.k);
 }
 
-fn evaluate(sc: &Scenario, cl: &ClosedLoop, name: &str, trace: Trace, stats: Stats, wall_ms: f64, divergence: Option<Divergence>) -> CaseResult {
+fn measures(sc: &Scenario, cl: &ClosedLoop, trace: &Trace) -> Measures {
     let t_step = sc.measure_from();
     let r_final = sc.reference.steps.last().map_or(0.0, |p| p[1]);
     // the step measures end where the first disturbance after the step begins
@@ -333,6 +380,11 @@ fn evaluate(sc: &Scenario, cl: &ClosedLoop, name: &str, trace: Trace, stats: Sta
         _ => None,
     };
     let k_final = trace.k.last().copied().unwrap_or(0.0);
+    Measures { omega0, omega_l, t_adapted, k_final }
+}
+
+fn evaluate(sc: &Scenario, cl: &ClosedLoop, name: &str, trace: Trace, stats: Stats, wall_ms: f64, divergence: Option<Divergence>) -> CaseResult {
+    let Measures { omega0, omega_l, t_adapted, k_final } = measures(sc, cl, &trace);
     let stability = verdict::assess(sc, cl, &trace, divergence.as_ref());
     let oscillations = stability
         .ripples
@@ -356,16 +408,28 @@ pub fn run_scenario(sc: &Scenario) -> Result<Vec<CaseResult>> {
 /// (rayon; the results in the cases' order) and every run stops with [`Error::Cancelled`]
 /// as soon as `cancel()` says so.
 pub fn run_cases(sc: &Scenario, ctrl: Controller, cancel: &(dyn Fn() -> bool + Sync)) -> Result<Vec<CaseResult>> {
+    for_cases(sc, ctrl, &|c, ctrl, name| simulate_cancellable(c, ctrl, name, cancel))
+}
+
+/// [`run_cases`] without the verdicts: the integrated cases, each to be finished by
+/// [`Run::evaluate`].
+pub fn integrate_cases(sc: &Scenario, ctrl: Controller, cancel: &(dyn Fn() -> bool + Sync)) -> Result<Vec<Run>> {
+    for_cases(sc, ctrl, &|c, ctrl, name| integrate_case(c, ctrl, name, cancel))
+}
+
+/// `f(case scenario, controller, name)` for every case of `sc` (the nominal plant if it lists
+/// no `[[case]]`), in parallel, the results in the cases' order.
+fn for_cases<T: Send>(sc: &Scenario, ctrl: Controller, f: &(dyn Fn(&Scenario, Controller, &str) -> Result<T> + Sync)) -> Result<Vec<T>> {
     use rayon::prelude::*;
     if sc.cases.is_empty() {
-        return Ok(vec![simulate_cancellable(sc, ctrl, &sc.name, cancel)?]);
+        return Ok(vec![f(sc, ctrl, &sc.name)?]);
     }
     sc.cases
         .par_iter()
         .enumerate()
         .map(|(i, c)| {
             let name = if c.name.is_empty() { format!("case {}", i + 1) } else { c.name.clone() };
-            simulate_cancellable(&sc.with_case(c), ctrl.clone(), &name, cancel)
+            f(&sc.with_case(c), ctrl.clone(), &name)
         })
         .collect()
 }
