@@ -165,10 +165,45 @@ fn exported_toml_reproduces_the_shown_measures_with_pfclab_run() {
     close(&c["metrics"]["omegaL"]["overshoot_pct"], Some(shown[0].omega_l.overshoot_pct), "overshoot L");
     close(&c["k_final"], Some(shown[0].k_final), "k_final");
     close(&c["t_adapted"], shown[0].t_adapted, "t_adapted");
-    assert_eq!(c["verdict"].as_str(), Some(shown[0].verdict_word));
-    assert_eq!(c["verdict_text"].as_str(), Some(shown[0].verdict.as_str()));
+    let verdict = shown[0].verdict.as_ref().expect("the verdict is in once the worker is idle");
+    assert_eq!(c["verdict"].as_str(), Some(verdict.word));
+    assert_eq!(c["verdict_text"].as_str(), Some(verdict.text.as_str()));
     assert_eq!(c["steps"].as_u64(), Some(shown[0].steps as u64));
+    // and the measures panel shows the verdict word, nothing pending
+    assert!(!label_containing(&h, &format!("{}: {}", shown[0].name, verdict.word.to_uppercase())).is_empty(), "the verdict word is shown");
+    assert!(label_containing(&h, "verdict: computing").is_empty());
     let _ = std::fs::remove_file(&path);
+}
+
+#[test]
+fn the_time_responses_come_before_their_verdicts() {
+    use pfclab::app::worker::{Msg, Request, Workers};
+    let sc = scenario1(40, 5.0);
+    let (w, _wake) = Workers::start();
+    w.submit(Request { id: 1, scenario: sc.clone(), tol: Tol::Accurate, submitted: Instant::now() });
+    let mut sim = None;
+    let shown = loop {
+        match w.rx.recv_timeout(Duration::from_secs(60)).expect("a message within 60 s") {
+            Msg::Sim { id: 1, result, .. } => {
+                let s = result.expect("the simulation");
+                assert!(s.verdict_pending() && s.cases.iter().all(|c| c.verdict.is_none()), "the traces come without their verdicts");
+                sim = Some(s);
+            }
+            Msg::Verdict { id: 1, result, .. } => {
+                let mut s = sim.take().expect("the time responses arrive before their verdicts");
+                s.fill_verdicts(result.expect("the verdicts"));
+                assert!(!s.verdict_pending());
+                break s;
+            }
+            _ => {}
+        }
+    };
+    // traces, measures and verdict as the library makes them in one go
+    let runs = pfclab::sim::run_scenario(&sc).expect("run");
+    let mut want = pfclab::app::compute::case_view(&runs[0]);
+    want.wall_ms = shown.cases[0].wall_ms;
+    assert_eq!(shown.cases, vec![want]);
+    assert_eq!(shown.omega0.last(), runs[0].trace.omega0.last());
 }
 
 

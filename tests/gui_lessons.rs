@@ -138,11 +138,12 @@ fn check(h: &Harness<'static, App>, n: usize, part: usize) {
     // the verdict line: every case, as the measures have it
     let v = label_containing(h, "verdict: ");
     let cases = app.shown_measures().expect("measures");
-    for c in cases {
-        assert!(v.contains(&format!("{}: {}", c.name, c.verdict)), "{v}");
+    let texts: Vec<&str> = cases.iter().map(|c| c.verdict.as_ref().map_or("(pending)", |v| v.text.as_str())).collect();
+    for (c, t) in cases.iter().zip(&texts) {
+        assert!(v.contains(&format!("{}: {t}", c.name)), "{v}");
     }
     let want = expected_verdict(n, part);
-    assert!(cases.iter().all(|c| c.verdict.starts_with(want)), "lesson {n}.{part}: verdicts {:?}, expected {want:?}", cases.iter().map(|c| &c.verdict).collect::<Vec<_>>());
+    assert!(texts.iter().all(|t| t.starts_with(want)), "lesson {n}.{part}: verdicts {texts:?}, expected {want:?}");
 }
 
 #[test]

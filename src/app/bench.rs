@@ -30,7 +30,8 @@ fn max(v: &[f64]) -> f64 {
 
 /// Moves the k_fr slider `steps` times for each n and each setting of "while dragging"
 /// (fast preview with the live tolerances, then accurate with the scenario's own) and reports
-/// the change → drawn latencies of the analysis views and of the time responses, and the
+/// the change → drawn latencies of the analysis views, of the time responses and of their
+/// verdicts (which follow them), and the
 /// frame times with a new result and without one (the decimated traces cached).
 /// `rtol`, `atol` set the live tolerances (default [`super::worker::LIVE_RTOL`], `LIVE_ATOL`).
 pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, atol: Option<f64>) -> Result<String> {
@@ -44,11 +45,12 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
     );
     let _ = writeln!(s, "(App worker threads + egui layout and tessellation of the frame that shows the result; no GPU)");
     let _ = writeln!(s, "(analysis = pole-zero map, Bode, locus, friction drawn; plots = time responses and field drawn too; sim = the worker's simulation stage alone;");
-    let _ = writeln!(s, " frame = the frame that draws a new result; idle = a frame without one)");
+    let _ = writeln!(s, " verdict = the end-state verdicts drawn, which follow the time responses; frame = the frame that draws a new result; idle = a frame without one;");
+    let _ = writeln!(s, " each move waits for its verdicts before the next)");
     let _ = writeln!(
         s,
-        "{:>9} {:>6} {:>14} {:>14} {:>14} {:>14} {:>10} {:>10} {:>10}",
-        "drag", "n", "analysis_med", "analysis_max", "plots_med", "plots_max", "sim_med", "frame_med", "idle_med"
+        "{:>9} {:>6} {:>14} {:>14} {:>14} {:>14} {:>10} {:>12} {:>10} {:>10}",
+        "drag", "n", "analysis_med", "analysis_max", "plots_med", "plots_max", "sim_med", "verdict_med", "frame_med", "idle_med"
     );
     for (mode, word) in [(TolMode::FastPreview, "preview"), (TolMode::Accurate, "accurate")] {
         for &n in ns {
@@ -65,20 +67,26 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
                 frame(&ctx, &mut app);
                 std::thread::sleep(Duration::from_millis(5));
             }
-            let (mut an, mut pl, mut fr, mut sm, mut idle) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            let (mut an, mut pl, mut fr, mut sm, mut idle, mut vd) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
             for i in 0..steps {
                 app.params.sc.design.design_slope = -75.0 + 0.5 * (i as f64 + 1.0);
                 let id = app.request(true);
                 let t = Instant::now();
+                let mut drawn = false;
                 loop {
                     let ms = frame(&ctx, &mut app);
                     let l = app.latency();
-                    if l.id == id && l.sim_ms.is_some() {
+                    if l.id == id && l.sim_ms.is_some() && !drawn {
+                        drawn = true;
                         fr.push(ms);
                         an.push(l.analysis_ms.unwrap_or(f64::NAN));
                         pl.push(l.sim_ms.unwrap_or(f64::NAN));
                         sm.push(app.shown_sim().map_or(f64::NAN, |x| x.1.stage_ms));
                         idle.push(frame(&ctx, &mut app));
+                    }
+                    let l = app.latency();
+                    if l.id == id && l.verdict_ms.is_some() {
+                        vd.push(l.verdict_ms.unwrap_or(f64::NAN));
                         break;
                     }
                     if t.elapsed() > Duration::from_secs(60) {
@@ -90,7 +98,7 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
             }
             let _ = writeln!(
                 s,
-                "{:>9} {:>6} {:>11.1} ms {:>11.1} ms {:>11.1} ms {:>11.1} ms {:>7.1} ms {:>7.1} ms {:>7.1} ms",
+                "{:>9} {:>6} {:>11.1} ms {:>11.1} ms {:>11.1} ms {:>11.1} ms {:>7.1} ms {:>9.1} ms {:>7.1} ms {:>7.1} ms",
                 word,
                 n,
                 median(an.clone()),
@@ -98,6 +106,7 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
                 median(pl.clone()),
                 max(&pl),
                 median(sm),
+                median(vd),
                 median(fr),
                 median(idle)
             );

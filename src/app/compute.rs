@@ -41,8 +41,8 @@ pub struct AnalysisView {
     pub reduced_zeros: Vec<C64>,
     /// The PFC design, or why there is none.
     pub pfc: std::result::Result<PfcView, String>,
-    /// The controller a simulation uses ([`sim::controller_from_core`]), or why there is none.
-    pub controller: std::result::Result<Controller, String>,
+    /// What the simulation of these parameters takes from the analysis.
+    pub plan: SimPlan,
     /// Bode data on a common grid: full and reduced.
     pub bode_full: Bode,
     pub bode_reduced: Bode,
@@ -59,6 +59,25 @@ pub struct AnalysisView {
     pub stage_ms: f64,
 }
 
+/// What a simulation takes from the analysis ([`sim_plan`]): made from `analysis::core`
+/// alone, so the simulation can start before the rest of the [`AnalysisView`].
+#[derive(Debug, Clone)]
+pub struct SimPlan {
+    /// The controller a simulation uses ([`sim::controller_from_core`]), or why there is none.
+    pub controller: std::result::Result<Controller, String>,
+    /// PFC: the reduced P̃_r = num/den and the gain sign, for the closed-loop poles at a gain.
+    ptilde: Option<(Vec<f64>, Vec<f64>, f64)>,
+}
+
+/// The [`SimPlan`] of `sc` from its analysis core.
+pub fn sim_plan(sc: &Scenario, core: &Core) -> SimPlan {
+    let ptilde = core.design.as_ref().ok().map(|d| {
+        let (num, den) = pfc::augmented_tf(&core.reduced.num, &core.reduced.den, &d.pfc);
+        (num, den, d.aspr_reduced.feedback_sign())
+    });
+    SimPlan { controller: sim::controller_from_core(sc, core).map_err(|e| e.to_string()), ptilde }
+}
+
 /// The designed F(s) and the augmented plant P̃ = P_r + F.
 #[derive(Debug, Clone)]
 pub struct PfcView {
@@ -73,9 +92,6 @@ pub struct PfcView {
     pub hf_gain: f64,
     /// Sign of the λ-tracking law ([the gain sign](crate::model::choices#the-sign-of-the-adaptive-gain)).
     pub sign: f64,
-    /// P̃_r = num/den, for the closed-loop poles at a gain.
-    pub ptilde_num: Vec<f64>,
-    pub ptilde_den: Vec<f64>,
     pub sylvester_cond: f64,
     /// F in state space, for the simulation.
     pub f_ss: crate::linear::statespace::StateSpace,
@@ -102,10 +118,19 @@ pub struct CaseView {
     pub omega_l: StepMetrics,
     pub t_adapted: Option<f64>,
     pub k_final: f64,
+    pub steps: usize,
+    pub wall_ms: f64,
+    /// The end-state verdict; None while it is computed (it follows the time responses).
+    pub verdict: Option<VerdictView>,
+}
+
+/// The end-state verdict of a case ([`sim::verdict::assess`]) as the app shows it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VerdictView {
     pub stable: bool,
     /// The verdict word ([`sim::verdict::Verdict`]) and its sentence.
-    pub verdict_word: &'static str,
-    pub verdict: String,
+    pub word: &'static str,
+    pub text: String,
     /// Full-order loop at the end state: k*_full there and k_final / k*_full (PFC).
     pub k_star_end: Option<f64>,
     pub margin: Option<f64>,
@@ -117,8 +142,6 @@ pub struct CaseView {
     /// Full-order closed-loop poles at the end state for the map: stable ones with
     /// |s| < MAP_RADIUS, unstable ones with |s| < [`CL_UNSTABLE_RADIUS`].
     pub cl_poles: Vec<C64>,
-    pub steps: usize,
-    pub wall_ms: f64,
 }
 
 /// Unstable closed-loop poles are drawn on the map up to this |s| \[rad/s\] (the spillover
@@ -175,7 +198,11 @@ pub struct SimView {
     pub field: Option<FieldImage>,
     /// Closed-loop poles of the reduced P̃ at the final gain of the first case (PFC).
     pub poles_at_k: Vec<C64>,
+    /// Wall time of the stage up to the time responses \[ms\] and of the verdicts (once in).
     pub stage_ms: f64,
+    pub verdict_ms: Option<f64>,
+    /// Why the verdicts failed, if they did.
+    pub verdict_error: Option<String>,
 }
 
 /// The slow part (root-locus thresholds, k_fr sweep, full-order ASPR): seconds.
@@ -234,34 +261,35 @@ pub fn friction_view(sc: &Scenario, kfr: f64) -> FrictionView {
 pub fn analysis_view(sc: &Scenario) -> Result<(AnalysisView, Core)> {
     let t0 = Instant::now();
     let core = analysis::core(sc)?;
+    let plan = sim_plan(sc, &core);
+    Ok((analysis_view_of(sc, &core, plan, t0)?, core))
+}
+
+/// The [`AnalysisView`] of `sc` from its core and plan (`t0`: when the stage began).
+pub fn analysis_view_of(sc: &Scenario, core: &Core, plan: SimPlan, t0: Instant) -> Result<AnalysisView> {
     let pfc = match &core.design {
-        Ok(d) => {
-            let (num, den) = pfc::augmented_tf(&core.reduced.num, &core.reduced.den, &d.pfc);
-            Ok(PfcView {
-                gain: d.pfc.gain,
-                poles: d.pfc.poles.clone(),
-                zeros: d.pfc.zeros.clone(),
-                ptilde_zeros: d.aspr_reduced.zeros.clone(),
-                aspr: d.aspr_reduced.aspr,
-                minimum_phase: d.aspr_reduced.minimum_phase,
-                relative_degree: d.aspr_reduced.relative_degree,
-                hf_gain: d.aspr_reduced.hf_gain,
-                sign: d.aspr_reduced.feedback_sign(),
-                ptilde_num: num,
-                ptilde_den: den,
-                sylvester_cond: d.pfc.sylvester_cond,
-                f_ss: analysis::pfc_statespace(&d.pfc)?,
-            })
-        }
+        Ok(d) => Ok(PfcView {
+            gain: d.pfc.gain,
+            poles: d.pfc.poles.clone(),
+            zeros: d.pfc.zeros.clone(),
+            ptilde_zeros: d.aspr_reduced.zeros.clone(),
+            aspr: d.aspr_reduced.aspr,
+            minimum_phase: d.aspr_reduced.minimum_phase,
+            relative_degree: d.aspr_reduced.relative_degree,
+            hf_gain: d.aspr_reduced.hf_gain,
+            sign: d.aspr_reduced.feedback_sign(),
+            sylvester_cond: d.pfc.sylvester_cond,
+            f_ss: analysis::pfc_statespace(&d.pfc)?,
+        }),
         Err(e) => Err(e.to_string()),
     };
     let omega = freq::log_grid(1e-2, 1e3, 400);
-    let analysis::Bodes { full: bode_full, reduced: bode_reduced } = analysis::bode_full_reduced(&core, &omega)?;
+    let analysis::Bodes { full: bode_full, reduced: bode_reduced } = analysis::bode_full_reduced(core, &omega)?;
     let mut locus_reduced = Vec::new();
     if let (Ok(d), Ok(_)) = (&core.design, &pfc) {
         // gain by gain: a gain whose roots fail is left out, not the whole locus
         for k in analysis::log_gains(sc.analysis.k_range[0], sc.analysis.k_range[1], 12) {
-            if let Some(r) = analysis::rlocus_pfc_reduced(&core, d, &[k]).ok().and_then(|mut v| v.poles.pop()) {
+            if let Some(r) = analysis::rlocus_pfc_reduced(core, d, &[k]).ok().and_then(|mut v| v.poles.pop()) {
                 locus_reduced.push((k, r));
             }
         }
@@ -274,7 +302,7 @@ pub fn analysis_view(sc: &Scenario) -> Result<(AnalysisView, Core)> {
     } else {
         (Vec::new(), false)
     };
-    let view = AnalysisView {
+    Ok(AnalysisView {
         kfr: core.slope.kfr,
         linearize: core.slope.source,
         n: sc.plant.n,
@@ -288,7 +316,7 @@ pub fn analysis_view(sc: &Scenario) -> Result<(AnalysisView, Core)> {
         reduced_poles: core.reduced.poles.clone(),
         reduced_zeros: core.reduced.zeros.clone(),
         pfc,
-        controller: sim::controller_from_core(sc, &core).map_err(|e| e.to_string()),
+        plan,
         bode_full,
         bode_reduced,
         locus_reduced,
@@ -297,25 +325,39 @@ pub fn analysis_view(sc: &Scenario) -> Result<(AnalysisView, Core)> {
         friction: friction_view(sc, core.slope.kfr),
         core_ms: core.wall_ms,
         stage_ms: t0.elapsed().as_secs_f64() * 1e3,
-    };
-    Ok((view, core))
+    })
 }
 
 /// The verdict text of a case (as `pfclab run` prints it).
 pub use crate::runner::verdict;
 
-/// The measures of a case as the app shows them.
+/// A finished case as the app shows it once its verdict is in.
 pub fn case_view(c: &CaseResult) -> CaseView {
-    let fo = c.stability.full_order.as_ref();
     CaseView {
         name: c.name.clone(),
         omega0: c.omega0,
         omega_l: c.omega_l,
         t_adapted: c.t_adapted,
         k_final: c.k_final,
+        steps: c.stats.steps,
+        wall_ms: c.wall_ms,
+        verdict: Some(verdict_view(c)),
+    }
+}
+
+/// The measures of an integrated case, its verdict pending.
+fn pending_case_view(r: &sim::Run) -> CaseView {
+    let m = r.measures();
+    CaseView { name: r.name.clone(), omega0: m.omega0, omega_l: m.omega_l, t_adapted: m.t_adapted, k_final: m.k_final, steps: r.stats.steps, wall_ms: r.wall_ms, verdict: None }
+}
+
+/// The verdict of a case as the app shows it.
+pub fn verdict_view(c: &CaseResult) -> VerdictView {
+    let fo = c.stability.full_order.as_ref();
+    VerdictView {
         stable: c.stable,
-        verdict_word: c.stability.verdict.word(),
-        verdict: verdict(c),
+        word: c.stability.verdict.word(),
+        text: verdict(c),
         k_star_end: fo.and_then(|f| f.k_star),
         margin: fo.and_then(|f| f.margin),
         unstable_modes: fo.map_or(0, |f| f.unstable_modes),
@@ -324,8 +366,6 @@ pub fn case_view(c: &CaseResult) -> CaseView {
         cl_poles: fo.map_or_else(Vec::new, |f| {
             f.poles.iter().copied().filter(|z| z.norm() < if z.re >= 0.0 { CL_UNSTABLE_RADIUS } else { MAP_RADIUS }).collect()
         }),
-        steps: c.stats.steps,
-        wall_ms: c.wall_ms,
     }
 }
 
@@ -402,44 +442,83 @@ fn field_image(tr: &sim::Trace, length: f64) -> Option<FieldImage> {
     })
 }
 
-/// The simulation stage: every case of the scenario ([`sim::run_cases`], in parallel), with
-/// the controller of the design in `a`; `sc` must be the scenario `a` was computed from.
+/// The simulation stage with its verdicts ([`sim_runs`], then [`verdicts`]); `sc` must be
+/// the scenario `a` was computed from.
 pub fn sim_view(sc: &Scenario, a: &AnalysisView, tol: Tol) -> Result<SimView> {
-    sim_view_cancellable(sc, a, tol, &|| false)
+    let (mut v, runs) = sim_runs(sc, &a.plan, tol, &|| false)?;
+    v.fill_verdicts(verdicts(runs, &|| false)?);
+    Ok(v)
 }
 
-/// [`sim_view`] that gives up with [`Error::Cancelled`] once `cancel()` says so (checked
-/// every 64 integrator steps of every case).
-pub fn sim_view_cancellable(sc: &Scenario, a: &AnalysisView, tol: Tol, cancel: &(dyn Fn() -> bool + Sync)) -> Result<SimView> {
+/// The simulation stage up to the time responses: every case of the scenario integrated
+/// ([`sim::integrate_cases`], in parallel) with the controller of `plan` (made from `sc`),
+/// the traces thinned, the field image and the step measures; the verdicts pending. Returns
+/// the view and the runs for [`verdicts`]. Gives up with [`Error::Cancelled`] once
+/// `cancel()` says so (checked every 64 integrator steps of every case).
+pub fn sim_runs(sc: &Scenario, plan: &SimPlan, tol: Tol, cancel: &(dyn Fn() -> bool + Sync)) -> Result<(SimView, Vec<sim::Run>)> {
     let t0 = Instant::now();
     sc.validate()?;
-    let ctrl = a.controller.clone().map_err(Error::Other)?;
-    let results = sim::run_cases(sc, ctrl, cancel)?;
-    let first = &results[0];
+    let ctrl = plan.controller.clone().map_err(Error::Other)?;
+    let runs = sim::integrate_cases(sc, ctrl, cancel)?;
+    let first = &runs[0];
     let tr = &first.trace;
+    let k_final = first.measures().k_final;
     let stride = tr.t.len().div_ceil(1200).max(1);
     let mut poles_at_k = Vec::new();
     if sc.controller.kind == ControllerKind::Pfc {
-        if let Ok(p) = &a.pfc {
-            let cl = poly::add(&p.ptilde_den, &poly::scale(&p.ptilde_num, p.sign * first.k_final));
-            poles_at_k = poly::roots(&cl).unwrap_or_default();
+        if let Some((num, den, sign)) = &plan.ptilde {
+            poles_at_k = poly::roots(&poly::add(den, &poly::scale(num, sign * k_final))).unwrap_or_default();
         }
     }
-    Ok(SimView {
+    let view = SimView {
         scenario: sc.clone(),
         tol,
-        cases: results.iter().map(case_view).collect(),
+        cases: runs.iter().map(pending_case_view).collect(),
         t: thin(&tr.t, stride),
         r: thin(&tr.r, stride),
         omega0: thin(&tr.omega0, stride),
         omega_l: thin(&tr.omega_l, stride),
         ytilde: thin(&tr.ytilde, stride),
         k: thin(&tr.k, stride),
-        omega0_cases: results.iter().skip(1).map(|c| (c.name.clone(), thin(&c.trace.omega0, stride))).collect(),
+        omega0_cases: runs.iter().skip(1).map(|c| (c.name.clone(), thin(&c.trace.omega0, stride))).collect(),
         field: field_image(tr, sc.plant.l),
         poles_at_k,
         stage_ms: t0.elapsed().as_secs_f64() * 1e3,
-    })
+        verdict_ms: None,
+        verdict_error: None,
+    };
+    Ok((view, runs))
+}
+
+/// The end-state verdicts of `runs` ([`sim::Run::evaluate`], the cases in parallel, in
+/// their order); [`Error::Cancelled`] once `cancel()` says so (checked before each case).
+pub fn verdicts(runs: Vec<sim::Run>, cancel: &(dyn Fn() -> bool + Sync)) -> Result<Verdicts> {
+    use rayon::prelude::*;
+    let t0 = Instant::now();
+    let cases = runs.into_par_iter().map(|r| if cancel() { Err(Error::Cancelled) } else { Ok(verdict_view(&r.evaluate())) }).collect::<Result<_>>()?;
+    Ok(Verdicts { cases, ms: t0.elapsed().as_secs_f64() * 1e3 })
+}
+
+/// The verdicts of a simulation's cases, and their wall time \[ms\].
+#[derive(Debug, Clone)]
+pub struct Verdicts {
+    pub cases: Vec<VerdictView>,
+    pub ms: f64,
+}
+
+impl SimView {
+    /// Fills in the verdicts (in the cases' order).
+    pub fn fill_verdicts(&mut self, v: Verdicts) {
+        for (c, v) in self.cases.iter_mut().zip(v.cases) {
+            c.verdict = Some(v);
+        }
+        self.verdict_ms = Some(v.ms);
+    }
+
+    /// True while a case waits for its verdict (and none failed).
+    pub fn verdict_pending(&self) -> bool {
+        self.verdict_error.is_none() && self.cases.iter().any(|c| c.verdict.is_none())
+    }
 }
 
 /// The error a cancelled slow computation returns.

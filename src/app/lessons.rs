@@ -331,9 +331,11 @@ impl App {
         }
     }
 
-    /// The verdict line the lesson panel shows (one line per case): "name: verdict".
+    /// The verdict line the lesson panel shows (one line per case): "name: verdict", or
+    /// "name: computing…" while the verdict follows the time responses.
     pub fn verdict_lines(&self) -> Vec<String> {
-        self.shown_measures().map(|cs| cs.iter().map(|c| format!("{}: {}", c.name, c.verdict)).collect()).unwrap_or_default()
+        let text = |c: &super::CaseView| c.verdict.as_ref().map_or("computing…", |v| v.text.as_str()).to_string();
+        self.shown_measures().map(|cs| cs.iter().map(|c| format!("{}: {}", c.name, text(c))).collect()).unwrap_or_default()
     }
 
     /// The lesson panel (top of the window): picker, text, "try this", parts, buttons.

@@ -59,6 +59,8 @@ pub struct Latency {
     pub analysis_ms: Option<f64>,
     /// Change → time responses drawn \[ms\].
     pub sim_ms: Option<f64>,
+    /// Change → their verdicts drawn \[ms\].
+    pub verdict_ms: Option<f64>,
 }
 
 /// The parameters being edited and where they came from.
@@ -149,21 +151,31 @@ struct Jobs {
     wake_set: bool,
     /// Id of the latest request sent.
     last_submitted: u64,
-    /// Latest request each worker finished ([`Worker::Fast`], [`Worker::Slow`]).
-    done: [u64; 2],
+    /// Latest request each worker finished ([`Worker::Fast`], [`Worker::Verdict`],
+    /// [`Worker::Slow`]).
+    done: [u64; 3],
     /// What each worker is running.
-    busy: [Option<&'static str>; 2],
+    busy: [Option<&'static str>; 3],
     /// A live request went out during a drag: send the accurate one on release.
     needs_final: bool,
     save: Option<std::thread::JoinHandle<Result<PathBuf>>>,
-    /// Results applied this frame, to time when they are drawn: (id, submitted, is_sim).
-    fresh: Vec<(u64, Instant, bool)>,
+    /// Results applied this frame, to time when they are drawn: (id, submitted, which).
+    fresh: Vec<(u64, Instant, Fresh)>,
+}
+
+/// Which result of a request was applied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Fresh {
+    Analysis,
+    Sim,
+    Verdict,
 }
 
 fn slot(w: Worker) -> usize {
     match w {
         Worker::Fast => 0,
-        Worker::Slow => 1,
+        Worker::Verdict => 1,
+        Worker::Slow => 2,
     }
 }
 
@@ -190,7 +202,8 @@ pub struct App {
     pub export_path: String,
     export_msg: Option<std::result::Result<String, String>>,
     load_msg: Option<String>,
-    /// The Rerun session: every simulation shown is a step on `design_iteration`.
+    /// The Rerun session: every simulation shown is a step on `design_iteration` (once its
+    /// verdicts are in).
     pub session: session::Session,
     /// Where the live stream goes.
     pub rerun_target: session::Target,
@@ -238,8 +251,8 @@ impl App {
                 wake,
                 wake_set: false,
                 last_submitted: 0,
-                done: [0; 2],
-                busy: [None; 2],
+                done: [0; 3],
+                busy: [None; 3],
                 needs_final: false,
                 save: None,
                 fresh: Vec::new(),
@@ -313,7 +326,7 @@ impl App {
         let (r, j) = (&mut self.results, &mut self.jobs);
         match m {
             Msg::Busy { id, worker, what } => {
-                if id >= j.done[0].max(j.done[1]) || id == j.last_submitted {
+                if id >= j.done.iter().copied().max().unwrap_or(0) || id == j.last_submitted {
                     j.busy[slot(worker)] = Some(what);
                 }
             }
@@ -332,24 +345,33 @@ impl App {
                 if r.sim.error.as_ref().is_some_and(|e| e.0 < id) {
                     r.sim.error = None;
                 }
-                j.fresh.push((id, submitted, false));
+                j.fresh.push((id, submitted, Fresh::Analysis));
             }
             Msg::Sim { id, submitted, result } => {
-                // one step of the session: the analysis of the same request and the run
-                let step = match (&result, r.analysis.get()) {
-                    (Ok(v), Some((aid, a))) if aid == id && id >= r.sim.newest() => Some(session::Step { analysis: a.clone(), sim: SimView { field: None, ..v.clone() } }),
-                    _ => None,
-                };
-                if !r.sim.accept(id, result) {
+                if r.sim.accept(id, result) {
+                    j.fresh.push((id, submitted, Fresh::Sim));
+                }
+            }
+            Msg::Verdict { id, submitted, result } => {
+                // only the verdicts of the traces shown (older ones are dropped)
+                let Some((sid, s)) = r.sim.value.as_mut().map(|(i, s)| (*i, s)) else { return };
+                if sid != id {
                     return;
                 }
-                // the history keeps the signals, not the field image
-                if let Some(step) = step {
+                match result {
+                    Ok(v) => s.fill_verdicts(v),
+                    Err(e) => s.verdict_error = Some(e),
+                }
+                j.fresh.push((id, submitted, Fresh::Verdict));
+                // one step of the session: the analysis of the same request and the run
+                // with its verdicts (the analysis was sent before the verdicts)
+                if let Some((_, a)) = r.analysis.get().filter(|a| a.0 == id) {
+                    let step = session::Step { analysis: a.clone(), sim: SimView { field: None, ..s.clone() } };
+                    // the history keeps the signals, not the field image
                     if let Err(e) = self.session.push(step) {
                         self.rerun_msg = Some(Err(e.to_string()));
                     }
                 }
-                j.fresh.push((id, submitted, true));
             }
             Msg::Slow { id, view } => {
                 r.slow.accept(id, Ok(view));
@@ -360,14 +382,14 @@ impl App {
         }
     }
 
-    /// True when both workers have finished the latest request.
+    /// True when all workers have finished the latest request.
     pub fn is_idle(&self) -> bool {
-        self.jobs.idle(Worker::Fast) && self.jobs.idle(Worker::Slow)
+        self.fast_idle() && self.jobs.idle(Worker::Slow)
     }
 
-    /// True when the fast worker (analysis and simulation) has finished the latest request.
+    /// True when the analysis, the simulation and its verdicts of the latest request are in.
     pub fn fast_idle(&self) -> bool {
-        self.jobs.idle(Worker::Fast)
+        self.jobs.idle(Worker::Fast) && self.jobs.idle(Worker::Verdict)
     }
 
     /// Id of the latest request.
@@ -421,9 +443,12 @@ impl App {
         }
         if let Some(s) = r.sim.value() {
             for c in &s.cases {
-                if c.verdict.starts_with("DIVERGED") {
-                    m.push(format!("simulation of {}: {}", c.name, c.verdict));
+                if let Some(v) = c.verdict.as_ref().filter(|v| v.text.starts_with("DIVERGED")) {
+                    m.push(format!("simulation of {}: {}", c.name, v.text));
                 }
+            }
+            if let Some(e) = &s.verdict_error {
+                m.push(format!("verdict: {e}"));
             }
         }
         if let Some((_, e)) = r.slow.error() {
@@ -508,18 +533,19 @@ impl App {
     /// The results applied this frame are now laid out: that is the latency a user sees.
     fn note_drawn(&mut self, ctx: &egui::Context) {
         let now = Instant::now();
-        for (id, t, is_sim) in std::mem::take(&mut self.jobs.fresh) {
+        for (id, t, which) in std::mem::take(&mut self.jobs.fresh) {
             let ms = (now - t).as_secs_f64() * 1e3;
             if id != self.latency.id {
-                self.latency = Latency { id, analysis_ms: None, sim_ms: None };
+                self.latency = Latency { id, ..Latency::default() };
             }
-            if is_sim {
-                self.latency.sim_ms = Some(ms);
-            } else {
-                self.latency.analysis_ms = Some(ms);
-            }
+            let (field, what) = match which {
+                Fresh::Analysis => (&mut self.latency.analysis_ms, "analysis"),
+                Fresh::Sim => (&mut self.latency.sim_ms, "simulation"),
+                Fresh::Verdict => (&mut self.latency.verdict_ms, "verdict"),
+            };
+            *field = Some(ms);
             if self.log_latency {
-                eprintln!("pfclab gui: request {id}: change to {} drawn in {ms:.1} ms", if is_sim { "simulation" } else { "analysis" });
+                eprintln!("pfclab gui: request {id}: change to {what} drawn in {ms:.1} ms");
             }
         }
         if !self.is_idle() {
@@ -602,7 +628,38 @@ pub fn run_with(path: Option<&Path>, lesson: Option<usize>, present: bool) -> Re
 
 #[cfg(test)]
 mod tests {
-    use super::Shown;
+    use super::{compute, App, Msg, Shown, Tol};
+    use std::path::Path;
+    use std::time::Instant;
+
+    #[test]
+    fn the_verdicts_fill_in_the_traces_they_belong_to() {
+        let mut sc = crate::scenario::Scenario::from_file(Path::new("scenarios/scenario1-tracking.toml")).expect("scenario 1");
+        (sc.plant.n, sc.sim.t_end) = (20, 2.0);
+        // the app's own workers answer request 1; their messages are never polled here
+        let mut app = App::new(sc.clone(), None, Path::new("scenarios"));
+        let core = crate::analysis::core(&sc).expect("core");
+        let (view, runs) = compute::sim_runs(&sc, &compute::sim_plan(&sc, &core), Tol::Accurate, &|| false).expect("sim");
+        let verdicts = compute::verdicts(runs, &|| false).expect("verdicts");
+        let (name, text) = (view.cases[0].name.clone(), verdicts.cases[0].text.clone());
+        let t = Instant::now();
+        app.apply(Msg::Sim { id: 10, submitted: t, result: Ok(view.clone()) });
+        assert!(app.shown_sim().is_some_and(|s| s.0 == 10 && s.1.verdict_pending()));
+        assert_eq!(app.verdict_lines(), vec![format!("{name}: computing…")]);
+        // the verdicts of other traces are not put beside these
+        app.apply(Msg::Verdict { id: 9, submitted: t, result: Ok(verdicts.clone()) });
+        assert_eq!(app.verdict_lines(), vec![format!("{name}: computing…")]);
+        app.apply(Msg::Verdict { id: 10, submitted: t, result: Ok(verdicts.clone()) });
+        assert_eq!(app.verdict_lines(), vec![format!("{name}: {text}")]);
+        assert_eq!(app.shown_measures().and_then(|c| c[0].verdict.as_ref()), Some(&verdicts.cases[0]));
+        assert!(app.latency().verdict_ms.is_none(), "drawn only by a frame");
+        // newer traces: pending again; a failed verdict says so
+        app.apply(Msg::Sim { id: 11, submitted: t, result: Ok(view) });
+        assert_eq!(app.verdict_lines(), vec![format!("{name}: computing…")]);
+        app.apply(Msg::Verdict { id: 11, submitted: t, result: Err("boom".into()) });
+        assert!(app.messages().contains(&"verdict: boom".to_string()), "{:?}", app.messages());
+        assert!(!app.shown_sim().is_some_and(|s| s.1.verdict_pending()));
+    }
 
     #[test]
     fn a_result_is_shown_unless_a_newer_one_was() {

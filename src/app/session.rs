@@ -1,4 +1,5 @@
-//! The app's session: every simulation shown is a step on the `design_iteration` timeline.
+//! The app's session: every simulation shown is a step on the `design_iteration` timeline
+//! (recorded when its verdicts arrive).
 //! The steps are kept here as the app's own views; the Rerun side (streaming, saving) is the
 //! adapter's [`crate::record::session`], which receives plain [`SessionStep`] values.
 
@@ -50,7 +51,7 @@ impl Step {
                     ("k_final", Some(c.k_final)),
                     ("t_adapted", c.t_adapted),
                 ],
-                Some(c.verdict.clone()),
+                c.verdict.as_ref().map(|v| v.text.clone()),
             ),
             None => (vec![], None),
         };

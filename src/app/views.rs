@@ -69,17 +69,19 @@ impl App {
     pub(super) fn status_bar(&mut self, ui: &mut Ui) {
         ui.horizontal(|ui| {
             let busy = |w: Worker| self.jobs.busy[super::slot(w)].filter(|_| !self.jobs.idle(w)).map_or("idle".to_string(), |w| format!("running {w}…"));
-            let (fast, slow) = (busy(Worker::Fast), busy(Worker::Slow));
+            let (fast, verdict, slow) = (busy(Worker::Fast), busy(Worker::Verdict), busy(Worker::Slow));
             if !self.is_idle() {
                 ui.spinner();
             }
-            ui.label(format!("worker: {fast} | loci: {slow}"));
+            ui.label(format!("worker: {fast} | verdicts: {verdict} | loci: {slow}"));
             ui.separator();
             let l = self.latency;
+            let ms = |v: Option<f64>| v.map_or("—".into(), |v| format!("{v:.0}"));
             ui.label(format!(
-                "last change: analysis drawn in {} ms, simulation drawn in {} ms",
-                l.analysis_ms.map_or("—".into(), |v| format!("{v:.0}")),
-                l.sim_ms.map_or("—".into(), |v| format!("{v:.0}"))
+                "last change: analysis drawn in {} ms, simulation in {} ms, verdict in {} ms",
+                ms(l.analysis_ms),
+                ms(l.sim_ms),
+                ms(l.verdict_ms)
             ));
             if let Some(a) = self.results.analysis.value() {
                 ui.separator();
@@ -89,8 +91,9 @@ impl App {
                 ui.separator();
                 let steps: usize = s.cases.iter().map(|c| c.steps).sum();
                 ui.label(format!(
-                    "sim {:.0} ms, {} steps, {} tolerances (rtol {:e}, atol {:e})",
+                    "sim {:.0} ms + verdict {} ms, {} steps, {} tolerances (rtol {:e}, atol {:e})",
                     s.stage_ms,
+                    ms(s.verdict_ms),
                     steps,
                     s.tol.label(),
                     s.scenario.sim.rtol,
@@ -214,11 +217,11 @@ fn pole_zero(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, w: f32, h: f3
                 p.points(Points::new("F zeros", pts(&f.zeros)).shape(MarkerShape::Square).filled(false).radius(5.0).color(C_F));
                 p.points(Points::new("P_r+F zeros", pts(&f.ptilde_zeros)).shape(MarkerShape::Circle).radius(3.5).color(C_PT));
             }
-            if let Some(c) = sim.and_then(|s| s.cases.first()) {
-                let (st, un): (Vec<C64>, Vec<C64>) = c.cl_poles.iter().partition(|z| z.re < 0.0);
+            if let Some(v) = sim.and_then(|s| s.cases.first()).and_then(|c| c.verdict.as_ref()) {
+                let (st, un): (Vec<C64>, Vec<C64>) = v.cl_poles.iter().partition(|z| z.re < 0.0);
                 p.points(Points::new("closed loop at k_final (full order)", pts(&st)).shape(MarkerShape::Plus).radius(3.0).color(Color32::GRAY));
                 if !un.is_empty() {
-                    p.points(Points::new(format!("  unstable: {} mode(s)", c.unstable_modes), pts(&un)).shape(MarkerShape::Plus).radius(5.0).color(Color32::from_rgb(255, 60, 60)));
+                    p.points(Points::new(format!("  unstable: {} mode(s)", v.unstable_modes), pts(&un)).shape(MarkerShape::Plus).radius(5.0).color(Color32::from_rgb(255, 60, 60)));
                 }
             }
         });
@@ -430,17 +433,26 @@ fn measures(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option<&
     egui::ScrollArea::both().id_salt("measures").max_height(h).max_width(w).show(ui, |ui| {
         // the verdict first: word, margin, unstable modes, ripple (the sentence on hover)
         for c in sim.map_or(&[][..], |s| &s.cases[..]) {
-            let col = if c.stable { Color32::from_rgb(120, 220, 120) } else { Color32::from_rgb(255, 120, 120) };
-            let margin = match (c.margin, c.k_star_end) {
+            let Some(v) = &c.verdict else {
+                // the time responses are in; their verdict follows (or failed)
+                let (text, col) = match sim.and_then(|s| s.verdict_error.as_deref()) {
+                    Some(e) => (format!("{}: verdict failed: {e}", c.name), Color32::from_rgb(255, 120, 120)),
+                    None => (format!("{}: verdict: computing…", c.name), Color32::GRAY),
+                };
+                ui.label(RichText::new(text).small().strong().italics().color(col));
+                continue;
+            };
+            let col = if v.stable { Color32::from_rgb(120, 220, 120) } else { Color32::from_rgb(255, 120, 120) };
+            let margin = match (v.margin, v.k_star_end) {
                 (Some(m), Some(ks)) => format!(", k/k*_full = {m:.3} (k*_full = {})", fmt_g(ks, 3)),
                 _ => String::new(),
             };
-            let fastest = c.fastest.map_or(String::new(), |[sg, w]| format!(", {} unstable, rightmost σ = {sg:+.4} 1/s at {w:.1} rad/s", c.unstable_modes));
-            let ripple = c.ripple.as_ref().map_or(String::new(), |(sig, w, a, g)| {
+            let fastest = v.fastest.map_or(String::new(), |[sg, w]| format!(", {} unstable, rightmost σ = {sg:+.4} 1/s at {w:.1} rad/s", v.unstable_modes));
+            let ripple = v.ripple.as_ref().map_or(String::new(), |(sig, w, a, g)| {
                 format!(", ripple {sig} ±{} at {w:.1} rad/s, σ = {}", fmt_g(*a, 2), g.map_or("—".into(), |g| format!("{g:+.4}")))
             });
-            ui.label(RichText::new(format!("{}: {}{margin}{fastest}{ripple}", c.name, c.verdict_word.to_uppercase())).small().strong().color(col))
-                .on_hover_text(&c.verdict);
+            ui.label(RichText::new(format!("{}: {}{margin}{fastest}{ripple}", c.name, v.word.to_uppercase())).small().strong().color(col))
+                .on_hover_text(&v.text);
         }
         ui.label(RichText::new(crossing_status(a)).small());
         if slow_stale {

@@ -1,15 +1,22 @@
 //! The app's worker threads. The UI thread only submits requests and drains messages.
 //!
-//! - The **fast worker** runs the linear analysis (≈ 10 ms) and then the simulation of each
-//!   request, sending each result as soon as it is ready.
+//! - The **fast worker** runs the analysis core and the controller (≈ 6 ms at n = 100), then
+//!   the simulation of each request, beside the rest of the analysis views (Bode, loci,
+//!   friction; a scoped thread), and sends the time responses as soon as the integration
+//!   ends, their verdicts still pending.
+//! - The **verdict worker** makes the end-state verdicts of the latest simulation (the
+//!   full-order loop at the final operating point, ≈ 25 ms at n = 100) and sends them
+//!   after the time responses; the next simulation does not wait for them.
 //! - The **slow worker** runs the root-locus thresholds, the k_fr sweep and the full-order
 //!   checks (seconds). It waits for the parameters to rest for a moment (debounce) and
 //!   abandons its work when a newer request arrives.
 //!
 //! Each worker holds one slot, not a queue: a newer request overwrites a pending one, so a
-//! worker that finishes always starts on the latest parameters (no stale work piles up).
+//! worker that finishes always starts on the latest parameters (no stale work piles up). The
+//! verdict worker's slot holds the integrated runs of a simulation; newer runs supersede
+//! older ones (checked between cases).
 
-use super::compute::{self, AnalysisView, SimView, SlowView, Tol};
+use super::compute::{self, AnalysisView, SimView, SlowView, Tol, Verdicts};
 use crate::analysis::Sweep;
 use crate::scenario::Scenario;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -40,11 +47,13 @@ pub struct Request {
     pub submitted: Instant,
 }
 
-/// The two workers.
+/// The workers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Worker {
-    /// Analysis, then simulation, of every request.
+    /// Analysis and simulation of every request.
     Fast,
+    /// The end-state verdicts of the latest simulation.
+    Verdict,
     /// Root loci, k_fr sweep and full-order checks, debounced.
     Slow,
 }
@@ -56,8 +65,10 @@ pub enum Msg {
     Busy { id: u64, worker: Worker, what: &'static str },
     /// The fast stage.
     Analysis { id: u64, submitted: Instant, result: Result<AnalysisView, String> },
-    /// The simulation.
+    /// The simulation, its verdicts pending.
     Sim { id: u64, submitted: Instant, result: Result<SimView, String> },
+    /// The verdicts of the simulation of request `id`.
+    Verdict { id: u64, submitted: Instant, result: Result<Verdicts, String> },
     /// A piece of the slow stage (fields fill in as they finish).
     Slow { id: u64, view: SlowView },
     /// The slow stage failed (not sent when superseded).
@@ -66,19 +77,43 @@ pub enum Msg {
     Idle { id: u64, worker: Worker },
 }
 
-struct Slot {
-    pending: Mutex<Option<Request>>,
+struct Slot<T> {
+    pending: Mutex<Option<T>>,
     cv: Condvar,
     latest: AtomicU64,
 }
 
-impl Slot {
+/// What the slots hold: something with a request id.
+trait Job {
+    fn id(&self) -> u64;
+}
+
+impl Job for Request {
+    fn id(&self) -> u64 {
+        self.id
+    }
+}
+
+/// The integrated runs of a simulation, for the verdict worker.
+struct VerdictJob {
+    id: u64,
+    submitted: Instant,
+    runs: Vec<crate::sim::Run>,
+}
+
+impl Job for VerdictJob {
+    fn id(&self) -> u64 {
+        self.id
+    }
+}
+
+impl<T: Job> Slot<T> {
     fn new() -> Arc<Self> {
         Arc::new(Self { pending: Mutex::new(None), cv: Condvar::new(), latest: AtomicU64::new(0) })
     }
 
-    fn put(&self, r: Request) {
-        self.latest.store(r.id, Ordering::SeqCst);
+    fn put(&self, r: T) {
+        self.latest.store(r.id(), Ordering::SeqCst);
         if let Ok(mut p) = self.pending.lock() {
             *p = Some(r);
         }
@@ -86,7 +121,7 @@ impl Slot {
     }
 
     /// Blocks until a request is pending (or shutdown); takes it.
-    fn take(&self, stop: &AtomicBool) -> Option<Request> {
+    fn take(&self, stop: &AtomicBool) -> Option<T> {
         let mut p = self.pending.lock().ok()?;
         loop {
             if stop.load(Ordering::SeqCst) {
@@ -100,7 +135,7 @@ impl Slot {
     }
 
     /// Waits `quiet` for a newer request; returns the newest one when the slot stays quiet.
-    fn debounce(&self, mut r: Request, quiet: Duration, stop: &AtomicBool) -> Option<Request> {
+    fn debounce(&self, mut r: T, quiet: Duration, stop: &AtomicBool) -> Option<T> {
         loop {
             let mut p = self.pending.lock().ok()?;
             let t = Instant::now();
@@ -125,10 +160,11 @@ impl Slot {
 /// Something to call when a message was sent (the UI's repaint request).
 pub type Wake = Arc<dyn Fn() + Send + Sync>;
 
-/// The two workers and the channel back to the UI.
+/// The workers and the channel back to the UI.
 pub struct Workers {
-    fast: Arc<Slot>,
-    slow: Arc<Slot>,
+    fast: Arc<Slot<Request>>,
+    verdict: Arc<Slot<VerdictJob>>,
+    slow: Arc<Slot<Request>>,
     stop: Arc<AtomicBool>,
     /// Messages from the workers.
     pub rx: Receiver<Msg>,
@@ -149,24 +185,29 @@ fn send(tx: &Sender<Msg>, wake: &Mutex<Option<Wake>>, m: Msg) {
 }
 
 impl Workers {
-    /// Starts both workers. `wake` is called after each message (set it later with
+    /// Starts the workers. `wake` is called after each message (set it later with
     /// `Workers::set_wake` if the UI context is not known yet).
     pub fn start() -> (Self, Arc<Mutex<Option<Wake>>>) {
         let (tx, rx) = std::sync::mpsc::channel();
         let fast = Slot::new();
+        let verdict = Slot::new();
         let slow = Slot::new();
         let stop = Arc::new(AtomicBool::new(false));
         let wake: Arc<Mutex<Option<Wake>>> = Arc::new(Mutex::new(None));
         let mut handles = Vec::new();
         {
-            let (slot, stop, tx, wake) = (fast.clone(), stop.clone(), tx.clone(), wake.clone());
-            handles.push(std::thread::Builder::new().name("pfclab-fast".into()).spawn(move || fast_loop(&slot, &stop, &tx, &wake)).ok());
+            let (slot, verdict, stop, tx, wake) = (fast.clone(), verdict.clone(), stop.clone(), tx.clone(), wake.clone());
+            handles.push(std::thread::Builder::new().name("pfclab-fast".into()).spawn(move || fast_loop(&slot, &verdict, &stop, &tx, &wake)).ok());
+        }
+        {
+            let (slot, stop, tx, wake) = (verdict.clone(), stop.clone(), tx.clone(), wake.clone());
+            handles.push(std::thread::Builder::new().name("pfclab-verdict".into()).spawn(move || verdict_loop(&slot, &stop, &tx, &wake)).ok());
         }
         {
             let (slot, stop, tx, wake) = (slow.clone(), stop.clone(), tx, wake.clone());
             handles.push(std::thread::Builder::new().name("pfclab-slow".into()).spawn(move || slow_loop(&slot, &stop, &tx, &wake)).ok());
         }
-        (Self { fast, slow, stop, rx, handles: handles.into_iter().flatten().collect() }, wake)
+        (Self { fast, verdict, slow, stop, rx, handles: handles.into_iter().flatten().collect() }, wake)
     }
 
     /// Submits a request to both workers (superseding whatever they had pending).
@@ -180,6 +221,7 @@ impl Drop for Workers {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::SeqCst);
         self.fast.cv.notify_all();
+        self.verdict.cv.notify_all();
         self.slow.cv.notify_all();
         for h in self.handles.drain(..) {
             let _ = h.join();
@@ -187,41 +229,90 @@ impl Drop for Workers {
     }
 }
 
-fn fast_loop(slot: &Slot, stop: &AtomicBool, tx: &Sender<Msg>, wake: &Mutex<Option<Wake>>) {
+fn catch<T>(what: &str, f: impl FnOnce() -> crate::Result<T>) -> crate::Result<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|p| Err(crate::error::Error::Other(format!("internal error in the {what}: {}", panic_text(p)))))
+}
+
+fn fast_loop(slot: &Slot<Request>, verdicts: &Slot<VerdictJob>, stop: &AtomicBool, tx: &Sender<Msg>, wake: &Mutex<Option<Wake>>) {
     while let Some(req) = slot.take(stop) {
-        let id = req.id;
+        let (id, submitted, sc) = (req.id, req.submitted, &req.scenario);
         send(tx, wake, Msg::Busy { id, worker: Worker::Fast, what: "analysis" });
-        let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| compute::analysis_view(&req.scenario)));
-        let analysis = match out {
-            Ok(Ok((v, _core))) => Ok(v),
-            Ok(Err(e)) => Err(e.to_string()),
-            Err(p) => Err(format!("internal error in the analysis: {}", panic_text(p))),
-        };
-        let view = analysis.as_ref().ok().cloned();
-        send(tx, wake, Msg::Analysis { id, submitted: req.submitted, result: analysis });
-        if let Some(a) = view {
-            // a newer request is waiting: skip this simulation, the newer one is better
-            if slot.is_stale(id) {
+        let t0 = Instant::now();
+        // the core and the controller first: the simulation needs nothing else
+        let core = match catch("analysis", || crate::analysis::core(sc)) {
+            Ok(c) => c,
+            Err(e) => {
+                send(tx, wake, Msg::Analysis { id, submitted, result: Err(e.to_string()) });
+                if !slot.is_stale(id) {
+                    // no simulation follows, so no verdict either
+                    send(tx, wake, Msg::Idle { id, worker: Worker::Verdict });
+                    send(tx, wake, Msg::Idle { id, worker: Worker::Fast });
+                }
                 continue;
             }
-            let what = match req.tol {
-                Tol::Live => "simulation (live tolerances)",
-                Tol::Accurate => "simulation (accurate tolerances)",
-            };
-            send(tx, wake, Msg::Busy { id, worker: Worker::Fast, what });
-            // a newer request cancels this run (checked every 64 integrator steps)
-            let stale = || slot.is_stale(id);
-            let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| compute::sim_view_cancellable(&req.scenario, &a, req.tol, &stale)));
-            let result = match out {
-                Ok(Ok(v)) => Ok(v),
-                Ok(Err(crate::error::Error::Cancelled)) => continue,
-                Ok(Err(e)) => Err(e.to_string()),
-                Err(p) => Err(format!("internal error in the simulation: {}", panic_text(p))),
-            };
-            send(tx, wake, Msg::Sim { id, submitted: req.submitted, result });
+        };
+        let plan = compute::sim_plan(sc, &core);
+        // the rest of the analysis view (Bode, loci, friction) beside the simulation
+        let rest = || {
+            let result = catch("analysis", || compute::analysis_view_of(sc, &core, plan.clone(), t0)).map_err(|e| e.to_string());
+            send(tx, wake, Msg::Analysis { id, submitted, result });
+        };
+        let runs = std::thread::scope(|s| {
+            let beside = std::thread::Builder::new().name("pfclab-analysis".into()).spawn_scoped(s, rest);
+            let runs = simulate(&req, &plan, slot, tx, wake);
+            if beside.is_err() {
+                rest();
+            }
+            runs
+        });
+        // the verdicts go to the verdict worker (the Analysis message is out by now)
+        match runs {
+            Some(runs) => verdicts.put(VerdictJob { id, submitted, runs }),
+            None if !slot.is_stale(id) => send(tx, wake, Msg::Idle { id, worker: Worker::Verdict }),
+            None => {}
         }
         if !slot.is_stale(id) {
             send(tx, wake, Msg::Idle { id, worker: Worker::Fast });
+        }
+    }
+}
+
+/// Simulates `req` unless a newer request is waiting, sends the time responses and returns
+/// the runs for the verdicts (None if there is no simulation or it was superseded).
+fn simulate(req: &Request, plan: &compute::SimPlan, slot: &Slot<Request>, tx: &Sender<Msg>, wake: &Mutex<Option<Wake>>) -> Option<Vec<crate::sim::Run>> {
+    let id = req.id;
+    // a newer request is waiting: skip this simulation, the newer one is better
+    if slot.is_stale(id) {
+        return None;
+    }
+    let what = match req.tol {
+        Tol::Live => "simulation (live tolerances)",
+        Tol::Accurate => "simulation (accurate tolerances)",
+    };
+    send(tx, wake, Msg::Busy { id, worker: Worker::Fast, what });
+    // a newer request cancels this run (checked every 64 integrator steps)
+    let stale = || slot.is_stale(id);
+    let (result, runs) = match catch("simulation", || compute::sim_runs(&req.scenario, plan, req.tol, &stale)) {
+        Ok((v, runs)) => (Ok(v), Some(runs)),
+        Err(crate::error::Error::Cancelled) => return None,
+        Err(e) => (Err(e.to_string()), None),
+    };
+    send(tx, wake, Msg::Sim { id, submitted: req.submitted, result });
+    runs
+}
+
+fn verdict_loop(slot: &Slot<VerdictJob>, stop: &AtomicBool, tx: &Sender<Msg>, wake: &Mutex<Option<Wake>>) {
+    while let Some(job) = slot.take(stop) {
+        let id = job.id;
+        send(tx, wake, Msg::Busy { id, worker: Worker::Verdict, what: "end-state verdict" });
+        // newer runs (or shutdown) supersede these verdicts, checked between cases
+        let stale = || slot.is_stale(id) || stop.load(Ordering::SeqCst);
+        match catch("verdict", || compute::verdicts(job.runs, &stale)) {
+            Err(crate::error::Error::Cancelled) => {}
+            r => send(tx, wake, Msg::Verdict { id, submitted: job.submitted, result: r.map_err(|e| e.to_string()) }),
+        }
+        if !slot.is_stale(id) {
+            send(tx, wake, Msg::Idle { id, worker: Worker::Verdict });
         }
     }
 }
@@ -230,7 +321,7 @@ fn plant_key(sc: &Scenario) -> String {
     format!("{:?}|{:?}|{}", sc.plant, sc.analysis.kfr_sweep, sc.analysis.sweep_points)
 }
 
-fn slow_loop(slot: &Slot, stop: &AtomicBool, tx: &Sender<Msg>, wake: &Mutex<Option<Wake>>) {
+fn slow_loop(slot: &Slot<Request>, stop: &AtomicBool, tx: &Sender<Msg>, wake: &Mutex<Option<Wake>>) {
     let mut cache: Option<(String, Sweep)> = None;
     while let Some(req) = slot.take(stop) {
         let Some(req) = slot.debounce(req, Duration::from_millis(250), stop) else { return };
