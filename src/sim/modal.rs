@@ -1080,7 +1080,7 @@ impl Modal {
         let mut converged = false;
         let mut outs = [[0.0; 3]; S - 1];
         let mut gdot = [g0; S];
-        for _it in 0..20 {
+        for _ in 0..20 {
             for k in 0..S - 1 {
                 for r in 0..3 {
                     outs[k][r] = base[k][r] + (1..S).map(|i| co.q[k][r][i] * psi[i] + co.qm[k][r][i] * mu[i]).sum::<f64>() + co.qm[k][r][0] * self.mu0;
@@ -1160,7 +1160,6 @@ impl Modal {
                 break;
             }
             if mx <= 1e-13 || eff <= 1e-3 {
-                if std::env::var_os("PFCLAB_DEBUG_NEWTON").is_some() { eprintln!("newton {} {}", _it, k_still); }
                 converged = true;
                 break;
             }
