@@ -27,9 +27,10 @@ use std::time::{Duration, Instant};
 
 /// Live relative tolerance, of the fast preview while a slider is dragged
 /// ([`super::TolMode::FastPreview`]; the default is accurate runs while dragging). With the
-/// Rodas4 integrator scenario 1 at n = 100 takes ≈ 18 ms then instead of ≈ 55 ms at
-/// 1e-4 / 1e-5 and ≈ 0.3 s at the scenario's 1e-6 / 1e-7 (`pfclab bench --gui`); φ̇₀ is then
-/// off by ≈ 1e-2 rad/s, and the accurate run follows on release.
+/// modal integrator scenario 1 at n = 100 integrates in ≈ 11 ms then instead of ≈ 17 ms at
+/// the scenario's 1e-6 / 1e-7 (`pfclab bench --gui`, sim_med); with `sim.method = "rodas4"`
+/// in ≈ 18 ms instead of ≈ 0.3 s, φ̇₀ then off by ≈ 1e-2 rad/s. The accurate run follows on
+/// release.
 pub const LIVE_RTOL: f64 = 1e-3;
 /// Live absolute tolerance [rad/s].
 pub const LIVE_ATOL: f64 = 1e-4;

@@ -74,8 +74,10 @@ impl Tridiag {
     }
 
     /// All eigenvalues, O(n²): complex-symmetric implicit QL on the similar complex symmetric
-    /// tridiagonal matrix (off-diagonals √(lower·upper)); falls back to a dense Schur
-    /// decomposition if QL breaks down. Conjugate pairs are returned exactly conjugate.
+    /// tridiagonal matrix (off-diagonals √(lower·upper)), square-root-free
+    /// (Pal–Walker–Kahan) or, if that meets a near-isotropic rotation, with rotations;
+    /// falls back to a dense Schur decomposition if QL breaks down. Conjugate pairs are
+    /// returned exactly conjugate.
     pub fn eigenvalues(&self) -> Result<Vec<C64>> {
         let v = match cs_pwk_eigenvalues(self).or_else(|| cs_ql_eigenvalues(self)) {
             Some(v) => v,
@@ -169,6 +171,24 @@ pub fn dense_eigenvalues(m: &DMatrix<f64>) -> Result<Vec<C64>> {
     Ok(schur.complex_eigenvalues().iter().copied().collect())
 }
 
+/// The end of the unreduced block that starts at l: the first m ≥ l whose off-diagonal is
+/// negligible, or n − 1.
+fn block_end(l: usize, n: usize, negligible: impl Fn(usize) -> bool) -> usize {
+    let mut m = l;
+    while m + 1 < n && !negligible(m) {
+        m += 1;
+    }
+    m
+}
+
+/// The Wilkinson shift: the eigenvalue of the symmetric 2 × 2 [[a, e], [e, b]] nearer a.
+fn wilkinson(a: C64, b: C64, e: C64) -> C64 {
+    let g = (b - a) / (2.0 * e);
+    let r = csqrt(g * g + 1.0);
+    let gp = if (g + r).norm_sqr() >= (g - r).norm_sqr() { g + r } else { g - r };
+    a - e / gp
+}
+
 /// The square-root-free QL of Pal, Walker and Kahan (LAPACK's `dsterf`) in complex
 /// arithmetic: the complex-symmetric form with off-diagonals e_k = √(l_k u_k) enters only
 /// through e_k² = l_k u_k, which is real, and a rotation needs one complex reciprocal and
@@ -191,19 +211,14 @@ fn cs_pwk_eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
     let eps = f64::EPSILON;
     // the deflation tests of `cs_ql_eigenvalues`, squared
     let tiny = (0.5 * eps * anorm) * (0.5 * eps * anorm);
-    let two = C64::new(2.0, 0.0);
     for l in 0..n {
         let mut iter = 0;
         loop {
-            let mut m = l;
-            while m + 1 < n {
+            let m = block_end(l, n, |m| {
                 let dd = eps * (l1(d[m]) + l1(d[m + 1]));
                 let em = l1(e2[m]);
-                if em <= dd * dd || em <= tiny {
-                    break;
-                }
-                m += 1;
-            }
+                em <= dd * dd || em <= tiny
+            });
             if m == l {
                 break;
             }
@@ -211,13 +226,7 @@ fn cs_pwk_eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
             if iter > 60 {
                 return None;
             }
-            // the Wilkinson shift: the eigenvalue of the leading 2 × 2 nearer d_l
-            let p = d[l];
-            let rte = csqrt(e2[l]);
-            let g = (d[l + 1] - p) / (two * rte);
-            let r = csqrt(g * g + one);
-            let gp = if (g + r).norm_sqr() >= (g - r).norm_sqr() { g + r } else { g - r };
-            let sigma = p - rte / gp;
+            let sigma = wilkinson(d[l], d[l + 1], csqrt(e2[l]));
             let (mut c, mut s) = (one, zero);
             let mut gamma = d[m] - sigma;
             let mut pp = gamma * gamma;
@@ -273,16 +282,8 @@ fn cs_ql_eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
     for l in 0..n {
         let mut iter = 0;
         loop {
-            let mut m = l;
-            while m + 1 < n {
-                // |re| + |im| (within √2 of the modulus, and no hypot in the O(n²) scans)
-                let dd = l1(d[m]) + l1(d[m + 1]);
-                let em = l1(e[m]);
-                if em <= eps * dd || em <= 0.5 * eps * anorm {
-                    break;
-                }
-                m += 1;
-            }
+            // |re| + |im| (within √2 of the modulus, and no hypot in the O(n²) scans)
+            let m = block_end(l, n, |m| l1(e[m]) <= eps * (l1(d[m]) + l1(d[m + 1])) || l1(e[m]) <= 0.5 * eps * anorm);
             if m == l {
                 break;
             }
@@ -290,10 +291,8 @@ fn cs_ql_eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
             if iter > 60 {
                 return None;
             }
-            let mut g = (d[l + 1] - d[l]) / (two * e[l]);
-            let mut r = csqrt(g * g + 1.0);
-            let gp = if (g + r).norm_sqr() >= (g - r).norm_sqr() { g + r } else { g - r };
-            g = d[m] - d[l] + e[l] / gp;
+            let mut g = d[m] - wilkinson(d[l], d[l + 1], e[l]);
+            let mut r;
             let (mut s, mut c, mut p) = (C64::new(1.0, 0.0), C64::new(1.0, 0.0), C64::new(0.0, 0.0));
             let mut early = false;
             let mut i = m;

@@ -36,7 +36,11 @@
 //! one matrix product each. The step coefficients (O(n) complex numbers per step length) are
 //! reused from a small cache. While the gain adapts (|e| > λ at a stage point) the loop is not linear in
 //! the above sense and the driver hands over to Rodas4 ([`super::integrate::Rodas4`]); it
-//! comes back once |e| ≤ λ again, with a new decomposition if k moved.
+//! comes back once |e| ≤ λ again, with a new decomposition if k moved. An adaptive loop starts
+//! in Rodas4 (a step of r at t = 0 moves the gain almost at once).
+//!
+//! The decomposition is O(n²) (the QL; n inverse iterations of O(n), four at a time), and so
+//! is each field frame ((n + 1) × 2K); everything per step is O(n).
 
 // Index loops over parallel arrays (modes, stages, rows) read like the formulas they
 // implement; iterator chains over three or four of them would not.
