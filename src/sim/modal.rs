@@ -1084,16 +1084,19 @@ impl Modal {
         let mut converged = false;
         let mut outs = [[0.0; 3]; S - 1];
         let mut gdot = [g0; S];
-        for _ in 0..20 {
+        // the Jacobian of the last full Newton iteration, factored, and its dimension
+        let mut lu: Option<Lu> = None;
+        for it in 0..20 {
             for k in 0..S - 1 {
                 for r in 0..3 {
                     outs[k][r] = base[k][r] + (1..S).map(|i| co.q[k][r][i] * psi[i] + co.qm[k][r][i] * mu[i]).sum::<f64>() + co.qm[k][r][0] * self.mu0;
                 }
             }
-            let mut jm = [[0.0; N]; N];
             let mut res = [0.0; N];
             let mut dg = [(0.0, 0.0); S];
             let mut wv = [w0; S];
+            let mut dpsi = [0.0; S - 1];
+            let mut mis = [0.0; S - 1];
             for k in 0..S - 1 {
                 wv[k + 1] = yr[k + 1] - outs[k][R0] - inp.noise - cscale * outs[k][RC];
                 if pfc {
@@ -1106,26 +1109,45 @@ impl Modal {
                 let w: f64 = outs[k][RL];
                 let (tau, slope) = cl.friction.torque_and_slope(w);
                 res[k] = psi[k + 1] - (tau - self.s_ref * w);
-                let dpsi = slope - self.s_ref;
-                for i in 0..S - 1 {
-                    jm[k][i] = if k == i { 1.0 } else { 0.0 } - dpsi * co.q[k][RL][i + 1];
-                    if pfc {
-                        jm[k][S - 1 + i] = -dpsi * co.qm[k][RL][i + 1];
-                    }
-                }
+                dpsi[k] = slope - self.s_ref;
                 if pfc {
-                    // μ_k = (κ(k_k) − κ_ref) w_k
+                    // μ_k = (κ(k_k) − κ_ref) w_k, k_k = k_0 + h Σ_j A[k+1][j] k̇_j
+                    mis[k] = self.mismatch(kg[k + 1]);
+                    res[S - 1 + k] = mu[k + 1] - mis[k] * wv[k + 1];
+                    let quadsum: f64 = (0..S).map(|j| self.quad[k + 1][j] * gdot[j]).sum();
+                    res[2 * (S - 1) + k] = kg[k + 1] - self.kcur - h * quadsum;
+                }
+            }
+            // while k does not move (|e| ≤ λ at every stage, k at k₀) its rows are the identity
+            // with a zero residual: the leading ψ, μ block alone gives the same update
+            let k_still = pfc && (0..S - 1).all(|k| res[2 * (S - 1) + k] == 0.0 && dg[k + 1] == (0.0, 0.0));
+            let dim = if k_still { 2 * (S - 1) } else { nu };
+            // the second iteration keeps the first one's Jacobian (a simplified Newton step:
+            // the friction slope at the stage speeds has hardly moved); from the third on,
+            // which few steps need, a new one each time
+            if !(it == 1 && lu.as_ref().is_some_and(|l| l.n == dim)) {
+                let mut jm = [[0.0; N]; N];
+                for k in 0..S - 1 {
+                    for i in 0..S - 1 {
+                        jm[k][i] = if k == i { 1.0 } else { 0.0 } - dpsi[k] * co.q[k][RL][i + 1];
+                        if pfc {
+                            jm[k][S - 1 + i] = -dpsi[k] * co.qm[k][RL][i + 1];
+                        }
+                    }
+                    if !pfc {
+                        continue;
+                    }
                     let (rowm, rowk) = (S - 1 + k, 2 * (S - 1) + k);
-                    let mis = self.mismatch(kg[k + 1]);
-                    res[rowm] = mu[k + 1] - mis * wv[k + 1];
                     let den = 1.0 + sign * kg[k + 1] * dd;
                     let dkappa = sign / (den * den);
                     for i in 0..S - 1 {
                         let dw_psi = -co.q[k][R0][i + 1] - cscale * co.q[k][RC][i + 1];
                         let dw_mu = -co.qm[k][R0][i + 1] - cscale * co.qm[k][RC][i + 1];
-                        jm[rowm][i] = -mis * dw_psi;
-                        jm[rowm][S - 1 + i] = if k == i { 1.0 } else { 0.0 } - mis * dw_mu;
-                        // k_k = k_0 + h Σ_j A[k+1][j] k̇_j
+                        jm[rowm][i] = -mis[k] * dw_psi;
+                        jm[rowm][S - 1 + i] = if k == i { 1.0 } else { 0.0 } - mis[k] * dw_mu;
+                        if k_still {
+                            continue;
+                        }
                         let mut sp = 0.0;
                         let mut sm = 0.0;
                         for j in 1..S {
@@ -1139,14 +1161,10 @@ impl Modal {
                         jm[rowk][2 * (S - 1) + i] = if k == i { 1.0 } else { 0.0 } - h * self.quad[k + 1][i + 1] * dg[i + 1].1;
                     }
                     jm[rowm][2 * (S - 1) + k] = -dkappa * wv[k + 1];
-                    let quadsum: f64 = (0..S).map(|j| self.quad[k + 1][j] * gdot[j]).sum();
-                    res[rowk] = kg[k + 1] - self.kcur - h * quadsum;
                 }
+                lu = Lu::factor(&jm, dim);
             }
-            // while k does not move (|e| ≤ λ at every stage, k at k₀) its rows are the identity
-            // with a zero residual: the leading ψ, μ block alone gives the same update
-            let k_still = pfc && (0..S - 1).all(|k| res[2 * (S - 1) + k] == 0.0 && dg[k + 1] == (0.0, 0.0));
-            let dx = solve_n(&jm, &res, if k_still { 2 * (S - 1) } else { nu });
+            let dx = lu.as_ref().map_or([f64::NAN; N], |l| l.solve(&res));
             let mut mx = 0.0f64;
             let mut eff = 0.0f64;
             for i in 0..S - 1 {
@@ -1323,40 +1341,64 @@ dispatch! {
     }
 }
 
-/// Solves the leading n × n block of a x = b (Gaussian elimination, partial pivoting).
-fn solve_n(a: &[[f64; 3 * (S - 1)]; 3 * (S - 1)], b: &[f64; 3 * (S - 1)], n: usize) -> [f64; 3 * (S - 1)] {
-    const M: usize = 3 * (S - 1);
-    let mut a = *a;
-    let mut b = *b;
-    for c in 0..n {
-        let mut p = c;
-        for r in c + 1..n {
-            if a[r][c].abs() > a[p][c].abs() {
-                p = r;
-            }
-        }
-        a.swap(c, p);
-        b.swap(c, p);
-        let piv = a[c][c];
-        if piv == 0.0 || !piv.is_finite() {
-            return [f64::NAN; M];
-        }
-        for r in c + 1..n {
-            let f = a[r][c] / piv;
-            if f != 0.0 {
-                for k in c..n {
-                    a[r][k] -= f * a[c][k];
+/// The leading n × n block of a Newton matrix, factored (Gaussian elimination with partial
+/// pivoting), for one or more right-hand sides.
+struct Lu {
+    a: [[f64; NR]; NR],
+    piv: [usize; NR],
+    n: usize,
+}
+
+impl Lu {
+    /// `None` on a zero or non-finite pivot.
+    fn factor(a: &[[f64; NR]; NR], n: usize) -> Option<Lu> {
+        let mut a = *a;
+        let mut piv = [0; NR];
+        for c in 0..n {
+            let mut p = c;
+            for r in c + 1..n {
+                if a[r][c].abs() > a[p][c].abs() {
+                    p = r;
                 }
-                b[r] -= f * b[c];
+            }
+            piv[c] = p;
+            a.swap(c, p);
+            let d = a[c][c];
+            if d == 0.0 || !d.is_finite() {
+                return None;
+            }
+            for r in c + 1..n {
+                let f = a[r][c] / d;
+                a[r][c] = f;
+                if f != 0.0 {
+                    for k in c + 1..n {
+                        a[r][k] -= f * a[c][k];
+                    }
+                }
             }
         }
+        Some(Lu { a, piv, n })
     }
-    let mut x = [0.0; M];
-    for r in (0..n).rev() {
-        let s: f64 = (r + 1..n).map(|k| a[r][k] * x[k]).sum();
-        x[r] = (b[r] - s) / a[r][r];
+
+    /// x with a x = b in the leading block (the rest of x is 0).
+    fn solve(&self, b: &[f64; NR]) -> [f64; NR] {
+        let (a, n) = (&self.a, self.n);
+        let mut x = *b;
+        for c in 0..n {
+            x.swap(c, self.piv[c]);
+            for r in c + 1..n {
+                x[r] -= a[r][c] * x[c];
+            }
+        }
+        for r in (0..n).rev() {
+            let s: f64 = (r + 1..n).map(|k| a[r][k] * x[k]).sum();
+            x[r] = (x[r] - s) / a[r][r];
+        }
+        for v in x.iter_mut().skip(n) {
+            *v = 0.0;
+        }
+        x
     }
-    x
 }
 
 
