@@ -14,7 +14,7 @@ use crate::analysis;
 use crate::error::{Error, Result};
 use crate::model::friction::Friction;
 use crate::model::shaft::Shaft;
-use crate::scenario::{ControllerKind, Scenario};
+use crate::scenario::{limits, ControllerKind, Scenario};
 use closed_loop::{ClosedLoop, Controller};
 use integrate::{hermite, Divergence, Stats, Tolerances};
 use metrics::{Oscillation, StepMetrics};
@@ -39,6 +39,15 @@ pub struct Trace {
     pub field_t: Vec<f64>,
     /// φ̇(z_i, t) at the n + 1 nodes, one vector per snapshot.
     pub field: Vec<Vec<f64>>,
+}
+
+impl Trace {
+    /// Empty, with room for `signals` samples and `frames` field frames (a long run's vectors
+    /// would otherwise be copied as they grow).
+    fn with_capacity(signals: usize, frames: usize) -> Trace {
+        let v = || Vec::with_capacity(signals);
+        Trace { t: v(), r: v(), yr: v(), omega0: v(), omega_l: v(), ytilde: v(), e: v(), u: v(), k: v(), field_t: Vec::with_capacity(frames), field: Vec::with_capacity(frames) }
+    }
 }
 
 /// The result of one case.
@@ -232,7 +241,12 @@ impl<'a> Sampler<'a> {
         let n = cl.shaft.n;
         Sampler {
             cl,
-            tr: Trace::default(),
+            // room for the whole run, within the validated memory limit (an unvalidated
+            // scenario gets less room, not a huge allocation)
+            tr: Trace::with_capacity(
+                (s.t_end / s.output_dt + 2.0).min(limits::MAX_TRACE_BYTES / 72.0) as usize,
+                (s.t_end * s.field_fps + 2.0).min(limits::MAX_TRACE_BYTES / (8.0 * (n as f64 + 2.0))) as usize,
+            ),
             dt: s.output_dt,
             fdt: 1.0 / s.field_fps,
             t_end: s.t_end,

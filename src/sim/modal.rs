@@ -1342,7 +1342,7 @@ dispatch! {
 }
 
 /// The leading n × n block of a Newton matrix, factored (Gaussian elimination with partial
-/// pivoting), for one or more right-hand sides.
+/// pivoting; the diagonal of U kept as reciprocals), for one or more right-hand sides.
 struct Lu {
     a: [[f64; NR]; NR],
     piv: [usize; NR],
@@ -1377,6 +1377,10 @@ impl Lu {
                 }
             }
         }
+        // the diagonal as reciprocals: the back substitution is a chain of them
+        for c in 0..n {
+            a[c][c] = 1.0 / a[c][c];
+        }
         Some(Lu { a, piv, n })
     }
 
@@ -1392,7 +1396,7 @@ impl Lu {
         }
         for r in (0..n).rev() {
             let s: f64 = (r + 1..n).map(|k| a[r][k] * x[k]).sum();
-            x[r] = (x[r] - s) / a[r][r];
+            x[r] = (x[r] - s) * a[r][r];
         }
         for v in x.iter_mut().skip(n) {
             *v = 0.0;
