@@ -1084,8 +1084,8 @@ impl Modal {
         let mut converged = false;
         let mut outs = [[0.0; 3]; S - 1];
         let mut gdot = [g0; S];
-        // the Jacobian of the last full Newton iteration, factored, and its dimension
-        let mut lu: Option<Lu> = None;
+        // the Jacobian of the last full Newton iteration, factored in place
+        let mut lu = Lu { a: [[0.0; N]; N], piv: [0; N], n: 0 };
         for it in 0..20 {
             for k in 0..S - 1 {
                 for r in 0..3 {
@@ -1125,8 +1125,9 @@ impl Modal {
             // the second iteration keeps the first one's Jacobian (a simplified Newton step:
             // the friction slope at the stage speeds has hardly moved); from the third on,
             // which few steps need, a new one each time
-            if !(it == 1 && lu.as_ref().is_some_and(|l| l.n == dim)) {
-                let mut jm = [[0.0; N]; N];
+            if !(it == 1 && lu.n == dim) {
+                let jm = &mut lu.a;
+                *jm = [[0.0; N]; N];
                 for k in 0..S - 1 {
                     for i in 0..S - 1 {
                         jm[k][i] = if k == i { 1.0 } else { 0.0 } - dpsi[k] * co.q[k][RL][i + 1];
@@ -1162,9 +1163,9 @@ impl Modal {
                     }
                     jm[rowm][2 * (S - 1) + k] = -dkappa * wv[k + 1];
                 }
-                lu = Lu::factor(&jm, dim);
+                lu.factor(dim);
             }
-            let dx = lu.as_ref().map_or([f64::NAN; N], |l| l.solve(&res));
+            let dx = if lu.n == dim { lu.solve(&res) } else { [f64::NAN; N] };
             let mut mx = 0.0f64;
             let mut eff = 0.0f64;
             for i in 0..S - 1 {
@@ -1350,10 +1351,12 @@ struct Lu {
 }
 
 impl Lu {
-    /// `None` on a zero or non-finite pivot.
-    fn factor(a: &[[f64; NR]; NR], n: usize) -> Option<Lu> {
-        let mut a = *a;
-        let mut piv = [0; NR];
+    /// Factors the leading n × n block of `a` in place; `n` is left 0 (nothing factored) on a
+    /// zero or non-finite pivot.
+    fn factor(&mut self, n: usize) {
+        let n = n.min(NR);
+        self.n = 0;
+        let (a, piv) = (&mut self.a, &mut self.piv);
         for c in 0..n {
             let mut p = c;
             for r in c + 1..n {
@@ -1365,7 +1368,7 @@ impl Lu {
             a.swap(c, p);
             let d = a[c][c];
             if d == 0.0 || !d.is_finite() {
-                return None;
+                return;
             }
             for r in c + 1..n {
                 let f = a[r][c] / d;
@@ -1381,7 +1384,7 @@ impl Lu {
         for c in 0..n {
             a[c][c] = 1.0 / a[c][c];
         }
-        Some(Lu { a, piv, n })
+        self.n = n;
     }
 
     /// x with a x = b in the leading block (the rest of x is 0).
