@@ -1294,7 +1294,7 @@ macro_rules! dispatch {
 
 dispatch! {
     /// acc[q] += Σ_j Re(row_{j,q} z_j) for rows stored mode-major and split (ra/rb[j·w + q], w =
-    /// acc.len()): the free responses at the stage or sample points, one pass over the modes.
+    /// acc.len()): the free responses at the dense-output samples, one pass over the modes.
     fn free_rows / free_rows_avx2(ra: &[f64], rb: &[f64], zr: &[f64], zi: &[f64], acc: &mut [f64]) {
         let w = acc.len();
         for ((a, b), (zr, zi)) in ra.chunks_exact(w).zip(rb.chunks_exact(w)).zip(zr.iter().zip(zi)) {
