@@ -1391,8 +1391,11 @@ impl Lu {
     fn solve(&self, b: &[f64; NR]) -> [f64; NR] {
         let (a, n) = (&self.a, self.n);
         let mut x = *b;
+        // the factorization swapped whole rows (multipliers too): P first, then L
         for c in 0..n {
             x.swap(c, self.piv[c]);
+        }
+        for c in 0..n {
             for r in c + 1..n {
                 x[r] -= a[r][c] * x[c];
             }
@@ -1692,6 +1695,55 @@ mod tests {
             sum += term;
         }
         sum
+    }
+
+    /// The interleaved inverse iterations give each eigenvalue's own eigenvector (residual
+    /// within the 1e-9·‖T‖ they promise, parallel to the scalar iteration's), for a count of
+    /// eigenvalues that is not a multiple of the lanes, on a shaft-like matrix.
+    #[test]
+    fn interleaved_eigenvectors_match_the_scalar_ones() {
+        let m = 61;
+        let lower: Vec<f64> = (0..m - 1).map(|i| -1.0 - 0.3 * (i as f64 * 0.37).sin()).collect();
+        let upper: Vec<f64> = (0..m - 1).map(|i| 2.0 + 0.5 * (i as f64 * 0.91).cos()).collect();
+        let diag: Vec<f64> = (0..m).map(|i| if i % 2 == 0 { -0.02 * (1.0 + (i as f64).sqrt()) } else { 0.0 }).collect();
+        let t = Tridiag { lower: lower.clone(), diag: diag.clone(), upper: upper.clone() };
+        let lams: Vec<C64> = t.eigenvalues().unwrap().into_iter().filter(|z| z.im >= 0.0).take(2 * LANES + 3).collect();
+        assert_eq!(lams.len(), 2 * LANES + 3);
+        let norm = 4.0;
+        let batch = eigvecs(&lower, &diag, &upper, &lams, norm);
+        for (lam, v) in lams.iter().zip(batch) {
+            let v = v.expect("an eigenvector");
+            assert!(residual(&lower, &diag, &upper, *lam, &v) <= 1e-9 * norm, "λ = {lam}");
+            let w = eigvec(&lower, &diag, &upper, *lam, norm).expect("the scalar one");
+            // parallel: |vᴴw| = |v| |w|
+            let vw = v.iter().zip(&w).fold(C64::new(0.0, 0.0), |a, (x, y)| a + x.conj() * y).norm();
+            let (nv, nw) = (v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt(), w.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt());
+            assert!((vw / (nv * nw) - 1.0).abs() < 1e-9, "λ = {lam}: cos = {}", vw / (nv * nw));
+        }
+    }
+
+    /// The Newton matrix's LU solves a system that needs row swaps at every column (the
+    /// largest entry of each column below the diagonal), in the leading block only.
+    #[test]
+    fn lu_solves_with_pivoting() {
+        let n = 8;
+        let mut a = [[0.0; NR]; NR];
+        for r in 0..n {
+            for c in 0..n {
+                a[r][c] = 0.1 * ((r * 7 + c * 3) % 5) as f64 + if r == (c + 3) % n { 5.0 } else { 0.0 };
+            }
+        }
+        let b: [f64; NR] = std::array::from_fn(|i| if i < n { 1.0 + i as f64 } else { 7.0 });
+        let mut lu = Lu { a, piv: [0; NR], n: 0 };
+        lu.factor(n);
+        assert_eq!(lu.n, n);
+        assert!((0..n).any(|c| lu.piv[c] != c), "the test needs row swaps");
+        let x = lu.solve(&b);
+        for r in 0..n {
+            let ax: f64 = (0..n).map(|c| a[r][c] * x[c]).sum();
+            assert!((ax - b[r]).abs() < 1e-12, "row {r}: {ax} vs {}", b[r]);
+        }
+        assert!(x[n..].iter().all(|&v| v == 0.0));
     }
 
     #[test]
