@@ -219,6 +219,10 @@ fn cs_pwk_eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
                 let em = l1(e2[m]);
                 em <= dd * dd || em <= tiny
             });
+            // a negligible coupling is set to zero (as dsterf does), so that the split stays
+            if m + 1 < n {
+                e2[m] = zero;
+            }
             if m == l {
                 break;
             }

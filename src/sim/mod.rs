@@ -41,6 +41,11 @@ pub struct Trace {
     pub field: Vec<Vec<f64>>,
 }
 
+/// How many samples to make room for: `want` within `cap`, none if `want` is not finite.
+fn room(want: f64, cap: f64) -> usize {
+    if want.is_finite() { want.clamp(0.0, cap) as usize } else { 0 }
+}
+
 impl Trace {
     /// Empty, with room for `signals` samples and `frames` field frames (a long run's vectors
     /// would otherwise be copied as they grow).
@@ -242,10 +247,11 @@ impl<'a> Sampler<'a> {
         Sampler {
             cl,
             // room for the whole run, within the validated memory limit (an unvalidated
-            // scenario gets less room, not a huge allocation)
+            // scenario, with NaN or huge times, gets less room, not a huge allocation; a field
+            // frame costs its nodes and a Vec header and a time)
             tr: Trace::with_capacity(
-                (s.t_end / s.output_dt + 2.0).min(limits::MAX_TRACE_BYTES / 72.0) as usize,
-                (s.t_end * s.field_fps + 2.0).min(limits::MAX_TRACE_BYTES / (8.0 * (n as f64 + 2.0))) as usize,
+                room(s.t_end / s.output_dt + 2.0, limits::MAX_TRACE_BYTES / 72.0),
+                room(s.t_end * s.field_fps + 2.0, limits::MAX_TRACE_BYTES / (8.0 * (n as f64 + 2.0) + 32.0)),
             ),
             dt: s.output_dt,
             fdt: 1.0 / s.field_fps,

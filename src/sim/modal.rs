@@ -1019,7 +1019,7 @@ impl Modal {
         let kk = self.lam.len();
         // stage outputs without the unknown ψ_1..ψ_3
         let rn = inp.r - inp.noise;
-        // the free responses at the stage points: one pass over the modes for all nine
+        // the free responses at the stage points: one pass over the modes for all NR rows
         let mut acc = [0.0f64; NR];
         free_rows_stage(&co.ra, &co.rb, &self.zr, &self.zi, &mut acc);
         let mut base = [[0.0; 3]; S - 1];
@@ -1063,7 +1063,8 @@ impl Modal {
             }
         }
         // Newton stops when its last update moves the speeds by less than a thousandth of the
-        // error test's scale (what is left after it is of the order of its square)
+        // error test's scale (what is left after it is of the order of its square after a full
+        // step, of ρ times it after the simplified second one, ρ = ‖I − J₀⁻¹J₁‖ ≪ 1)
         let sc_l = atol + rtol * self.out[RL].abs();
         let sc_0 = atol + rtol * self.out[R0].abs();
         let yr: [f64; S] = std::array::from_fn(|s| inp.r + self.ya * if s == 0 { 1.0 } else { co.ey[s - 1] });
@@ -1279,7 +1280,7 @@ macro_rules! dispatch {
             fn body($($a: $t),*) $body
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx2")]
-            fn $wide($($a: $t),*) {
+            unsafe fn $wide($($a: $t),*) {
                 body($($a),*)
             }
             #[cfg(target_arch = "x86_64")]
@@ -1559,11 +1560,9 @@ pub fn integrate(
                         if hh >= h * (1.0 - 1e-9) || grow < 1.0 {
                             h = ladder(hh * grow, hmax);
                         }
-                        for (w0, wl, o) in m.dense_outputs(&inp) {
-                            out.dense(w0, wl, &o, &inp);
-                        }
-                        t = if to_target { target } else { t + hh };
-                        out.exact(t, m, &inp);
+                        let t_end = if to_target { target } else { t + hh };
+                        // the bound is checked before the step's samples are taken: a step that
+                        // leaves it (or ends in NaN) adds no row to the trace
                         let (w0, wl) = m.speeds();
                         let diverged = if !(w0.abs() <= bound) {
                             Some((0, w0))
@@ -1578,8 +1577,13 @@ pub fn integrate(
                         if let Some((i, v)) = diverged {
                             m.write_state(cl, &inp, x);
                             out.flush(m);
-                            return Ok((finish(&rodas, msteps, mrejected, decomps), Some(Divergence { signal: node_signal(i, cl.shaft.n), t, value: v })));
+                            return Ok((finish(&rodas, msteps, mrejected, decomps), Some(Divergence { signal: node_signal(i, cl.shaft.n), t: t_end, value: v })));
                         }
+                        for (w0, wl, o) in m.dense_outputs(&inp) {
+                            out.dense(w0, wl, &o, &inp);
+                        }
+                        t = t_end;
+                        out.exact(t, m, &inp);
                         if msteps % 64 == 0 && cancel() {
                             return Err(Error::Cancelled);
                         }
