@@ -83,8 +83,9 @@ pub fn core(sc: &Scenario) -> Result<Core> {
         .to_dense()
         .relative_degree()
         .ok_or_else(|| Error::Other("the plant's transfer function is identically zero".into()))?;
-    let poles = plant.poles()?;
-    let zeros = plant.zeros()?;
+    // the two eigenproblems are independent: side by side when a core is free
+    let (poles, zeros) = rayon::join(|| plant.poles(), || plant.zeros());
+    let (poles, zeros) = (poles?, zeros?);
     let res = residues(plant.b0, &poles, &zeros);
     let reduced = modal_truncation(&poles, &res, sc.design.reduced_order, sc.design.mode_selection)?;
     let ld = pfc::ld_from_factors(&sc.design.ld_factors);

@@ -163,7 +163,7 @@ pub fn methods_bench(scenario: &std::path::Path, ns: &[usize], reps: usize, t_en
             n, "rodas4", 1e-10, reference.stats.steps, reference.stats.rejected, reference.stats.rhs_evals, 0, 0, reference.wall_ms, "ref", "ref"
         );
         for method in [Method::Rodas4, Method::Modal] {
-            for rtol in [1e-4, 1e-6, 1e-8] {
+            for rtol in [1e-3, 1e-4, 1e-6, 1e-8] {
                 let mut c = sc.clone();
                 c.sim.method = method;
                 c.sim.rtol = rtol;

@@ -329,7 +329,8 @@ pub struct SimParams {
     pub max_step: f64,
     /// Output sample interval of the signals \[s\].
     pub output_dt: f64,
-    /// Frames per second of sim time for the field φ̇(z, t) snapshots.
+    /// Frames per second of sim time for the field φ̇(z, t) snapshots (frame k is taken at the
+    /// signal sample nearest to k / field_fps when frames are no denser than samples).
     pub field_fps: f64,
     /// Initial speed of the whole shaft [rad/s] (0 = from rest).
     pub initial_speed: f64,

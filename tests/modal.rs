@@ -150,3 +150,65 @@ fn stick_slip_limit_cycle_matches_rodas4() {
     let (e0, el) = max_err(&fast, &reference);
     assert!(e0 < 1e-3 && el < 1e-3, "max error φ̇₀ {e0:e}, φ̇_L {el:e}");
 }
+
+/// Field frames at a rate that is not a whole number of signal samples (13.3 fps against
+/// 100 samples/s) are taken at the nearest signal sample, so the modal steps stay on the
+/// signal grid: about as many steps as at 12.5 fps (a frame every 8 samples), where before
+/// every frame between samples cut a step short (30 % more steps, and new step coefficients
+/// at almost every step). The frames are where they say they are.
+#[test]
+fn field_frames_between_samples_do_not_cut_the_steps() {
+    let mut sc = scenario("scenario1-tracking.toml");
+    sc.sim.t_end = 20.0;
+    let ctrl = sim::controller_for(&sc).unwrap();
+    let run = |fps: f64| {
+        let mut c = sc.clone();
+        c.sim.field_fps = fps;
+        sim::simulate(&c, ctrl.clone(), "fps").unwrap()
+    };
+    let (on, off) = (run(12.5), run(40.0 / 3.0));
+    assert!((off.stats.steps as f64) < 1.05 * on.stats.steps as f64, "{:?} vs {:?}", off.stats, on.stats);
+    let dt = sc.sim.output_dt;
+    let tr = &off.trace;
+    assert_eq!(tr.field_t.len(), (20.0f64 * 40.0 / 3.0).floor() as usize + 1);
+    for (k, &t) in tr.field_t.iter().enumerate() {
+        let want = k as f64 * 3.0 / 40.0;
+        assert!((t - want).abs() <= 0.5 * dt + 1e-12, "frame {k} at {t}, wanted near {want}");
+        assert!((t / dt - (t / dt).round()).abs() < 1e-9, "frame {k} at {t} is off the signal grid");
+        assert!(tr.field[k].iter().all(|v| v.is_finite()) && tr.field[k].len() == sc.plant.n + 1);
+    }
+    // the frame at a sample is the shaft at that sample: its ends are that sample's φ̇₀, φ̇_L
+    for (k, &t) in tr.field_t.iter().enumerate().step_by(7) {
+        let i = (t / dt).round() as usize;
+        assert!((tr.t[i] - t).abs() < 1e-9);
+        assert!((tr.field[k][0] - tr.omega0[i]).abs() < 1e-9 * (1.0 + tr.omega0[i].abs()), "frame {k}");
+        assert!((tr.field[k][sc.plant.n] - tr.omega_l[i]).abs() < 1e-9 * (1.0 + tr.omega_l[i].abs()), "frame {k}");
+    }
+}
+
+/// Keeping every 3rd field frame (what the app does to fit its image) changes nothing else:
+/// the same steps and signals bit for bit, and the frames kept are the full run's frames
+/// 0, 3, 6, …, equal to the last bit, with both methods.
+#[test]
+fn fewer_field_frames_are_the_same_run() {
+    let mut sc = scenario("scenario1-tracking.toml");
+    sc.sim.t_end = 12.0;
+    let ctrl = sim::controller_for(&sc).unwrap();
+    for method in [Method::Modal, Method::Rodas4] {
+        let mut c = sc.clone();
+        c.sim.method = method;
+        let all = sim::integrate_case(&c, ctrl.clone(), "all", &|| false).unwrap();
+        let some = sim::integrate_case_frames(&c, ctrl.clone(), "some", &|| false, 3).unwrap();
+        assert_eq!(all.stats, some.stats, "{method:?}");
+        assert_eq!(all.trace.t, some.trace.t);
+        assert_eq!(all.trace.omega0, some.trace.omega0);
+        assert_eq!(all.trace.omega_l, some.trace.omega_l);
+        assert_eq!(all.trace.k, some.trace.k);
+        assert_eq!(all.trace.field_t.len(), 12 * 25 + 1);
+        assert_eq!(some.trace.field_t.len(), 12 * 25 / 3 + 1);
+        for (j, (t, f)) in some.trace.field_t.iter().zip(&some.trace.field).enumerate() {
+            assert_eq!(*t, all.trace.field_t[3 * j], "{method:?} frame {j}");
+            assert_eq!(*f, all.trace.field[3 * j], "{method:?} frame {j}");
+        }
+    }
+}

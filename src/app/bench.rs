@@ -8,15 +8,74 @@ use std::fmt::Write;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-fn frame(ctx: &egui::Context, app: &mut App) -> f64 {
+/// One frame of the app: egui layout and tessellation (no GPU). Returns its wall time [ms]
+/// and the repaint delay egui asks for afterwards.
+fn frame(ctx: &egui::Context, app: &mut App) -> (f64, Duration) {
     let t = Instant::now();
     let input = egui::RawInput {
         screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1600.0, 1000.0))),
         ..Default::default()
     };
     let out = ctx.run_ui(input, |ui| app.ui_root(ui));
+    let delay = out.viewport_output.get(&egui::ViewportId::ROOT).map_or(Duration::MAX, |v| v.repaint_delay);
     let _ = ctx.tessellate(out.shapes, out.pixels_per_point);
-    t.elapsed().as_secs_f64() * 1e3
+    (t.elapsed().as_secs_f64() * 1e3, delay)
+}
+
+/// The event loop of a window, as eframe runs it: a frame when egui asks for one (a worker's
+/// `request_repaint` from its thread, or the delay a frame asked for), sleeping in between
+/// (a window does not redraw while nothing changed, so the UI thread leaves the cores to the
+/// workers).
+struct Pacer {
+    due: std::sync::Arc<(std::sync::Mutex<Option<Instant>>, std::sync::Condvar)>,
+}
+
+impl Pacer {
+    fn new(ctx: &egui::Context) -> Self {
+        let due = std::sync::Arc::new((std::sync::Mutex::new(None::<Instant>), std::sync::Condvar::new()));
+        let d = due.clone();
+        ctx.set_request_repaint_callback(move |info| {
+            let at = Instant::now() + info.delay.min(Duration::from_secs(3600));
+            if let Ok(mut g) = d.0.lock() {
+                *g = Some(g.map_or(at, |x: Instant| x.min(at)));
+                d.1.notify_all();
+            }
+        });
+        Pacer { due }
+    }
+
+    /// The next frame is due `delay` after this one at the latest.
+    fn after(&self, delay: Duration) {
+        let at = Instant::now() + delay.min(Duration::from_secs(3600));
+        if let Ok(mut g) = self.due.0.lock() {
+            *g = Some(g.map_or(at, |x| x.min(at)));
+        }
+    }
+
+    /// Sleeps until a frame is due (at most until `limit`).
+    fn wait(&self, limit: Instant) {
+        let (m, cv) = &*self.due;
+        let Ok(mut g) = m.lock() else { return };
+        loop {
+            let now = Instant::now();
+            let until = g.map_or(limit, |x| x.min(limit));
+            if until <= now {
+                *g = None;
+                return;
+            }
+            match cv.wait_timeout(g, until - now) {
+                Ok((x, _)) => g = x,
+                Err(_) => return,
+            }
+        }
+    }
+
+    /// One frame, then the delay it asks for noted.
+    fn frame(&self, ctx: &egui::Context, app: &mut App) -> f64 {
+        let (ms, delay) = frame(ctx, app);
+        self.after(delay);
+        ms
+    }
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -43,7 +102,7 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
         "slider change → updated plots, '{}' ({} s simulated), {steps} k_fr moves per n; while dragging: preview = live tolerances rtol {:e}, atol {:e}; accurate = the scenario's rtol {:e}, atol {:e}",
         base.name, base.sim.t_end, live.0, live.1, base.sim.rtol, base.sim.atol
     );
-    let _ = writeln!(s, "(App worker threads + egui layout and tessellation of the frame that shows the result; no GPU)");
+    let _ = writeln!(s, "(App worker threads + egui layout and tessellation of the frame that shows the result; no GPU; frames when egui asks for them, as in a window)");
     let _ = writeln!(s, "(analysis = pole-zero map, Bode, locus, friction drawn; plots = time responses and field drawn too; sim = the worker's simulation stage alone;");
     let _ = writeln!(s, " verdict = the end-state verdicts drawn, which follow the time responses; frame = the frame that draws a new result; idle = a frame without one;");
     let _ = writeln!(s, " each move waits for its verdicts before the next)");
@@ -58,14 +117,15 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
             sc.plant.n = n;
             sc.validate()?;
             let ctx = egui::Context::default();
+            let pacer = Pacer::new(&ctx);
             let mut app = App::new(sc, Some(origin.clone()), Path::new(crate::scenario::bundled::LOCAL_DIR));
             app.params.tol_mode = mode;
             app.params.live_tol = live;
             // let the first (accurate) run and the slow stage finish
             let t = Instant::now();
             while !app.is_idle() && t.elapsed() < Duration::from_secs(120) {
-                frame(&ctx, &mut app);
-                std::thread::sleep(Duration::from_millis(5));
+                pacer.frame(&ctx, &mut app);
+                pacer.wait(Instant::now() + Duration::from_millis(100));
             }
             let (mut an, mut pl, mut fr, mut sm, mut idle, mut vd) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
             for i in 0..steps {
@@ -74,7 +134,7 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
                 let t = Instant::now();
                 let mut drawn = false;
                 loop {
-                    let ms = frame(&ctx, &mut app);
+                    let ms = pacer.frame(&ctx, &mut app);
                     let l = app.latency();
                     if l.id == id && l.sim_ms.is_some() && !drawn {
                         drawn = true;
@@ -82,7 +142,7 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
                         an.push(l.analysis_ms.unwrap_or(f64::NAN));
                         pl.push(l.sim_ms.unwrap_or(f64::NAN));
                         sm.push(app.shown_sim().map_or(f64::NAN, |x| x.1.stage_ms));
-                        idle.push(frame(&ctx, &mut app));
+                        idle.push(frame(&ctx, &mut app).0);
                     }
                     let l = app.latency();
                     if l.id == id && l.verdict_ms.is_some() {
@@ -93,7 +153,7 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
                         let _ = writeln!(s, "n = {n}: no result within 60 s: {:?}", app.messages());
                         break;
                     }
-                    std::thread::sleep(Duration::from_millis(1));
+                    pacer.wait(t + Duration::from_secs(61));
                 }
             }
             let _ = writeln!(

@@ -401,13 +401,22 @@ pub fn colormap(x: f64) -> [u8; 3] {
     o
 }
 
+/// Time columns of the field image at most (the simulation makes no more frames than this).
+pub const FIELD_COLUMNS: usize = 800;
+
+/// [`colormap`] at 1024 levels, made once (the field image looks each pixel up).
+fn colormap_lut() -> &'static [[u8; 3]; 1024] {
+    static LUT: std::sync::OnceLock<[[u8; 3]; 1024]> = std::sync::OnceLock::new();
+    LUT.get_or_init(|| std::array::from_fn(|i| colormap(i as f64 / 1023.0)))
+}
+
 fn field_image(tr: &sim::Trace, length: f64) -> Option<FieldImage> {
     let nt = tr.field.len();
     if nt < 2 {
         return None;
     }
     let height = tr.field[0].len();
-    let stride = nt.div_ceil(800);
+    let stride = nt.div_ceil(FIELD_COLUMNS);
     let cols: Vec<usize> = (0..nt).step_by(stride).collect();
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for &c in &cols {
@@ -423,11 +432,15 @@ fn field_image(tr: &sim::Trace, length: f64) -> Option<FieldImage> {
     }
     let width = cols.len();
     let mut rgba = vec![0u8; width * height * 4];
+    let lut = colormap_lut();
+    let scale = 1023.0 / (hi - lo);
     for (x, &c) in cols.iter().enumerate() {
         for node in 0..height {
             let row = height - 1 - node; // row 0 = load end z = L at the top
             let v = tr.field[c].get(node).copied().unwrap_or(f64::NAN);
-            let [r, g, b] = colormap((v - lo) / (hi - lo));
+            // NaN → level 0, as colormap does; the cast saturates
+            let level = if v.is_finite() { (((v - lo) * scale).round().clamp(0.0, 1023.0)) as usize } else { 0 };
+            let [r, g, b] = lut[level];
             let i = (row * width + x) * 4;
             rgba[i..i + 4].copy_from_slice(&[r, g, b, 255]);
         }
@@ -459,7 +472,11 @@ pub fn sim_runs(sc: &Scenario, plan: &SimPlan, tol: Tol, cancel: &(dyn Fn() -> b
     let t0 = Instant::now();
     sc.validate()?;
     let ctrl = plan.controller.clone().map_err(Error::Other)?;
-    let runs = sim::integrate_cases(sc, ctrl, cancel)?;
+    // the field image has FIELD_COLUMNS time columns at most: only every m-th frame is
+    // made (the run itself is the scenario's, bit for bit: the exported TOML reproduces it)
+    let frames = sc.sim.t_end * sc.sim.field_fps + 1.0;
+    let every = if frames > FIELD_COLUMNS as f64 { (frames / FIELD_COLUMNS as f64).ceil().min(1e6) as usize } else { 1 };
+    let runs = sim::integrate_cases_frames(sc, ctrl, cancel, every)?;
     let first = &runs[0];
     let tr = &first.trace;
     let k_final = first.measures().k_final;

@@ -146,7 +146,7 @@ pub fn simulate_cancellable(plant_sc: &Scenario, controller: Controller, name: &
 
 /// Simulates a prepared loop from `x0`.
 pub fn simulate_loop(sc: &Scenario, cl: &ClosedLoop, x: Vec<f64>, name: &str) -> Result<CaseResult> {
-    let (trace, stats, wall_ms, divergence) = integrate_loop(sc, cl, x, &|| false)?;
+    let (trace, stats, wall_ms, divergence) = integrate_loop(sc, cl, x, &|| false, 1)?;
     Ok(evaluate(sc, cl, name, trace, stats, wall_ms, divergence))
 }
 
@@ -192,19 +192,27 @@ impl Run {
 /// Integrates the plant of `plant_sc` with `controller` (as [`simulate_cancellable`]) and
 /// stops before the verdict.
 pub fn integrate_case(plant_sc: &Scenario, controller: Controller, name: &str, cancel: &dyn Fn() -> bool) -> Result<Run> {
+    integrate_case_frames(plant_sc, controller, name, cancel, 1)
+}
+
+/// [`integrate_case`] keeping only every `field_every`-th field frame (frame k·field_every
+/// at the scenario's rate; the frames are still where the integrator's steps end, so the
+/// signals and measures are bit for bit those of [`integrate_case`]: fewer frames is less
+/// output, not another run).
+pub fn integrate_case_frames(plant_sc: &Scenario, controller: Controller, name: &str, cancel: &dyn Fn() -> bool, field_every: usize) -> Result<Run> {
     let shaft = Shaft::new(&plant_sc.plant);
     let cl = ClosedLoop::new(shaft, Friction::from(&plant_sc.friction), controller);
     let x0 = cl.initial_state(plant_sc.sim.initial_speed);
-    let (trace, stats, wall_ms, divergence) = integrate_loop(plant_sc, &cl, x0, cancel)?;
+    let (trace, stats, wall_ms, divergence) = integrate_loop(plant_sc, &cl, x0, cancel, field_every.max(1))?;
     Ok(Run { sc: plant_sc.clone(), cl, name: name.into(), trace, stats, wall_ms, divergence })
 }
 
-fn integrate_loop(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, cancel: &dyn Fn() -> bool) -> Result<(Trace, Stats, f64, Option<Divergence>)> {
+fn integrate_loop(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, cancel: &dyn Fn() -> bool, field_every: usize) -> Result<(Trace, Stats, f64, Option<Divergence>)> {
     let t0 = Instant::now();
     let s = &sc.sim;
     let sig = Signals::new(sc, s.t_end);
     let tol = Tolerances { rtol: s.rtol, atol: s.atol, max_step: s.max_step };
-    let mut sink = Sampler::new(cl, s);
+    let mut sink = Sampler::new(cl, s, field_every);
     sink.first(&x, &sig.at(0.0));
     let (stats, divergence) = match s.method {
         crate::scenario::Method::Rodas4 => {
@@ -220,8 +228,9 @@ fn integrate_loop(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, cancel: &dyn 
 }
 
 /// Collects the samples of a run on its output grids (signals every `output_dt`, the field
-/// at `field_fps`): by cubic Hermite interpolation inside Rodas4 steps, exactly at the ends of
-/// modal steps (which land on the grids).
+/// at `field_fps`, each frame at the signal sample nearest to its time): by cubic Hermite
+/// interpolation inside Rodas4 steps, exactly at the ends of modal steps (which land on the
+/// grids).
 struct Sampler<'a> {
     cl: &'a ClosedLoop,
     tr: Trace,
@@ -230,6 +239,8 @@ struct Sampler<'a> {
     t_end: f64,
     next_out: usize,
     next_field: usize,
+    /// keep frame k only if k is a multiple of this (≥ 1)
+    field_every: usize,
     buf: Vec<f64>,
     /// field frames taken in the current modal basis, made in one product per batch (of
     /// [`FIELD_BATCH`] frames, or when the basis is dropped): their indices in `tr.field`
@@ -242,7 +253,7 @@ struct Sampler<'a> {
 }
 
 impl<'a> Sampler<'a> {
-    fn new(cl: &'a ClosedLoop, s: &crate::scenario::SimParams) -> Self {
+    fn new(cl: &'a ClosedLoop, s: &crate::scenario::SimParams, field_every: usize) -> Self {
         let n = cl.shaft.n;
         Sampler {
             cl,
@@ -251,13 +262,14 @@ impl<'a> Sampler<'a> {
             // frame costs its nodes and a Vec header and a time)
             tr: Trace::with_capacity(
                 room(s.t_end / s.output_dt + 2.0, limits::MAX_TRACE_BYTES / 72.0),
-                room(s.t_end * s.field_fps + 2.0, limits::MAX_TRACE_BYTES / (8.0 * (n as f64 + 2.0) + 32.0)),
+                room(s.t_end * s.field_fps / field_every as f64 + 2.0, limits::MAX_TRACE_BYTES / (8.0 * (n as f64 + 2.0) + 32.0)),
             ),
             dt: s.output_dt,
             fdt: 1.0 / s.field_fps,
             t_end: s.t_end,
             next_out: 1,
             next_field: 1,
+            field_every,
             buf: vec![0.0; cl.dim()],
             pending: Vec::new(),
             snaps: Vec::new(),
@@ -278,8 +290,14 @@ impl<'a> Sampler<'a> {
         self.next_out as f64 * self.dt
     }
 
+    /// The next field frame's time: frame k at k / field_fps, moved to the nearest signal
+    /// sample when frames are no denser than samples. Frames and signals then share one grid,
+    /// so the modal method's steps, which end on both, stay on the signal grid and keep their
+    /// coefficients (frames between samples cut every step short: 30 fps cost 51 % more steps
+    /// at n = 100, 13.3 fps sixteen times the wall time). `field_t` holds the times taken.
     fn t_field(&self) -> f64 {
-        self.next_field as f64 * self.fdt
+        let t = self.next_field as f64 * self.fdt;
+        if self.fdt >= self.dt { (t / self.dt).round() * self.dt } else { t }
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -332,9 +350,11 @@ impl modal::Output for Sampler<'_> {
             if tq > tb + 1e-9 * self.fdt || tq > self.t_end + 1e-9 {
                 break;
             }
-            self.hermite_into(true, tq, ta, xa, fa, tb, xb, fb);
-            self.tr.field_t.push(tq);
-            self.tr.field.push((0..=cl.shaft.n).map(|i| self.buf[Shaft::idx_omega(i)]).collect());
+            if self.next_field % self.field_every == 0 {
+                self.hermite_into(true, tq, ta, xa, fa, tb, xb, fb);
+                self.tr.field_t.push(tq);
+                self.tr.field.push((0..=cl.shaft.n).map(|i| self.buf[Shaft::idx_omega(i)]).collect());
+            }
             self.next_field += 1;
         }
     }
@@ -347,7 +367,9 @@ impl modal::Output for Sampler<'_> {
             self.next_out += 1;
         }
         let tq = self.t_field();
-        if (tq - t).abs() <= 1e-9 * self.fdt && tq <= self.t_end + 1e-9 {
+        if (tq - t).abs() <= 1e-9 * self.fdt && tq <= self.t_end + 1e-9 && self.next_field % self.field_every != 0 {
+            self.next_field += 1;
+        } else if (tq - t).abs() <= 1e-9 * self.fdt && tq <= self.t_end + 1e-9 {
             self.pending.push(self.tr.field.len());
             m.snapshot_into(&mut self.snaps);
             self.tr.field_t.push(tq);
@@ -434,7 +456,12 @@ pub fn run_cases(sc: &Scenario, ctrl: Controller, cancel: &(dyn Fn() -> bool + S
 /// [`run_cases`] without the verdicts: the integrated cases, each to be finished by
 /// [`Run::evaluate`].
 pub fn integrate_cases(sc: &Scenario, ctrl: Controller, cancel: &(dyn Fn() -> bool + Sync)) -> Result<Vec<Run>> {
-    for_cases(sc, ctrl, &|c, ctrl, name| integrate_case(c, ctrl, name, cancel))
+    integrate_cases_frames(sc, ctrl, cancel, 1)
+}
+
+/// [`integrate_cases`] keeping every `field_every`-th field frame ([`integrate_case_frames`]).
+pub fn integrate_cases_frames(sc: &Scenario, ctrl: Controller, cancel: &(dyn Fn() -> bool + Sync), field_every: usize) -> Result<Vec<Run>> {
+    for_cases(sc, ctrl, &|c, ctrl, name| integrate_case_frames(c, ctrl, name, cancel, field_every))
 }
 
 /// `f(case scenario, controller, name)` for every case of `sc` (the nominal plant if it lists
