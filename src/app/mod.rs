@@ -558,14 +558,20 @@ impl App {
     pub fn ui_root(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
         self.logic(&ctx);
-        egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
-        egui::Panel::top("lessons").show(ui, |ui| self.lesson_panel(ui));
-        egui::Panel::left("controls").resizable(true).default_size(330.0).show(ui, |ui| {
+        // the panels are not filled: the window is cleared to their colour
+        // (`eframe::App::clear_color`), and on software OpenGL every pixel painted twice costs
+        // the workers time
+        let style = ctx.global_style();
+        let side = egui::Frame::side_top_panel(&style).fill(egui::Color32::TRANSPARENT);
+        let central = egui::Frame::central_panel(&style).fill(egui::Color32::TRANSPARENT);
+        egui::Panel::bottom("status").frame(side).show(ui, |ui| self.status_bar(ui));
+        egui::Panel::top("lessons").frame(side).show(ui, |ui| self.lesson_panel(ui));
+        egui::Panel::left("controls").frame(side).resizable(true).default_size(330.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| self.controls(ui));
         });
         match self.lesson_view_list() {
-            Some(v) => egui::CentralPanel::default().show(ui, |ui| self.lesson_views(ui, v)),
-            None => egui::CentralPanel::default().show(ui, |ui| self.views(ui)),
+            Some(v) => egui::CentralPanel::default().frame(central).show(ui, |ui| self.lesson_views(ui, v)),
+            None => egui::CentralPanel::default().frame(central).show(ui, |ui| self.views(ui)),
         };
         self.note_drawn(&ctx);
     }
@@ -584,6 +590,11 @@ impl App {
 }
 
 impl eframe::App for App {
+    /// The panels' colour: they are not filled themselves ([`App::ui_root`]).
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         self.ui_root(ui);
     }
