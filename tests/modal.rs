@@ -188,7 +188,8 @@ fn field_frames_between_samples_do_not_cut_the_steps() {
 
 /// Keeping every 3rd field frame (what the app does to fit its image) changes nothing else:
 /// the same steps and signals bit for bit, and the frames kept are the full run's frames
-/// 0, 3, 6, …, equal to the last bit, with both methods.
+/// 0, 3, 6, … (to rounding: the modal frames are made in batches, whose product may take
+/// another kernel), with both methods.
 #[test]
 fn fewer_field_frames_are_the_same_run() {
     let mut sc = scenario("scenario1-tracking.toml");
@@ -208,7 +209,12 @@ fn fewer_field_frames_are_the_same_run() {
         assert_eq!(some.trace.field_t.len(), 12 * 25 / 3 + 1);
         for (j, (t, f)) in some.trace.field_t.iter().zip(&some.trace.field).enumerate() {
             assert_eq!(*t, all.trace.field_t[3 * j], "{method:?} frame {j}");
-            assert_eq!(*f, all.trace.field[3 * j], "{method:?} frame {j}");
+            let want = &all.trace.field[3 * j];
+            assert_eq!(f.len(), want.len());
+            let scale = want.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            for (a, b) in f.iter().zip(want) {
+                assert!((a - b).abs() <= 1e-13 * scale, "{method:?} frame {j}: {a} vs {b}");
+            }
         }
     }
 }

@@ -25,10 +25,16 @@ fn frame(ctx: &egui::Context, app: &mut App) -> (f64, Duration) {
 /// The event loop of a window, as eframe runs it: a frame when egui asks for one (a worker's
 /// `request_repaint` from its thread, or the delay a frame asked for), sleeping in between
 /// (a window does not redraw while nothing changed, so the UI thread leaves the cores to the
-/// workers).
+/// workers), and no frame sooner than 1 ms after the last one began (so that an animation,
+/// which asks for a repaint every frame, cannot take a core from the workers; the display's
+/// refresh is left out, to time the work and not the phase of a 60 Hz clock).
 struct Pacer {
     due: std::sync::Arc<(std::sync::Mutex<Option<Instant>>, std::sync::Condvar)>,
+    last: std::cell::Cell<Instant>,
 }
+
+/// The shortest interval between frames.
+const REFRESH: Duration = Duration::from_millis(1);
 
 impl Pacer {
     fn new(ctx: &egui::Context) -> Self {
@@ -41,7 +47,7 @@ impl Pacer {
                 d.1.notify_all();
             }
         });
-        Pacer { due }
+        Pacer { due, last: std::cell::Cell::new(Instant::now()) }
     }
 
     /// The next frame is due `delay` after this one at the latest.
@@ -52,13 +58,15 @@ impl Pacer {
         }
     }
 
-    /// Sleeps until a frame is due (at most until `limit`).
+    /// Sleeps until a frame is due, [`REFRESH`] after the last frame began at the earliest
+    /// (at most until `limit`).
     fn wait(&self, limit: Instant) {
         let (m, cv) = &*self.due;
         let Ok(mut g) = m.lock() else { return };
+        let vsync = self.last.get() + REFRESH;
         loop {
             let now = Instant::now();
-            let until = g.map_or(limit, |x| x.min(limit));
+            let until = g.map_or(limit, |x| x.max(vsync).min(limit));
             if until <= now {
                 *g = None;
                 return;
@@ -72,6 +80,7 @@ impl Pacer {
 
     /// One frame, then the delay it asks for noted.
     fn frame(&self, ctx: &egui::Context, app: &mut App) -> f64 {
+        self.last.set(Instant::now());
         let (ms, delay) = frame(ctx, app);
         self.after(delay);
         ms
@@ -102,7 +111,7 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
         "slider change → updated plots, '{}' ({} s simulated), {steps} k_fr moves per n; while dragging: preview = live tolerances rtol {:e}, atol {:e}; accurate = the scenario's rtol {:e}, atol {:e}",
         base.name, base.sim.t_end, live.0, live.1, base.sim.rtol, base.sim.atol
     );
-    let _ = writeln!(s, "(App worker threads + egui layout and tessellation of the frame that shows the result; no GPU; frames when egui asks for them, as in a window)");
+    let _ = writeln!(s, "(App worker threads + egui layout and tessellation of the frame that shows the result; no GPU; frames when egui asks for them, as in a window, 1 ms apart at least)");
     let _ = writeln!(s, "(analysis = pole-zero map, Bode, locus, friction drawn; plots = time responses and field drawn too; sim = the worker's simulation stage alone;");
     let _ = writeln!(s, " verdict = the end-state verdicts drawn, which follow the time responses; frame = the frame that draws a new result; idle = a frame without one;");
     let _ = writeln!(s, " each move waits for its verdicts before the next)");

@@ -401,7 +401,7 @@ pub fn colormap(x: f64) -> [u8; 3] {
     o
 }
 
-/// Time columns of the field image at most (the simulation makes no more frames than this).
+/// Time columns of the field image at most (the app's simulations make no more frames).
 pub const FIELD_COLUMNS: usize = 800;
 
 /// [`colormap`] at 1024 levels, made once (the field image looks each pixel up).
@@ -464,8 +464,9 @@ pub fn sim_view(sc: &Scenario, a: &AnalysisView, tol: Tol) -> Result<SimView> {
 }
 
 /// The simulation stage up to the time responses: every case of the scenario integrated
-/// ([`sim::integrate_cases`], in parallel) with the controller of `plan` (made from `sc`),
-/// the traces thinned, the field image and the step measures; the verdicts pending. Returns
+/// ([`sim::integrate_cases_frames`], in parallel, only the field frames the image shows) with
+/// the controller of `plan` (made from `sc`), the traces thinned, the field image and the step
+/// measures; the verdicts pending. Returns
 /// the view and the runs for [`verdicts`]. Gives up with [`Error::Cancelled`] once
 /// `cancel()` says so (checked every 64 integrator steps of every case).
 pub fn sim_runs(sc: &Scenario, plan: &SimPlan, tol: Tol, cancel: &(dyn Fn() -> bool + Sync)) -> Result<(SimView, Vec<sim::Run>)> {
@@ -474,7 +475,7 @@ pub fn sim_runs(sc: &Scenario, plan: &SimPlan, tol: Tol, cancel: &(dyn Fn() -> b
     let ctrl = plan.controller.clone().map_err(Error::Other)?;
     // the field image has FIELD_COLUMNS time columns at most: only every m-th frame is
     // made (the run itself is the scenario's, bit for bit: the exported TOML reproduces it)
-    let frames = sc.sim.t_end * sc.sim.field_fps + 1.0;
+    let frames = (sc.sim.t_end * sc.sim.field_fps + 1e-9).floor() + 1.0;
     let every = if frames > FIELD_COLUMNS as f64 { (frames / FIELD_COLUMNS as f64).ceil().min(1e6) as usize } else { 1 };
     let runs = sim::integrate_cases_frames(sc, ctrl, cancel, every)?;
     let first = &runs[0];

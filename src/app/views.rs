@@ -65,13 +65,34 @@ fn crossing(x: Option<Option<f64>>) -> String {
     }
 }
 
+/// A spinner that turns only when the app repaints anyway (every 100 ms while the workers
+/// run, and on every result): egui's `Spinner` asks for a repaint every frame, so while the
+/// workers were busy (the root loci take seconds) a software-rendered window painted without
+/// pause, on the cores the workers need.
+fn busy_mark(ui: &mut Ui) {
+    let size = ui.style().spacing.interact_size.y;
+    let (rect, response) = ui.allocate_exact_size(egui::vec2(size, size), egui::Sense::hover());
+    response.widget_info(|| egui::WidgetInfo::new(egui::accesskit::Role::ProgressIndicator));
+    if ui.is_rect_visible(rect) {
+        let radius = 0.5 * rect.height().min(rect.width()) - 2.0;
+        let start = ui.input(|i| i.time) * std::f64::consts::TAU;
+        let points: Vec<egui::Pos2> = (0..16)
+            .map(|i| {
+                let (sin, cos) = (start + 4.2 * i as f64 / 16.0).sin_cos();
+                rect.center() + radius * egui::vec2(cos as f32, sin as f32)
+            })
+            .collect();
+        ui.painter().add(egui::Shape::line(points, egui::Stroke::new(3.0, ui.visuals().strong_text_color())));
+    }
+}
+
 impl App {
     pub(super) fn status_bar(&mut self, ui: &mut Ui) {
         ui.horizontal(|ui| {
             let busy = |w: Worker| self.jobs.busy[super::slot(w)].filter(|_| !self.jobs.idle(w)).map_or("idle".to_string(), |w| format!("running {w}…"));
             let (fast, verdict, slow) = (busy(Worker::Fast), busy(Worker::Verdict), busy(Worker::Slow));
             if !self.is_idle() {
-                ui.spinner();
+                busy_mark(ui);
             }
             ui.label(format!("worker: {fast} | verdicts: {verdict} | loci: {slow}"));
             ui.separator();

@@ -302,39 +302,13 @@ fn simulate(req: &Request, plan: &compute::SimPlan, slot: &Slot<Request>, tx: &S
     runs
 }
 
-/// Lowers the calling thread's priority to nice +10 (Linux; the nice value is per thread
-/// there). Elsewhere nothing happens.
-fn lower_priority() {
-    #[cfg(target_os = "linux")]
-    // SAFETY: gettid and setpriority take plain integers and touch no memory of ours.
-    unsafe {
-        let _ = libc::setpriority(libc::PRIO_PROCESS, libc::gettid() as libc::id_t, 10);
-    }
-}
-
-/// Runs `f` in the background pool: the verdicts and the root loci and sweep compute there
-/// (their parallel parts included), on threads at nice +10, as do those two workers. While a
-/// slider is dragged the fast worker and the window's paint then get the cores first: on two
-/// cores a software-rendered window's paint and a verdict otherwise take turns with the time
-/// responses the user is waiting for. A busy machine still finishes the background work; the
-/// priority only decides who waits.
-fn in_background<T: Send>(f: impl FnOnce() -> T + Send) -> T {
-    static POOL: std::sync::OnceLock<Option<rayon::ThreadPool>> = std::sync::OnceLock::new();
-    let pool = POOL.get_or_init(|| rayon::ThreadPoolBuilder::new().thread_name(|i| format!("pfclab-bg-{i}")).start_handler(|_| lower_priority()).build().ok());
-    match pool {
-        Some(p) => p.install(f),
-        None => f(),
-    }
-}
-
 fn verdict_loop(slot: &Slot<VerdictJob>, stop: &AtomicBool, tx: &Sender<Msg>, wake: &Mutex<Option<Wake>>) {
-    lower_priority();
     while let Some(job) = slot.take(stop) {
         let id = job.id;
         send(tx, wake, Msg::Busy { id, worker: Worker::Verdict, what: "end-state verdict" });
         // newer runs (or shutdown) supersede these verdicts, checked between cases
         let stale = || slot.is_stale(id) || stop.load(Ordering::SeqCst);
-        match catch("verdict", || in_background(|| compute::verdicts(job.runs, &stale))) {
+        match catch("verdict", || compute::verdicts(job.runs, &stale)) {
             Err(crate::error::Error::Cancelled) => {}
             r => send(tx, wake, Msg::Verdict { id, submitted: job.submitted, result: r.map_err(|e| e.to_string()) }),
         }
@@ -349,7 +323,6 @@ fn plant_key(sc: &Scenario) -> String {
 }
 
 fn slow_loop(slot: &Slot<Request>, stop: &AtomicBool, tx: &Sender<Msg>, wake: &Mutex<Option<Wake>>) {
-    lower_priority();
     let mut cache: Option<(String, Sweep)> = None;
     while let Some(req) = slot.take(stop) {
         let Some(req) = slot.debounce(req, Duration::from_millis(250), stop) else { return };
@@ -360,11 +333,9 @@ fn slow_loop(slot: &Slot<Request>, stop: &AtomicBool, tx: &Sender<Msg>, wake: &M
         let cancelled = || slot.is_stale(id) || stop.load(Ordering::SeqCst);
         let mut new_sweep = None;
         let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| -> crate::Result<()> {
-            in_background(|| {
-                let core = crate::analysis::core(&req.scenario)?;
-                compute::slow_view(&req.scenario, &core, cached, &mut new_sweep, &cancelled, &mut |v| {
-                    send(tx, wake, Msg::Slow { id, view: v.clone() });
-                })
+            let core = crate::analysis::core(&req.scenario)?;
+            compute::slow_view(&req.scenario, &core, cached, &mut new_sweep, &cancelled, &mut |v| {
+                send(tx, wake, Msg::Slow { id, view: v.clone() });
             })
         }));
         if let Some(sw) = new_sweep {

@@ -41,7 +41,7 @@ struct Scaled {
     e: i32,
 }
 
-/// 2^k for |k| ≤ 1022, exactly.
+/// 2^k, exactly, for −1022 ≤ k ≤ 1023 (k is clamped to that range).
 fn pow2(k: i32) -> f64 {
     f64::from_bits(((1023 + k.clamp(-1022, 1023)) as u64) << 52)
 }
@@ -53,7 +53,8 @@ impl Scaled {
         s
     }
 
-    /// Moves the binary exponent of max(|re|, |im|) into `e` (nothing for 0, inf or NaN).
+    /// Moves the binary exponent of max(|re|, |im|) into `e` (nothing for 0 or inf; a NaN part
+    /// is skipped by `max`, and the NaN stays).
     fn renorm(&mut self) {
         let m = self.c.re.abs().max(self.c.im.abs());
         if m > 0.0 && m.is_finite() {

@@ -196,9 +196,11 @@ pub fn integrate_case(plant_sc: &Scenario, controller: Controller, name: &str, c
 }
 
 /// [`integrate_case`] keeping only every `field_every`-th field frame (frame k·field_every
-/// at the scenario's rate; the frames are still where the integrator's steps end, so the
+/// at the scenario's rate; the frames left out still end the integrator's steps, so the steps,
 /// signals and measures are bit for bit those of [`integrate_case`]: fewer frames is less
-/// output, not another run).
+/// output, not another run). The frames kept agree with the full run's to rounding (not
+/// always to the bit: the modal method makes its frames in batches, and nalgebra multiplies
+/// a batch of up to 5 frames by another kernel than a larger one).
 pub fn integrate_case_frames(plant_sc: &Scenario, controller: Controller, name: &str, cancel: &dyn Fn() -> bool, field_every: usize) -> Result<Run> {
     let shaft = Shaft::new(&plant_sc.plant);
     let cl = ClosedLoop::new(shaft, Friction::from(&plant_sc.friction), controller);
