@@ -113,6 +113,13 @@ fn scenario1_modal_matches_tight_rodas4() {
     assert!(e(&tr.yr, &rf.yr) < 1e-9, "y_r {:e}", e(&tr.yr, &rf.yr));
     let kmax = rf.k.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(e(&tr.k, &rf.k) < 1e-4 * kmax && e(&tr.u, &rf.u) < 1e-4 * kmax, "k {:e}, u {:e} (k up to {kmax:e})", e(&tr.k, &rf.k), e(&tr.u, &rf.u));
+    // the app's live tolerances (rtol 1e-3, atol 1e-4: its "fast preview" while dragging)
+    // are accurate too by the same measure (measured 2.0e-5 rad/s in φ̇₀)
+    let mut live = sc.clone();
+    (live.sim.rtol, live.sim.atol) = (1e-3, 1e-4);
+    let quick = sim::simulate(&live, sim::controller_for(&sc).unwrap(), "modal live").unwrap();
+    let (e0, el) = max_err(&quick, &reference);
+    assert!(e0 < 1e-4 && el < 1e-4, "live tolerances: max error φ̇₀ {e0:e}, φ̇_L {el:e}");
 }
 
 /// Over 400 s the spillover ripple of φ̇₀ grows at the rate a tight Rodas4 run measures
