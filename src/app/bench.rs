@@ -63,10 +63,10 @@ impl Pacer {
     fn wait(&self, limit: Instant) {
         let (m, cv) = &*self.due;
         let Ok(mut g) = m.lock() else { return };
-        let vsync = self.last.get() + REFRESH;
+        let earliest = self.last.get() + REFRESH;
         loop {
             let now = Instant::now();
-            let until = g.map_or(limit, |x| x.max(vsync).min(limit));
+            let until = g.map_or(limit, |x| x.max(earliest).min(limit));
             if until <= now {
                 *g = None;
                 return;
