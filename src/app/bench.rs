@@ -33,6 +33,14 @@ struct Pacer {
     last: std::cell::Cell<Instant>,
 }
 
+/// A frame is due `delay` from now at the latest (an earlier deadline stands).
+fn due_within(due: &std::sync::Mutex<Option<Instant>>, delay: Duration) {
+    let at = Instant::now() + delay.min(Duration::from_secs(3600));
+    if let Ok(mut g) = due.lock() {
+        *g = Some(g.map_or(at, |x| x.min(at)));
+    }
+}
+
 /// The shortest interval between frames.
 const REFRESH: Duration = Duration::from_millis(1);
 
@@ -41,21 +49,15 @@ impl Pacer {
         let due = std::sync::Arc::new((std::sync::Mutex::new(None::<Instant>), std::sync::Condvar::new()));
         let d = due.clone();
         ctx.set_request_repaint_callback(move |info| {
-            let at = Instant::now() + info.delay.min(Duration::from_secs(3600));
-            if let Ok(mut g) = d.0.lock() {
-                *g = Some(g.map_or(at, |x: Instant| x.min(at)));
-                d.1.notify_all();
-            }
+            due_within(&d.0, info.delay);
+            d.1.notify_all();
         });
         Pacer { due, last: std::cell::Cell::new(Instant::now()) }
     }
 
     /// The next frame is due `delay` after this one at the latest.
     fn after(&self, delay: Duration) {
-        let at = Instant::now() + delay.min(Duration::from_secs(3600));
-        if let Ok(mut g) = self.due.0.lock() {
-            *g = Some(g.map_or(at, |x| x.min(at)));
-        }
+        due_within(&self.due.0, delay);
     }
 
     /// Sleeps until a frame is due, [`REFRESH`] after the last frame began at the earliest

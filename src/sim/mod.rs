@@ -369,13 +369,13 @@ impl modal::Output for Sampler<'_> {
             self.next_out += 1;
         }
         let tq = self.t_field();
-        if (tq - t).abs() <= 1e-9 * self.fdt && tq <= self.t_end + 1e-9 && self.next_field % self.field_every != 0 {
-            self.next_field += 1;
-        } else if (tq - t).abs() <= 1e-9 * self.fdt && tq <= self.t_end + 1e-9 {
-            self.pending.push(self.tr.field.len());
-            m.snapshot_into(&mut self.snaps);
-            self.tr.field_t.push(tq);
-            self.tr.field.push(Vec::new());
+        if (tq - t).abs() <= 1e-9 * self.fdt && tq <= self.t_end + 1e-9 {
+            if self.next_field % self.field_every == 0 {
+                self.pending.push(self.tr.field.len());
+                m.snapshot_into(&mut self.snaps);
+                self.tr.field_t.push(tq);
+                self.tr.field.push(Vec::new());
+            }
             self.next_field += 1;
             if self.pending.len() >= FIELD_BATCH {
                 modal::Output::flush(self, m);
