@@ -225,3 +225,33 @@ fn fewer_field_frames_are_the_same_run() {
         }
     }
 }
+
+/// Scenario 1-long at n = 200 settles (t = 216.75 s) at a gain whose modal basis reproduces a
+/// state to 1.3e-8 (relative): enough for rtol 1e-6, whose steps may err a thousand times
+/// more. The basis is held to a tenth of rtol ([`pfclab::sim::modal::basis_tolerance`]), so
+/// the run stays modal to the end (before: a fixed 1e-8 refused it, and Rodas4 did the last
+/// 183 s in 117 484 steps, 2.2 s instead of 0.15 s). With rtol 1e-8 the same basis is refused,
+/// and Rodas4 takes over, but the modal method is tried again (1, 2, 4 … s later) instead of
+/// never: more decompositions than the two of a run that gives up, and the run still agrees
+/// with the rtol 1e-6 one.
+#[test]
+fn a_refused_basis_is_retried_and_a_good_enough_one_is_kept() {
+    let mut sc = scenario("scenario1-long.toml");
+    sc.plant.n = 200;
+    sc.sim.t_end = 230.0;
+    sc.sim.field_fps = 1.0;
+    let ctrl = sim::controller_for(&sc).unwrap();
+    let loose = sim::simulate(&sc, ctrl.clone(), "rtol 1e-6").unwrap();
+    let st = loose.stats;
+    assert_eq!(st.decompositions, 2, "{st:?}");
+    assert!(st.steps - st.modal_steps < 500, "Rodas4 only at the start: {st:?}");
+    let mut tight = sc.clone();
+    tight.sim.rtol = 1e-8;
+    tight.sim.atol = 1e-9;
+    let strict = sim::simulate(&tight, ctrl, "rtol 1e-8").unwrap();
+    let st = strict.stats;
+    assert!(st.decompositions >= 4, "the modal method is tried again after a refusal: {st:?}");
+    assert!(st.steps - st.modal_steps > 1000, "Rodas4 after the refusal: {st:?}");
+    let (e0, el) = max_err(&loose, &strict);
+    assert!(e0 < 1e-4 && el < 1e-4, "rtol 1e-6 against 1e-8: φ̇₀ {e0:e}, φ̇_L {el:e}");
+}

@@ -149,6 +149,35 @@ enum Ctl {
     None,
 }
 
+/// Why [`Modal::new`] made no decomposition.
+#[derive(Debug, Clone)]
+pub struct NoBasis {
+    pub reason: String,
+    /// The loop never has one (a PFC without a tridiagonal form): no point in trying again.
+    /// Otherwise the failure belongs to this gain and friction slope (a nearly defective
+    /// eigenvalue, say), and a later state may do.
+    pub permanent: bool,
+}
+
+impl NoBasis {
+    fn never(reason: String) -> Self {
+        NoBasis { reason, permanent: true }
+    }
+    fn here(reason: String) -> Self {
+        NoBasis { reason, permanent: false }
+    }
+}
+
+/// How well the modal basis must reproduce a state (the probe of [`Modal::new`], relative):
+/// a tenth of the local tolerance, so that the basis adds no more than a tenth of what one step
+/// may err (the eigenvalues, and so the growth rates, come from the QL whatever this is); never
+/// looser than 1e-6, which still catches a missing or doubled mode (an error of order 1).
+/// Scenario 1-long at n = 200 met a basis good to 1.3e-8 at t = 216.75 s, which the former
+/// fixed 1e-8 refused, and Rodas4 did the remaining 183 s (2.2 s instead of 0.2 s).
+pub fn basis_tolerance(rtol: f64) -> f64 {
+    (0.1 * rtol).clamp(1e-13, 1e-6)
+}
+
 /// The closed loop's modal decomposition at one gain and reference slope, with the state of
 /// a run in modal coordinates.
 pub struct Modal {
@@ -468,10 +497,10 @@ fn eigvecs(lower: &[f64], diag: &[f64], upper: &[f64], lams: &[C64], norm: f64) 
 
 impl Modal {
     /// The decomposition of `cl` at the state `x` (gain k from x, friction slope at ω_L(x)),
-    /// with `x` projected onto it. `None` if the loop has no usable modal basis here (a PFC
-    /// without a tridiagonal form, a defective or ill-conditioned eigenbasis): the caller then
-    /// stays with Rodas4.
-    pub fn new(cl: &ClosedLoop, inp: &Inputs, x: &[f64]) -> Result<Modal, String> {
+    /// with `x` projected onto it. An error if the loop has no usable modal basis here (a PFC
+    /// without a tridiagonal form, a defective eigenvalue, an eigenbasis that reproduces a
+    /// state to worse than `basis_tol`, relative): the caller then goes on with Rodas4.
+    pub fn new(cl: &ClosedLoop, inp: &Inputs, x: &[f64], basis_tol: f64) -> Result<Modal, NoBasis> {
         let shaft = &cl.shaft;
         let np = cl.np();
         let il_x = cl.idx_load();
@@ -480,15 +509,15 @@ impl Modal {
         let bl = shaft.bl;
         let (ctl, nf, t) = match &cl.controller {
             Controller::Pfc { f, sign, lambda, .. } => {
-                let (tf, vf, wf) = f.tridiagonal_form_with_basis().map_err(|e| e.to_string())?;
+                let (tf, vf, wf) = f.tridiagonal_form_with_basis().map_err(|e| NoBasis::never(e.to_string()))?;
                 let nf = f.order();
                 if nf == 0 {
-                    return Err("F has no states".into());
+                    return Err(NoBasis::never("F has no states".into()));
                 }
                 let k = x[np + nf + 1];
                 let den = 1.0 + sign * k * f.d;
                 if !(den.abs() > 1e-12) {
-                    return Err(format!("1 + sign·k·d = {den:e}"));
+                    return Err(NoBasis::here(format!("1 + sign·k·d = {den:e}")));
                 }
                 let kappa = sign * k / den;
                 let beta1 = tf.h.abs().sqrt();
@@ -524,7 +553,7 @@ impl Modal {
         let il = nf + il_x;
         t.diag[il] -= bl * s_ref;
         let clock = std::time::Instant::now();
-        let eig = t.eigenvalues().map_err(|e| e.to_string())?;
+        let eig = t.eigenvalues().map_err(|e| NoBasis::here(e.to_string()))?;
         let t_eig = clock.elapsed().as_secs_f64() * 1e3;
         let mut lam = Vec::new();
         let mut wt = Vec::new();
@@ -539,7 +568,7 @@ impl Modal {
         }
         let count: f64 = wt.iter().sum();
         if count as usize != dim {
-            return Err(format!("{count} eigenvalues paired for {dim} states"));
+            return Err(NoBasis::here(format!("{count} eigenvalues paired for {dim} states")));
         }
         let kk = lam.len();
         // a diagonal similarity D⁻¹ T D with |lower| = |upper| (the twists and the speeds have
@@ -567,18 +596,18 @@ impl Modal {
         let dinv: Vec<f64> = dsc.iter().map(|d| 1.0 / d).collect();
         let right = eigvecs(&sl, &t.diag, &su, &lam, snorm);
         for (&l, vr) in lam.iter().zip(right) {
-            let vr = vr.ok_or_else(|| format!("no right eigenvector for {l}"))?;
+            let vr = vr.ok_or_else(|| NoBasis::here(format!("no right eigenvector for {l}")))?;
             let wl = if balanced {
                 vr.iter().zip(&sig).map(|(x, s)| x * *s).collect()
             } else {
-                eigvec(&su, &t.diag, &sl, l, snorm).ok_or_else(|| format!("no left eigenvector for {l}"))?
+                eigvec(&su, &t.diag, &sl, l, snorm).ok_or_else(|| NoBasis::here(format!("no left eigenvector for {l}")))?
             };
             let s = dotc(&wl, &vr);
             // max |x| as √(max |x|²): no hypot per element
             let vn = vr.iter().fold(0.0f64, |a, x| a.max(x.norm_sqr())).sqrt();
             let wn = wl.iter().fold(0.0f64, |a, x| a.max(x.norm_sqr())).sqrt();
             if !(s.norm() > 1e-10 * vn * wn) {
-                return Err(format!("eigenvalue {l} is (nearly) defective: |wᵀv| = {:e}", s.norm() / (vn * wn)));
+                return Err(NoBasis::here(format!("eigenvalue {l} is (nearly) defective: |wᵀv| = {:e}", s.norm() / (vn * wn))));
             }
             // back to ξ: v = D v', w = D⁻¹ w' / (w'ᵀ v')
             v.extend(vr.iter().zip(&dsc).map(|(x, d)| x * *d));
@@ -682,8 +711,11 @@ impl Modal {
         me.set_z(&me.project(&probe));
         let back = me.reconstruct();
         let e = probe.iter().zip(&back).zip(&dsc).fold(0.0f64, |a, ((p, q), d)| a.max((p - q).abs() / d));
-        if !(e <= 1e-8) {
-            return Err(format!("the modal basis reproduces a probe state to {e:e} only"));
+        if std::env::var_os("PFCLAB_DEBUG_MODAL").is_some() {
+            eprintln!("modal: the basis reproduces a probe state to {e:.2e} (allowed {basis_tol:.0e})");
+        }
+        if !(e <= basis_tol) {
+            return Err(NoBasis::here(format!("the modal basis reproduces a probe state to {e:e} only (allowed: {basis_tol:e})")));
         }
         let xi = me.xi_from_x(cl, x);
         me.set_z(&me.project(&xi));
@@ -1460,7 +1492,12 @@ pub fn integrate(
     // then (4.5 ms at n = 100 for 0.05 s of modal steps); it hands over to the modal method
     // once the gain has held for `hold`, as after any adaptation
     let mut in_modal = !matches!(cl.controller, Controller::Pfc { .. });
-    let mut modal_usable = true;
+    // no modal method before this time: a decomposition failed at a state (a nearly defective
+    // eigenvalue at that gain and friction slope), so Rodas4 goes on and the next try comes
+    // after `retry_after` (doubled after each failure); infinite if the loop has no modal
+    // basis at all
+    let mut modal_from = f64::NEG_INFINITY;
+    let mut retry_after = 1.0;
     // back from Rodas4 once the gain has held (|e| ≤ λ) this long; doubled when a modal phase
     // ends soon after (measured: 0.25 s beats 1 s on scenario 1, 50 vs 60 ms)
     let mut hold = 0.25;
@@ -1501,37 +1538,39 @@ pub fn integrate(
         }
         prev_r = inp.r;
         while t < t_seg_end {
-            if in_modal && modal_usable {
+            if in_modal {
                 // a decomposition for the current gain
                 let stale = need_decomp || modal.is_none();
                 if stale {
                     need_decomp = false;
                     last_decomp = t;
                 let t_dec = std::time::Instant::now();
-                    let made = Modal::new(cl, &inp, x);
+                    let made = Modal::new(cl, &inp, x, basis_tolerance(tol.rtol));
                     decomps += 1;
                     if std::env::var_os("PFCLAB_DEBUG_MODAL").is_some() {
                         eprintln!("modal: decomposition at t = {t:.4} took {:.2} ms", t_dec.elapsed().as_secs_f64() * 1e3);
                     }
-                    if let Err(e) = &made {
-                        if std::env::var_os("PFCLAB_DEBUG_MODAL").is_some() {
-                            eprintln!("modal: no decomposition at t = {t}: {e}");
-                        }
-                    }
                     if let Some(old) = modal.as_ref() {
                         out.flush(old);
                     }
-                    modal = made.ok();
-                    if modal.is_none() {
-                        modal_usable = false;
-                        in_modal = false;
-                        rodas.begin_segment(seg.at(&inp), x);
-                        continue;
-                    }
+                    modal = match made {
+                        Ok(m) => {
+                            retry_after = 1.0;
+                            Some(m)
+                        }
+                        Err(e) => {
+                            modal_from = if e.permanent { f64::INFINITY } else { t + retry_after };
+                            if std::env::var_os("PFCLAB_DEBUG_MODAL").is_some() {
+                                eprintln!("modal: no decomposition at t = {t}: {}; Rodas4 until t = {modal_from}", e.reason);
+                            }
+                            retry_after *= 2.0;
+                            None
+                        }
+                    };
                 }
                 let Some(m) = modal.as_mut() else {
-                    modal_usable = false;
                     in_modal = false;
+                    rodas_since = t;
                     rodas.begin_segment(seg.at(&inp), x);
                     continue;
                 };
@@ -1640,7 +1679,7 @@ pub fn integrate(
                             return Err(Error::Simulation { t, reason: "more than 2e7 steps; tolerances too tight?".into() });
                         }
                         // back to the modal method once the gain has stopped (|e| ≤ λ) for `hold`
-                        if modal_usable && t - rodas_since >= hold && t < t_seg_end {
+                        if t >= modal_from && t - rodas_since >= hold && t < t_seg_end {
                             let o = cl.outputs(&inp, x);
                             let adapting = match &cl.controller {
                                 Controller::Pfc { lambda, .. } => o.e.abs() > *lambda * (1.0 - 1e-9),
