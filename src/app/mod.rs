@@ -514,8 +514,13 @@ impl App {
     fn logic(&mut self, ctx: &egui::Context) {
         if !self.jobs.wake_set {
             let c = ctx.clone();
+            // one frame per message: egui answers `request_repaint()` with two frames ("to give
+            // some things time to settle"), a request with any delay with one; the second
+            // frame of a worker's message found nothing new, and ran beside the simulation
+            // (`pfclab bench --gui`: five frames before the time responses were drawn, two of
+            // them empty)
             if let Ok(mut w) = self.jobs.wake.lock() {
-                *w = Some(Arc::new(move || c.request_repaint()));
+                *w = Some(Arc::new(move || c.request_repaint_after(std::time::Duration::from_nanos(1))));
             }
             self.jobs.wake_set = true;
         }

@@ -177,7 +177,15 @@ fn panic_text(p: Box<dyn std::any::Any + Send>) -> String {
 }
 
 fn send(tx: &Sender<Msg>, wake: &Mutex<Option<Wake>>, m: Msg) {
+    // a stage starting or a worker going idle changes only the status line, which the UI
+    // redraws every 100 ms while a worker runs: no frame for it (a frame, 2–3 ms of layout and
+    // tessellation headless and 35–40 ms in a software-rendered window, would run beside the
+    // stage it announces, on the cores the workers share)
+    let quiet = matches!(m, Msg::Busy { .. } | Msg::Idle { .. });
     let _ = tx.send(m);
+    if quiet {
+        return;
+    }
     if let Ok(w) = wake.lock() {
         if let Some(w) = w.as_ref() {
             w();
