@@ -80,7 +80,6 @@ pub fn core(sc: &Scenario) -> Result<Core> {
     let shaft = Shaft::new(&sc.plant);
     let plant = shaft.velocity_realization(slope.kfr);
     let relative_degree = plant
-        .to_dense()
         .relative_degree()
         .ok_or_else(|| Error::Other("the plant's transfer function is identically zero".into()))?;
     // the two eigenproblems are independent: side by side when a core is free

@@ -206,6 +206,15 @@ pub struct VelocityModel {
 }
 
 impl VelocityModel {
+    /// The relative degree of C (sI − A)⁻¹ B with B = b0 e₀, C = e₀ (input and output at the
+    /// motor, (15)): C B = b0, so 1 unless b0 = 0, where B = 0 and the transfer function is
+    /// identically zero (`None`). What [`StateSpace::relative_degree`] finds on the dense copy
+    /// (`tests` below), without the O(n²) copy and its 0.3 MB allocation at n = 100 on every
+    /// slider move.
+    pub fn relative_degree(&self) -> Option<usize> {
+        (self.a.dim() > 0 && self.b0.is_finite() && self.b0 != 0.0).then_some(1)
+    }
+
     /// Poles: eigenvalues of the tridiagonal A (2n+1 of them; the angle mode is not among them).
     pub fn poles(&self) -> Result<Vec<C64>> {
         self.a.eigenvalues()
@@ -260,6 +269,21 @@ impl VelocityModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The relative degree without the dense copy is the dense one's: 1 for the plant
+    /// (collocated input and output), also for a tiny input gain, none for a zero one.
+    #[test]
+    fn relative_degree_matches_the_dense_one() {
+        let sh = Shaft::new(&PlantParams::default());
+        let p = sh.velocity_realization(-75.0);
+        assert_eq!(p.relative_degree(), Some(1));
+        assert_eq!(p.relative_degree(), p.to_dense().relative_degree());
+        let zero = VelocityModel { a: p.a.clone(), b0: 0.0 };
+        assert_eq!(zero.relative_degree(), None);
+        assert_eq!(zero.to_dense().relative_degree(), None);
+        let tiny = VelocityModel { a: p.a.clone(), b0: 1e-150 };
+        assert_eq!(tiny.relative_degree(), tiny.to_dense().relative_degree());
+    }
 
     #[test]
     fn rows_of_s_sum_to_zero() {
