@@ -230,7 +230,7 @@ fn fewer_field_frames_are_the_same_run() {
 /// state to 1.3e-8 (relative): enough for rtol 1e-6, whose steps may err a thousand times
 /// more. The basis is held to a tenth of rtol ([`pfclab::sim::modal::basis_tolerance`]), so
 /// the run stays modal to the end (before: a fixed 1e-8 refused it, and Rodas4 did the last
-/// 183 s in 117 484 steps, 2.2 s instead of 0.15 s). With rtol 1e-8 the same basis is refused,
+/// 183 s in 117 484 steps, 2.2 s instead of 0.14 s). With rtol 1e-8 the same basis is refused,
 /// and Rodas4 takes over, but the modal method is tried again (1, 2, 4 … s later) instead of
 /// never: more decompositions than the two of a run that gives up, and the run still agrees
 /// with the rtol 1e-6 one.

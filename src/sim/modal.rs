@@ -173,7 +173,7 @@ impl NoBasis {
 /// may err (the eigenvalues, and so the growth rates, come from the QL whatever this is); never
 /// looser than 1e-6, which still catches a missing or doubled mode (an error of order 1).
 /// Scenario 1-long at n = 200 met a basis good to 1.3e-8 at t = 216.75 s, which the former
-/// fixed 1e-8 refused, and Rodas4 did the remaining 183 s (2.2 s instead of 0.2 s).
+/// fixed 1e-8 refused, and Rodas4 did the remaining 183 s (2.2 s instead of 0.14 s).
 pub fn basis_tolerance(rtol: f64) -> f64 {
     (0.1 * rtol).clamp(1e-13, 1e-6)
 }
