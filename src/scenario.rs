@@ -332,6 +332,12 @@ pub struct SimParams {
     /// Frames per second of sim time for the field φ̇(z, t) snapshots (frame k is taken at the
     /// signal sample nearest to k / field_fps when frames are no denser than samples).
     pub field_fps: f64,
+    /// Points of each field frame at most: min(n + 1, this), evenly spaced from the motor
+    /// (z = 0) to the load (z = L), each the speed of the model's grid there (linear between
+    /// its two nodes; at a node when the spacing is a whole number of grid intervals, as for
+    /// n = 200 or 400 and the default 101). A frame then costs O(n) in the modal integrator
+    /// instead of O(n²). Set it to n + 1 or more for every node.
+    pub field_nodes: usize,
     /// Initial speed of the whole shaft [rad/s] (0 = from rest).
     pub initial_speed: f64,
     /// A run is called diverged when |φ̇| exceeds this [rad/s].
@@ -363,6 +369,13 @@ impl Method {
     }
 }
 
+impl SimParams {
+    /// The points of a field frame on a grid of n intervals ([`SimParams::field_nodes`]).
+    pub fn field_points(&self, n: usize) -> usize {
+        self.field_nodes.clamp(2, n + 1)
+    }
+}
+
 impl Default for SimParams {
     fn default() -> Self {
         Self {
@@ -372,6 +385,7 @@ impl Default for SimParams {
             max_step: 0.05,
             output_dt: 0.01,
             field_fps: 25.0,
+            field_nodes: 101,
             initial_speed: 0.0,
             divergence_bound: 1e3,
             method: Method::Modal,
@@ -752,6 +766,9 @@ impl Scenario {
         positive("sim.max_step", s.max_step)?;
         positive("sim.output_dt", s.output_dt)?;
         positive("sim.field_fps", s.field_fps)?;
+        if s.field_nodes < 2 {
+            return Err(invalid("sim.field_nodes", s.field_nodes, "must be at least 2 (the motor and the load end)"));
+        }
         finite("sim.initial_speed", s.initial_speed)?;
         positive("sim.divergence_bound", s.divergence_bound)?;
         if s.t_end / s.output_dt > 5e6 {
@@ -774,17 +791,18 @@ impl Scenario {
         let rows = s.t_end / s.output_dt + 2.0;
         let frames = s.t_end * s.field_fps + 2.0;
         let signal_bytes = cases * rows * 9.0 * 8.0;
-        let field_bytes = cases * frames * (self.plant.n as f64 + 2.0) * 8.0;
+        let points = s.field_points(self.plant.n);
+        let field_bytes = cases * frames * (points as f64 + 1.0) * 8.0;
         if signal_bytes + field_bytes > limits::MAX_TRACE_BYTES {
             let (key, v) = if field_bytes >= signal_bytes { ("sim.field_fps", s.field_fps) } else { ("sim.output_dt", s.output_dt) };
             return Err(invalid(
                 key,
                 v,
                 &format!(
-                    "the run would keep ≈ {:.3} GB of samples ({} case(s): {rows:.3e} signal rows, {frames:.3e} field frames of {} nodes; at most {:.1} GB)",
+                    "the run would keep ≈ {:.3} GB of samples ({} case(s): {rows:.3e} signal rows, {frames:.3e} field frames of {} points; at most {:.1} GB)",
                     (signal_bytes + field_bytes) / 1e9,
                     cases,
-                    self.plant.n + 1,
+                    points,
                     limits::MAX_TRACE_BYTES / 1e9
                 ),
             ));

@@ -226,14 +226,16 @@ fn fewer_field_frames_are_the_same_run() {
     }
 }
 
-/// Scenario 1-long at n = 200 settles (t = 216.75 s) at a gain whose modal basis reproduces a
-/// state to 1.3e-8 (relative): enough for rtol 1e-6, whose steps may err a thousand times
-/// more. The basis is held to a tenth of rtol ([`pfclab::sim::modal::basis_tolerance`]), so
-/// the run stays modal to the end (before: a fixed 1e-8 refused it, and Rodas4 did the last
-/// 183 s in 117 484 steps, 2.2 s instead of 0.14 s). With rtol 1e-8 the same basis is refused,
-/// and Rodas4 takes over, but the modal method is tried again (1, 2, 4 … s later) instead of
-/// never: more decompositions than the two of a run that gives up, and the run still agrees
-/// with the rtol 1e-6 one.
+/// Scenario 1-long at n = 200: the decomposition at the settled gain (t = 4.96 s) reproduces a
+/// state to 1.5e-8 only (relative). That is enough for rtol 1e-6
+/// ([`pfclab::sim::modal::basis_tolerance`] is rtol itself): two decompositions, and the run
+/// stays modal to the end (before session 8 a fixed 1e-8 refused such a basis, at t = 216.75 s
+/// then, and Rodas4 did the last 183 s in 117 484 steps, 2.2 s instead of 0.14 s). At rtol 1e-8
+/// it is refused, and the basis in use goes on (it still serves the gain) until the gain
+/// adapts again (t = 216.75 s) beyond it; the basis made there (1.3e-8) is refused too and
+/// hands the run to Rodas4, and the modal method is tried again (1, 2, 4 … s later) instead of
+/// never: more decompositions than the two of the rtol 1e-6 run, and the run still agrees with
+/// the rtol 1e-6 one.
 #[test]
 fn a_refused_basis_is_retried_and_a_good_enough_one_is_kept() {
     let mut sc = scenario("scenario1-long.toml");
@@ -254,4 +256,38 @@ fn a_refused_basis_is_retried_and_a_good_enough_one_is_kept() {
     assert!(st.steps - st.modal_steps > 1000, "Rodas4 after the refusal: {st:?}");
     let (e0, el) = max_err(&loose, &strict);
     assert!(e0 < 1e-4 && el < 1e-4, "rtol 1e-6 against 1e-8: φ̇₀ {e0:e}, φ̇_L {el:e}");
+}
+
+/// Scenario 1's gain adapts from 8 010 (the handover to the modal method, t = 0.30 s) to
+/// 15 255 (t = 3.9 s) and then holds. The decomposition of the handover then serves a gain
+/// 0.9 away in κ, and the collocated mismatch μ sets 0.01–0.02 s steps; a decomposition at the
+/// settled gain (μ ≡ 0 after it) is made once the gain has held for
+/// [`pfclab::sim::modal::SETTLE_HOLD`] if half the steps expected to the end pay for it
+/// ([`pfclab::sim::modal::SETTLE_COST`]). At n = 50 (dim 107, ≈ 55 steps/s before it) that
+/// is a rest of more than ≈ 31 s after t = 4.9 s: the 30 s run does not make it, the 40 s run
+/// does, and takes fewer steps than the shorter run (1 504 against 2 067). Both agree where
+/// they overlap, and the long one with a tight Rodas4 run.
+#[test]
+fn a_settled_gain_gets_its_own_decomposition_when_it_pays() {
+    let mut sc = scenario("scenario1-long.toml");
+    sc.plant.n = 50;
+    sc.sim.field_fps = 1.0;
+    sc.sim.t_end = 30.0;
+    let ctrl = sim::controller_for(&sc).unwrap();
+    let short = sim::simulate(&sc, ctrl.clone(), "30 s").unwrap();
+    assert_eq!(short.stats.decompositions, 1, "{:?}", short.stats);
+    let mut longer = sc.clone();
+    longer.sim.t_end = 40.0;
+    let long = sim::simulate(&longer, ctrl.clone(), "40 s").unwrap();
+    assert_eq!(long.stats.decompositions, 2, "handover and settled gain: {:?}", long.stats);
+    assert!(long.stats.modal_steps < short.stats.modal_steps, "40 s in fewer steps than 30 s: {:?} vs {:?}", long.stats, short.stats);
+    let m = short.trace.t.len();
+    let (a, b) = (&long.trace, &short.trace);
+    assert!((a.t[m - 1] - b.t[m - 1]).abs() < 1e-12);
+    let d = (0..m).fold(0.0f64, |w, i| w.max((a.omega0[i] - b.omega0[i]).abs()).max((a.omega_l[i] - b.omega_l[i]).abs()));
+    assert!(d < 1e-5, "the two runs over their common 30 s: {d:e}");
+    let reference = rodas4_reference(&longer, ctrl, 1e-10);
+    let (e0, el) = max_err(&long, &reference);
+    assert!(e0 < 1e-4 && el < 1e-4, "max error φ̇₀ {e0:e}, φ̇_L {el:e}");
+    assert!((long.k_final - reference.k_final).abs() < 1e-3 * reference.k_final, "{} vs {}", long.k_final, reference.k_final);
 }

@@ -219,3 +219,47 @@ fn cancelled_run_stops_early() {
     assert_eq!(a.trace, b.trace);
     assert!(a.stats.steps > 3 * 64);
 }
+
+/// A field frame has min(n + 1, sim.field_nodes) points, evenly spaced from the motor to the
+/// load: at n = 400 and 101 points every 4th node, at n = 150 every 1.5th (a node, then the
+/// middle of an interval). The points are the node speeds there (or the mean of the two nodes
+/// around a midpoint) of the same run with every node, for the modal method (frames from its
+/// modal coordinates) and for Rodas4 (Hermite interpolation inside its steps); the frames
+/// change nothing else.
+#[test]
+fn field_frames_at_fewer_points_are_the_full_frames_there() {
+    use pfclab::scenario::Method;
+    use pfclab::sim::FieldGrid;
+    let g = FieldGrid::new(400, 101);
+    assert_eq!(g.points(), 101);
+    assert_eq!(g.nodes(), (0..=100).map(|k| 4 * k).collect::<Vec<_>>());
+    let g = FieldGrid::new(150, 101);
+    assert_eq!(g.points(), 101);
+    assert_eq!(&g.nodes()[..4], &[0, 1, 2, 3]);
+    let f = g.sample(|i| i as f64);
+    assert!(f.iter().enumerate().all(|(k, v)| (v - 1.5 * k as f64).abs() < 1e-12), "{:?}", &f[..4]);
+    assert!(FieldGrid::new(100, 101).is_all_nodes() && FieldGrid::new(100, 1000).is_all_nodes());
+    assert_eq!(FieldGrid::new(100, 0).points(), 2);
+    for (n, method, t_end) in [(200, Method::Modal, 12.0), (150, Method::Modal, 12.0), (150, Method::Rodas4, 2.0)] {
+        let mut sc = scenario("scenario1-tracking.toml");
+        sc.plant.n = n;
+        sc.sim.t_end = t_end;
+        sc.sim.method = method;
+        sc.sim.field_nodes = 101;
+        let some = run1(&sc);
+        sc.sim.field_nodes = n + 1;
+        let all = run1(&sc);
+        assert_eq!(some.trace.omega0, all.trace.omega0, "n = {n}: the signals do not depend on the frames");
+        assert_eq!(some.trace.field_t, all.trace.field_t);
+        let grid = FieldGrid::new(n, 101);
+        let mut worst = 0.0f64;
+        for (a, b) in some.trace.field.iter().zip(&all.trace.field) {
+            assert_eq!((a.len(), b.len()), (101, n + 1));
+            let want = grid.sample(|i| b[i]);
+            for (x, y) in a.iter().zip(&want) {
+                worst = worst.max((x - y).abs() / (1.0 + y.abs()));
+            }
+        }
+        assert!(worst < 1e-12, "n = {n}, {method:?}: frames at the points differ by {worst:e}");
+    }
+}

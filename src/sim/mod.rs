@@ -249,14 +249,17 @@ struct Sampler<'a> {
     /// and their snapshots, one after the other
     pending: Vec<usize>,
     snaps: Vec<f64>,
-    /// the signals need ω₀, ω_L and the controller states; the field the node speeds
+    /// the signals need ω₀, ω_L and the controller states; the field the speeds of the nodes
+    /// its points lie between
     signal_states: Vec<usize>,
     field_states: Vec<usize>,
+    grid: FieldGrid,
 }
 
 impl<'a> Sampler<'a> {
     fn new(cl: &'a ClosedLoop, s: &crate::scenario::SimParams, field_every: usize) -> Self {
         let n = cl.shaft.n;
+        let grid = FieldGrid::new(n, s.field_points(n));
         Sampler {
             cl,
             // room for the whole run, within the validated memory limit (an unvalidated
@@ -264,7 +267,7 @@ impl<'a> Sampler<'a> {
             // frame costs its nodes and a Vec header and a time)
             tr: Trace::with_capacity(
                 room(s.t_end / s.output_dt + 2.0, limits::MAX_TRACE_BYTES / 72.0),
-                room(s.t_end * s.field_fps / field_every as f64 + 2.0, limits::MAX_TRACE_BYTES / (8.0 * (n as f64 + 2.0) + 32.0)),
+                room(s.t_end * s.field_fps / field_every as f64 + 2.0, limits::MAX_TRACE_BYTES / (8.0 * (grid.points() as f64 + 1.0) + 32.0)),
             ),
             dt: s.output_dt,
             fdt: 1.0 / s.field_fps,
@@ -276,7 +279,8 @@ impl<'a> Sampler<'a> {
             pending: Vec::new(),
             snaps: Vec::new(),
             signal_states: [0, cl.idx_load()].into_iter().chain(cl.np()..cl.dim()).collect(),
-            field_states: (0..=n).map(Shaft::idx_omega).collect(),
+            field_states: grid.nodes().into_iter().map(Shaft::idx_omega).collect(),
+            grid,
         }
     }
 
@@ -285,7 +289,7 @@ impl<'a> Sampler<'a> {
         let cl = self.cl;
         push(&mut self.tr, 0.0, x[0], x[cl.idx_load()], &cl.outputs(inp, x), inp);
         self.tr.field_t.push(0.0);
-        self.tr.field.push((0..=cl.shaft.n).map(|i| x[Shaft::idx_omega(i)]).collect());
+        self.tr.field.push(self.grid.sample(|i| x[Shaft::idx_omega(i)]));
     }
 
     fn t_out(&self) -> f64 {
@@ -355,7 +359,7 @@ impl modal::Output for Sampler<'_> {
             if self.next_field % self.field_every == 0 {
                 self.hermite_into(true, tq, ta, xa, fa, tb, xb, fb);
                 self.tr.field_t.push(tq);
-                self.tr.field.push((0..=cl.shaft.n).map(|i| self.buf[Shaft::idx_omega(i)]).collect());
+                self.tr.field.push(self.grid.sample(|i| self.buf[Shaft::idx_omega(i)]));
             }
             self.next_field += 1;
         }
@@ -387,7 +391,7 @@ impl modal::Output for Sampler<'_> {
         if self.pending.is_empty() {
             return;
         }
-        let f = m.fields(&self.snaps);
+        let f = m.fields(&self.snaps, &self.grid);
         for (c, &i) in self.pending.iter().enumerate() {
             self.tr.field[i] = f.column(c).as_slice().to_vec();
         }
@@ -398,6 +402,61 @@ impl modal::Output for Sampler<'_> {
 
 /// Field frames per matrix product (a batch's snapshots and frames stay in the cache).
 const FIELD_BATCH: usize = 64;
+
+/// The points of a field frame ([`crate::scenario::SimParams::field_nodes`]): N points evenly
+/// spaced from z = 0 to z = L on a grid of n intervals, point k at k·n/(N − 1) grid intervals,
+/// its speed linear between the two nodes around it (the node's own speed when it falls on
+/// one: every point when N − 1 divides n, and N = n + 1 is every node).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldGrid {
+    /// the node at or below each point, and the weight of the node above it (0 on a node)
+    lo: Vec<usize>,
+    w: Vec<f64>,
+    n: usize,
+}
+
+impl FieldGrid {
+    /// N = `points` (clamped to 2 … n + 1) points on a grid of `n` ≥ 1 intervals.
+    pub fn new(n: usize, points: usize) -> Self {
+        let n = n.max(1);
+        let den = points.clamp(2, n + 1) - 1;
+        let (lo, w) = (0..=den)
+            .map(|k| {
+                // integer arithmetic: a point on a node gets weight 0 exactly
+                let (q, r) = ((k * n) / den, (k * n) % den);
+                (q, r as f64 / den as f64)
+            })
+            .unzip();
+        FieldGrid { lo, w, n }
+    }
+
+    /// Points per frame.
+    pub fn points(&self) -> usize {
+        self.lo.len()
+    }
+
+    /// Every node, in order (a frame is then the node speeds themselves).
+    pub fn is_all_nodes(&self) -> bool {
+        self.lo.len() == self.n + 1
+    }
+
+    /// The grid nodes the points need, ascending.
+    pub fn nodes(&self) -> Vec<usize> {
+        let mut v: Vec<usize> = self.lo.iter().zip(&self.w).flat_map(|(&i, &w)| if w > 0.0 { vec![i, i + 1] } else { vec![i] }).collect();
+        v.dedup();
+        v
+    }
+
+    /// A frame from the node speeds `node(i)`.
+    pub fn sample(&self, node: impl Fn(usize) -> f64) -> Vec<f64> {
+        self.lo.iter().zip(&self.w).map(|(&i, &w)| if w > 0.0 { (1.0 - w) * node(i) + w * node(i + 1) } else { node(i) }).collect()
+    }
+
+    /// The (node, weight) pairs of each point (one or two), for a linear map from node values.
+    pub fn weights(&self) -> impl Iterator<Item = [(usize, f64); 2]> + '_ {
+        self.lo.iter().zip(&self.w).map(|(&i, &w)| if w > 0.0 { [(i, 1.0 - w), (i + 1, w)] } else { [(i, 1.0), (i, 0.0)] })
+    }
+}
 
 fn push(tr: &mut Trace, t: f64, omega0: f64, omega_l: f64, o: &closed_loop::LoopOutputs, inp: &signals::Inputs) {
     tr.t.push(t);

@@ -37,7 +37,10 @@
 //! reused from a small cache. While the gain adapts (|e| > λ at a stage point) the loop is not linear in
 //! the above sense and the driver hands over to Rodas4 ([`super::integrate::Rodas4`]); it
 //! comes back once |e| ≤ λ again, with a new decomposition if k moved. An adaptive loop starts
-//! in Rodas4 (a step of r at t = 0 moves the gain almost at once).
+//! in Rodas4 (a step of r at t = 0 moves the gain almost at once). Once the gain has held far
+//! from the decomposition's ([`SETTLE_DRIFT`]) and the rest of the run is long enough to pay
+//! for it ([`SETTLE_COST`]), a decomposition at the settled gain takes over: the mismatch μ is
+//! then zero and the steps are set by the friction term alone.
 //!
 //! The decomposition is O(n²) (the QL; n inverse iterations of O(n), four at a time), and so
 //! is each field frame ((n + 1) × 2K); everything per step is O(n).
@@ -69,6 +72,29 @@ const UPD: usize = 4 + 2 * S;
 /// scenario 1 (n = 100, rtol 1e-6; `pfclab bench --methods`): 0.25 → 4 decompositions and
 /// 1.6e-6 rad/s error in φ̇₀; 0.5 → 3 and 3.3e-7; 1 → 2 and 1.7e-7; 2 and 4 → still 2.
 pub const DRIFT_LIMIT: f64 = 1.0;
+/// A decomposition made while the gain still adapts serves at a κ_ref that the gain leaves
+/// behind (scenario 1: k = 8 010 at the handover, t = 0.30 s, then 15 255 from t = 3.94 s on,
+/// κ 0.905 away). The mismatch μ = (κ(k) − κ_ref)·w then carries the loop's ripple, and its
+/// collocation sets the step: its error term is 10 to 100 times the friction's (n = 100,
+/// rtol 1e-6, 0.01–0.02 s steps to the end). Once k has held for [`SETTLE_HOLD`] and κ is more
+/// than this far from κ_ref, a new decomposition at the settled k makes μ ≡ 0, if it pays
+/// (see [`SETTLE_COST`]). Smaller moves of the gain save fewer steps: over the 400 s of
+/// scenario 1 (`scenarios/scenario1-long.toml`, n = 50/100/200) a threshold of 0.05 makes 7
+/// decompositions and 20 171/26 766/27 391 steps, 0.2 makes 5/4/4 and 20 985/28 214/28 658,
+/// 0.5 makes 4/3/3 and 21 192/28 551/30 044, the least work counting a decomposition as
+/// [`SETTLE_COST`]·dim steps (24.6k/33.5k/39.8k step equivalents against 26.2k/38.4k/50.2k;
+/// without it, 37.9k/44.8k/50.8k).
+pub const SETTLE_DRIFT: f64 = 0.5;
+/// How long k must have held \[s\] before a decomposition is made for it.
+pub const SETTLE_HOLD: f64 = 1.0;
+/// The cost of a decomposition in modal steps per state of the loop, for the decision to make
+/// one once the gain has settled: it is made when half the steps expected to the end at the
+/// current rate (the saving measured on scenario 1, n = 100: 3 595 → 1 758 steps over the last
+/// 55 s) exceed this times the loop's dimension. Measured (`PFCLAB_DEBUG_MODAL=1 pfclab bench
+/// --sim`): n = 100, 2.9 ms for a decomposition against 2 µs a step, dim 207 (7.0); n = 400,
+/// 45 ms against 7 µs, dim 807 (8.0). A deterministic count, not a timing: the same run
+/// makes the same decompositions on any machine.
+pub const SETTLE_COST: f64 = 8.0;
 const RL: usize = 1;
 const RC: usize = 2;
 
@@ -169,13 +195,17 @@ impl NoBasis {
 }
 
 /// How well the modal basis must reproduce a state (the probe of [`Modal::new`], relative):
-/// a tenth of the local tolerance, so that the basis adds no more than a tenth of what one step
-/// may err (the eigenvalues, and so the growth rates, come from the QL whatever this is); never
-/// looser than 1e-6, which still catches a missing or doubled mode (an error of order 1).
-/// Scenario 1-long at n = 200 met a basis good to 1.3e-8 at t = 216.75 s, which the former
-/// fixed 1e-8 refused, and Rodas4 did the remaining 183 s (2.2 s instead of 0.14 s).
+/// the local tolerance itself. A basis whose left and right eigenvectors are biorthogonal to ε
+/// only errs by about ε·|x| where a state is projected onto it (at a decomposition, a handover)
+/// and read back: once, not per step, so a basis as good as one step is allowed to be adds no
+/// more than one step's error to a run of thousands (the eigenvalues, and so the growth rates,
+/// come from the QL whatever this is). Never looser than 1e-6, which still catches a missing or
+/// doubled mode (an error of order 1). Measured: scenario 1 at n = 400 and rtol 1e-8 meets a
+/// basis good to 1.32e-9 at t = 0.30 s; a tenth of rtol (the rule before) refused it and the
+/// run went to Rodas4 (85 209 steps, 3.6 s), kept it is 114.5 ms and errs 4.1e-9 rad/s against
+/// Rodas4 at rtol 1e-10 (`pfclab bench --methods --n 400`).
 pub fn basis_tolerance(rtol: f64) -> f64 {
-    (0.1 * rtol).clamp(1e-13, 1e-6)
+    rtol.clamp(1e-13, 1e-6)
 }
 
 /// The closed loop's modal decomposition at one gain and reference slope, with the state of
@@ -885,7 +915,8 @@ impl Modal {
     pub fn field(&self, out: &mut [f64]) {
         let mut snap = Vec::new();
         self.snapshot_into(&mut snap);
-        let f = self.fields(&snap);
+        let zm = nalgebra::DMatrixView::from_slice(&snap, self.vf.ncols(), 1);
+        let f = &self.vf * zm;
         out[..f.nrows()].copy_from_slice(f.as_slice());
     }
 
@@ -895,13 +926,29 @@ impl Modal {
         snaps.extend_from_slice(&self.zi);
     }
 
-    /// The node speeds of snapshots taken in this basis (appended one after the other to
-    /// `snaps`), one column each, (n + 1) × count: one matrix product for a batch of frames
-    /// (a frame at a time is a matrix–vector product each, several times slower at n = 100).
-    pub fn fields(&self, snaps: &[f64]) -> DMatrix<f64> {
+    /// The field frames of snapshots taken in this basis (appended one after the other to
+    /// `snaps`) at the points of `grid`, one column each, points × count: one matrix product
+    /// for a batch of frames (a frame at a time is a matrix–vector product each, several times
+    /// slower at n = 100). With fewer points than nodes the product is with the rows of the
+    /// points (each one or two node rows, weighted): (points × 2K) instead of ((n + 1) × 2K)
+    /// per frame, O(n) for a bounded number of points.
+    pub fn fields(&self, snaps: &[f64], grid: &super::FieldGrid) -> DMatrix<f64> {
         let kk2 = self.vf.ncols();
         let zm = nalgebra::DMatrixView::from_slice(snaps, kk2, snaps.len() / kk2.max(1));
-        &self.vf * zm
+        if grid.is_all_nodes() && grid.points() == self.vf.nrows() {
+            return &self.vf * zm;
+        }
+        let mut rows = DMatrix::zeros(grid.points(), kk2);
+        for (p, pair) in grid.weights().enumerate() {
+            for (node, w) in pair {
+                if w != 0.0 {
+                    for c in 0..kk2 {
+                        rows[(p, c)] += w * self.vf[(node, c)];
+                    }
+                }
+            }
+        }
+        rows * zm
     }
 
     fn coeffs_index(&mut self, h: f64, tp: f64, sub: usize) -> usize {
@@ -1521,6 +1568,14 @@ pub fn integrate(
     let mut prev_r = sig.at(0.0).r;
     let mut need_decomp = true;
     let mut last_decomp = f64::NEG_INFINITY;
+    // the gain as the last modal step left it, when it last moved, and the modal steps taken
+    // since (for the decomposition at a settled gain, [`SETTLE_DRIFT`])
+    let mut k_seen = f64::NAN;
+    let mut k_moved_at = 0.0;
+    let mut steps_since_move = 0usize;
+    // a decomposition for the settled gain is due, or was refused (until k moves again)
+    let (mut settling, mut settle_refused) = (false, false);
+    let t_final = sig.breakpoints().last().copied().unwrap_or(0.0);
     let finish = |rodas: &Rodas4, msteps: usize, mrejected: usize, decomps: usize| {
         let mut st = rodas.stats;
         st.steps += msteps;
@@ -1550,23 +1605,36 @@ pub fn integrate(
                     if std::env::var_os("PFCLAB_DEBUG_MODAL").is_some() {
                         eprintln!("modal: decomposition at t = {t:.4} took {:.2} ms", t_dec.elapsed().as_secs_f64() * 1e3);
                     }
-                    if let Some(old) = modal.as_ref() {
-                        out.flush(old);
-                    }
-                    modal = match made {
-                        Ok(m) => {
-                            retry_after = 1.0;
-                            Some(m)
-                        }
-                        Err(e) => {
-                            modal_from = if e.permanent { f64::INFINITY } else { t + retry_after };
+                    let for_settled = std::mem::take(&mut settling);
+                    match made {
+                        Err(e) if for_settled && modal.is_some() => {
+                            // the basis in use still serves (κ within DRIFT_LIMIT of its own): keep
+                            // it, and try no other for this gain
+                            settle_refused = true;
                             if std::env::var_os("PFCLAB_DEBUG_MODAL").is_some() {
-                                eprintln!("modal: no decomposition at t = {t}: {}; Rodas4 until t = {modal_from}", e.reason);
+                                eprintln!("modal: no decomposition for the settled gain at t = {t}: {}; the one in use goes on", e.reason);
                             }
-                            retry_after *= 2.0;
-                            None
                         }
-                    };
+                        made => {
+                            if let Some(old) = modal.as_ref() {
+                                out.flush(old);
+                            }
+                            modal = match made {
+                                Ok(m) => {
+                                    retry_after = 1.0;
+                                    Some(m)
+                                }
+                                Err(e) => {
+                                    modal_from = if e.permanent { f64::INFINITY } else { t + retry_after };
+                                    if std::env::var_os("PFCLAB_DEBUG_MODAL").is_some() {
+                                        eprintln!("modal: no decomposition at t = {t}: {}; Rodas4 until t = {modal_from}", e.reason);
+                                    }
+                                    retry_after *= 2.0;
+                                    None
+                                }
+                            };
+                        }
+                    }
                 }
                 let Some(m) = modal.as_mut() else {
                     in_modal = false;
@@ -1623,6 +1691,18 @@ pub fn integrate(
                         }
                         t = t_end;
                         out.exact(t, m, &inp);
+                        steps_since_move += 1;
+                        if m.kcur != k_seen {
+                            (k_seen, k_moved_at, steps_since_move, settle_refused) = (m.kcur, t, 0, false);
+                        }
+                        if !settle_refused && settled_pays(m.drift(m.kcur), t - k_moved_at, t - last_decomp, steps_since_move, t_final - t, m.dim) {
+                            if std::env::var_os("PFCLAB_DEBUG_MODAL").is_some() {
+                                eprintln!("modal: the gain has held since t = {k_moved_at:.4}, κ {:.3} from the decomposition's: a new one at t = {t:.4}", m.drift(m.kcur));
+                            }
+                            m.write_state(cl, &inp, x);
+                            need_decomp = true;
+                            settling = true;
+                        }
                         if msteps % 64 == 0 && cancel() {
                             return Err(Error::Cancelled);
                         }
@@ -1714,6 +1794,17 @@ pub fn integrate(
         eprintln!("modal: {msteps} modal steps ({mrejected} rejected), {} Rodas4 steps, {decomps} decompositions, {builds} coefficient sets in the last", rodas.stats.steps);
     }
     Ok((finish(&rodas, msteps, mrejected, decomps), None))
+}
+
+/// Whether a decomposition at the settled gain pays ([`SETTLE_DRIFT`], [`SETTLE_COST`]): κ is
+/// `drift` from κ_ref, k has held for `held` seconds over `steps` modal steps, the last
+/// decomposition is `age` seconds old and `rest` seconds of the run are left.
+fn settled_pays(drift: f64, held: f64, age: f64, steps: usize, rest: f64, dim: usize) -> bool {
+    if !(drift > SETTLE_DRIFT && held >= SETTLE_HOLD && age >= SETTLE_HOLD && rest > 0.0) {
+        return false;
+    }
+    let rate = steps as f64 / held;
+    0.5 * rate * rest > SETTLE_COST * dim as f64
 }
 
 /// The largest step hmax / 2^j not above h.
