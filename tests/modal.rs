@@ -226,34 +226,29 @@ fn fewer_field_frames_are_the_same_run() {
     }
 }
 
-/// Scenario 1-long at n = 200: the decomposition at the settled gain (t = 4.96 s) reproduces a
-/// state to 1.5e-8 only (relative). That is enough for rtol 1e-6
-/// ([`pfclab::sim::modal::basis_tolerance`] is rtol itself): two decompositions, and the run
-/// stays modal to the end (before session 8 a fixed 1e-8 refused such a basis, at t = 216.75 s
-/// then, and Rodas4 did the last 183 s in 117 484 steps, 2.2 s instead of 0.14 s). At rtol 1e-8
-/// it is refused, and the basis in use goes on (it still serves the gain) until the gain
-/// adapts again (t = 216.75 s) beyond it; the basis made there (1.3e-8) is refused too and
-/// hands the run to Rodas4, and the modal method is tried again (1, 2, 4 … s later) instead of
-/// never: more decompositions than the two of the rtol 1e-6 run, and the run still agrees with
-/// the rtol 1e-6 one.
+/// Scenario 1-long at n = 200 over 230 s, at rtol 1e-6 and 1e-8: the handover's basis and the
+/// settled gain's reproduce a probe state to ≈ 1e-14 … 1e-12 (each eigenvector gets two
+/// inverse-iteration solves, [`pfclab::sim::modal::basis_tolerance`]), so even the tight run
+/// keeps both (its check is 1e-9) and stays modal to the end: two decompositions, Rodas4 only
+/// before the handover. Before, one solve left bases good to 1.3e-8 … 1.5e-8 only: the tight
+/// run refused them, and Rodas4 did the rest (25 828 steps) in between retries (and in session
+/// 7 a fixed 1e-8 refused one even at rtol 1e-6: 2.2 s instead of 0.14 s). The two runs agree.
 #[test]
-fn a_refused_basis_is_retried_and_a_good_enough_one_is_kept() {
+fn tight_runs_keep_their_modal_basis() {
     let mut sc = scenario("scenario1-long.toml");
     sc.plant.n = 200;
     sc.sim.t_end = 230.0;
     sc.sim.field_fps = 1.0;
     let ctrl = sim::controller_for(&sc).unwrap();
     let loose = sim::simulate(&sc, ctrl.clone(), "rtol 1e-6").unwrap();
-    let st = loose.stats;
-    assert_eq!(st.decompositions, 2, "{st:?}");
-    assert!(st.steps - st.modal_steps < 500, "Rodas4 only at the start: {st:?}");
     let mut tight = sc.clone();
     tight.sim.rtol = 1e-8;
     tight.sim.atol = 1e-9;
     let strict = sim::simulate(&tight, ctrl, "rtol 1e-8").unwrap();
-    let st = strict.stats;
-    assert!(st.decompositions >= 4, "the modal method is tried again after a refusal: {st:?}");
-    assert!(st.steps - st.modal_steps > 1000, "Rodas4 after the refusal: {st:?}");
+    for st in [loose.stats, strict.stats] {
+        assert_eq!(st.decompositions, 2, "{st:?}");
+        assert!(st.steps - st.modal_steps < 500, "Rodas4 only at the start: {st:?}");
+    }
     let (e0, el) = max_err(&loose, &strict);
     assert!(e0 < 1e-4 && el < 1e-4, "rtol 1e-6 against 1e-8: φ̇₀ {e0:e}, φ̇_L {el:e}");
 }

@@ -195,17 +195,26 @@ impl NoBasis {
 }
 
 /// How well the modal basis must reproduce a state (the probe of [`Modal::new`], relative):
-/// the local tolerance itself. A basis whose left and right eigenvectors are biorthogonal to ε
-/// only errs by about ε·|x| where a state is projected onto it (at a decomposition, a handover)
-/// and read back: once, not per step, so a basis as good as one step is allowed to be adds no
-/// more than one step's error to a run of thousands (the eigenvalues, and so the growth rates,
-/// come from the QL whatever this is). Never looser than 1e-6, which still catches a missing or
-/// doubled mode (an error of order 1). Measured: scenario 1 at n = 400 and rtol 1e-8 meets a
-/// basis good to 1.32e-9 at t = 0.30 s; a tenth of rtol (the rule before) refused it and the
-/// run went to Rodas4 (85 209 steps, 3.6 s), kept it is 114.5 ms and errs 4.1e-9 rad/s against
-/// Rodas4 at rtol 1e-10 (`pfclab bench --methods --n 400`).
+/// a tenth of the local tolerance (the eigenvalues, and so the growth rates, come from the QL
+/// whatever this is); never looser than 1e-6, which still catches a missing or doubled mode
+/// (an error of order 1). The error a basis adds to a run can be many times its probe error:
+/// scenario 1 at n = 100 and rtol 1e-8 met a basis good to 8.9e-9 at the settled gain, and
+/// kept (a tolerance of rtol itself) it made the run err by 1.3e-7 rad/s against Rodas4 at
+/// rtol 1e-10 instead of 5.9e-9 (`pfclab bench --methods`). Since each eigenvector gets two
+/// inverse-iteration solves ([`MIN_SOLVES`]) the bases reproduce the probe to 1e-14 … 3e-13,
+/// and no decomposition of the bundled scenarios is refused down to rtol 1e-8.
 pub fn basis_tolerance(rtol: f64) -> f64 {
-    rtol.clamp(1e-13, 1e-6)
+    #[cfg(test)]
+    if let Some(t) = BASIS_TOLERANCE.with(|b| b.get()) {
+        return t;
+    }
+    (0.1 * rtol).clamp(1e-13, 1e-6)
+}
+
+#[cfg(test)]
+thread_local! {
+    /// A basis tolerance for the tests of this thread (to refuse every basis).
+    static BASIS_TOLERANCE: std::cell::Cell<Option<f64>> = const { std::cell::Cell::new(None) };
 }
 
 /// The closed loop's modal decomposition at one gain and reference slope, with the state of
@@ -369,7 +378,7 @@ fn eigvec(lower: &[f64], diag: &[f64], upper: &[f64], lam: C64, norm: f64) -> Op
     .ok()?;
     let solve = |b: &mut [C64]| lu.solve_in_place(b);
     let mut v: Vec<C64> = (0..m).map(|i| C64::new(1.0 + 0.1 * (i as f64 * 0.7).sin(), 0.0)).collect();
-    for _ in 0..4 {
+    for it in 0..4 {
         solve(&mut v);
         let mx = v.iter().fold(0.0f64, |a, x| a.max(l1(*x)));
         if !(mx > 0.0 && mx.is_finite()) {
@@ -379,8 +388,8 @@ fn eigvec(lower: &[f64], diag: &[f64], upper: &[f64], lam: C64, norm: f64) -> Op
         for x in v.iter_mut() {
             *x *= inv;
         }
-        // residual ‖T v − λ v‖ (one solve is usually enough: the shift is λ to 1e-13 ‖T‖)
-        if residual(lower, diag, upper, lam, &v) <= 1e-9 * norm {
+        // residual ‖T v − λ v‖, from the second solve on ([`MIN_SOLVES`])
+        if it + 1 >= MIN_SOLVES && residual(lower, diag, upper, lam, &v) <= 1e-9 * norm {
             return Some(v);
         }
     }
@@ -406,6 +415,16 @@ fn residual(lower: &[f64], diag: &[f64], upper: &[f64], lam: C64, v: &[C64]) -> 
 
 /// Interleaved inverse iterations.
 const LANES: usize = 4;
+
+/// Inverse-iteration solves before a vector's residual is tested. One solve from the fixed
+/// start vector already meets the residual test (1e-9·‖T‖) for almost every eigenvalue, but
+/// leaves the other modes' components at up to ≈ residual / gap: the basis then reproduced a
+/// probe state only to 4e-10 … 1.5e-8 (scenario 1, n = 100 … 400, worst at the load-end
+/// speed), and at rtol 1e-8 the run's first basis at n = 400 and the settled gain's at n = 100
+/// and 200 were refused (Rodas4 for the whole of the n = 400 run: 2.7 s instead of 0.11 s). A
+/// second solve squares that contamination away: 2e-14 … 4e-14 at the same points, for one
+/// more O(n) solve per mode.
+const MIN_SOLVES: usize = 2;
 
 /// [`eigvec`] for many eigenvalues: the factorization and solve of [`eigvec`] (the same
 /// partial pivoting, the same start vector), for [`LANES`] shifts at a time. Each one's
@@ -468,7 +487,7 @@ fn eigvecs(lower: &[f64], diag: &[f64], upper: &[f64], lams: &[C64], norm: f64) 
             b[i] = [C64::new(1.0 + 0.1 * (i as f64 * 0.7).sin(), 0.0); LANES];
         }
         let mut found: [Option<Vec<C64>>; LANES] = Default::default();
-        for _ in 0..4 {
+        for it in 0..4 {
             for i in 0..m - 1 {
                 for q in 0..LANES {
                     if swapped[i][q] {
@@ -503,6 +522,9 @@ fn eigvecs(lower: &[f64], diag: &[f64], upper: &[f64], lams: &[C64], norm: f64) 
                 for q in 0..LANES {
                     x[q] *= inv[q];
                 }
+            }
+            if it + 1 < MIN_SOLVES {
+                continue;
             }
             for (q, &lam) in chunk.iter().enumerate() {
                 if ok[q] && found[q].is_none() {
@@ -1819,6 +1841,36 @@ fn ladder(h: f64, hmax: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A decomposition the basis check refuses hands the run to Rodas4, and the modal method is
+    /// tried again 1, 2, 4 … s later, not given up: with every basis refused (a tolerance no
+    /// basis meets) scenario 1 at n = 50 over 20 s is tried at the handover (t = 0.30 s) and
+    /// then at ≈ 1.3, 3.3, 7.3 and 15.3 s, and agrees with the Rodas4 run (whose steps are not
+    /// cut to the signal grid, so not bit for bit).
+    #[test]
+    fn a_refused_basis_is_tried_again_later() {
+        use crate::scenario::{Method, Scenario};
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join("scenario1-tracking.toml");
+        let mut sc = Scenario::from_file(&path).unwrap();
+        sc.plant.n = 50;
+        sc.sim.t_end = 20.0;
+        let ctrl = crate::sim::controller_for(&sc).unwrap();
+        BASIS_TOLERANCE.with(|b| b.set(Some(0.0)));
+        let refused = crate::sim::simulate(&sc, ctrl.clone(), "refused");
+        BASIS_TOLERANCE.with(|b| b.set(None));
+        let refused = refused.unwrap();
+        assert_eq!((refused.stats.modal_steps, refused.stats.decompositions), (0, 5), "{:?}", refused.stats);
+        let mut r4 = sc.clone();
+        r4.sim.method = Method::Rodas4;
+        let rodas = crate::sim::simulate(&r4, ctrl.clone(), "rodas4").unwrap();
+        assert_eq!(refused.trace.t.len(), rodas.trace.t.len());
+        let d = |a: &[f64], b: &[f64]| a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        let (d0, dl) = (d(&refused.trace.omega0, &rodas.trace.omega0), d(&refused.trace.omega_l, &rodas.trace.omega_l));
+        assert!(d0 < 1e-4 && dl < 1e-4, "against Rodas4 alone: φ̇₀ {d0:e}, φ̇_L {dl:e}");
+        // and with the check as it is, the same run is modal after the handover
+        let modal = crate::sim::simulate(&sc, ctrl, "modal").unwrap();
+        assert!(modal.stats.modal_steps > 0 && modal.stats.decompositions >= 1, "{:?}", modal.stats);
+    }
 
     /// φ_k(z) = Σ_j z^j / (j + k)! by a long series (no cancellation, any |z| here).
     fn phi_series(z: C64, k: usize) -> C64 {
