@@ -786,7 +786,7 @@ impl Scenario {
         if breakpoints + noise_samples > limits::MAX_MIN_STEPS {
             return Err(invalid("disturbance", format!("({} pulses)", self.disturbances.len()), &format!("the run would need more than {:e} steps for its breakpoints", limits::MAX_MIN_STEPS)));
         }
-        // memory of the sampled run: rows × 9 signals, frames × (n + 1) nodes, f64 each
+        // memory of the sampled run: rows × 9 signals, frames × points (+ a time), f64 each
         let cases = self.cases.len().max(1) as f64;
         let rows = s.t_end / s.output_dt + 2.0;
         let frames = s.t_end * s.field_fps + 2.0;

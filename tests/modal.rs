@@ -182,14 +182,15 @@ fn field_frames_between_samples_do_not_cut_the_steps() {
         let want = k as f64 * 3.0 / 40.0;
         assert!((t - want).abs() <= 0.5 * dt + 1e-12, "frame {k} at {t}, wanted near {want}");
         assert!((t / dt - (t / dt).round()).abs() < 1e-9, "frame {k} at {t} is off the signal grid");
-        assert!(tr.field[k].iter().all(|v| v.is_finite()) && tr.field[k].len() == sc.plant.n + 1);
+        assert!(tr.field[k].iter().all(|v| v.is_finite()) && tr.field[k].len() == sc.sim.field_points(sc.plant.n));
     }
     // the frame at a sample is the shaft at that sample: its ends are that sample's φ̇₀, φ̇_L
     for (k, &t) in tr.field_t.iter().enumerate().step_by(7) {
         let i = (t / dt).round() as usize;
         assert!((tr.t[i] - t).abs() < 1e-9);
         assert!((tr.field[k][0] - tr.omega0[i]).abs() < 1e-9 * (1.0 + tr.omega0[i].abs()), "frame {k}");
-        assert!((tr.field[k][sc.plant.n] - tr.omega_l[i]).abs() < 1e-9 * (1.0 + tr.omega_l[i].abs()), "frame {k}");
+        let last = tr.field[k][tr.field[k].len() - 1];
+        assert!((last - tr.omega_l[i]).abs() < 1e-9 * (1.0 + tr.omega_l[i].abs()), "frame {k}");
     }
 }
 
@@ -227,12 +228,14 @@ fn fewer_field_frames_are_the_same_run() {
 }
 
 /// Scenario 1-long at n = 200 over 230 s, at rtol 1e-6 and 1e-8: the handover's basis and the
-/// settled gain's reproduce a probe state to ≈ 1e-14 … 1e-12 (each eigenvector gets two
-/// inverse-iteration solves, [`pfclab::sim::modal::basis_tolerance`]), so even the tight run
+/// settled gain's reproduce a probe state to ≈ 1e-14 … 4e-13 (each eigenvector gets two
+/// inverse-iteration solves; the check, [`pfclab::sim::modal::basis_tolerance`], is a tenth of
+/// rtol), so even the tight run
 /// keeps both (its check is 1e-9) and stays modal to the end: two decompositions, Rodas4 only
 /// before the handover. Before, one solve left bases good to 1.3e-8 … 1.5e-8 only: the tight
-/// run refused them, and Rodas4 did the rest (25 828 steps) in between retries (and in session
-/// 7 a fixed 1e-8 refused one even at rtol 1e-6: 2.2 s instead of 0.14 s). The two runs agree.
+/// run refused them, and Rodas4 did the rest (25 828 steps) in between retries (and a fixed
+/// 1e-8 check, earlier, refused one even at rtol 1e-6: 2.2 s instead of 0.14 s). The two runs
+/// agree.
 #[test]
 fn tight_runs_keep_their_modal_basis() {
     let mut sc = scenario("scenario1-long.toml");

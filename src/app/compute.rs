@@ -148,7 +148,8 @@ pub struct VerdictView {
 /// modes of the paper's design lie at 26–66 rad/s).
 pub const CL_UNSTABLE_RADIUS: f64 = 80.0;
 
-/// The field φ̇(z, t) as an RGBA image: columns are times, rows nodes (row 0 = load end).
+/// The field φ̇(z, t) as an RGBA image: columns are times, rows the frame's points, evenly
+/// spaced over the shaft (row 0 = load end).
 #[derive(Debug, Clone)]
 pub struct FieldImage {
     pub width: usize,

@@ -37,7 +37,8 @@ pub struct Trace {
     pub k: Vec<f64>,
     /// Times of the field snapshots \[s\].
     pub field_t: Vec<f64>,
-    /// φ̇(z_i, t) at the n + 1 nodes, one vector per snapshot.
+    /// φ̇(z_i, t) at min(n + 1, `sim.field_nodes`) points evenly spaced from z = 0 to z = L
+    /// ([`FieldGrid`]; every node up to n = 100 by default), one vector per snapshot.
     pub field: Vec<Vec<f64>>,
 }
 

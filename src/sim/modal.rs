@@ -42,8 +42,8 @@
 //! for it ([`SETTLE_COST`]), a decomposition at the settled gain takes over: the mismatch μ is
 //! then zero and the steps are set by the friction term alone.
 //!
-//! The decomposition is O(n²) (the QL; n inverse iterations of O(n), four at a time), and so
-//! is each field frame ((n + 1) × 2K); everything per step is O(n).
+//! The decomposition is O(n²) (the QL; n inverse iterations of O(n), four at a time); a field
+//! frame is points × 2K (`sim.field_nodes` points, O(n)); everything per step is O(n).
 
 // Index loops over parallel arrays (modes, stages, rows) read like the formulas they
 // implement; iterator chains over three or four of them would not.
@@ -83,7 +83,8 @@ pub const DRIFT_LIMIT: f64 = 1.0;
 /// decompositions and 20 171/26 766/27 391 steps, 0.2 makes 5/4/4 and 20 985/28 214/28 658,
 /// 0.5 makes 4/3/3 and 21 192/28 551/30 044, the least work counting a decomposition as
 /// [`SETTLE_COST`]·dim steps (24.6k/33.5k/39.8k step equivalents against 26.2k/38.4k/50.2k;
-/// without it, 37.9k/44.8k/50.8k).
+/// without it, 37.9k/44.8k/50.8k). Measured with one inverse-iteration solve per
+/// eigenvector; with `MIN_SOLVES` the 0.5 counts are 21 305/28 664/30 156.
 pub const SETTLE_DRIFT: f64 = 0.5;
 /// How long k must have held \[s\] before a decomposition is made for it.
 pub const SETTLE_HOLD: f64 = 1.0;
@@ -201,20 +202,10 @@ impl NoBasis {
 /// scenario 1 at n = 100 and rtol 1e-8 met a basis good to 8.9e-9 at the settled gain, and
 /// kept (a tolerance of rtol itself) it made the run err by 1.3e-7 rad/s against Rodas4 at
 /// rtol 1e-10 instead of 5.9e-9 (`pfclab bench --methods`). Since each eigenvector gets two
-/// inverse-iteration solves ([`MIN_SOLVES`]) the bases reproduce the probe to 1e-14 … 3e-13,
+/// inverse-iteration solves (`MIN_SOLVES`) the bases reproduce the probe to 1e-14 … 4e-13,
 /// and no decomposition of the bundled scenarios is refused down to rtol 1e-8.
 pub fn basis_tolerance(rtol: f64) -> f64 {
-    #[cfg(test)]
-    if let Some(t) = BASIS_TOLERANCE.with(|b| b.get()) {
-        return t;
-    }
-    (0.1 * rtol).clamp(1e-13, 1e-6)
-}
-
-#[cfg(test)]
-thread_local! {
-    /// A basis tolerance for the tests of this thread (to refuse every basis).
-    static BASIS_TOLERANCE: std::cell::Cell<Option<f64>> = const { std::cell::Cell::new(None) };
+    tolerance_override().unwrap_or((0.1 * rtol).clamp(1e-13, 1e-6))
 }
 
 /// The closed loop's modal decomposition at one gain and reference slope, with the state of
@@ -388,7 +379,7 @@ fn eigvec(lower: &[f64], diag: &[f64], upper: &[f64], lam: C64, norm: f64) -> Op
         for x in v.iter_mut() {
             *x *= inv;
         }
-        // residual ‖T v − λ v‖, from the second solve on ([`MIN_SOLVES`])
+        // residual ‖T v − λ v‖, from the second solve on (`MIN_SOLVES`)
         if it + 1 >= MIN_SOLVES && residual(lower, diag, upper, lam, &v) <= 1e-9 * norm {
             return Some(v);
         }
@@ -422,7 +413,7 @@ const LANES: usize = 4;
 /// probe state only to 4e-10 … 1.5e-8 (scenario 1, n = 100 … 400, worst at the load-end
 /// speed), and at rtol 1e-8 the run's first basis at n = 400 and the settled gain's at n = 100
 /// and 200 were refused (Rodas4 for the whole of the n = 400 run: 2.7 s instead of 0.11 s). A
-/// second solve squares that contamination away: 2e-14 … 4e-14 at the same points, for one
+/// second solve squares that contamination away: 1e-14 … 4e-13 at the same points, for one
 /// more O(n) solve per mode.
 const MIN_SOLVES: usize = 2;
 
@@ -1620,7 +1611,7 @@ pub fn integrate(
                 let stale = need_decomp || modal.is_none();
                 if stale {
                     need_decomp = false;
-                    last_decomp = t;
+                    let decomp_before = std::mem::replace(&mut last_decomp, t);
                 let t_dec = std::time::Instant::now();
                     let made = Modal::new(cl, &inp, x, basis_tolerance(tol.rtol));
                     decomps += 1;
@@ -1631,8 +1622,9 @@ pub fn integrate(
                     match made {
                         Err(e) if for_settled && modal.is_some() => {
                             // the basis in use still serves (κ within DRIFT_LIMIT of its own): keep
-                            // it, and try no other for this gain
+                            // it, and try no other for this gain (it is as old as it was)
                             settle_refused = true;
+                            last_decomp = decomp_before;
                             if std::env::var_os("PFCLAB_DEBUG_MODAL").is_some() {
                                 eprintln!("modal: no decomposition for the settled gain at t = {t}: {}; the one in use goes on", e.reason);
                             }
@@ -1838,9 +1830,25 @@ fn ladder(h: f64, hmax: f64) -> f64 {
     s
 }
 
+/// The unit tests' basis tolerance, if one is set (none outside them).
+#[cfg(not(test))]
+fn tolerance_override() -> Option<f64> {
+    None
+}
+
+#[cfg(test)]
+fn tolerance_override() -> Option<f64> {
+    tests::BASIS_TOLERANCE.with(|b| b.get())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    thread_local! {
+        /// A basis tolerance for the tests of this thread (to refuse every basis).
+        pub(super) static BASIS_TOLERANCE: std::cell::Cell<Option<f64>> = const { std::cell::Cell::new(None) };
+    }
 
     /// A decomposition the basis check refuses hands the run to Rodas4, and the modal method is
     /// tried again 1, 2, 4 … s later, not given up: with every basis refused (a tolerance no
