@@ -243,18 +243,40 @@ fn cs_pwk_eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
                 if !(l1(r) >= 1e-16 * (l1(pp) + l1(bb))) || !q.is_normal() {
                     return None;
                 }
-                let ri = r.conj() / q;
                 if i + 1 != m {
                     e2[i + 1] = s * r;
                 }
                 let oldc = c;
-                c = pp * ri;
-                s = bb * ri;
                 let oldgam = gamma;
                 let alpha = d[i];
-                gamma = c * (alpha - sigma) - s * oldgam;
-                d[i + 1] = oldgam + (alpha - gamma);
-                pp = if c != zero { gamma * gamma / c } else { oldc * bb };
+                // one reciprocal per rotation, of r·p: with it 1/r = p/(r p), c = p/r, s = b/r,
+                // γ = c (α − σ) − s γ_old = X/r with X = p (α − σ) − b γ_old, and the next
+                // p = γ²/c = X²/(r p). X and X² are made beside the division, so the sweep's
+                // chain of dependent operations holds one division and three products instead
+                // of two divisions and five. Measured on the closed loop of scenario 1
+                // (`PFCLAB_DEBUG_MODAL=1 pfclab bench --sim`, "eigenvalues"): n = 100
+                // 1.29–1.50 → 0.96–1.08 ms, n = 400 18.4 → 13.8 ms
+                let rp = r * pp;
+                let rq = rp.norm_sqr();
+                if rq.is_normal() {
+                    let inv = rp.conj() / rq;
+                    let x = pp * (alpha - sigma) - bb * oldgam;
+                    let x2 = x * x;
+                    let ri = pp * inv;
+                    c = pp * ri;
+                    s = bb * ri;
+                    gamma = x * ri;
+                    d[i + 1] = oldgam + (alpha - gamma);
+                    pp = x2 * inv;
+                } else {
+                    // p = 0 (c = 0 then) or r·p out of range: the rotation as dsterf makes it
+                    let ri = r.conj() / q;
+                    c = pp * ri;
+                    s = bb * ri;
+                    gamma = c * (alpha - sigma) - s * oldgam;
+                    d[i + 1] = oldgam + (alpha - gamma);
+                    pp = if c != zero { gamma * gamma / c } else { oldc * bb };
+                }
             }
             e2[l] = s * pp;
             d[l] = sigma + gamma;
