@@ -261,29 +261,29 @@ fn tight_runs_keep_their_modal_basis() {
 /// 0.9 away in κ, and the collocated mismatch μ sets 0.01–0.02 s steps; a decomposition at the
 /// settled gain (μ ≡ 0 after it) is made once the gain has held for
 /// [`pfclab::sim::modal::SETTLE_HOLD`] if half the steps expected to the end pay for it
-/// ([`pfclab::sim::modal::SETTLE_COST`]). At n = 50 (dim 107, ≈ 55 steps/s before it) that
-/// is a rest of more than ≈ 31 s after t = 4.9 s: the 30 s run does not make it, the 40 s run
-/// does, and takes fewer steps than the shorter run (1 504 against 2 067). Both agree where
-/// they overlap, and the long one with a tight Rodas4 run.
+/// ([`pfclab::sim::modal::settle_cost`]). At n = 50 (dim 107: 486 steps, and ≈ 55 steps/s
+/// before it) that is a rest of more than ≈ 17.7 s after t = 4.9 s: the 20 s run does not make
+/// it, the 25 s run does, and takes fewer steps than the shorter run (913 against 1 097). Both
+/// agree where they overlap, and the long one with a tight Rodas4 run.
 #[test]
 fn a_settled_gain_gets_its_own_decomposition_when_it_pays() {
     let mut sc = scenario("scenario1-long.toml");
     sc.plant.n = 50;
     sc.sim.field_fps = 1.0;
-    sc.sim.t_end = 30.0;
+    sc.sim.t_end = 20.0;
     let ctrl = sim::controller_for(&sc).unwrap();
-    let short = sim::simulate(&sc, ctrl.clone(), "30 s").unwrap();
+    let short = sim::simulate(&sc, ctrl.clone(), "20 s").unwrap();
     assert_eq!(short.stats.decompositions, 1, "{:?}", short.stats);
     let mut longer = sc.clone();
-    longer.sim.t_end = 40.0;
-    let long = sim::simulate(&longer, ctrl.clone(), "40 s").unwrap();
+    longer.sim.t_end = 25.0;
+    let long = sim::simulate(&longer, ctrl.clone(), "25 s").unwrap();
     assert_eq!(long.stats.decompositions, 2, "handover and settled gain: {:?}", long.stats);
-    assert!(long.stats.modal_steps < short.stats.modal_steps, "40 s in fewer steps than 30 s: {:?} vs {:?}", long.stats, short.stats);
+    assert!(long.stats.modal_steps < short.stats.modal_steps, "25 s in fewer steps than 20 s: {:?} vs {:?}", long.stats, short.stats);
     let m = short.trace.t.len();
     let (a, b) = (&long.trace, &short.trace);
     assert!((a.t[m - 1] - b.t[m - 1]).abs() < 1e-12);
     let d = (0..m).fold(0.0f64, |w, i| w.max((a.omega0[i] - b.omega0[i]).abs()).max((a.omega_l[i] - b.omega_l[i]).abs()));
-    assert!(d < 1e-5, "the two runs over their common 30 s: {d:e}");
+    assert!(d < 1e-5, "the two runs over their common 20 s: {d:e}");
     let reference = rodas4_reference(&longer, ctrl, 1e-10);
     let (e0, el) = max_err(&long, &reference);
     assert!(e0 < 1e-4 && el < 1e-4, "max error φ̇₀ {e0:e}, φ̇_L {el:e}");

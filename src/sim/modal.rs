@@ -39,7 +39,7 @@
 //! comes back once |e| ≤ λ again, with a new decomposition if k moved. An adaptive loop starts
 //! in Rodas4 (a step of r at t = 0 moves the gain almost at once). Once the gain has held far
 //! from the decomposition's ([`SETTLE_DRIFT`]) and the rest of the run is long enough to pay
-//! for it ([`SETTLE_COST`]), a decomposition at the settled gain takes over: the mismatch μ is
+//! for it ([`settle_cost`]), a decomposition at the settled gain takes over: the mismatch μ is
 //! then zero and the steps are set by the friction term alone.
 //!
 //! The decomposition is O(n²) (the QL; n inverse iterations of O(n), four at a time); a field
@@ -78,24 +78,30 @@ pub const DRIFT_LIMIT: f64 = 1.0;
 /// collocation sets the step: its error term is 10 to 100 times the friction's (n = 100,
 /// rtol 1e-6, 0.01–0.02 s steps to the end). Once k has held for [`SETTLE_HOLD`] and κ is more
 /// than this far from κ_ref, a new decomposition at the settled k makes μ ≡ 0, if it pays
-/// (see [`SETTLE_COST`]). Smaller moves of the gain save fewer steps: over the 400 s of
+/// (see [`settle_cost`]). Smaller moves of the gain save fewer steps: over the 400 s of
 /// scenario 1 (`scenarios/scenario1-long.toml`, n = 50/100/200) a threshold of 0.05 makes 7
 /// decompositions and 20 171/26 766/27 391 steps, 0.2 makes 5/4/4 and 20 985/28 214/28 658,
 /// 0.5 makes 4/3/3 and 21 192/28 551/30 044, the least work counting a decomposition as
-/// [`SETTLE_COST`]·dim steps (24.6k/33.5k/39.8k step equivalents against 26.2k/38.4k/50.2k;
+/// 8·dim steps (the cost model when this was measured) (24.6k/33.5k/39.8k step equivalents against 26.2k/38.4k/50.2k;
 /// without it, 37.9k/44.8k/50.8k). Measured with one inverse-iteration solve per
 /// eigenvector; with `MIN_SOLVES` the 0.5 counts are 21 305/28 664/30 156.
 pub const SETTLE_DRIFT: f64 = 0.5;
 /// How long k must have held \[s\] before a decomposition is made for it.
 pub const SETTLE_HOLD: f64 = 1.0;
-/// The cost of a decomposition in modal steps per state of the loop, for the decision to make
-/// one once the gain has settled: it is made when half the steps expected to the end at the
-/// current rate (the saving measured on scenario 1, n = 100: 3 595 → 1 758 steps over the last
-/// 55 s) exceed this times the loop's dimension. Measured (`PFCLAB_DEBUG_MODAL=1 pfclab bench
-/// --sim`): n = 100, 2.9 ms for a decomposition against 2 µs a step, dim 207 (7.0); n = 400,
-/// 45 ms against 7 µs, dim 807 (8.0). A deterministic count, not a timing: the same run
-/// makes the same decompositions on any machine.
-pub const SETTLE_COST: f64 = 8.0;
+/// What a decomposition costs, counted in modal steps, for the decision to make one once the
+/// gain has settled: it is made when half the steps expected to the end at the current rate
+/// (the saving measured on scenario 1, n = 100: 3 595 → 1 758 steps over the last 55 s)
+/// exceed this. A step is O(dim), a decomposition O(dim) + O(dim²) (the QL and the
+/// eigenvectors), so the ratio is a + b·dim steps per state, from two measurements
+/// (`PFCLAB_DEBUG_MODAL=1 RAYON_NUM_THREADS=1 taskset -c 0 pfclab bench --sim`, scenario 1):
+/// dim 207 (n = 100), 2.5 ms against 2.2 µs a step, 1 140 steps; dim 807 (n = 400), 43 ms
+/// against 4.7 µs, 9 150 steps. It predicts dim 407 (n = 200, not fitted): 3 030 steps,
+/// measured 10.9 ms against 3.5 µs, 3 100. A count, not a timing: the same run makes the same
+/// decompositions on any machine.
+pub fn settle_cost(dim: usize) -> f64 {
+    let d = dim as f64;
+    d * (3.5 + 0.0097 * d)
+}
 const RL: usize = 1;
 const RC: usize = 2;
 
@@ -1810,7 +1816,7 @@ pub fn integrate(
     Ok((finish(&rodas, msteps, mrejected, decomps), None))
 }
 
-/// Whether a decomposition at the settled gain pays ([`SETTLE_DRIFT`], [`SETTLE_COST`]): κ is
+/// Whether a decomposition at the settled gain pays ([`SETTLE_DRIFT`], [`settle_cost`]): κ is
 /// `drift` from κ_ref, k has held for `held` seconds over `steps` modal steps, the last
 /// decomposition is `age` seconds old and `rest` seconds of the run are left.
 fn settled_pays(drift: f64, held: f64, age: f64, steps: usize, rest: f64, dim: usize) -> bool {
@@ -1818,7 +1824,7 @@ fn settled_pays(drift: f64, held: f64, age: f64, steps: usize, rest: f64, dim: u
         return false;
     }
     let rate = steps as f64 / held;
-    0.5 * rate * rest > SETTLE_COST * dim as f64
+    0.5 * rate * rest > settle_cost(dim)
 }
 
 /// The largest step hmax / 2^j not above h.
