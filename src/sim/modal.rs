@@ -82,9 +82,10 @@ pub const DRIFT_LIMIT: f64 = 1.0;
 /// scenario 1 (`scenarios/scenario1-long.toml`, n = 50/100/200) a threshold of 0.05 makes 7
 /// decompositions and 20 171/26 766/27 391 steps, 0.2 makes 5/4/4 and 20 985/28 214/28 658,
 /// 0.5 makes 4/3/3 and 21 192/28 551/30 044, the least work counting a decomposition as
-/// 8·dim steps (the cost model when this was measured) (24.6k/33.5k/39.8k step equivalents against 26.2k/38.4k/50.2k;
-/// without it, 37.9k/44.8k/50.8k). Measured with one inverse-iteration solve per
-/// eigenvector; with `MIN_SOLVES` the 0.5 counts are 21 305/28 664/30 156.
+/// 8·dim steps, the cost model then (24.6k/33.5k/39.8k step equivalents against
+/// 26.2k/38.4k/50.2k; without it, 37.9k/44.8k/50.8k). Measured with one inverse-iteration
+/// solve per eigenvector and that cost; with `MIN_SOLVES` and [`settle_cost`] the 0.5 counts
+/// are 21 305/28 664/30 156.
 pub const SETTLE_DRIFT: f64 = 0.5;
 /// How long k must have held \[s\] before a decomposition is made for it.
 pub const SETTLE_HOLD: f64 = 1.0;
