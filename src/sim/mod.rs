@@ -443,14 +443,14 @@ impl FieldGrid {
 
     /// The grid nodes the points need, ascending.
     pub fn nodes(&self) -> Vec<usize> {
-        let mut v: Vec<usize> = self.lo.iter().zip(&self.w).flat_map(|(&i, &w)| if w > 0.0 { vec![i, i + 1] } else { vec![i] }).collect();
+        let mut v: Vec<usize> = self.weights().flatten().filter(|&(_, w)| w != 0.0).map(|(i, _)| i).collect();
         v.dedup();
         v
     }
 
-    /// A frame from the node speeds `node(i)`.
+    /// A frame from the node speeds `node(i)` (a point on a node is that node's speed exactly).
     pub fn sample(&self, node: impl Fn(usize) -> f64) -> Vec<f64> {
-        self.lo.iter().zip(&self.w).map(|(&i, &w)| if w > 0.0 { (1.0 - w) * node(i) + w * node(i + 1) } else { node(i) }).collect()
+        self.weights().map(|[(i, a), (j, b)]| if b == 0.0 { node(i) } else { a * node(i) + b * node(j) }).collect()
     }
 
     /// The (node, weight) pairs of each point (one or two), for a linear map from node values.

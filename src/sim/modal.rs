@@ -245,6 +245,9 @@ pub struct Modal {
     /// the field rows (node speeds, wt included) as a real (n + 1) × 2K matrix [Re V, −Im V]:
     /// the field is this times [Re z; Im z]
     vf: DMatrix<f64>,
+    /// the rows of the field points of a run's [`super::FieldGrid`] when it has fewer points
+    /// than nodes, made from `vf` at the first frame (the grid, and so these, stay for the run)
+    vf_points: std::cell::OnceCell<(super::FieldGrid, DMatrix<f64>)>,
     lagrange: [[f64; S]; S],
     err_weight: f64,
     cache: Vec<Coeffs>,
@@ -685,6 +688,7 @@ impl Modal {
             rows: [vec![], vec![], vec![]],
             vmax: vec![],
             vf: DMatrix::zeros(0, 0),
+            vf_points: std::cell::OnceCell::new(),
             lagrange: lagrange_coefficients(),
             err_weight: 0.0,
             cache: Vec::new(),
@@ -958,17 +962,21 @@ impl Modal {
         if grid.is_all_nodes() && grid.points() == self.vf.nrows() {
             return &self.vf * zm;
         }
-        let mut rows = DMatrix::zeros(grid.points(), kk2);
-        for (p, pair) in grid.weights().enumerate() {
-            for (node, w) in pair {
-                if w != 0.0 {
-                    for c in 0..kk2 {
-                        rows[(p, c)] += w * self.vf[(node, c)];
+        let reduce = || {
+            let mut rows = DMatrix::zeros(grid.points(), kk2);
+            for (p, pair) in grid.weights().enumerate() {
+                for (node, w) in pair {
+                    if w != 0.0 {
+                        for c in 0..kk2 {
+                            rows[(p, c)] += w * self.vf[(node, c)];
+                        }
                     }
                 }
             }
-        }
-        rows * zm
+            rows
+        };
+        let (g, rows) = self.vf_points.get_or_init(|| (grid.clone(), reduce()));
+        if g == grid { rows * zm } else { reduce() * zm }
     }
 
     fn coeffs_index(&mut self, h: f64, tp: f64, sub: usize) -> usize {
