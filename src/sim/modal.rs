@@ -215,6 +215,16 @@ pub fn basis_tolerance(rtol: f64) -> f64 {
     tolerance_override().unwrap_or((0.1 * rtol).clamp(1e-13, 1e-6))
 }
 
+/// The left eigenvectors w_j, scaled to w_jᵀ v_j = 1.
+enum Left {
+    /// w_j = diag(row) v_j · sinv_j: for a balanced T (|lower| = |upper| after the diagonal
+    /// similarity D, the closed loops of λ-tracking and PI), where w'_j = S v'_j (S the
+    /// signature), row = S D⁻² and sinv_j = 1 / (v'_jᵀ S v'_j); K × dim values not stored.
+    Scaled { row: Vec<f64>, sinv: Vec<C64> },
+    /// mode-major (K × dim), from their own inverse iterations
+    Full(Vec<C64>),
+}
+
 /// The closed loop's modal decomposition at one gain and reference slope, with the state of
 /// a run in modal coordinates.
 pub struct Modal {
@@ -230,8 +240,8 @@ pub struct Modal {
     wt: Vec<f64>,
     /// right eigenvectors, mode-major (K × dim)
     v: Vec<C64>,
-    /// left eigenvectors scaled to wᵀ v = 1, mode-major
-    w: Vec<C64>,
+    /// left eigenvectors scaled to wᵀ v = 1
+    left: Left,
     bu: Vec<C64>,
     /// wᵀ b̂: the modal input of u itself (b_u = κ_ref b̂)
     bh: Vec<C64>,
@@ -242,11 +252,8 @@ pub struct Modal {
     quad: [[f64; S]; S],
     /// wt · max over shaft nodes of |v|: a cheap bound of the node speeds
     vmax: Vec<f64>,
-    /// the field rows (node speeds, wt included) as a real (n + 1) × 2K matrix [Re V, −Im V]:
-    /// the field is this times [Re z; Im z]
-    vf: DMatrix<f64>,
-    /// the rows of the field points of a run's [`super::FieldGrid`] when it has fewer points
-    /// than nodes, made from `vf` at the first frame (the grid, and so these, stay for the run)
+    /// the field rows of a run's [`super::FieldGrid`] points ([`Modal::field_rows`]), made
+    /// at its first frames (the grid stays for the run)
     vf_points: std::cell::OnceCell<(super::FieldGrid, DMatrix<f64>)>,
     lagrange: [[f64; S]; S],
     err_weight: f64,
@@ -427,17 +434,21 @@ const LANES: usize = 4;
 /// more O(n) solve per mode.
 const MIN_SOLVES: usize = 2;
 
-/// [`eigvec`] for many eigenvalues: the factorization and solve of [`eigvec`] (the same
-/// partial pivoting, the same start vector), for [`LANES`] shifts at a time. Each one's
-/// recurrences are serial (a division per row feeds the next row); several independent ones
-/// side by side keep the core busy. Up to four solves, as [`eigvec`]; a lane that fails
-/// (a zero pivot, no convergence) is redone by [`eigvec`] alone.
-fn eigvecs(lower: &[f64], diag: &[f64], upper: &[f64], lams: &[C64], norm: f64) -> Vec<Option<Vec<C64>>> {
+/// [`eigvec`] for many eigenvalues, written into `out` (mode-major, `lams.len()` × m): the
+/// factorization and solve of [`eigvec`] (the same partial pivoting, the same start vector),
+/// for [`LANES`] shifts at a time. Each one's recurrences are serial (a division per row
+/// feeds the next row); several independent ones side by side keep the core busy. The
+/// pivots' reciprocals are taken once per factorization, so a solve multiplies only. Up to
+/// four solves, as [`eigvec`]; a lane that fails (a zero pivot, no convergence) is redone by
+/// [`eigvec`] alone. `Err(j)`: eigenvalue `j` has no vector.
+fn eigvecs_into(lower: &[f64], diag: &[f64], upper: &[f64], lams: &[C64], norm: f64, out: &mut [C64]) -> Result<(), usize> {
     let m = diag.len();
     let zero = C64::new(0.0, 0.0);
-    let mut out = Vec::with_capacity(lams.len());
     if m < 2 {
-        return lams.iter().map(|&l| eigvec(lower, diag, upper, l, norm)).collect();
+        for (j, &l) in lams.iter().enumerate() {
+            out[j * m..(j + 1) * m].copy_from_slice(&eigvec(lower, diag, upper, l, norm).ok_or(j)?);
+        }
+        return Ok(());
     }
     let mut d = vec![[zero; LANES]; m];
     let mut du = vec![[zero; LANES]; m];
@@ -445,7 +456,8 @@ fn eigvecs(lower: &[f64], diag: &[f64], upper: &[f64], lams: &[C64], norm: f64) 
     let mut fact = vec![[zero; LANES]; m];
     let mut swapped = vec![[false; LANES]; m];
     let mut b = vec![[zero; LANES]; m];
-    for chunk in lams.chunks(LANES) {
+    for (c, chunk) in lams.chunks(LANES).enumerate() {
+        let j0 = c * LANES;
         let shift: [C64; LANES] = std::array::from_fn(|q| chunk[q.min(chunk.len() - 1)] + C64::new(1e-13 * norm, 1e-13 * norm));
         for i in 0..m {
             d[i] = shift.map(|s| C64::new(diag[i], 0.0) - s);
@@ -484,10 +496,23 @@ fn eigvecs(lower: &[f64], diag: &[f64], upper: &[f64], lams: &[C64], norm: f64) 
                 }
             }
         }
+        // the pivots' reciprocals (a zero last pivot: that lane fails)
+        for row in d.iter_mut() {
+            for q in 0..LANES {
+                let x = row[q];
+                let ns = x.norm_sqr();
+                if ns > 0.0 {
+                    row[q] = x.conj() * (1.0 / ns);
+                } else {
+                    ok[q] = false;
+                    row[q] = zero;
+                }
+            }
+        }
         for i in 0..m {
             b[i] = [C64::new(1.0 + 0.1 * (i as f64 * 0.7).sin(), 0.0); LANES];
         }
-        let mut found: [Option<Vec<C64>>; LANES] = Default::default();
+        let mut found = [false; LANES];
         for it in 0..4 {
             for i in 0..m - 1 {
                 for q in 0..LANES {
@@ -502,22 +527,27 @@ fn eigvecs(lower: &[f64], diag: &[f64], upper: &[f64], lams: &[C64], norm: f64) 
                 }
             }
             for q in 0..LANES {
-                b[m - 1][q] /= d[m - 1][q];
-                b[m - 2][q] = (b[m - 2][q] - du[m - 2][q] * b[m - 1][q]) / d[m - 2][q];
+                b[m - 1][q] *= d[m - 1][q];
+                b[m - 2][q] = (b[m - 2][q] - du[m - 2][q] * b[m - 1][q]) * d[m - 2][q];
             }
             for i in (0..m - 2).rev() {
                 for q in 0..LANES {
-                    b[i][q] = (b[i][q] - du[i][q] * b[i + 1][q] - du2[i][q] * b[i + 2][q]) / d[i][q];
+                    b[i][q] = (b[i][q] - du[i][q] * b[i + 1][q] - du2[i][q] * b[i + 2][q]) * d[i][q];
                 }
             }
             // normalize every lane (a finished one too, so that nothing overflows), then test
+            let mut mx = [0.0f64; LANES];
+            for x in b.iter() {
+                for q in 0..LANES {
+                    mx[q] = mx[q].max(l1(x[q]));
+                }
+            }
             let mut inv = [0.0; LANES];
             for q in 0..LANES {
-                let mx = b.iter().fold(0.0f64, |a, x| a.max(l1(x[q])));
-                if !(mx > 0.0 && mx.is_finite()) {
+                if !(mx[q] > 0.0 && mx[q].is_finite()) {
                     ok[q] = false;
                 }
-                inv[q] = if ok[q] { 1.0 / mx } else { 0.0 };
+                inv[q] = if ok[q] { 1.0 / mx[q] } else { 0.0 };
             }
             for x in b.iter_mut() {
                 for q in 0..LANES {
@@ -528,24 +558,28 @@ fn eigvecs(lower: &[f64], diag: &[f64], upper: &[f64], lams: &[C64], norm: f64) 
                 continue;
             }
             for (q, &lam) in chunk.iter().enumerate() {
-                if ok[q] && found[q].is_none() {
-                    let v: Vec<C64> = b.iter().map(|x| x[q]).collect();
-                    if residual(lower, diag, upper, lam, &v) <= 1e-9 * norm {
-                        found[q] = Some(v);
+                if ok[q] && !found[q] {
+                    let v = &mut out[(j0 + q) * m..(j0 + q + 1) * m];
+                    for (o, x) in v.iter_mut().zip(&b) {
+                        *o = x[q];
                     }
+                    found[q] = residual(lower, diag, upper, lam, v) <= 1e-9 * norm;
                 }
             }
-            if (0..chunk.len()).all(|q| found[q].is_some() || !ok[q]) {
+            if (0..chunk.len()).all(|q| found[q] || !ok[q]) {
                 break;
             }
         }
         // a lane without a vector: its own inverse iteration (a singular pivot here is an exact
         // zero of the interleaved factorization, which the scalar one meets too)
         for (q, &lam) in chunk.iter().enumerate() {
-            out.push(found[q].take().or_else(|| eigvec(lower, diag, upper, lam, norm)));
+            if !found[q] {
+                let v = eigvec(lower, diag, upper, lam, norm).ok_or(j0 + q)?;
+                out[(j0 + q) * m..(j0 + q + 1) * m].copy_from_slice(&v);
+            }
         }
     }
-    out
+    Ok(())
 }
 
 impl Modal {
@@ -637,8 +671,6 @@ impl Modal {
             .map(|i| t.diag[i].abs() + if i > 0 { sl[i - 1].abs() } else { 0.0 } + if i + 1 < dim { su[i].abs() } else { 0.0 })
             .fold(0.0, f64::max)
             .max(1e-300);
-        let mut v = Vec::with_capacity(kk * dim);
-        let mut w = Vec::with_capacity(kk * dim);
         // with |lower| = |upper| everywhere, Tᵀ = S T S for the signature S (S_{i+1} S_i = sign of
         // lower·upper), so the left eigenvector is S v and costs nothing
         let balanced = (0..dim.saturating_sub(1)).all(|i| sl[i] != 0.0 && (sl[i].abs() - su[i].abs()).abs() <= 1e-12 * sl[i].abs());
@@ -647,25 +679,39 @@ impl Modal {
             sig[i + 1] = sig[i] * (sl[i] * su[i]).signum();
         }
         let dinv: Vec<f64> = dsc.iter().map(|d| 1.0 / d).collect();
-        let right = eigvecs(&sl, &t.diag, &su, &lam, snorm);
-        for (&l, vr) in lam.iter().zip(right) {
-            let vr = vr.ok_or_else(|| NoBasis::here(format!("no right eigenvector for {l}")))?;
-            let wl = if balanced {
-                vr.iter().zip(&sig).map(|(x, s)| x * *s).collect()
-            } else {
-                eigvec(&su, &t.diag, &sl, l, snorm).ok_or_else(|| NoBasis::here(format!("no left eigenvector for {l}")))?
-            };
-            let s = dotc(&wl, &vr);
+        // the right eigenvectors v' of D⁻¹ T D straight into their place, then v = D v' there
+        let mut v = vec![C64::new(0.0, 0.0); kk * dim];
+        eigvecs_into(&sl, &t.diag, &su, &lam, snorm, &mut v).map_err(|j| NoBasis::here(format!("no right eigenvector for {}", lam[j])))?;
+        let mut left = if balanced {
+            Left::Scaled { row: (0..dim).map(|i| sig[i] * dinv[i] * dinv[i]).collect(), sinv: Vec::with_capacity(kk) }
+        } else {
+            Left::Full(Vec::with_capacity(kk * dim))
+        };
+        for (j, &l) in lam.iter().enumerate() {
+            let vr = &mut v[j * dim..(j + 1) * dim];
             // max |x| as √(max |x|²): no hypot per element
             let vn = vr.iter().fold(0.0f64, |a, x| a.max(x.norm_sqr())).sqrt();
-            let wn = wl.iter().fold(0.0f64, |a, x| a.max(x.norm_sqr())).sqrt();
-            if !(s.norm() > 1e-10 * vn * wn) {
-                return Err(NoBasis::here(format!("eigenvalue {l} is (nearly) defective: |wᵀv| = {:e}", s.norm() / (vn * wn))));
+            // 1 / (w'ᵀ v'), unless (nearly) defective
+            let inv = |s: C64, wn: f64| {
+                if s.norm() > 1e-10 * vn * wn {
+                    Ok(s.inv())
+                } else {
+                    Err(NoBasis::here(format!("eigenvalue {l} is (nearly) defective: |wᵀv| = {:e}", s.norm() / (vn * wn))))
+                }
+            };
+            // back to ξ: v = D v', w = D⁻¹ w' / (w'ᵀ v') (= S D⁻² v / (w'ᵀ v') when balanced)
+            match &mut left {
+                // w' = S v', so |w'| = |v'|
+                Left::Scaled { sinv, .. } => sinv.push(inv(vr.iter().zip(&sig).fold(C64::new(0.0, 0.0), |a, (x, g)| a + (x * *g) * x), vn)?),
+                Left::Full(w) => {
+                    let wl = eigvec(&su, &t.diag, &sl, l, snorm).ok_or_else(|| NoBasis::here(format!("no left eigenvector for {l}")))?;
+                    let si = inv(dotc(&wl, vr), wl.iter().fold(0.0f64, |a, x| a.max(x.norm_sqr())).sqrt())?;
+                    w.extend(wl.iter().zip(&dinv).map(|(x, di)| x * (si * *di)));
+                }
             }
-            // back to ξ: v = D v', w = D⁻¹ w' / (w'ᵀ v')
-            v.extend(vr.iter().zip(&dsc).map(|(x, d)| x * *d));
-            let si = s.inv();
-            w.extend(wl.iter().zip(&dinv).map(|(x, di)| x * (si * *di)));
+            for (x, d) in vr.iter_mut().zip(&dsc) {
+                *x *= *d;
+            }
         }
         let mut me = Modal {
             ctl,
@@ -677,7 +723,7 @@ impl Modal {
             lam,
             wt,
             v,
-            w,
+            left,
             bu: vec![],
             bh: vec![],
             quad: [[0.0; S]; S],
@@ -687,7 +733,6 @@ impl Modal {
             d2: vec![],
             rows: [vec![], vec![], vec![]],
             vmax: vec![],
-            vf: DMatrix::zeros(0, 0),
             vf_points: std::cell::OnceCell::new(),
             lagrange: lagrange_coefficients(),
             err_weight: 0.0,
@@ -702,29 +747,21 @@ impl Modal {
             dense: Vec::new(),
             prev: None,
         };
-        // the input directions in ξ
-        let mut bu = vec![0.0; dim];
-        match &me.ctl {
-            Ctl::Pfc { kappa, cscale, .. } => {
-                bu[nf - 1] = kappa * cscale.abs();
-                bu[i0] = b0 * kappa;
-            }
-            Ctl::Pi { kp, .. } => {
-                bu[0] = 1.0;
-                bu[i0] = b0 * kp;
-            }
-            Ctl::None => {}
-        }
+        // the input directions in ξ (two entries each)
+        let bu: [(usize, f64); 2] = match &me.ctl {
+            Ctl::Pfc { kappa, cscale, .. } => [(nf - 1, kappa * cscale.abs()), (i0, b0 * kappa)],
+            Ctl::Pi { kp, .. } => [(0, 1.0), (i0, b0 * kp)],
+            Ctl::None => [(0, 0.0), (0, 0.0)],
+        };
         let rowc = if nf > 0 { nf - 1 } else { i0 };
         for j in 0..kk {
-            let wj = &me.w[j * dim..(j + 1) * dim];
-            me.bu.push(wj.iter().zip(&bu).map(|(a, b)| a * b).sum());
+            me.bu.push(bu.iter().map(|&(i, b)| me.w_at(j, i) * b).sum());
             me.bh.push(match &me.ctl {
-                Ctl::Pfc { cscale, .. } => wj[nf - 1] * cscale.abs() + wj[i0] * b0,
+                Ctl::Pfc { cscale, .. } => me.w_at(j, nf - 1) * cscale.abs() + me.w_at(j, i0) * b0,
                 _ => C64::new(0.0, 0.0),
             });
-            me.d1.push(wj[i0] * b0);
-            me.d2.push(wj[il] * bl);
+            me.d1.push(me.w_at(j, i0) * b0);
+            me.d2.push(me.w_at(j, il) * bl);
             let vj = &me.v[j * dim..(j + 1) * dim];
             me.rows[R0].push(vj[i0] * me.wt[j]);
             me.rows[RL].push(vj[il] * me.wt[j]);
@@ -734,14 +771,6 @@ impl Modal {
                 mx = mx.max(vj[nf + 2 * i].norm_sqr());
             }
             me.vmax.push(mx.sqrt() * me.wt[j]);
-        }
-        me.vf = DMatrix::zeros(me.n + 1, 2 * kk);
-        for j in 0..kk {
-            for i in 0..=me.n {
-                let c = me.v[j * dim + nf + 2 * i] * me.wt[j];
-                me.vf[(i, j)] = c.re;
-                me.vf[(i, kk + j)] = -c.im;
-            }
         }
         for (sn, row) in me.quad.iter_mut().enumerate() {
             for (j, a) in row.iter_mut().enumerate() {
@@ -800,8 +829,24 @@ impl Modal {
         self.zi = z.iter().map(|c| c.im).collect();
     }
 
+    /// The modal coordinates w_jᵀ ξ of a state ξ.
     fn project(&self, xi: &[f64]) -> Vec<C64> {
-        (0..self.lam.len()).map(|j| self.w[j * self.dim..(j + 1) * self.dim].iter().zip(xi).map(|(a, b)| a * b).sum()).collect()
+        let dim = self.dim;
+        match &self.left {
+            Left::Scaled { row, sinv } => {
+                let y: Vec<f64> = xi.iter().zip(row).map(|(a, b)| a * b).collect();
+                (0..self.lam.len()).map(|j| self.v[j * dim..(j + 1) * dim].iter().zip(&y).map(|(a, b)| a * b).sum::<C64>() * sinv[j]).collect()
+            }
+            Left::Full(w) => (0..self.lam.len()).map(|j| w[j * dim..(j + 1) * dim].iter().zip(xi).map(|(a, b)| a * b).sum()).collect(),
+        }
+    }
+
+    /// Entry i of the left eigenvector w_j.
+    fn w_at(&self, j: usize, i: usize) -> C64 {
+        match &self.left {
+            Left::Scaled { row, sinv } => self.v[j * self.dim + i] * row[i] * sinv[j],
+            Left::Full(w) => w[j * self.dim + i],
+        }
     }
 
     fn reconstruct(&self) -> Vec<f64> {
@@ -935,13 +980,19 @@ impl Modal {
         self.zr.iter().zip(&self.zi).zip(&self.vmax).map(|((a, b), m)| (a.abs() + b.abs()) * m).sum()
     }
 
-    /// The node speeds φ̇(z_i) now, into `out` (n + 1 values).
+    /// The node speeds φ̇(z_i) now, into `out` (n + 1 values): Σ_j wt_j Re(v_j,i z_j), from
+    /// the eigenvectors (only the divergence check wants every node; the frames use
+    /// [`Modal::fields`]).
     pub fn field(&self, out: &mut [f64]) {
-        let mut snap = Vec::new();
-        self.snapshot_into(&mut snap);
-        let zm = nalgebra::DMatrixView::from_slice(&snap, self.vf.ncols(), 1);
-        let f = &self.vf * zm;
-        out[..f.nrows()].copy_from_slice(f.as_slice());
+        let (dim, nf) = (self.dim, self.nf);
+        for (i, o) in out.iter_mut().enumerate().take(self.n + 1) {
+            *o = (0..self.zr.len())
+                .map(|j| {
+                    let c = self.v[j * dim + nf + 2 * i] * self.wt[j];
+                    c.re * self.zr[j] - c.im * self.zi[j]
+                })
+                .sum();
+        }
     }
 
     /// Appends the modal state now, [Re z; Im z], to `snaps` (for [`Modal::fields`]).
@@ -950,33 +1001,36 @@ impl Modal {
         snaps.extend_from_slice(&self.zi);
     }
 
-    /// The field frames of snapshots taken in this basis (appended one after the other to
-    /// `snaps`) at the points of `grid`, one column each, points × count: one matrix product
-    /// for a batch of frames (a frame at a time is a matrix–vector product each, several times
-    /// slower at n = 100). With fewer points than nodes the product is with the rows of the
-    /// points (each one or two node rows, weighted): (points × 2K) instead of ((n + 1) × 2K)
-    /// per frame, O(n) for a bounded number of points.
-    pub fn fields(&self, snaps: &[f64], grid: &super::FieldGrid) -> DMatrix<f64> {
-        let kk2 = self.vf.ncols();
-        let zm = nalgebra::DMatrixView::from_slice(snaps, kk2, snaps.len() / kk2.max(1));
-        if grid.is_all_nodes() && grid.points() == self.vf.nrows() {
-            return &self.vf * zm;
-        }
-        let reduce = || {
-            let mut rows = DMatrix::zeros(grid.points(), kk2);
-            for (p, pair) in grid.weights().enumerate() {
-                for (node, w) in pair {
-                    if w != 0.0 {
-                        for c in 0..kk2 {
-                            rows[(p, c)] += w * self.vf[(node, c)];
-                        }
+    /// The field rows of the points of `grid` (wt included), points × 2K: [Re, −Im] of each
+    /// point's node row of V (or of two, weighted), so that a frame is these times [Re z; Im z].
+    fn field_rows(&self, grid: &super::FieldGrid) -> DMatrix<f64> {
+        let (kk, dim, nf) = (self.zr.len(), self.dim, self.nf);
+        let mut rows = DMatrix::zeros(grid.points(), 2 * kk);
+        for (p, pair) in grid.weights().enumerate() {
+            for (node, w) in pair {
+                if w != 0.0 {
+                    for j in 0..kk {
+                        let c = self.v[j * dim + nf + 2 * node] * self.wt[j];
+                        rows[(p, j)] += w * c.re;
+                        rows[(p, kk + j)] += w * -c.im;
                     }
                 }
             }
-            rows
-        };
-        let (g, rows) = self.vf_points.get_or_init(|| (grid.clone(), reduce()));
-        if g == grid { rows * zm } else { reduce() * zm }
+        }
+        rows
+    }
+
+    /// The field frames of snapshots taken in this basis (appended one after the other to
+    /// `snaps`) at the points of `grid`, one column each, points × count: one matrix product
+    /// for a batch of frames (a frame at a time is a matrix–vector product each, several times
+    /// slower at n = 100) with the points' rows ([`Modal::field_rows`], made at the first
+    /// batch and kept with the grid, which stays for the run): O(n) per frame for a bounded
+    /// number of points, and the rows O(n) per decomposition, not the O(n²) of every node's.
+    pub fn fields(&self, snaps: &[f64], grid: &super::FieldGrid) -> DMatrix<f64> {
+        let kk2 = 2 * self.zr.len();
+        let zm = nalgebra::DMatrixView::from_slice(snaps, kk2, snaps.len() / kk2.max(1));
+        let (g, rows) = self.vf_points.get_or_init(|| (grid.clone(), self.field_rows(grid)));
+        if g == grid { rows * zm } else { self.field_rows(grid) * zm }
     }
 
     fn coeffs_index(&mut self, h: f64, tp: f64, sub: usize) -> usize {
@@ -1919,9 +1973,9 @@ mod tests {
         let lams: Vec<C64> = t.eigenvalues().unwrap().into_iter().filter(|z| z.im >= 0.0).take(2 * LANES + 3).collect();
         assert_eq!(lams.len(), 2 * LANES + 3);
         let norm = 4.0;
-        let batch = eigvecs(&lower, &diag, &upper, &lams, norm);
-        for (lam, v) in lams.iter().zip(batch) {
-            let v = v.expect("an eigenvector");
+        let mut batch = vec![C64::new(0.0, 0.0); lams.len() * m];
+        eigvecs_into(&lower, &diag, &upper, &lams, norm, &mut batch).expect("eigenvectors");
+        for (lam, v) in lams.iter().zip(batch.chunks(m)) {
             assert!(residual(&lower, &diag, &upper, *lam, &v) <= 1e-9 * norm, "λ = {lam}");
             let w = eigvec(&lower, &diag, &upper, *lam, norm).expect("the scalar one");
             // parallel: |vᴴw| = |v| |w|
