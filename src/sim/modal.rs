@@ -1949,6 +1949,39 @@ mod tests {
         assert!(modal.stats.modal_steps > 0 && modal.stats.decompositions >= 1, "{:?}", modal.stats);
     }
 
+    /// The left eigenvectors of a balanced loop, kept as a row scale (w_j = S D⁻² v_j / s_j,
+    /// [`Left::Scaled`]), are the dual basis of the right ones: w_jᵀ v_k = δ_jk over the modes
+    /// kept (scenario 1's λ-tracking loop at n = 20, k = 8 000), and a state projected onto
+    /// them comes back.
+    #[test]
+    fn the_scaled_left_eigenvectors_are_the_dual_basis() {
+        use crate::scenario::Scenario;
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join("scenario1-tracking.toml");
+        let mut sc = Scenario::from_file(&path).unwrap();
+        sc.plant.n = 20;
+        let ctrl = crate::sim::controller_for(&sc).unwrap();
+        let cl = ClosedLoop::new(crate::model::shaft::Shaft::new(&sc.plant), crate::model::friction::Friction::from(&sc.friction), ctrl);
+        let mut x = cl.initial_state(1.0);
+        x[cl.gain_index().unwrap()] = 8000.0;
+        let inp = crate::sim::signals::Signals::new(&sc, sc.sim.t_end).at(0.0);
+        let m = Modal::new(&cl, &inp, &x, 1e-9).unwrap();
+        assert!(matches!(m.left, Left::Scaled { .. }), "scenario 1's loop is balanced");
+        let (kk, dim) = (m.lam.len(), m.dim);
+        let mut worst = 0.0f64;
+        for j in 0..kk {
+            for k in 0..kk {
+                let p: C64 = (0..dim).map(|i| m.w_at(j, i) * m.v[k * dim + i]).sum();
+                worst = worst.max((p - if j == k { 1.0 } else { 0.0 }).norm());
+            }
+        }
+        assert!(worst < 1e-9, "max |w_jᵀ v_k − δ_jk| = {worst:e}");
+        let xi: Vec<f64> = (0..dim).map(|i| (0.3 * i as f64).cos()).collect();
+        let mut back = Modal::new(&cl, &inp, &x, 1e-9).unwrap();
+        back.set_z(&back.project(&xi));
+        let e = back.reconstruct().iter().zip(&xi).fold(0.0f64, |a, (p, q)| a.max((p - q).abs()));
+        assert!(e < 1e-10, "the state comes back to {e:e}");
+    }
+
     /// φ_k(z) = Σ_j z^j / (j + k)! by a long series (no cancellation, any |z| here).
     fn phi_series(z: C64, k: usize) -> C64 {
         let mut term = C64::new(1.0 / fact(k), 0.0);
