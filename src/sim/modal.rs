@@ -2009,7 +2009,7 @@ mod tests {
         let mut batch = vec![C64::new(0.0, 0.0); lams.len() * m];
         eigvecs_into(&lower, &diag, &upper, &lams, norm, &mut batch).expect("eigenvectors");
         for (lam, v) in lams.iter().zip(batch.chunks(m)) {
-            assert!(residual(&lower, &diag, &upper, *lam, &v) <= 1e-9 * norm, "λ = {lam}");
+            assert!(residual(&lower, &diag, &upper, *lam, v) <= 1e-9 * norm, "λ = {lam}");
             let w = eigvec(&lower, &diag, &upper, *lam, norm).expect("the scalar one");
             // parallel: |vᴴw| = |v| |w|
             let vw = v.iter().zip(&w).fold(C64::new(0.0, 0.0), |a, (x, y)| a + x.conj() * y).norm();
