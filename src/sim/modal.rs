@@ -1023,7 +1023,7 @@ impl Modal {
     /// The field frames of snapshots taken in this basis (appended one after the other to
     /// `snaps`) at the points of `grid`, one column each, points × count: one matrix product
     /// for a batch of frames (a frame at a time is a matrix–vector product each, several times
-    /// slower at n = 100) with the points' rows ([`Modal::field_rows`], made at the first
+    /// slower at n = 100) with the points' rows (`Modal::field_rows`, made at the first
     /// batch and kept with the grid, which stays for the run): O(n) per frame for a bounded
     /// number of points, and the rows O(n) per decomposition, not the O(n²) of every node's.
     pub fn fields(&self, snaps: &[f64], grid: &super::FieldGrid) -> DMatrix<f64> {
