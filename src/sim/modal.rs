@@ -984,11 +984,10 @@ impl Modal {
     /// the eigenvectors (only the divergence check wants every node; the frames use
     /// [`Modal::fields`]).
     pub fn field(&self, out: &mut [f64]) {
-        let (dim, nf) = (self.dim, self.nf);
         for (i, o) in out.iter_mut().enumerate().take(self.n + 1) {
             *o = (0..self.zr.len())
                 .map(|j| {
-                    let c = self.v[j * dim + nf + 2 * i] * self.wt[j];
+                    let c = self.node_mode(j, i);
                     c.re * self.zr[j] - c.im * self.zi[j]
                 })
                 .sum();
@@ -1001,16 +1000,22 @@ impl Modal {
         snaps.extend_from_slice(&self.zi);
     }
 
+    /// Mode j's share of the speed of shaft node i: wt_j v_j at φ̇(z_i) (the speed is
+    /// Σ_j Re of this times z_j).
+    fn node_mode(&self, j: usize, i: usize) -> C64 {
+        self.v[j * self.dim + self.nf + 2 * i] * self.wt[j]
+    }
+
     /// The field rows of the points of `grid` (wt included), points × 2K: [Re, −Im] of each
     /// point's node row of V (or of two, weighted), so that a frame is these times [Re z; Im z].
     fn field_rows(&self, grid: &super::FieldGrid) -> DMatrix<f64> {
-        let (kk, dim, nf) = (self.zr.len(), self.dim, self.nf);
+        let kk = self.zr.len();
         let mut rows = DMatrix::zeros(grid.points(), 2 * kk);
         for (p, pair) in grid.weights().enumerate() {
             for (node, w) in pair {
                 if w != 0.0 {
                     for j in 0..kk {
-                        let c = self.v[j * dim + nf + 2 * node] * self.wt[j];
+                        let c = self.node_mode(j, node);
                         rows[(p, j)] += w * c.re;
                         rows[(p, kk + j)] += w * -c.im;
                     }
