@@ -104,6 +104,10 @@ enum Cmd {
         /// --reps = slider moves.
         #[arg(long, num_args = 0..=1, default_missing_value = "scenario1-tracking")]
         gui: Option<PathBuf>,
+        /// With --gui: anti-aliased lines and shapes on (as on a GPU, the default) or off (as
+        /// `pfclab gui` draws on a software OpenGL); the tris column counts what that gives.
+        #[arg(long, value_enum, default_value_t = Antialias::On)]
+        antialias: Antialias,
         /// Compare the integration methods (modal, rodas4) on this scenario against a tight
         /// Rodas4 reference: steps, evaluations, wall time and the largest error of φ̇₀, φ̇_L.
         #[arg(long, num_args = 0..=1, default_missing_value = "scenario1-tracking")]
@@ -158,6 +162,10 @@ enum Cmd {
         /// Presenter mode: larger text, fewer and larger views, high contrast (F5 toggles).
         #[arg(long)]
         present: bool,
+        /// Anti-aliased lines and shapes: on, off, or auto (on, except on a software OpenGL
+        /// such as Mesa's llvmpipe, where every triangle is rasterized on the CPU).
+        #[arg(long, value_enum, default_value_t = Antialias::Auto)]
+        antialias: Antialias,
     },
     /// The scenarios on offer (bundled, plus the files of ./scenarios/) with their
     /// descriptions; `pfclab scenarios show NAME` prints one, to save and edit.
@@ -176,25 +184,43 @@ enum ScenariosSub {
     },
 }
 
+/// `pfclab gui --antialias`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Antialias {
+    Auto,
+    On,
+    Off,
+}
+
+impl Antialias {
+    fn forced(self) -> Option<bool> {
+        match self {
+            Antialias::Auto => None,
+            Antialias::On => Some(true),
+            Antialias::Off => Some(false),
+        }
+    }
+}
+
 #[cfg(feature = "gui")]
-fn gui(path: Option<&std::path::Path>, lesson: Option<usize>, present: bool) -> Result<()> {
-    pfclab::app::run_with(path, lesson, present)
+fn gui(path: Option<&std::path::Path>, lesson: Option<usize>, present: bool, antialias: Antialias) -> Result<()> {
+    pfclab::app::run_with(path, lesson, present, antialias.forced())
 }
 
 #[cfg(not(feature = "gui"))]
-fn gui(_path: Option<&std::path::Path>, _lesson: Option<usize>, _present: bool) -> Result<()> {
+fn gui(_path: Option<&std::path::Path>, _lesson: Option<usize>, _present: bool, _antialias: Antialias) -> Result<()> {
     Err(pfclab::Error::Other(
         "this pfclab was built without the `gui` feature; rebuild with the default features (`cargo build --release`)".into(),
     ))
 }
 
 #[cfg(feature = "gui")]
-fn gui_bench(path: &std::path::Path, n: &[usize], reps: usize, rtol: Option<f64>, atol: Option<f64>) -> Result<String> {
-    pfclab::app::bench::gui_latency(path, n, reps, rtol, atol)
+fn gui_bench(path: &std::path::Path, n: &[usize], reps: usize, rtol: Option<f64>, atol: Option<f64>, antialias: Antialias) -> Result<String> {
+    pfclab::app::bench::gui_latency(path, n, reps, rtol, atol, antialias.forced().unwrap_or(true))
 }
 
 #[cfg(not(feature = "gui"))]
-fn gui_bench(_path: &std::path::Path, _n: &[usize], _reps: usize, _rtol: Option<f64>, _atol: Option<f64>) -> Result<String> {
+fn gui_bench(_path: &std::path::Path, _n: &[usize], _reps: usize, _rtol: Option<f64>, _atol: Option<f64>, _antialias: Antialias) -> Result<String> {
     Err(pfclab::Error::Other("bench --gui needs the `gui` feature".into()))
 }
 
@@ -270,7 +296,7 @@ fn run(cli: Cli) -> Result<()> {
     let Some(cmd) = cli.cmd else {
         // no subcommand: the app when a display is there, else the help and how to go headless
         if cfg!(feature = "gui") && pfclab::cli::display_available() {
-            return gui(None, None, false);
+            return gui(None, None, false, Antialias::Auto);
         }
         let _ = Cli::command().print_help();
         let why = if cfg!(feature = "gui") {
@@ -320,7 +346,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Cmd::Gui { scenario, lesson, present } => gui(scenario.as_deref(), lesson, present),
+        Cmd::Gui { scenario, lesson, present, antialias } => gui(scenario.as_deref(), lesson, present, antialias),
         Cmd::Analyze { scenario, kfr, speed, n, json, no_timing, rec } => {
             #[cfg(feature = "rerun")]
             let sink = sink_of(&rec)?;
@@ -411,7 +437,7 @@ fn run(cli: Cli) -> Result<()> {
             let ov = ov.overrides();
             record_cmd(files, all, &out, verify, no_analysis, &ov)
         }
-        Cmd::Bench { n, reps, sim, rtol, atol, gui, methods, t_end, export } => {
+        Cmd::Bench { n, reps, sim, rtol, atol, gui, antialias, methods, t_end, export } => {
             if let Some(p) = export {
                 println!("{}", pfclab::bench::export_model(&p, n.first().copied().unwrap_or(100), t_end)?);
                 return Ok(());
@@ -421,7 +447,7 @@ fn run(cli: Cli) -> Result<()> {
                 return Ok(());
             }
             if let Some(p) = gui {
-                print!("{}", gui_bench(&p, &n, reps.max(1), rtol, atol)?);
+                print!("{}", gui_bench(&p, &n, reps.max(1), rtol, atol, antialias)?);
                 return Ok(());
             }
             match sim {

@@ -328,3 +328,74 @@ fn the_app_opens_a_name_and_offers_the_catalogue() {
     assert!(e.contains("scenario1-tracking"), "{e}");
     std::fs::remove_dir_all(&empty).unwrap();
 }
+
+/// One frame of `app` on a plain context (as `pfclab bench --gui` runs it): the shapes it
+/// drew (nested lists flattened) and the triangles they tessellate to.
+fn frame_shapes(ctx: &egui::Context, app: &mut App) -> (Vec<egui::Shape>, usize) {
+    let input = egui::RawInput { screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1600.0, 1000.0))), ..Default::default() };
+    let out = ctx.run_ui(input, |ui| app.ui_root(ui));
+    let mut flat = Vec::new();
+    let mut todo: Vec<egui::Shape> = out.shapes.iter().map(|c| c.shape.clone()).collect();
+    while let Some(s) = todo.pop() {
+        match s {
+            egui::Shape::Vec(v) => todo.extend(v),
+            s => flat.push(s),
+        }
+    }
+    let tris = ctx
+        .tessellate(out.shapes, out.pixels_per_point)
+        .iter()
+        .map(|p| match &p.primitive {
+            egui::epaint::Primitive::Mesh(m) => m.indices.len() / 3,
+            egui::epaint::Primitive::Callback(_) => 0,
+        })
+        .sum();
+    (flat, tris)
+}
+
+/// The plots' lines are stroked as paths, never as egui_plot's bands (which lost the steps of
+/// r, steep parts of the time responses and the Bode plot's spikes); turning anti-aliasing
+/// off (`pfclab gui --antialias off`, the default on a software OpenGL) reaches egui's
+/// tessellator and leaves well under half the triangles.
+#[test]
+fn plot_lines_are_paths_and_antialiasing_off_cuts_the_triangles() {
+    let mut app = App::new(scenario1(60, 20.0), None, Path::new("scenarios"));
+    app.params.tol_mode = TolMode::Live;
+    let ctx = egui::Context::default();
+    let t = Instant::now();
+    while !(app.is_idle() && app.shown_sim().is_some()) {
+        frame_shapes(&ctx, &mut app);
+        assert!(t.elapsed() < Duration::from_secs(60), "no result within 60 s");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let (shapes, tris_aa) = frame_shapes(&ctx, &mut app);
+    let bands = shapes.iter().filter(|s| matches!(s, egui::Shape::Band(_))).count();
+    let long_paths = shapes.iter().filter(|s| matches!(s, egui::Shape::Path(p) if p.points.len() > 300)).count();
+    assert_eq!(bands, 0, "no band shapes");
+    // the Bode plot's two magnitude and two phase lines (400 frequencies), the time responses
+    // (r, ω₀, ω_L, ỹ: 2 000 samples each, decimated) and the gain
+    assert!(long_paths >= 8, "{long_paths} paths of more than 300 points");
+    assert!(ctx.tessellation_options(|o| o.feathering), "anti-aliased by default");
+    app.paint.antialias = false;
+    frame_shapes(&ctx, &mut app);
+    assert!(!ctx.tessellation_options(|o| o.feathering), "the app's setting reaches egui");
+    let (_, tris_plain) = frame_shapes(&ctx, &mut app);
+    assert!(tris_plain * 2 < tris_aa, "{tris_plain} triangles without anti-aliasing, {tris_aa} with");
+}
+
+/// Which OpenGL renderers count as software ones (anti-aliasing off by default there).
+#[test]
+fn software_renderers_are_recognized_by_name() {
+    use pfclab::app::present::{software_renderer, Paint};
+    for soft in ["llvmpipe (LLVM 19.1.7, 256 bits)", "softpipe", "Mesa X11 swrast", "Google SwiftShader", "GDI Generic"] {
+        assert!(software_renderer(soft), "{soft}");
+    }
+    for hw in ["NVIDIA GeForce RTX 3060/PCIe/SSE2", "AMD Radeon Pro 5500M", "Mesa Intel(R) UHD Graphics 620 (KBL GT2)", "Apple M1"] {
+        assert!(!software_renderer(hw), "{hw}");
+    }
+    assert!(!Paint::for_renderer(Some("llvmpipe (LLVM 19.1.7, 256 bits)".into()), None).antialias);
+    assert!(Paint::for_renderer(Some("llvmpipe".into()), Some(true)).antialias);
+    assert!(Paint::for_renderer(Some("AMD Radeon Pro 5500M".into()), None).antialias);
+    assert!(!Paint::for_renderer(Some("AMD Radeon Pro 5500M".into()), Some(false)).antialias);
+    assert!(Paint::for_renderer(None, None).antialias, "no renderer known: on");
+}

@@ -8,9 +8,10 @@ use std::fmt::Write;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-/// One frame of the app: egui layout and tessellation (no GPU). Returns its wall time [ms]
-/// and the repaint delay egui asks for afterwards.
-fn frame(ctx: &egui::Context, app: &mut App) -> (f64, Duration) {
+/// One frame of the app: egui layout and tessellation (no GPU). Returns its wall time [ms],
+/// the repaint delay egui asks for afterwards and the triangles it tessellated (what a
+/// software OpenGL rasterizes on the CPU).
+fn frame(ctx: &egui::Context, app: &mut App) -> (f64, Duration, usize) {
     let t = Instant::now();
     let input = egui::RawInput {
         screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1600.0, 1000.0))),
@@ -18,8 +19,16 @@ fn frame(ctx: &egui::Context, app: &mut App) -> (f64, Duration) {
     };
     let out = ctx.run_ui(input, |ui| app.ui_root(ui));
     let delay = out.viewport_output.get(&egui::ViewportId::ROOT).map_or(Duration::MAX, |v| v.repaint_delay);
-    let _ = ctx.tessellate(out.shapes, out.pixels_per_point);
-    (t.elapsed().as_secs_f64() * 1e3, delay)
+    let prims = ctx.tessellate(out.shapes, out.pixels_per_point);
+    let ms = t.elapsed().as_secs_f64() * 1e3;
+    let tris = prims
+        .iter()
+        .map(|p| match &p.primitive {
+            egui::epaint::Primitive::Mesh(m) => m.indices.len() / 3,
+            egui::epaint::Primitive::Callback(_) => 0,
+        })
+        .sum();
+    (ms, delay, tris)
 }
 
 /// The event loop of a window, as eframe runs it: a frame when egui asks for one (a worker's
@@ -80,12 +89,12 @@ impl Pacer {
         }
     }
 
-    /// One frame, then the delay it asks for noted.
-    fn frame(&self, ctx: &egui::Context, app: &mut App) -> f64 {
+    /// One frame, then the delay it asks for noted: its wall time [ms] and triangles.
+    fn frame(&self, ctx: &egui::Context, app: &mut App) -> (f64, usize) {
         self.last.set(Instant::now());
-        let (ms, delay) = frame(ctx, app);
+        let (ms, delay, tris) = frame(ctx, app);
         self.after(delay);
-        ms
+        (ms, tris)
     }
 }
 
@@ -103,8 +112,9 @@ fn max(v: &[f64]) -> f64 {
 /// the change → drawn latencies of the analysis views, of the time responses and of their
 /// verdicts (which follow them), and the
 /// frame times with a new result and without one (the decimated traces cached).
-/// `rtol`, `atol` set the live tolerances (default [`super::worker::LIVE_RTOL`], `LIVE_ATOL`).
-pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, atol: Option<f64>) -> Result<String> {
+/// `rtol`, `atol` set the live tolerances (default [`super::worker::LIVE_RTOL`], `LIVE_ATOL`);
+/// `antialias`: egui's anti-aliasing on or off ([`super::present::Paint`]).
+pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, atol: Option<f64>, antialias: bool) -> Result<String> {
     let mut s = String::new();
     let (base, origin) = crate::scenario::bundled::resolve(path)?;
     let live = (rtol.unwrap_or(super::worker::LIVE_RTOL), atol.unwrap_or(super::worker::LIVE_ATOL));
@@ -116,11 +126,12 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
     let _ = writeln!(s, "(App worker threads + egui layout and tessellation of the frame that shows the result; no GPU; frames when egui asks for them, as in a window, 1 ms apart at least)");
     let _ = writeln!(s, "(analysis = pole-zero map, Bode, locus, friction drawn; plots = time responses and field drawn too; sim = the worker's simulation stage alone;");
     let _ = writeln!(s, " verdict = the end-state verdicts drawn, which follow the time responses; frame = the frame that draws a new result; idle = a frame without one;");
+    let _ = writeln!(s, " tris = the triangles that frame tessellated, anti-aliasing {} (what a software OpenGL rasterizes on the CPU: `pfclab gui --antialias`);", if antialias { "on" } else { "off" });
     let _ = writeln!(s, " each move waits for its verdicts before the next)");
     let _ = writeln!(
         s,
-        "{:>9} {:>6} {:>14} {:>14} {:>14} {:>14} {:>10} {:>12} {:>10} {:>10}",
-        "drag", "n", "analysis_med", "analysis_max", "plots_med", "plots_max", "sim_med", "verdict_med", "frame_med", "idle_med"
+        "{:>9} {:>6} {:>14} {:>14} {:>14} {:>14} {:>10} {:>12} {:>10} {:>10} {:>7}",
+        "drag", "n", "analysis_med", "analysis_max", "plots_med", "plots_max", "sim_med", "verdict_med", "frame_med", "idle_med", "tris"
     );
     for (mode, word) in [(TolMode::FastPreview, "preview"), (TolMode::Accurate, "accurate")] {
         for &n in ns {
@@ -132,6 +143,7 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
             let mut app = App::new(sc, Some(origin.clone()), Path::new(crate::scenario::bundled::LOCAL_DIR));
             app.params.tol_mode = mode;
             app.params.live_tol = live;
+            app.paint.antialias = antialias;
             // let the first (accurate) run and the slow stage finish
             let t = Instant::now();
             while !app.is_idle() && t.elapsed() < Duration::from_secs(120) {
@@ -139,17 +151,19 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
                 pacer.wait(Instant::now() + Duration::from_millis(100));
             }
             let (mut an, mut pl, mut fr, mut sm, mut idle, mut vd) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            let mut tris = Vec::new();
             for i in 0..steps {
                 app.params.sc.design.design_slope = -75.0 + 0.5 * (i as f64 + 1.0);
                 let id = app.request(true);
                 let t = Instant::now();
                 let mut drawn = false;
                 loop {
-                    let ms = pacer.frame(&ctx, &mut app);
+                    let (ms, nt) = pacer.frame(&ctx, &mut app);
                     let l = app.latency();
                     if l.id == id && l.sim_ms.is_some() && !drawn {
                         drawn = true;
                         fr.push(ms);
+                        tris.push(nt as f64);
                         an.push(l.analysis_ms.unwrap_or(f64::NAN));
                         pl.push(l.sim_ms.unwrap_or(f64::NAN));
                         sm.push(app.shown_sim().map_or(f64::NAN, |x| x.1.stage_ms));
@@ -169,7 +183,7 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
             }
             let _ = writeln!(
                 s,
-                "{:>9} {:>6} {:>11.1} ms {:>11.1} ms {:>11.1} ms {:>11.1} ms {:>7.1} ms {:>9.1} ms {:>7.1} ms {:>7.1} ms",
+                "{:>9} {:>6} {:>11.1} ms {:>11.1} ms {:>11.1} ms {:>11.1} ms {:>7.1} ms {:>9.1} ms {:>7.1} ms {:>7.1} ms {:>7.0}",
                 word,
                 n,
                 median(an.clone()),
@@ -179,7 +193,8 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
                 median(sm),
                 median(vd),
                 median(fr),
-                median(idle)
+                median(idle),
+                median(tris)
             );
         }
     }

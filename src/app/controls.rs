@@ -58,6 +58,7 @@ impl App {
         design_group(ui, &mut t, &mut self.params.sc);
         controller_group(ui, &mut t, &mut self.params.sc);
         signals_group(ui, &mut t, &mut self.params.sc);
+        group(ui, "Display", |ui| self.paint_controls(ui));
         // on release: the accurate run, unless the drag runs were accurate and it is the last of them
         if t.released && (t.changed || self.jobs.needs_final) {
             self.request(false);
@@ -136,6 +137,19 @@ impl App {
             }
         });
         self.rerun_group(ui);
+    }
+
+    /// Anti-aliasing, and what renders the window ([`super::present::Paint`]).
+    fn paint_controls(&mut self, ui: &mut Ui) {
+        let soft = self.paint.software();
+        ui.checkbox(&mut self.paint.antialias, "anti-aliased lines and shapes").on_hover_text(
+            "feathered edges: about twice the triangles per frame. On a software OpenGL they are rasterized on the CPU, \
+             beside the simulation, so there it is off unless `pfclab gui --antialias on`",
+        );
+        if let Some(r) = &self.paint.renderer {
+            let note = if soft { " (software: drawn on the CPU)" } else { "" };
+            ui.label(RichText::new(format!("OpenGL renderer: {r}{note}")).small());
+        }
     }
 
     fn rerun_group(&mut self, ui: &mut Ui) {

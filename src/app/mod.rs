@@ -218,6 +218,8 @@ pub struct App {
     saved_visuals: Option<(f32, egui::Visuals)>,
     /// Where "save views as PNG" writes.
     pub shots: present::Shots,
+    /// Anti-aliasing and the window's renderer.
+    pub paint: present::Paint,
 }
 
 impl App {
@@ -271,6 +273,7 @@ impl App {
             want_present: None,
             saved_visuals: None,
             shots: present::Shots::default(),
+            paint: present::Paint::new(),
         };
         app.request(false);
         app
@@ -529,6 +532,7 @@ impl App {
             ctx.request_repaint_after(std::time::Duration::from_millis(100));
         }
         self.update_texture(ctx);
+        self.paint.apply(ctx);
         if let Some(p) = self.want_present.take() {
             self.set_present(ctx, p);
         }
@@ -614,12 +618,14 @@ headless commands (`pfclab analyze SCENARIO`, `pfclab run SCENARIO`), or run the
 
 /// Opens the window (glow renderer, so it also runs on software OpenGL).
 pub fn run(path: Option<&Path>) -> Result<()> {
-    run_with(path, None, false)
+    run_with(path, None, false, None)
 }
 
 /// Opens the window on lesson `lesson` (1-based, see [`lessons::LESSONS`]; it replaces the
 /// scenario) and in presenter mode if `present`.
-pub fn run_with(path: Option<&Path>, lesson: Option<usize>, present: bool) -> Result<()> {
+/// `antialias`: anti-aliased lines and shapes on or off; `None`: on unless the window's
+/// OpenGL is a software renderer ([`present::Paint`]).
+pub fn run_with(path: Option<&Path>, lesson: Option<usize>, present: bool, antialias: Option<bool>) -> Result<()> {
     if let Some(n) = lesson {
         if n == 0 || n > lessons::LESSONS.len() {
             return Err(Error::Other(format!("--lesson {n}: there are lessons 1 … {}", lessons::LESSONS.len())));
@@ -638,7 +644,17 @@ pub fn run_with(path: Option<&Path>, lesson: Option<usize>, present: bool) -> Re
         renderer: eframe::Renderer::Glow,
         ..Default::default()
     };
-    eframe::run_native("pfclab", options, Box::new(move |_cc| Ok(Box::new(app))))
+    eframe::run_native(
+        "pfclab",
+        options,
+        Box::new(move |cc| {
+            use eframe::glow::HasContext;
+            // SAFETY: a plain glGetString on the context eframe made current for this call
+            let renderer = cc.gl.as_ref().map(|gl| unsafe { gl.get_parameter_string(eframe::glow::RENDERER) });
+            app.paint = present::Paint::for_renderer(renderer, antialias);
+            Ok(Box::new(app))
+        }),
+    )
         .map_err(|e| Error::Other(format!("cannot open the window: {e}")))
 }
 

@@ -34,6 +34,53 @@ pub fn present_visuals() -> Visuals {
     v
 }
 
+/// How lines and shapes are drawn: with egui's anti-aliasing (feathered edges, about twice
+/// the triangles) or without. A software OpenGL (Mesa's llvmpipe, a virtual machine, a
+/// lecture-hall PC without a driver) rasterizes every triangle on the CPU, beside the
+/// workers: there the scenario 1 window's 47 600 triangles per frame are 21 400 without
+/// anti-aliasing, and a slider change reaches the screen ≈ 10–20 ms sooner (README,
+/// "Latency"). Text is smoothed either way (it comes from the font texture).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Paint {
+    /// Anti-aliased lines and shapes.
+    pub antialias: bool,
+    /// The OpenGL renderer's name, when the window has one (`GL_RENDERER`).
+    pub renderer: Option<String>,
+}
+
+/// The OpenGL renderer rasterizes on the CPU (by its `GL_RENDERER` name: Mesa's llvmpipe,
+/// softpipe and swrast, SwiftShader, Windows' GDI and basic render drivers).
+pub fn software_renderer(name: &str) -> bool {
+    let n = name.to_ascii_lowercase();
+    ["llvmpipe", "softpipe", "swrast", "swiftshader", "software rasterizer", "gdi generic", "basic render"].iter().any(|s| n.contains(s))
+}
+
+impl Paint {
+    /// Anti-aliasing on (headless, or before a window says what renders it).
+    pub fn new() -> Self {
+        Paint { antialias: true, renderer: None }
+    }
+
+    /// The window's renderer is `renderer`: anti-aliasing as `forced` says, or else on unless
+    /// the renderer is a software one.
+    pub fn for_renderer(renderer: Option<String>, forced: Option<bool>) -> Self {
+        let soft = renderer.as_deref().is_some_and(software_renderer);
+        Paint { antialias: forced.unwrap_or(!soft), renderer }
+    }
+
+    /// Whether the renderer is known to be a software one.
+    pub fn software(&self) -> bool {
+        self.renderer.as_deref().is_some_and(software_renderer)
+    }
+
+    /// Makes egui tessellate as set (a change of the option only when it differs).
+    pub fn apply(&self, ctx: &egui::Context) {
+        if ctx.tessellation_options(|o| o.feathering) != self.antialias {
+            ctx.tessellation_options_mut(|o| o.feathering = self.antialias);
+        }
+    }
+}
+
 /// Where screenshots of the window go: `DIR/pfclab-<scenario>-<k>.png`.
 #[derive(Debug, Clone, Default)]
 pub struct Shots {

@@ -303,8 +303,8 @@ fn bode(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
         .custom_x_axes(x_log_axis(""))
         .y_axis_label("|P| [dB]")
         .show(ui, |p| {
-            p.line(Line::new("full (n)", lin(&x, &a.bode_full.mag_db)).color(C_FULL));
-            p.line(Line::new(format!("reduced (n_r = {})", a.reduced_order), lin(&x, &a.bode_reduced.mag_db)).color(C_RED));
+            p.line(trace("full (n)", lin(&x, &a.bode_full.mag_db)).color(C_FULL));
+            p.line(trace(format!("reduced (n_r = {})", a.reduced_order), lin(&x, &a.bode_reduced.mag_db)).color(C_RED));
         });
     Plot::new("bode-phase")
         .width(w)
@@ -314,9 +314,20 @@ fn bode(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
         .custom_x_axes(x_log_axis("ω [rad/s]"))
         .y_axis_label("phase [deg]")
         .show(ui, |p| {
-            p.line(Line::new("full", lin(&x, &a.bode_full.phase_deg)).color(C_FULL));
-            p.line(Line::new("reduced", lin(&x, &a.bode_reduced.phase_deg)).color(C_RED));
+            p.line(trace("full", lin(&x, &a.bode_full.phase_deg)).color(C_FULL));
+            p.line(trace("reduced", lin(&x, &a.bode_reduced.phase_deg)).color(C_RED));
         });
+}
+
+/// A line of the plots, stroked as a path through its points. egui_plot would draw a line
+/// with more points than pixel columns as a band (each 1-px bucket's y range, linear
+/// between the buckets' centres), which loses what happens between two buckets: the
+/// reference's steps and steep parts of the time responses had gaps (whole pixel rows
+/// without anti-aliasing, faint ones with it), the Bode plot's resonance spikes were cut
+/// short and its phase jumps drawn as dots. The time responses are decimated to the pixel
+/// columns already ([`decimate`]), so the path has two points per column at most.
+fn trace<'a>(name: impl Into<String>, points: impl Into<PlotPoints<'a>>) -> Line<'a> {
+    Line::new(name, points).allow_band(false)
 }
 
 /// The x span of a trace (for the first frame's decimation).
@@ -352,13 +363,13 @@ fn time_plot(ui: &mut Ui, sim: Option<(u64, &SimView)>, traces: &mut TraceCache,
             // further [[case]]s (Fig. 16): thin lines, one legend entry
             for i in 0..m {
                 let c = Color32::from_rgb(90 + (i as u8 % 5) * 30, 110, 160 - (i as u8 % 5) * 20).gamma_multiply(0.8);
-                p.line(Line::new(format!("ω₀ of cases 2…{}", s.cases.len()), line(i)).color(c).width(0.8));
+                p.line(trace(format!("ω₀ of cases 2…{}", s.cases.len()), line(i)).color(c).width(0.8));
             }
-            p.line(Line::new("r", line(m)).color(Color32::GRAY));
-            p.line(Line::new("ω₀ = dφ₀/dt (motor)", line(m + 1)).color(C_FULL));
-            p.line(Line::new("ω_L = dφ_L/dt (load)", line(m + 2)).color(C_RED));
+            p.line(trace("r", line(m)).color(Color32::GRAY));
+            p.line(trace("ω₀ = dφ₀/dt (motor)", line(m + 1)).color(C_FULL));
+            p.line(trace("ω_L = dφ_L/dt (load)", line(m + 2)).color(C_RED));
             if pfc {
-                p.line(Line::new("y + y_F (augmented output)", line(m + 3)).color(C_PT));
+                p.line(trace("y + y_F (augmented output)", line(m + 3)).color(C_PT));
             }
             p.vline(VLine::new("measured step", s.scenario.measure_from()).color(Color32::DARK_GRAY));
         });
@@ -388,9 +399,9 @@ fn gain_plot(ui: &mut Ui, sim: Option<(u64, &SimView)>, traces: &mut TraceCache,
         .custom_x_axes(x_axis("t [s]"))
         .legend(Legend::default().position(Corner::RightBottom))
         .show(ui, |p| {
-            p.line(Line::new(label, PlotPoints::Borrowed(lk)).color(C_NOW));
+            p.line(trace(label, PlotPoints::Borrowed(lk)).color(C_NOW));
             if s.scenario.controller.kind == ControllerKind::Pfc {
-                p.line(Line::new("paper: k = 2.25e4", lin(&[s.t[0], *s.t.last().unwrap_or(&1.0)], &[paper::K_ADAPTED.log10(); 2])).color(Color32::DARK_GRAY));
+                p.line(trace("paper: k = 2.25e4", lin(&[s.t[0], *s.t.last().unwrap_or(&1.0)], &[paper::K_ADAPTED.log10(); 2])).color(Color32::DARK_GRAY));
             }
         });
     traces.shown(Series::Gain, resp.transform.bounds().width());
@@ -423,14 +434,14 @@ fn friction_plot(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
         for (lo, hi) in &f.negative {
             p.span(Span::new("negative slope", *lo..=*hi).fill(RHP));
         }
-        p.line(Line::new("τ_fr (4)", PlotPoints::new(f.curve.clone())).color(C_FULL));
+        p.line(trace("τ_fr (4)", PlotPoints::new(f.curve.clone())).color(C_FULL));
         let d = 0.6;
-        p.line(Line::new("tangent at the operating point", vec![[w0 - d, tau0 - s0 * d], [w0 + d, tau0 + s0 * d]]).color(Color32::GRAY));
+        p.line(trace("tangent at the operating point", vec![[w0 - d, tau0 - s0 * d], [w0 + d, tau0 + s0 * d]]).color(Color32::GRAY));
         p.points(Points::new("operating point", vec![[w0, tau0]]).radius(5.0).color(C_NOW));
         if a.linearize == Linearize::DesignSlope {
             if let Some([wd, td]) = f.design_point {
                 let k = a.kfr;
-                p.line(Line::new("slope k_fr", vec![[wd - 0.3, td - k * 0.3], [wd + 0.3, td + k * 0.3]]).color(C_RED));
+                p.line(trace("slope k_fr", vec![[wd - 0.3, td - k * 0.3], [wd + 0.3, td + k * 0.3]]).color(C_RED));
                 p.points(Points::new("slope = k_fr here", vec![[wd, td]]).radius(4.0).color(C_RED));
             } else {
                 p.text(Text::new("nodp", PlotPoint::new(w0, tau0), "(4) never has slope k_fr").color(C_RED));
