@@ -399,3 +399,19 @@ fn software_renderers_are_recognized_by_name() {
     assert!(!Paint::for_renderer(Some("AMD Radeon Pro 5500M".into()), Some(false)).antialias);
     assert!(Paint::for_renderer(None, None).antialias, "no renderer known: on");
 }
+
+/// The Display group's checkbox turns anti-aliasing off and on again.
+#[test]
+fn the_antialiasing_checkbox_sets_the_paint() {
+    let mut h = harness(scenario1(40, 2.0));
+    assert!(h.state().paint.antialias, "on without a window's renderer");
+    // the group sits below the fold of the controls panel: scrolled into view first
+    h.get_by_label("anti-aliased lines and shapes").scroll_to_me();
+    h.run_ok();
+    h.get_by_label("anti-aliased lines and shapes").click();
+    h.run_ok();
+    assert!(!h.state().paint.antialias);
+    h.get_by_label("anti-aliased lines and shapes").click();
+    h.run_ok();
+    assert!(h.state().paint.antialias);
+}
