@@ -143,7 +143,7 @@ impl App {
     fn paint_controls(&mut self, ui: &mut Ui) {
         let soft = self.paint.software();
         ui.checkbox(&mut self.paint.antialias, "anti-aliased lines and shapes").on_hover_text(
-            "feathered edges: about twice the triangles per frame. On a software OpenGL they are rasterized on the CPU, \
+            "feathered edges: more than twice the triangles per frame. On a software OpenGL they are rasterized on the CPU, \
              beside the simulation, so there it is off unless `pfclab gui --antialias on`",
         );
         if let Some(r) = &self.paint.renderer {

@@ -34,13 +34,14 @@ pub fn present_visuals() -> Visuals {
     v
 }
 
-/// How lines and shapes are drawn: with egui's anti-aliasing (feathered edges, about twice
-/// the triangles) or without. A software OpenGL (Mesa's llvmpipe, a virtual machine, a
+/// How lines and shapes are drawn: with egui's anti-aliasing (feathered edges, more than
+/// twice the triangles) or without. A software OpenGL (Mesa's llvmpipe, a virtual machine, a
 /// lecture-hall PC without a driver) rasterizes every triangle on the CPU, beside the
-/// workers: there the scenario 1 window's 47 600 triangles per frame are 21 400 without
-/// anti-aliasing, and a slider change reaches the screen ≈ 10–20 ms sooner (README,
-/// "Latency"). Text is smoothed either way (it comes from the font texture).
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
+/// workers: there the scenario 1 window's ≈ 67 700 triangles per frame are ≈ 27 900 without
+/// anti-aliasing (`pfclab bench --gui`, `tris`), and a slider change reaches the screen
+/// ≈ 8–12 ms sooner (README, "Latency"). Text is smoothed either way (it comes from the
+/// font texture).
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Paint {
     /// Anti-aliased lines and shapes.
     pub antialias: bool,
@@ -53,6 +54,12 @@ pub struct Paint {
 pub fn software_renderer(name: &str) -> bool {
     let n = name.to_ascii_lowercase();
     ["llvmpipe", "softpipe", "swrast", "swiftshader", "software rasterizer", "gdi generic", "basic render"].iter().any(|s| n.contains(s))
+}
+
+impl Default for Paint {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl Paint {
