@@ -169,7 +169,13 @@ impl App {
         let gap = ui.spacing().item_spacing;
         let w = ((avail.x - (cols as f32 - 1.0) * gap.x) / cols as f32).max(150.0);
         let h = ((avail.y - (rows as f32 - 1.0) * gap.y) / rows as f32 - 22.0).max(110.0);
-        for row in views.chunks(cols) {
+        // an odd number of views: the first one (the time responses, by default) spans both
+        // columns instead of leaving half of the last row empty
+        let (first, rest) = if cols == 2 && views.len() % 2 == 1 { views.split_at(1) } else { (&views[..0], views) };
+        for v in first {
+            self.view(ui, *v, 2.0 * w + gap.x, h);
+        }
+        for row in rest.chunks(cols) {
             ui.horizontal(|ui| {
                 for v in row {
                     self.view(ui, *v, w, h);

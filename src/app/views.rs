@@ -225,7 +225,7 @@ fn pole_zero(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, w: f32, h: f3
     Plot::new("pz")
         .width(w)
         .height(h)
-        .legend(Legend::default().position(Corner::LeftBottom).background_alpha(0.6))
+        .legend(legend(ui, Corner::LeftBottom).background_alpha(0.6))
         .custom_x_axes(x_axis("Re s [1/s]"))
         .show(ui, |p| {
             p.span(Span::new("RHP", 0.0..=1e6).fill(RHP));
@@ -261,7 +261,7 @@ fn root_locus(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option
     Plot::new("locus")
         .width(w)
         .height(h - 16.0)
-        .legend(Legend::default().position(Corner::LeftBottom).background_alpha(0.6))
+        .legend(legend(ui, Corner::LeftBottom).background_alpha(0.6))
         .custom_x_axes(x_axis("Re s [1/s]"))
         .show(ui, |p| {
         p.span(Span::new("RHP", 0.0..=1e6).fill(RHP));
@@ -297,7 +297,7 @@ fn bode(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
     Plot::new("bode-mag")
         .width(w)
         .height(hm)
-        .legend(Legend::default().position(Corner::RightTop))
+        .legend(legend(ui, Corner::RightTop))
         .link_axis(link, [true, false])
         .x_grid_spacer(egui_plot::log_grid_spacer(10))
         .custom_x_axes(x_log_axis(""))
@@ -317,6 +317,18 @@ fn bode(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
             p.line(trace("full", lin(&x, &a.bode_full.phase_deg)).color(C_FULL));
             p.line(trace("reduced", lin(&x, &a.bode_reduced.phase_deg)).color(C_RED));
         });
+}
+
+/// A plot's legend in `corner`. When the UI is zoomed (presenter mode's
+/// [`super::present::PRESENT_ZOOM`], or ctrl +) it takes the small text style: at the body
+/// size, five entries covered most of the time responses in presenter mode.
+fn legend(ui: &Ui, corner: Corner) -> Legend {
+    let l = Legend::default().position(corner);
+    if ui.ctx().zoom_factor() > 1.0 {
+        l.text_style(egui::TextStyle::Small)
+    } else {
+        l
+    }
 }
 
 /// A line of the plots, stroked as a path through its points. egui_plot would draw a line
@@ -355,7 +367,7 @@ fn time_plot(ui: &mut Ui, sim: Option<(u64, &SimView)>, traces: &mut TraceCache,
     let resp = Plot::new("time")
         .width(w)
         .height(h)
-        .legend(Legend::default().position(Corner::RightBottom))
+        .legend(legend(ui, Corner::RightBottom))
         .custom_x_axes(x_axis(&format!("t [s]  ({name}, {} tolerances)", s.tol.label())))
         .y_axis_label("[rad/s]")
         .show(ui, |p| {
@@ -397,7 +409,7 @@ fn gain_plot(ui: &mut Ui, sim: Option<(u64, &SimView)>, traces: &mut TraceCache,
         .y_grid_spacer(egui_plot::log_grid_spacer(10))
         .y_axis_formatter(log10_axis)
         .custom_x_axes(x_axis("t [s]"))
-        .legend(Legend::default().position(Corner::RightBottom))
+        .legend(legend(ui, Corner::RightBottom))
         .show(ui, |p| {
             p.line(trace(label, PlotPoints::Borrowed(lk)).color(C_NOW));
             if s.scenario.controller.kind == ControllerKind::Pfc {
@@ -430,7 +442,7 @@ fn friction_plot(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
         a.kfr,
         if a.linearize == Linearize::DesignSlope { " (design slope)" } else { "" }
     )).small());
-    Plot::new("friction").width(w).height(h - 16.0).custom_x_axes(x_axis("ω_L [rad/s]")).y_axis_label("τ_fr [N m]").legend(Legend::default().position(Corner::RightBottom)).show(ui, |p| {
+    Plot::new("friction").width(w).height(h - 16.0).custom_x_axes(x_axis("ω_L [rad/s]")).y_axis_label("τ_fr [N m]").legend(legend(ui, Corner::RightBottom)).show(ui, |p| {
         for (lo, hi) in &f.negative {
             p.span(Span::new("negative slope", *lo..=*hi).fill(RHP));
         }
