@@ -104,8 +104,9 @@ enum Cmd {
         /// --reps = slider moves.
         #[arg(long, num_args = 0..=1, default_missing_value = "scenario1-tracking")]
         gui: Option<PathBuf>,
-        /// With --gui: anti-aliased lines and shapes on (as on a GPU, the default) or off (as
-        /// `pfclab gui` draws on a software OpenGL); the tris column counts what that gives.
+        /// With --gui: anti-aliased lines and shapes on (as on a GPU, the default; auto is on
+        /// too, as there is no window) or off (as `pfclab gui` draws on a software OpenGL);
+        /// the tris column counts what that gives.
         #[arg(long, value_enum, default_value_t = Antialias::On)]
         antialias: Antialias,
         /// Compare the integration methods (modal, rodas4) on this scenario against a tight

@@ -380,14 +380,16 @@ fn plot_lines_are_paths_and_antialiasing_off_cuts_the_triangles() {
     frame_shapes(&ctx, &mut app);
     assert!(!ctx.tessellation_options(|o| o.feathering), "the app's setting reaches egui");
     let (_, tris_plain) = frame_shapes(&ctx, &mut app);
-    assert!(tris_plain * 2 < tris_aa, "{tris_plain} triangles without anti-aliasing, {tris_aa} with");
+    // measured 27 900 against 67 700 (the text's quads are the same either way, so the bar
+    // is below the measured ratio of 2.4)
+    assert!(3 * tris_plain < 2 * tris_aa, "{tris_plain} triangles without anti-aliasing, {tris_aa} with");
 }
 
 /// Which OpenGL renderers count as software ones (anti-aliasing off by default there).
 #[test]
 fn software_renderers_are_recognized_by_name() {
     use pfclab::app::present::{software_renderer, Paint};
-    for soft in ["llvmpipe (LLVM 19.1.7, 256 bits)", "softpipe", "Mesa X11 swrast", "Google SwiftShader", "GDI Generic"] {
+    for soft in ["llvmpipe (LLVM 19.1.7, 256 bits)", "softpipe", "Mesa X11 swrast", "Google SwiftShader", "Apple Software Renderer", "GDI Generic"] {
         assert!(software_renderer(soft), "{soft}");
     }
     for hw in ["NVIDIA GeForce RTX 3060/PCIe/SSE2", "AMD Radeon Pro 5500M", "Mesa Intel(R) UHD Graphics 620 (KBL GT2)", "Apple M1"] {
@@ -411,7 +413,29 @@ fn the_antialiasing_checkbox_sets_the_paint() {
     h.get_by_label("anti-aliased lines and shapes").click();
     h.run_ok();
     assert!(!h.state().paint.antialias);
+    assert!(!h.ctx.tessellation_options(|o| o.feathering), "the checkbox reaches egui's tessellator");
     h.get_by_label("anti-aliased lines and shapes").click();
     h.run_ok();
     assert!(h.state().paint.antialias);
+    assert!(h.ctx.tessellation_options(|o| o.feathering));
+}
+
+/// Presenter mode without a lesson: three views, the time responses across both columns
+/// above the pole–zero map (which sat beside them before, at half the width).
+#[test]
+fn presenter_mode_puts_the_time_responses_across_the_width() {
+    let mut h = harness(scenario1(40, 2.0));
+    h.state_mut().request_present(true);
+    h.run_ok();
+    settle(&mut h);
+    let rect = |part: &str| {
+        h.query_all_by(|n| n.role() == egui::Role::Label && n.value().is_some_and(|v| v.starts_with(part)))
+            .next()
+            .map(|n| n.rect())
+            .unwrap_or_else(|| panic!("no label {part}"))
+    };
+    let (time, pz, measures) = (rect("Time responses"), rect("Pole–zero map"), rect("Measures"));
+    assert!(pz.top() > time.bottom() + 100.0, "the pole–zero map below the time responses: {time:?}, {pz:?}");
+    assert!((pz.left() - time.left()).abs() < 1.0, "in the same column: {time:?}, {pz:?}");
+    assert!(measures.left() > pz.left() + 200.0 && (measures.top() - pz.top()).abs() < 1.0, "the measures beside it: {pz:?}, {measures:?}");
 }

@@ -38,9 +38,10 @@ pub fn present_visuals() -> Visuals {
 /// twice the triangles) or without. A software OpenGL (Mesa's llvmpipe, a virtual machine, a
 /// lecture-hall PC without a driver) rasterizes every triangle on the CPU, beside the
 /// workers: there the scenario 1 window's ≈ 67 700 triangles per frame are ≈ 27 900 without
-/// anti-aliasing (`pfclab bench --gui`, `tris`), and a slider change reaches the screen
-/// ≈ 8–12 ms sooner (README, "Latency"). Text is smoothed either way (it comes from the
-/// font texture).
+/// anti-aliasing (`pfclab bench --gui`, `tris`); in an xvfb window on llvmpipe the time
+/// responses of a k_fr drag were drawn after a median of 37.9–41.2 ms instead of 46.1–53.5
+/// ms anti-aliased (README, "Latency"). Text is smoothed either way (it comes from the font
+/// texture).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Paint {
     /// Anti-aliased lines and shapes.
@@ -50,10 +51,11 @@ pub struct Paint {
 }
 
 /// The OpenGL renderer rasterizes on the CPU (by its `GL_RENDERER` name: Mesa's llvmpipe,
-/// softpipe and swrast, SwiftShader, Windows' GDI and basic render drivers).
+/// softpipe and swrast, SwiftShader, Apple's software renderer, Windows' GDI and basic
+/// render drivers).
 pub fn software_renderer(name: &str) -> bool {
     let n = name.to_ascii_lowercase();
-    ["llvmpipe", "softpipe", "swrast", "swiftshader", "software rasterizer", "gdi generic", "basic render"].iter().any(|s| n.contains(s))
+    ["llvmpipe", "softpipe", "swrast", "swiftshader", "software rasterizer", "software renderer", "gdi generic", "basic render"].iter().any(|s| n.contains(s))
 }
 
 impl Default for Paint {
@@ -153,7 +155,8 @@ impl App {
         })
     }
 
-    /// Draws `views` in a grid of large cells (one or two columns, as many rows as needed).
+    /// Draws `views` in a grid of large cells (one or two columns, as many rows as needed;
+    /// with an odd number of views in two columns the first spans both).
     pub(super) fn lesson_views(&mut self, ui: &mut Ui, views: &[View]) {
         for m in self.messages() {
             ui.colored_label(Color32::from_rgb(255, 110, 110), format!("! {m}"));
@@ -169,8 +172,9 @@ impl App {
         let gap = ui.spacing().item_spacing;
         let w = ((avail.x - (cols as f32 - 1.0) * gap.x) / cols as f32).max(150.0);
         let h = ((avail.y - (rows as f32 - 1.0) * gap.y) / rows as f32 - 22.0).max(110.0);
-        // an odd number of views: the first one (the time responses, by default) spans both
-        // columns instead of leaving half of the last row empty
+        // an odd number of views (presenter mode without a lesson: the time responses;
+        // lessons 1, 2 and 6 outside presenter mode): the first one spans both columns
+        // instead of leaving half of the last row empty
         let (first, rest) = if cols == 2 && views.len() % 2 == 1 { views.split_at(1) } else { (&views[..0], views) };
         for v in first {
             self.view(ui, *v, 2.0 * w + gap.x, h);

@@ -319,12 +319,13 @@ fn bode(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
         });
 }
 
-/// A plot's legend in `corner`. When the UI is zoomed (presenter mode's
-/// [`super::present::PRESENT_ZOOM`], or ctrl +) it takes the small text style: at the body
-/// size, five entries covered most of the time responses in presenter mode.
+/// A plot's legend in `corner`. When the UI is zoomed as much as presenter mode zooms it
+/// ([`super::present::PRESENT_ZOOM`], or more with ctrl +) it takes the small text style:
+/// at the body size, five entries covered most of the time responses in presenter mode. (A
+/// smaller zoom keeps the body size: the small style at 1.1 would read smaller than at 1.)
 fn legend(ui: &Ui, corner: Corner) -> Legend {
     let l = Legend::default().position(corner);
-    if ui.ctx().zoom_factor() > 1.0 {
+    if ui.ctx().zoom_factor() >= super::present::PRESENT_ZOOM - 1e-3 {
         l.text_style(egui::TextStyle::Small)
     } else {
         l
@@ -332,12 +333,13 @@ fn legend(ui: &Ui, corner: Corner) -> Legend {
 }
 
 /// A line of the plots, stroked as a path through its points. egui_plot would draw a line
-/// with more points than pixel columns as a band (each 1-px bucket's y range, linear
-/// between the buckets' centres), which loses what happens between two buckets: the
+/// with two consecutive points within 1 px in x as a band (each 1-px bucket's y range,
+/// linear between the buckets' centres), which loses what happens between two buckets: the
 /// reference's steps and steep parts of the time responses had gaps (whole pixel rows
 /// without anti-aliasing, faint ones with it), the Bode plot's resonance spikes were cut
-/// short and its phase jumps drawn as dots. The time responses are decimated to the pixel
-/// columns already ([`decimate`]), so the path has two points per column at most.
+/// short and its phase jumps drawn as dots. The time responses are decimated to the plot's
+/// pixel columns already ([`decimate`]: about two points per column), the Bode plot has 400
+/// frequencies and the friction curve 601 speeds, so the paths stay short.
 fn trace<'a>(name: impl Into<String>, points: impl Into<PlotPoints<'a>>) -> Line<'a> {
     Line::new(name, points).allow_band(false)
 }
