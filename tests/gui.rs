@@ -342,14 +342,7 @@ fn frame_shapes(ctx: &egui::Context, app: &mut App) -> (Vec<egui::Shape>, usize)
             s => flat.push(s),
         }
     }
-    let tris = ctx
-        .tessellate(out.shapes, out.pixels_per_point)
-        .iter()
-        .map(|p| match &p.primitive {
-            egui::epaint::Primitive::Mesh(m) => m.indices.len() / 3,
-            egui::epaint::Primitive::Callback(_) => 0,
-        })
-        .sum();
+    let tris = pfclab::app::bench::triangles(&ctx.tessellate(out.shapes, out.pixels_per_point));
     (flat, tris)
 }
 

@@ -20,15 +20,18 @@ fn frame(ctx: &egui::Context, app: &mut App) -> (f64, Duration, usize) {
     let out = ctx.run_ui(input, |ui| app.ui_root(ui));
     let delay = out.viewport_output.get(&egui::ViewportId::ROOT).map_or(Duration::MAX, |v| v.repaint_delay);
     let prims = ctx.tessellate(out.shapes, out.pixels_per_point);
-    let ms = t.elapsed().as_secs_f64() * 1e3;
-    let tris = prims
+    (t.elapsed().as_secs_f64() * 1e3, delay, triangles(&prims))
+}
+
+/// The triangles of a tessellated frame (its meshes; paint callbacks count none).
+pub fn triangles(prims: &[egui::ClippedPrimitive]) -> usize {
+    prims
         .iter()
         .map(|p| match &p.primitive {
             egui::epaint::Primitive::Mesh(m) => m.indices.len() / 3,
             egui::epaint::Primitive::Callback(_) => 0,
         })
-        .sum();
-    (ms, delay, tris)
+        .sum()
 }
 
 /// The event loop of a window, as eframe runs it: a frame when egui asks for one (a worker's
