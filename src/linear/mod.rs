@@ -3,6 +3,7 @@
 pub mod poly;
 pub mod statespace;
 pub mod tridiag;
+pub mod periodic;
 pub mod freq;
 pub mod locus;
 pub mod reduce;

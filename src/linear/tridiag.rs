@@ -73,12 +73,26 @@ impl Tridiag {
         Ok(x)
     }
 
-    /// All eigenvalues, O(n²): complex-symmetric implicit QL on the similar complex symmetric
-    /// tridiagonal matrix (off-diagonals √(lower·upper)), square-root-free
+    /// All eigenvalues. A matrix with a long 2-periodic middle (the shaft's interior rows)
+    /// gets them in O(1) work each from its transfer matrices
+    /// ([`super::periodic::eigenvalues`], which returns them only when it has found all);
+    /// otherwise, or if that fails, O(n²): complex-symmetric implicit QL on the similar complex
+    /// symmetric tridiagonal matrix (off-diagonals √(lower·upper)), square-root-free
     /// (Pal–Walker–Kahan) or, if that meets a near-isotropic rotation, with rotations;
     /// falls back to a dense Schur decomposition if QL breaks down. Conjugate pairs are
-    /// returned exactly conjugate.
+    /// returned exactly conjugate. `PFCLAB_EIGENVALUES=ql` in the environment skips the
+    /// transfer form (to compare the two, as in `pfclab bench`).
     pub fn eigenvalues(&self) -> Result<Vec<C64>> {
+        if std::env::var("PFCLAB_EIGENVALUES").map_or(true, |v| v != "ql") {
+            if let Some(v) = super::periodic::eigenvalues(self) {
+                return Ok(conjugate_pairs(v));
+            }
+        }
+        self.eigenvalues_ql()
+    }
+
+    /// All eigenvalues by the QL of [`Tridiag::eigenvalues`] (its fallback, and its reference in tests).
+    pub fn eigenvalues_ql(&self) -> Result<Vec<C64>> {
         let v = match cs_pwk_eigenvalues(self).or_else(|| cs_ql_eigenvalues(self)) {
             Some(v) => v,
             None => dense_eigenvalues(&self.to_dense())?,
@@ -423,7 +437,7 @@ pub fn conjugate_pairs(mut v: Vec<C64>) -> Vec<C64> {
         let (j, _) = neg
             .iter()
             .enumerate()
-            .map(|(j, q)| (j, (q.conj() - p).norm()))
+            .map(|(j, q)| (j, (q.conj() - p).norm_sqr()))
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .unwrap_or((0, 0.0));
         let q = neg.swap_remove(j);

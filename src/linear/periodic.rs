@@ -1,0 +1,492 @@
+//! Eigenvalues of a tridiagonal matrix whose middle is 2-periodic, in O(1) work per
+//! eigenvalue: the shaft's interior rows of (7) in the velocity realization repeat
+//! (ω_i, θ_i) with the same coefficients, so the closed loop of §5 is a short head (the
+//! controller's states, the motor node), p identical periods and a short tail (the load node).
+//!
+//! The characteristic polynomial D_{N−1}(λ) = det(T − λI) obeys the three-term recurrence of
+//! the leading minors, D_k = (d_k − λ) D_{k−1} − e_{k−1} D_{k−2} (e_k = l_k u_k), a product of
+//! 2 × 2 transfer matrices G_k. Over the periodic section the product is M^p, M = G_θ G_ω,
+//! det M = e_ω e_θ = δ, and by Cayley–Hamilton M^p = δ^{p/2} (U_{p−1}(x) M̃ − U_{p−2}(x) I)
+//! with M̃ = M / √δ, x = tr M̃ / 2 and U_k the Chebyshev polynomials of the second kind,
+//! U_k(cos ϑ) = sin((k + 1)ϑ) / sin ϑ. So D_{N−1} and its logarithmic derivative cost
+//! O(head + tail) at any λ (O(p) near the band edges x = ±1, where the closed form loses
+//! accuracy and the recurrence of U_k is used instead).
+//!
+//! The periodic section carries a band of oscillatory modes, x = cos ϑ with ϑ ∈ (0, π): one
+//! root of D near each ϑ_j ≈ jπ/p, found by Newton's method in ϑ from the previous root plus
+//! π/p (the boundary rows shift the roots by a phase that varies slowly along the band). The
+//! other roots (the head's and the tail's own modes, the ends of the band) come from Newton's
+//! method deflated by all roots found so far (Maehly), started from the eigenvalues of the
+//! same matrix with the periodic section cut to a few periods (whose QL costs nothing).
+//!
+//! The result is only returned when it is complete: N roots, each a converged Newton iterate,
+//! pairwise apart. Since D has exactly N roots, that set is the spectrum. Otherwise `None`, and
+//! the caller uses the QL of [`Tridiag::eigenvalues`].
+
+use super::tridiag::{csqrt, Tridiag, C64};
+
+/// The periodic section: rows a … a + 2p − 1 follow rows a (ω type) and a + 1 (θ type).
+#[derive(Debug, Clone, Copy)]
+struct Section {
+    a: usize,
+    p: usize,
+    dw: f64,
+    dt: f64,
+    ew: f64,
+    et: f64,
+    /// √(e_ω e_θ)
+    sd: f64,
+}
+
+/// Periods the section must have before the transfer form pays (below this the QL is cheap).
+const MIN_PERIODS: usize = 16;
+/// Periods kept in the short copy whose QL eigenvalues start the deflated Newton iterations.
+const SHORT_PERIODS: usize = 6;
+/// |sin ϑ| below which U_{p−1}, U_{p−2} come from their recurrence (O(p)), not from ϑ.
+const EDGE: f64 = 0.1;
+
+fn section(t: &Tridiag) -> Option<Section> {
+    let n = t.dim();
+    if n < 2 * MIN_PERIODS + 2 {
+        return None;
+    }
+    let e = |k: usize| t.lower[k] * t.upper[k];
+    // the longest run of rows k with d_k = d_{k−2} and e_{k−1} = e_{k−3}
+    let (mut best_a, mut best_len) = (0usize, 0usize);
+    let mut k = 3;
+    while k < n {
+        if t.diag[k] == t.diag[k - 2] && e(k - 1) == e(k - 3) {
+            let start = k;
+            while k < n && t.diag[k] == t.diag[k - 2] && e(k - 1) == e(k - 3) {
+                k += 1;
+            }
+            // rows start − 2 … k − 1 are periodic
+            let len = k - (start - 2);
+            if len > best_len {
+                best_len = len;
+                best_a = start - 2;
+            }
+        } else {
+            k += 1;
+        }
+    }
+    let (a, p) = (best_a, best_len / 2);
+    if p < MIN_PERIODS || a == 0 {
+        return None;
+    }
+    let (ew, et) = (e(a - 1), e(a));
+    // an oscillatory band: both couplings negative (complex pairs), δ > 0
+    if !(ew < 0.0 && et < 0.0 && t.diag.iter().chain(&t.lower).chain(&t.upper).all(|x| x.is_finite())) {
+        return None;
+    }
+    Some(Section { a, p, dw: t.diag[a], dt: t.diag[a + 1], ew, et, sd: (ew * et).sqrt() })
+}
+
+/// One row of the minors' recurrence with its λ-derivative: (D, D_prev) and (D', D'_prev).
+#[inline]
+fn row(s: &mut [C64; 2], ds: &mut [C64; 2], dk: C64, ek: f64) {
+    let d = dk * s[0] - s[1] * ek;
+    let dd = -s[0] + dk * ds[0] - ds[1] * ek;
+    *s = [d, s[0]];
+    *ds = [dd, ds[0]];
+}
+
+/// Brings (s, ds) back into range by one common factor (which leaves D'/D alone).
+#[inline]
+fn rescale(s: &mut [C64; 2], ds: &mut [C64; 2]) {
+    let m = s[0].norm_sqr().max(s[1].norm_sqr()).max(ds[0].norm_sqr()).max(ds[1].norm_sqr());
+    if m > 1e200 || (m < 1e-200 && m > 0.0) {
+        let f = 1.0 / m.sqrt();
+        for z in s.iter_mut().chain(ds.iter_mut()) {
+            *z *= f;
+        }
+    }
+}
+
+/// cot z without overflow for large |Im z|.
+fn cot(z: C64) -> C64 {
+    let i = C64::new(0.0, 1.0);
+    if z.im >= 0.0 {
+        let q = (2.0 * i * z).exp();
+        i * (q + 1.0) / (q - 1.0)
+    } else {
+        let q = (-2.0 * i * z).exp();
+        -i * (q + 1.0) / (q - 1.0)
+    }
+}
+
+struct Eval {
+    /// D'(λ) / D(λ)
+    logd: C64,
+    /// D'/D is finite
+    finite: bool,
+    /// D(λ) is exactly zero in floating point: λ is a root to working precision
+    root: bool,
+}
+
+impl Section {
+    /// 1 − x and x' = dx/dλ at λ.
+    fn one_minus_x(&self, lam: C64) -> (C64, C64) {
+        let (pw, pt) = (C64::new(self.dw, 0.0) - lam, C64::new(self.dt, 0.0) - lam);
+        let q = pt * pw;
+        // 2√δ + e_ω + e_θ is exactly 0 when e_ω = e_θ
+        let num = C64::new(2.0 * self.sd + self.ew + self.et, 0.0) - q;
+        (num / (2.0 * self.sd), -(pt + pw) / (2.0 * self.sd))
+    }
+
+    /// D'/D at λ over the whole matrix.
+    fn eval(&self, t: &Tridiag, lam: C64) -> Eval {
+        let n = t.dim();
+        let one = C64::new(1.0, 0.0);
+        let zero = C64::new(0.0, 0.0);
+        let mut s = [one, zero];
+        let mut ds = [zero, zero];
+        for k in 0..self.a {
+            let ek = if k > 0 { t.lower[k - 1] * t.upper[k - 1] } else { 0.0 };
+            row(&mut s, &mut ds, C64::new(t.diag[k], 0.0) - lam, ek);
+            rescale(&mut s, &mut ds);
+        }
+        // the section: s ← (M̃ − r I) s, the factor δ^{p/2} U_{p−1} apart (its log-derivative lu)
+        let (pw, pt) = (C64::new(self.dw, 0.0) - lam, C64::new(self.dt, 0.0) - lam);
+        let sd = self.sd;
+        let m = [[(pt * pw - self.et) / sd, -(pt * self.ew) / sd], [pw / sd, C64::new(-self.ew / sd, 0.0)]];
+        let dm = [[-(pt + pw) / sd, C64::new(self.ew / sd, 0.0)], [C64::new(-1.0 / sd, 0.0), zero]];
+        let (omx, dx) = self.one_minus_x(lam);
+        let x = one - omx;
+        let p = self.p as f64;
+        let sigma = omx * 0.5;
+        // sin ϑ = 2 sin(ϑ/2) cos(ϑ/2), sin²(ϑ/2) = (1 − x)/2
+        let sh = csqrt(sigma);
+        let ch = csqrt(one - sigma);
+        let sin_t = sh * ch * 2.0;
+        let (r, dr, lu) = if sin_t.norm() >= EDGE {
+            let th = sh.asin() * 2.0;
+            let ct = cot(th * p);
+            let dth = -dx / sin_t;
+            let r = x - sin_t * ct;
+            let dr = dx - dth * (x * ct - sin_t * p * (one + ct * ct));
+            let lu = (ct * p - x / sin_t) * dth;
+            (r, dr, lu)
+        } else {
+            // U_k and dU_k/dx by their recurrence, up to k = p − 1
+            let (mut u0, mut u1) = (one, x * 2.0);
+            let (mut du0, mut du1) = (zero, C64::new(2.0, 0.0));
+            for _ in 2..self.p {
+                let u2 = x * 2.0 * u1 - u0;
+                let du2 = u1 * 2.0 + x * 2.0 * du1 - du0;
+                u0 = u1;
+                u1 = u2;
+                du0 = du1;
+                du1 = du2;
+                let big = u1.norm_sqr();
+                if big > 1e200 {
+                    let f = 1.0 / big.sqrt();
+                    u0 *= f;
+                    u1 *= f;
+                    du0 *= f;
+                    du1 *= f;
+                }
+            }
+            // u1 = U_{p−1}, u0 = U_{p−2} (times one factor)
+            let r = u0 / u1;
+            let dr = (du0 - r * du1) / u1 * dx;
+            let lu = du1 / u1 * dx;
+            (r, dr, lu)
+        };
+        let ns = [(m[0][0] - r) * s[0] + m[0][1] * s[1], m[1][0] * s[0] + (m[1][1] - r) * s[1]];
+        let nds = [
+            (dm[0][0] - dr) * s[0] + dm[0][1] * s[1] + (m[0][0] - r) * ds[0] + m[0][1] * ds[1],
+            dm[1][0] * s[0] + (dm[1][1] - dr) * s[1] + m[1][0] * ds[0] + (m[1][1] - r) * ds[1],
+        ];
+        s = ns;
+        ds = nds;
+        rescale(&mut s, &mut ds);
+        for k in self.a + 2 * self.p..n {
+            row(&mut s, &mut ds, C64::new(t.diag[k], 0.0) - lam, t.lower[k - 1] * t.upper[k - 1]);
+            rescale(&mut s, &mut ds);
+        }
+        let root = s[0].norm_sqr() == 0.0 && ds[0].re.is_finite() && ds[0].im.is_finite();
+        let logd = ds[0] / s[0] + lu;
+        Eval { logd, finite: logd.re.is_finite() && logd.im.is_finite(), root }
+    }
+
+    /// λ on the band at ϑ (Im λ ≥ 0 for real ϑ) and dλ/dϑ.
+    fn band(&self, th: C64) -> (C64, C64) {
+        // (d_θ − λ)(d_ω − λ) = Q = 2√δ cos ϑ + e_ω + e_θ
+        let s = self.dw + self.dt;
+        let q = th.cos() * (2.0 * self.sd) + (self.ew + self.et);
+        let w = csqrt(C64::new(self.dw * self.dt - 0.25 * s * s, 0.0) - q);
+        let i = C64::new(0.0, 1.0);
+        let lam = i * w + 0.5 * s;
+        let dlam = i * (th.sin() * self.sd) / w;
+        (lam, dlam)
+    }
+}
+
+/// All eigenvalues of `t` by the transfer form, or `None` (no long periodic section, or the
+/// roots found are not the whole spectrum): see the module doc. Not sorted; conjugate pairs
+/// exactly conjugate.
+pub fn eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
+    let sec = section(t)?;
+    let n = t.dim();
+    let scale = t.diag.iter().map(|d| d.abs()).fold(0.0, f64::max) + 2.0 * (0..n - 1).map(|k| (t.lower[k] * t.upper[k]).abs().sqrt()).fold(0.0, f64::max);
+    let conv = 1e-14 * scale;
+    let apart = 1e-9 * scale;
+    let real_tol = 1e-12 * scale;
+    // Newton in λ from lam; `None` if it does not converge
+    // Newton in λ from lam until the step is at the rounding level of λ (or stops shrinking
+    // below `conv`); `None` if it does not converge
+    let newton = |mut lam: C64, found: Option<&[C64]>| -> Option<C64> {
+        let mut prev = f64::INFINITY;
+        for _ in 0..60 {
+            let ev = sec.eval(t, lam);
+            if ev.root && found.is_none() {
+                return Some(lam);
+            }
+            if !ev.finite {
+                return None;
+            }
+            let mut g = ev.logd;
+            if let Some(f) = found {
+                for &z in f {
+                    g -= (lam - z).inv();
+                    if z.im != 0.0 {
+                        g -= (lam - z.conj()).inv();
+                    }
+                }
+            }
+            let step = -g.inv();
+            if !(step.re.is_finite() && step.im.is_finite()) {
+                return None;
+            }
+            let sn = step.norm();
+            if prev <= conv && sn >= prev {
+                return Some(lam);
+            }
+            lam += step;
+            if sn <= 4.0 * f64::EPSILON * lam.norm() {
+                return Some(lam);
+            }
+            prev = sn;
+        }
+        (prev <= conv).then_some(lam)
+    };
+    // roots with Im ≥ 0 (real ones with Im = 0)
+    let mut roots: Vec<C64> = Vec::with_capacity(n / 2 + 8);
+    let push = |roots: &mut Vec<C64>, z: C64| {
+        let z = if z.im.abs() <= real_tol { C64::new(z.re, 0.0) } else if z.im < 0.0 { z.conj() } else { z };
+        roots.push(z);
+    };
+    // the band, in ϑ, from the previous root onwards
+    let p = sec.p as f64;
+    let mut off = 0.5;
+    for j in 1..sec.p {
+        let mut th = C64::new((j as f64 + off) * std::f64::consts::PI / p, 0.0);
+        let mut ok = false;
+        for _ in 0..30 {
+            let (lam, dlam) = sec.band(th);
+            let ev = sec.eval(t, lam);
+            if ev.root {
+                ok = true;
+                break;
+            }
+            let step = -(ev.logd * dlam).inv();
+            if !(ev.finite && step.re.is_finite() && step.im.is_finite()) {
+                break;
+            }
+            th += step;
+            if step.norm() <= 1e-10 {
+                ok = true;
+                break;
+            }
+        }
+        if ok && th.re > 0.0 && th.re < std::f64::consts::PI {
+            let (lam, _) = sec.band(th);
+            if let Some(z) = newton(lam, None) {
+                off = (th.re * p / std::f64::consts::PI - j as f64).clamp(-0.9, 0.9);
+                push(&mut roots, z);
+            }
+        }
+    }
+    let count = |r: &[C64]| r.iter().map(|z| if z.im == 0.0 { 1 } else { 2 }).sum::<usize>();
+    dedup(&mut roots, apart);
+    if count(&roots) < n {
+        // the others, deflated, from the short copy's eigenvalues
+        let keep = sec.a + 2 * SHORT_PERIODS;
+        let cut = sec.a + 2 * sec.p;
+        let short = Tridiag {
+            lower: t.lower[..keep - 1].iter().chain(&t.lower[cut - 1..]).copied().collect(),
+            diag: t.diag[..keep].iter().chain(&t.diag[cut..]).copied().collect(),
+            upper: t.upper[..keep - 1].iter().chain(&t.upper[cut - 1..]).copied().collect(),
+        };
+        let guesses = short.eigenvalues_ql().ok()?;
+        for g in guesses.into_iter().filter(|g| g.im >= 0.0) {
+            if count(&roots) >= n {
+                break;
+            }
+            // a root of the deflated function, then confirmed (and polished) on D itself
+            if let Some(z) = newton(g, Some(&roots)).and_then(|z| newton(z, None)) {
+                let z = if z.im.abs() <= real_tol { C64::new(z.re, 0.0) } else if z.im < 0.0 { z.conj() } else { z };
+                if roots.iter().all(|r| (r - z).norm() > apart) {
+                    roots.push(z);
+                }
+            }
+        }
+    }
+    if count(&roots) != n {
+        if std::env::var_os("PFCLAB_DEBUG_EIG").is_some() {
+            eprintln!("periodic eigenvalues: {} of {n} roots found (head {}, {} periods); QL instead", count(&roots), sec.a, sec.p);
+        }
+        return None;
+    }
+    let mut out = Vec::with_capacity(n);
+    for z in roots {
+        out.push(z);
+        if z.im != 0.0 {
+            out.push(z.conj());
+        }
+    }
+    Some(out)
+}
+
+/// Removes roots closer than `apart` to one before them (sorted by real part first).
+fn dedup(roots: &mut Vec<C64>, apart: f64) {
+    roots.sort_by(|a, b| a.re.total_cmp(&b.re));
+    let mut keep: Vec<C64> = Vec::with_capacity(roots.len());
+    for &z in roots.iter() {
+        // earlier roots within `apart` in the real part are at the end of `keep`
+        let dup = keep.iter().rev().take_while(|k| z.re - k.re <= apart).any(|k| (k - z).norm() <= apart);
+        if !dup {
+            keep.push(z);
+        }
+    }
+    *roots = keep;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The transfer form finds the QL's spectrum of a shaft-like loop: a head, a long
+    /// periodic section, a tail.
+    #[test]
+    fn the_transfer_form_finds_the_ql_spectrum() {
+        for &p in &[20usize, 60, 150] {
+            let c = 4.4e4;
+            let r0 = 0.05;
+            let mut diag = vec![-3.0, -1.5, -40.0, 0.0];
+            let mut lower = vec![2.0, -5.0, -1.0];
+            let mut upper = vec![-1.0, 3.0, 2.0 * 0.02 * c];
+            for _ in 0..p {
+                diag.extend_from_slice(&[-r0, 0.0]);
+                lower.extend_from_slice(&[-c, -1.0]);
+                upper.extend_from_slice(&[1.0, c]);
+            }
+            diag.push(-r0 - 7.0);
+            lower.push(-2.0 * 0.03 * c);
+            upper.push(1.0);
+            let t = Tridiag { lower, diag, upper };
+            let ql = t.eigenvalues_ql().unwrap();
+            let tr = eigenvalues(&t).expect("the transfer form");
+            assert_eq!(tr.len(), ql.len());
+            let mut tr = super::super::tridiag::conjugate_pairs(tr);
+            let worst = ql
+                .iter()
+                .map(|q| {
+                    let (j, d) = tr.iter().enumerate().map(|(j, z)| (j, (z - q).norm())).min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+                    tr.swap_remove(j);
+                    d / q.norm().max(1.0)
+                })
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-9, "p = {p}: worst relative difference {worst:e}");
+        }
+    }
+}
+
+#[cfg(test)]
+mod model_tests {
+    use super::*;
+    use crate::model::shaft::Shaft;
+    use crate::scenario::{PlantParams, Scenario};
+
+    /// Max over the eigenvalues of `want` of the distance to their own partner in `got`
+    /// (matched one to one, nearest first), over the matrix's scale.
+    fn worst(got: &[C64], want: &[C64], scale: f64) -> f64 {
+        let mut got = got.to_vec();
+        want.iter()
+            .map(|q| {
+                let (j, d) = got.iter().enumerate().map(|(j, z)| (j, (z - q).norm())).min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+                got.swap_remove(j);
+                d / scale
+            })
+            .fold(0.0, f64::max)
+    }
+
+    fn scale(t: &Tridiag) -> f64 {
+        let n = t.dim();
+        t.diag.iter().map(|d| d.abs()).fold(0.0, f64::max) + 2.0 * (0..n - 1).map(|k| (t.lower[k] * t.upper[k]).abs().sqrt()).fold(0.0, f64::max)
+    }
+
+    /// The eigenvalues of the balanced dense copy (D⁻¹ T D with |lower| = |upper|) by
+    /// nalgebra's Schur decomposition: the reference, independent of both tridiagonal methods.
+    fn dense_reference(t: &Tridiag) -> Vec<C64> {
+        let n = t.dim();
+        let mut dsc = vec![1.0; n];
+        for i in 0..n - 1 {
+            dsc[i + 1] = dsc[i] * (t.lower[i].abs() / t.upper[i].abs()).sqrt();
+        }
+        let mut m = t.to_dense();
+        for i in 0..n {
+            for j in 0..n {
+                m[(i, j)] *= dsc[j] / dsc[i];
+            }
+        }
+        crate::linear::tridiag::dense_eigenvalues(&m).unwrap()
+    }
+
+    /// The shaft's own matrices and the closed loops of the bundled controllers (PI, and the
+    /// PFC of scenario 1 at gains below, at and above the spillover bound), over end inertias,
+    /// damping, friction slopes (the design's −75 and the operating point's positive ones) and
+    /// grids (336 matrices): the transfer form always finds the whole spectrum (it never leaves
+    /// it to the QL here), within 1e-12 of the matrix's scale (‖T‖-like) of a dense Schur
+    /// decomposition of the balanced matrix; measured 5.8e-14. The QL, measured the same way,
+    /// is within 5.3e-11 (on the PI loop with k_P = 2e5 of `pi-kp2e5` at its end state it puts
+    /// the slowest mode, −1.5535306e-3 + 0.5853466i, 3.7e-10 off).
+    #[test]
+    fn the_transfer_form_finds_every_loop_spectrum() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join("scenario1-tracking.toml");
+        let sc = Scenario::from_file(&path).unwrap();
+        let f = match crate::sim::controller_for(&sc).unwrap() {
+            crate::sim::closed_loop::Controller::Pfc { f, sign, .. } => (f.tridiagonal_form().unwrap(), sign),
+            _ => panic!("scenario 1 is a PFC loop"),
+        };
+        let (mut tr_worst, mut ql_worst, mut cases) = (0.0f64, 0.0f64, 0);
+        for &n in &[20usize, 57, 100] {
+            for &(j1, j2, gamma) in &[(1.0, 1.0, 1.0), (0.3, 2.0, 1.0), (2.5, 0.4, 0.2), (1.0, 1.0, 5.0)] {
+                let d = PlantParams::default();
+                let p = PlantParams { n, j1: d.j1 * j1, j2: d.j2 * j2, gamma: d.gamma * gamma, ..d };
+                let sh = Shaft::new(&p);
+                for &slope in &[-75.0, 0.0, 3.78, 50.0] {
+                    let plant = sh.velocity_realization(slope);
+                    let mut mats = vec![plant.a.clone(), plant.a.without_first()];
+                    mats.push(crate::analysis::pi_closed_loop(&plant, 405.0, 0.8));
+                    mats.push(crate::analysis::pi_closed_loop(&plant, 2e5, 0.8));
+                    for &k in &[1e3, 1.5e4, 1.2e5] {
+                        mats.push(crate::analysis::pfc_closed_loop(&plant, &f.0, f.1, k).unwrap());
+                    }
+                    for t in &mats {
+                        let got = eigenvalues(t).unwrap_or_else(|| panic!("n = {n}, J {j1}/{j2}, γ ×{gamma}, slope {slope}: no spectrum ({} states)", t.dim()));
+                        assert_eq!(got.len(), t.dim());
+                        let want = dense_reference(t);
+                        let sc = scale(t);
+                        tr_worst = tr_worst.max(worst(&got, &want, sc));
+                        ql_worst = ql_worst.max(worst(&t.eigenvalues_ql().unwrap(), &want, sc));
+                        cases += 1;
+                    }
+                }
+            }
+        }
+        eprintln!("{cases} matrices: transfer form within {tr_worst:e}, QL within {ql_worst:e} of the scale");
+        assert!(tr_worst < 1e-12, "transfer form: {tr_worst:e}");
+    }
+}
