@@ -9,8 +9,9 @@
 //! det M = e_ω e_θ = δ, and by Cayley–Hamilton M^p = δ^{p/2} (U_{p−1}(x) M̃ − U_{p−2}(x) I)
 //! with M̃ = M / √δ, x = tr M̃ / 2 and U_k the Chebyshev polynomials of the second kind,
 //! U_k(cos ϑ) = sin((k + 1)ϑ) / sin ϑ. So D_{N−1} and its logarithmic derivative cost
-//! O(head + tail) at any λ (O(p) near the band edges x = ±1, where the closed form loses
-//! accuracy and the recurrence of U_k is used instead).
+//! O(head + tail) at any λ. Near the band edges x = ±1, where that closed form cancels (its
+//! log-derivative is a difference of two terms ≈ 1/ϑ), U_k comes from its hypergeometric
+//! series in (1 ∓ x)/2 instead, also O(1) (a dozen terms).
 //!
 //! The periodic section carries a band of oscillatory modes, x = cos ϑ with ϑ ∈ (0, π): one
 //! root of D near each ϑ_j ≈ jπ/p, found by Newton's method in ϑ from the previous root plus
@@ -42,8 +43,6 @@ struct Section {
 const MIN_PERIODS: usize = 16;
 /// Periods kept in the short copy whose QL eigenvalues start the deflated Newton iterations.
 const SHORT_PERIODS: usize = 6;
-/// |sin ϑ| below which U_{p−1}, U_{p−2} come from their recurrence (O(p)), not from ϑ.
-const EDGE: f64 = 0.1;
 
 fn section(t: &Tridiag) -> Option<Section> {
     let n = t.dim();
@@ -103,6 +102,29 @@ fn rescale(s: &mut [C64; 2], ds: &mut [C64; 2]) {
     }
 }
 
+/// U_k(1 − 2σ) and dU_k/dσ by the terminating hypergeometric series
+/// U_k(1 − 2σ) = (k + 1) ₂F₁(−k, k + 2; 3/2; σ), for |k² σ| ≲ 1 (a band edge, where the
+/// closed form in ϑ cancels): a dozen terms, each smaller than the last by ≈ k²|σ| / j².
+fn cheb_series(k: usize, sigma: C64) -> (C64, C64) {
+    let kf = k as f64;
+    let (mut c, mut pw) = (1.0, C64::new(1.0, 0.0));
+    let (mut sum, mut dsum) = (C64::new(1.0, 0.0), C64::new(0.0, 0.0));
+    let big = kf * kf * sigma.norm();
+    for j in 0..k {
+        let jf = j as f64;
+        c *= (jf - kf) * (kf + 2.0 + jf) / ((jf + 1.5) * (jf + 1.0));
+        let dterm = pw * (c * (jf + 1.0));
+        pw *= sigma;
+        let term = pw * c;
+        sum += term;
+        dsum += dterm;
+        if jf > big && term.norm() <= 1e-17 * sum.norm() && dterm.norm() <= 1e-17 * dsum.norm() {
+            break;
+        }
+    }
+    (sum * (kf + 1.0), dsum * (kf + 1.0))
+}
+
 /// cot z without overflow for large |Im z|.
 fn cot(z: C64) -> C64 {
     let i = C64::new(0.0, 1.0);
@@ -125,13 +147,16 @@ struct Eval {
 }
 
 impl Section {
-    /// 1 − x and x' = dx/dλ at λ.
-    fn one_minus_x(&self, lam: C64) -> (C64, C64) {
+    /// 1 − x, 1 + x and x' = dx/dλ at λ, with x = tr M̃ / 2 = (Q − e_ω − e_θ) / (2√δ),
+    /// Q = (d_θ − λ)(d_ω − λ): each of 1 ∓ x from the entries, not from x.
+    fn one_minus_plus_x(&self, lam: C64) -> (C64, C64, C64) {
         let (pw, pt) = (C64::new(self.dw, 0.0) - lam, C64::new(self.dt, 0.0) - lam);
         let q = pt * pw;
+        let s2 = 2.0 * self.sd;
         // 2√δ + e_ω + e_θ is exactly 0 when e_ω = e_θ
-        let num = C64::new(2.0 * self.sd + self.ew + self.et, 0.0) - q;
-        (num / (2.0 * self.sd), -(pt + pw) / (2.0 * self.sd))
+        let omx = (C64::new(s2 + self.ew + self.et, 0.0) - q) / s2;
+        let opx = (C64::new(s2 - self.ew - self.et, 0.0) + q) / s2;
+        (omx, opx, -(pt + pw) / s2)
     }
 
     /// D'/D at λ over the whole matrix.
@@ -151,46 +176,35 @@ impl Section {
         let sd = self.sd;
         let m = [[(pt * pw - self.et) / sd, -(pt * self.ew) / sd], [pw / sd, C64::new(-self.ew / sd, 0.0)]];
         let dm = [[-(pt + pw) / sd, C64::new(self.ew / sd, 0.0)], [C64::new(-1.0 / sd, 0.0), zero]];
-        let (omx, dx) = self.one_minus_x(lam);
+        let (omx, opx, dx) = self.one_minus_plus_x(lam);
         let x = one - omx;
         let p = self.p as f64;
-        let sigma = omx * 0.5;
-        // sin ϑ = 2 sin(ϑ/2) cos(ϑ/2), sin²(ϑ/2) = (1 − x)/2
-        let sh = csqrt(sigma);
-        let ch = csqrt(one - sigma);
-        let sin_t = sh * ch * 2.0;
-        let (r, dr, lu) = if sin_t.norm() >= EDGE {
-            let th = sh.asin() * 2.0;
+        // sin²(ϑ/2) = (1 − x)/2 and cos²(ϑ/2) = (1 + x)/2, each from the entries directly
+        let (sb, st) = (omx * 0.5, opx * 0.5);
+        let (r, dr, lu) = if (sb * (p * p)).norm() <= 1.0 {
+            // near x = 1 (ϑ → 0): the series in (1 − x)/2
+            let (u1, du1) = cheb_series(self.p - 1, sb);
+            let (u0, du0) = cheb_series(self.p - 2, sb);
+            let ds = -dx * 0.5;
+            let r = u0 / u1;
+            (r, (du0 - r * du1) / u1 * ds, du1 / u1 * ds)
+        } else if (st * (p * p)).norm() <= 1.0 {
+            // near x = −1 (ϑ → π): U_k(x) = (−1)^k U_k(−x), the series in (1 + x)/2
+            let (u1, du1) = cheb_series(self.p - 1, st);
+            let (u0, du0) = cheb_series(self.p - 2, st);
+            let ds = dx * 0.5;
+            let rho = u0 / u1;
+            (-rho, -(du0 - rho * du1) / u1 * ds, du1 / u1 * ds)
+        } else {
+            // sin ϑ = 2 sin(ϑ/2) cos(ϑ/2); ϑ from the half nearer its end of the band
+            let (rb, rt) = (csqrt(sb), csqrt(st));
+            let sin_t = rb * rt * 2.0;
+            let th = if sb.norm() <= st.norm() { rb.asin() * 2.0 } else { C64::new(std::f64::consts::PI, 0.0) - rt.asin() * 2.0 };
             let ct = cot(th * p);
             let dth = -dx / sin_t;
             let r = x - sin_t * ct;
             let dr = dx - dth * (x * ct - sin_t * p * (one + ct * ct));
             let lu = (ct * p - x / sin_t) * dth;
-            (r, dr, lu)
-        } else {
-            // U_k and dU_k/dx by their recurrence, up to k = p − 1
-            let (mut u0, mut u1) = (one, x * 2.0);
-            let (mut du0, mut du1) = (zero, C64::new(2.0, 0.0));
-            for _ in 2..self.p {
-                let u2 = x * 2.0 * u1 - u0;
-                let du2 = u1 * 2.0 + x * 2.0 * du1 - du0;
-                u0 = u1;
-                u1 = u2;
-                du0 = du1;
-                du1 = du2;
-                let big = u1.norm_sqr();
-                if big > 1e200 {
-                    let f = 1.0 / big.sqrt();
-                    u0 *= f;
-                    u1 *= f;
-                    du0 *= f;
-                    du1 *= f;
-                }
-            }
-            // u1 = U_{p−1}, u0 = U_{p−2} (times one factor)
-            let r = u0 / u1;
-            let dr = (du0 - r * du1) / u1 * dx;
-            let lu = du1 / u1 * dx;
             (r, dr, lu)
         };
         let ns = [(m[0][0] - r) * s[0] + m[0][1] * s[1], m[1][0] * s[0] + (m[1][1] - r) * s[1]];
@@ -233,7 +247,6 @@ pub fn eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
     let conv = 1e-14 * scale;
     let apart = 1e-9 * scale;
     let real_tol = 1e-12 * scale;
-    // Newton in λ from lam; `None` if it does not converge
     // Newton in λ from lam until the step is at the rounding level of λ (or stops shrinking
     // below `conv`); `None` if it does not converge
     let newton = |mut lam: C64, found: Option<&[C64]>| -> Option<C64> {
@@ -488,5 +501,29 @@ mod model_tests {
         }
         eprintln!("{cases} matrices: transfer form within {tr_worst:e}, QL within {ql_worst:e} of the scale");
         assert!(tr_worst < 1e-12, "transfer form: {tr_worst:e}");
+    }
+
+    /// On fine grids (n = 1 000 and 2 000, the largest the scenario checks admit) the band
+    /// ends need the series of U_k (the recurrence of U_k that this replaced lost too much
+    /// there, and the spectrum went to the QL): the transfer form still finds every spectrum of
+    /// scenario 1's loop, at the handover's gain and the settled one, and agrees with the QL
+    /// within 1e-10 of the scale (the QL's own error, measured above, is up to 5e-11).
+    #[test]
+    fn fine_grids_keep_the_transfer_form() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join("scenario1-tracking.toml");
+        let sc = Scenario::from_file(&path).unwrap();
+        let f = match crate::sim::controller_for(&sc).unwrap() {
+            crate::sim::closed_loop::Controller::Pfc { f, sign, .. } => (f.tridiagonal_form().unwrap(), sign),
+            _ => panic!("scenario 1 is a PFC loop"),
+        };
+        for &n in &[1000usize, 2000] {
+            let sh = Shaft::new(&PlantParams { n, ..sc.plant.clone() });
+            for &(slope, k) in &[(-75.0, 8010.0), (0.0, 8010.0), (5.0, 15255.0)] {
+                let t = crate::analysis::pfc_closed_loop(&sh.velocity_realization(slope), &f.0, f.1, k).unwrap();
+                let got = eigenvalues(&t).unwrap_or_else(|| panic!("n = {n}, slope {slope}, k = {k}: no spectrum"));
+                let w = worst(&got, &t.eigenvalues_ql().unwrap(), scale(&t));
+                assert!(w < 1e-10, "n = {n}, slope {slope}, k = {k}: {w:e} of the scale from the QL");
+            }
+        }
     }
 }

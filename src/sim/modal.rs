@@ -98,7 +98,12 @@ pub const SETTLE_HOLD: f64 = 1.0;
 /// dim 207 (n = 100), 2.5 ms against 2.2 µs a step, 1 140 steps; dim 807 (n = 400), 43 ms
 /// against 4.7 µs, 9 150 steps. It predicts dim 407 (n = 200, not fitted): 3 030 steps,
 /// measured 10.9 ms against 3.5 µs, 3 100. A count, not a timing: the same run makes the same
-/// decompositions on any machine.
+/// decompositions on any machine. Since the eigenvalues come from [`crate::linear::periodic`]
+/// a decomposition costs less (0.95 ms at dim 207, 12.5 ms at dim 807, medians of
+/// `PFCLAB_DEBUG_MODAL=1 … bench --sim paper --reps 5`), and the same fit of those,
+/// dim·(0.883 + 0.00133·dim), gives n = 200 its settled basis as well: 4 121 → 2 111 steps,
+/// but not less time (22.2–22.5 against 22.2–22.6 ms, two binaries alternating, three runs
+/// each), as the longer steps carry more output samples each. So the constants stay.
 pub fn settle_cost(dim: usize) -> f64 {
     let d = dim as f64;
     d * (3.5 + 0.0097 * d)
