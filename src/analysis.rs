@@ -46,7 +46,8 @@ pub struct Design {
     pub aspr_reduced: AsprCheck,
 }
 
-/// What must be recomputed on every parameter change (the fast part, O(n²)).
+/// What must be recomputed on every parameter change (the fast part: the eigenvalues O(n) by
+/// the transfer form, the residues of the reduction O(n²)).
 #[derive(Debug, Clone)]
 pub struct Core {
     pub slope: Slope,
@@ -153,7 +154,7 @@ pub fn pi_closed_loop(plant: &VelocityModel, kp: f64, ti: f64) -> Tridiag {
 /// plant (19): u = sign·k·e, e = y_r − ỹ, ỹ = y + F u (25)-(26), with F in its tridiagonal
 /// form ([`StateSpace::tridiagonal_form`]). With y = ω₀ and F fed by u, the loop couples F's
 /// last state to ω₀ only, so in the ordering x_F, ω₀, θ₀, ω₁, … the matrix is tridiagonal
-/// and its eigenvalues cost O(n²). With κ = sign·k/(1 + sign·k·D_F):
+/// and its eigenvalues cost O(n) (O(n²) where the QL is needed). With κ = sign·k/(1 + sign·k·D_F):
 /// u = κ (y_r − ω₀ − x_F,m), so ẋ_F = T x_F + h e_m u and ω̇₀ gets b₀ u.
 pub fn pfc_closed_loop(plant: &VelocityModel, f: &TridiagSiso, sign: f64, k: f64) -> Result<Tridiag> {
     let g = sign * k;
@@ -182,7 +183,7 @@ pub fn pfc_closed_loop(plant: &VelocityModel, f: &TridiagSiso, sign: f64, k: f64
 }
 
 /// The eigenvalues of the full-order λ-tracking loop at the gain k ([`pfc_closed_loop`]), for
-/// F given as a state space: O(n²) through the tridiagonal form; if F has none (Lanczos
+/// F given as a state space: O(n) through the tridiagonal form; if F has none (Lanczos
 /// breakdown), the dense closed loop A − sign·k·B C of P + F (O(n³)).
 pub fn pfc_closed_loop_poles(plant: &VelocityModel, f: &StateSpace, sign: f64, k: f64) -> Result<Vec<C64>> {
     match f.tridiagonal_form() {

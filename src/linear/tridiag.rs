@@ -1,5 +1,6 @@
 //! Tridiagonal matrices: the shaft's operators stay tridiagonal (DESIGN.md), so that solves
-//! cost O(n) and eigenvalues O(n²).
+//! cost O(n) and eigenvalues O(n²) by the QL, O(n) where the middle rows repeat
+//! ([`super::periodic`]).
 //!
 //! In the velocity realization (see [`crate::model::shaft`]) the states are interleaved as
 //! ω₀, θ₀, ω₁, θ₁, …, θ_{n−1}, ω_n; with that ordering the whole state matrix is tridiagonal.

@@ -7,7 +7,8 @@
 //! - the *velocity realization* with the twists θ_i = φ_{i+1} − φ_i instead of the angles,
 //!   interleaved as ω₀, θ₀, ω₁, θ₁, …, θ_{n−1}, ω_n. It leaves out exactly the rigid-body
 //!   angle mode at s = 0 that y = φ̇₀ cannot see ([the angle mode](crate::model::choices#the-angle-mode)), and its state matrix is
-//!   tridiagonal, so solves are O(n) and eigenvalues O(n²). Simulation uses it too: error
+//!   tridiagonal, so solves are O(n) and eigenvalues O(n) ([`crate::linear::periodic`]; O(n²)
+//!   by the QL otherwise). Simulation uses it too: error
 //!   control then acts on the twist (what the torque depends on), not on φ, which grows.
 
 use crate::error::Result;

@@ -12,7 +12,8 @@
 //! with T tridiagonal (the closed loop of [`crate::analysis::pfc_closed_loop`] at the current
 //! k) and y_r(t) = r + (y_r(t₀) − r) e^{−(t − t₀)/T_p} the precompensator (28), which is
 //! driven by r alone and so is known in closed form. In the eigenbasis of T (z = Wᵀ ξ,
-//! ξ = V z; eigenvalues O(n²) by [`Tridiag::eigenvalues`], eigenvectors by inverse iteration,
+//! ξ = V z; eigenvalues O(n) by [`Tridiag::eigenvalues`] (the transfer form of
+//! [`crate::linear::periodic`]), eigenvectors by inverse iteration,
 //! O(n) each) every mode evolves on its own, and one step of length h is
 //!
 //! z(t₀ + τ) = e^{λτ} z(t₀) + τ φ₁(λτ) g + ∫₀^τ e^{λ(τ−σ)} (b_u (y_r − r) + β ψ(σ)) dσ,
@@ -42,7 +43,8 @@
 //! for it ([`settle_cost`]), a decomposition at the settled gain takes over: the mismatch μ is
 //! then zero and the steps are set by the friction term alone.
 //!
-//! The decomposition is O(n²) (the QL; n inverse iterations of O(n), four at a time); a field
+//! The decomposition is O(n²) (n inverse iterations of O(n), four at a time; the eigenvalues
+//! O(n), or O(n²) where the QL is needed); a field
 //! frame is points × 2K (`sim.field_nodes` points, O(n)); everything per step is O(n).
 
 // Index loops over parallel arrays (modes, stages, rows) read like the formulas they
