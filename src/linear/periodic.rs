@@ -41,12 +41,16 @@ struct Section {
 
 /// Periods the section must have before the transfer form pays (below this the QL is cheap).
 const MIN_PERIODS: usize = 16;
+/// The largest matrix the transfer form takes (see [`section`]).
+const MAX_ROWS: usize = 20_000;
 /// Periods kept in the short copy whose QL eigenvalues start the deflated Newton iterations.
 const SHORT_PERIODS: usize = 6;
 
 fn section(t: &Tridiag) -> Option<Section> {
     let n = t.dim();
-    if n < 2 * MIN_PERIODS + 2 {
+    // the completeness test needs every accepted point within (n + 1)·conv of its root and the
+    // roots `apart` from each other: true far beyond the largest grid (n ≤ 2 000, 4 000 rows)
+    if !(2 * MIN_PERIODS + 2..=MAX_ROWS).contains(&n) {
         return None;
     }
     let e = |k: usize| t.lower[k] * t.upper[k];
@@ -70,7 +74,8 @@ fn section(t: &Tridiag) -> Option<Section> {
         }
     }
     let (a, p) = (best_a, best_len / 2);
-    if p < MIN_PERIODS || a == 0 {
+    // the section must be most of the matrix: each evaluation costs the rows outside it
+    if p < MIN_PERIODS || a == 0 || 2 * (2 * p) < n {
         return None;
     }
     let (ew, et) = (e(a - 1), e(a));
@@ -90,16 +95,34 @@ fn row(s: &mut [C64; 2], ds: &mut [C64; 2], dk: C64, ek: f64) {
     *ds = [dd, ds[0]];
 }
 
-/// Brings (s, ds) back into range by one common factor (which leaves D'/D alone).
+/// Brings (s, ds) back into range by one common power of two (exact, and it leaves D'/D
+/// alone), judged by the largest |re| or |im| of the four (no squares that could underflow or
+/// overflow first).
 #[inline]
 fn rescale(s: &mut [C64; 2], ds: &mut [C64; 2]) {
-    let m = s[0].norm_sqr().max(s[1].norm_sqr()).max(ds[0].norm_sqr()).max(ds[1].norm_sqr());
-    if m > 1e200 || (m < 1e-200 && m > 0.0) {
-        let f = 1.0 / m.sqrt();
+    let m = s.iter().chain(ds.iter()).fold(0.0f64, |a, z| a.max(z.re.abs()).max(z.im.abs()));
+    if m.is_finite() && (m > 1e150 || (m < 1e-150 && m > 0.0)) {
+        let f = 2f64.powi(-exponent(m));
         for z in s.iter_mut().chain(ds.iter_mut()) {
             *z *= f;
         }
     }
+}
+
+/// The binary exponent of a positive finite x.
+fn exponent(x: f64) -> i32 {
+    ((x.to_bits() >> 52) & 0x7ff) as i32 - 1023
+}
+
+/// a / b, with b scaled by a power of two first so that |b|² neither underflows nor
+/// overflows (num-complex divides by |b|² as it is).
+fn cdiv(a: C64, b: C64) -> C64 {
+    let m = b.re.abs().max(b.im.abs());
+    if !(m > 0.0 && m.is_finite()) {
+        return a / b;
+    }
+    let f = 2f64.powi(-exponent(m));
+    (a * f) / (b * f)
 }
 
 /// U_k(1 − 2σ) and dU_k/dσ by the terminating hypergeometric series
@@ -185,16 +208,16 @@ impl Section {
             // near x = 1 (ϑ → 0): the series in (1 − x)/2
             let (u1, du1) = cheb_series(self.p - 1, sb);
             let (u0, du0) = cheb_series(self.p - 2, sb);
-            let ds = -dx * 0.5;
+            let dsig = -dx * 0.5;
             let r = u0 / u1;
-            (r, (du0 - r * du1) / u1 * ds, du1 / u1 * ds)
+            (r, (du0 - r * du1) / u1 * dsig, du1 / u1 * dsig)
         } else if (st * (p * p)).norm() <= 1.0 {
             // near x = −1 (ϑ → π): U_k(x) = (−1)^k U_k(−x), the series in (1 + x)/2
             let (u1, du1) = cheb_series(self.p - 1, st);
             let (u0, du0) = cheb_series(self.p - 2, st);
-            let ds = dx * 0.5;
+            let dsig = dx * 0.5;
             let rho = u0 / u1;
-            (-rho, -(du0 - rho * du1) / u1 * ds, du1 / u1 * ds)
+            (-rho, -(du0 - rho * du1) / u1 * dsig, du1 / u1 * dsig)
         } else {
             // sin ϑ = 2 sin(ϑ/2) cos(ϑ/2); ϑ from the half nearer its end of the band
             let (rb, rt) = (csqrt(sb), csqrt(st));
@@ -219,8 +242,9 @@ impl Section {
             row(&mut s, &mut ds, C64::new(t.diag[k], 0.0) - lam, t.lower[k - 1] * t.upper[k - 1]);
             rescale(&mut s, &mut ds);
         }
-        let root = s[0].norm_sqr() == 0.0 && ds[0].re.is_finite() && ds[0].im.is_finite();
-        let logd = ds[0] / s[0] + lu;
+        // D exactly zero (both parts, not a square that underflows), D' finite
+        let root = s[0].re == 0.0 && s[0].im == 0.0 && ds[0].re.is_finite() && ds[0].im.is_finite();
+        let logd = cdiv(ds[0], s[0]) + lu;
         Eval { logd, finite: logd.re.is_finite() && logd.im.is_finite(), root }
     }
 
@@ -229,7 +253,8 @@ impl Section {
         // (d_θ − λ)(d_ω − λ) = Q = 2√δ cos ϑ + e_ω + e_θ
         let s = self.dw + self.dt;
         let q = th.cos() * (2.0 * self.sd) + (self.ew + self.et);
-        let w = csqrt(C64::new(self.dw * self.dt - 0.25 * s * s, 0.0) - q);
+        // d_ω d_θ − s²/4 = −(d_ω − d_θ)²/4, without the cancellation
+        let w = csqrt(C64::new(-0.25 * (self.dw - self.dt) * (self.dw - self.dt), 0.0) - q);
         let i = C64::new(0.0, 1.0);
         let lam = i * w + 0.5 * s;
         let dlam = i * (th.sin() * self.sd) / w;
@@ -346,7 +371,8 @@ pub fn eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
             }
         }
     }
-    if count(&roots) != n {
+    // a complex root closer to its own conjugate than `apart` would be two roots not shown apart
+    if count(&roots) != n || roots.iter().any(|z| z.im != 0.0 && 2.0 * z.im.abs() <= apart) {
         if std::env::var_os("PFCLAB_DEBUG_EIG").is_some() {
             eprintln!("periodic eigenvalues: {} of {n} roots found (head {}, {} periods); QL instead", count(&roots), sec.a, sec.p);
         }
@@ -380,39 +406,78 @@ fn dedup(roots: &mut Vec<C64>, apart: f64) {
 mod tests {
     use super::*;
 
+    /// A shaft-like loop: a head, p periods, a tail; every entry times `scale`.
+    fn shaft_like(p: usize, scale: f64) -> Tridiag {
+        let c = 4.4e4;
+        let r0 = 0.05;
+        let mut diag = vec![-3.0, -1.5, -40.0, 0.0];
+        let mut lower = vec![2.0, -5.0, -1.0];
+        let mut upper = vec![-1.0, 3.0, 2.0 * 0.02 * c];
+        for _ in 0..p {
+            diag.extend_from_slice(&[-r0, 0.0]);
+            lower.extend_from_slice(&[-c, -1.0]);
+            upper.extend_from_slice(&[1.0, c]);
+        }
+        diag.push(-r0 - 7.0);
+        lower.push(-2.0 * 0.03 * c);
+        upper.push(1.0);
+        let sc = |v: Vec<f64>| v.into_iter().map(|x| x * scale).collect();
+        Tridiag { lower: sc(lower), diag: sc(diag), upper: sc(upper) }
+    }
+
+    /// Max over the QL's eigenvalues of the distance to their own partner among `tr`, relative
+    /// to max(|λ|, `floor`).
+    fn worst_rel(tr: Vec<C64>, ql: &[C64], floor: f64) -> f64 {
+        let mut tr = super::super::tridiag::conjugate_pairs(tr);
+        ql.iter()
+            .map(|q| {
+                let (j, d) = tr.iter().enumerate().map(|(j, z)| (j, (z - q).norm())).min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+                tr.swap_remove(j);
+                d / q.norm().max(floor)
+            })
+            .fold(0.0, f64::max)
+    }
+
     /// The transfer form finds the QL's spectrum of a shaft-like loop: a head, a long
     /// periodic section, a tail.
     #[test]
     fn the_transfer_form_finds_the_ql_spectrum() {
         for &p in &[20usize, 60, 150] {
-            let c = 4.4e4;
-            let r0 = 0.05;
-            let mut diag = vec![-3.0, -1.5, -40.0, 0.0];
-            let mut lower = vec![2.0, -5.0, -1.0];
-            let mut upper = vec![-1.0, 3.0, 2.0 * 0.02 * c];
-            for _ in 0..p {
-                diag.extend_from_slice(&[-r0, 0.0]);
-                lower.extend_from_slice(&[-c, -1.0]);
-                upper.extend_from_slice(&[1.0, c]);
-            }
-            diag.push(-r0 - 7.0);
-            lower.push(-2.0 * 0.03 * c);
-            upper.push(1.0);
-            let t = Tridiag { lower, diag, upper };
+            let t = shaft_like(p, 1.0);
             let ql = t.eigenvalues_ql().unwrap();
             let tr = eigenvalues(&t).expect("the transfer form");
             assert_eq!(tr.len(), ql.len());
-            let mut tr = super::super::tridiag::conjugate_pairs(tr);
-            let worst = ql
-                .iter()
-                .map(|q| {
-                    let (j, d) = tr.iter().enumerate().map(|(j, z)| (j, (z - q).norm())).min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
-                    tr.swap_remove(j);
-                    d / q.norm().max(1.0)
-                })
-                .fold(0.0, f64::max);
+            let worst = worst_rel(tr, &ql, 1.0);
             assert!(worst < 1e-9, "p = {p}: worst relative difference {worst:e}");
         }
+    }
+
+    /// A matrix scaled by 10^e has the spectrum scaled by 10^e: the transfer form returns that
+    /// or nothing, over e = −60 … 60. (It returned a wrong one once: D's leading minor at a
+    /// band point fell below 1e-162, |D|² underflowed to zero and the point passed for an
+    /// exact root; found by review, at p = 16 and e = −36.192.) Now every copy gets its
+    /// spectrum, because the recurrence is rescaled by powers of two on its largest part and D'/D
+    /// divides without squaring.
+    #[test]
+    fn a_scaled_copy_has_the_scaled_spectrum() {
+        let (mut some, mut all) = (0, 0);
+        for &p in &[16usize, 17, 40] {
+            let base = shaft_like(p, 1.0).eigenvalues_ql().unwrap();
+            let grid = (0..165).map(|i| -60.0 + 0.731 * i as f64);
+            for e in grid.chain([-36.192]) {
+                let f = 10f64.powf(e);
+                let t = shaft_like(p, f);
+                if let Some(tr) = eigenvalues(&t) {
+                    let want: Vec<C64> = base.iter().map(|z| z * f).collect();
+                    // relative to the matrix's own scale (≈ 420·f here)
+                    let w = worst_rel(tr, &want, 420.0 * f);
+                    assert!(w < 1e-10, "p = {p}, scale 1e{e}: {w:e}");
+                    some += 1;
+                }
+                all += 1;
+            }
+        }
+        assert_eq!(some, all, "{} of {all} scaled copies went to the QL", all - some);
     }
 }
 
@@ -457,6 +522,17 @@ mod model_tests {
         crate::linear::tridiag::dense_eigenvalues(&m).unwrap()
     }
 
+    /// Scenario 1 and its PFC in the tridiagonal form, with the gain sign.
+    fn scenario1() -> (Scenario, (crate::linear::statespace::TridiagSiso, f64)) {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join("scenario1-tracking.toml");
+        let sc = Scenario::from_file(&path).unwrap();
+        let f = match crate::sim::controller_for(&sc).unwrap() {
+            crate::sim::closed_loop::Controller::Pfc { f, sign, .. } => (f.tridiagonal_form().unwrap(), sign),
+            _ => panic!("scenario 1 is a PFC loop"),
+        };
+        (sc, f)
+    }
+
     /// The shaft's own matrices and the closed loops of the bundled controllers (PI, and the
     /// PFC of scenario 1 at gains below, at and above the spillover bound), over end inertias,
     /// damping, friction slopes (the design's −75 and the operating point's positive ones) and
@@ -467,12 +543,7 @@ mod model_tests {
     /// the slowest mode, −1.5535306e-3 + 0.5853466i, 3.7e-10 off).
     #[test]
     fn the_transfer_form_finds_every_loop_spectrum() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join("scenario1-tracking.toml");
-        let sc = Scenario::from_file(&path).unwrap();
-        let f = match crate::sim::controller_for(&sc).unwrap() {
-            crate::sim::closed_loop::Controller::Pfc { f, sign, .. } => (f.tridiagonal_form().unwrap(), sign),
-            _ => panic!("scenario 1 is a PFC loop"),
-        };
+        let (_, f) = scenario1();
         let (mut tr_worst, mut ql_worst, mut cases) = (0.0f64, 0.0f64, 0);
         for &n in &[20usize, 57, 100] {
             for &(j1, j2, gamma) in &[(1.0, 1.0, 1.0), (0.3, 2.0, 1.0), (2.5, 0.4, 0.2), (1.0, 1.0, 5.0)] {
@@ -510,12 +581,7 @@ mod model_tests {
     /// within 1e-10 of the scale (the QL's own error, measured above, is up to 5e-11).
     #[test]
     fn fine_grids_keep_the_transfer_form() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join("scenario1-tracking.toml");
-        let sc = Scenario::from_file(&path).unwrap();
-        let f = match crate::sim::controller_for(&sc).unwrap() {
-            crate::sim::closed_loop::Controller::Pfc { f, sign, .. } => (f.tridiagonal_form().unwrap(), sign),
-            _ => panic!("scenario 1 is a PFC loop"),
-        };
+        let (sc, f) = scenario1();
         for &n in &[1000usize, 2000] {
             let sh = Shaft::new(&PlantParams { n, ..sc.plant.clone() });
             for &(slope, k) in &[(-75.0, 8010.0), (0.0, 8010.0), (5.0, 15255.0)] {
