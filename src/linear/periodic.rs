@@ -43,6 +43,9 @@ struct Section {
 const MIN_PERIODS: usize = 16;
 /// The largest matrix the transfer form takes (see [`section`]).
 const MAX_ROWS: usize = 20_000;
+/// The most rows outside the periodic section (head and tail: the controller's states and
+/// the shaft's end nodes; F has at most 2·40 states).
+const MAX_OUTSIDE: usize = 128;
 /// Periods kept in the short copy whose QL eigenvalues start the deflated Newton iterations.
 const SHORT_PERIODS: usize = 6;
 
@@ -74,8 +77,9 @@ fn section(t: &Tridiag) -> Option<Section> {
         }
     }
     let (a, p) = (best_a, best_len / 2);
-    // the section must be most of the matrix: each evaluation costs the rows outside it
-    if p < MIN_PERIODS || a == 0 || 2 * (2 * p) < n {
+    // the section must be at least half the matrix, and the rows outside it (which each
+    // evaluation goes through) at most MAX_OUTSIDE
+    if p < MIN_PERIODS || a == 0 || 2 * (2 * p) < n || n - 2 * p > MAX_OUTSIDE {
         return None;
     }
     let (ew, et) = (e(a - 1), e(a));
@@ -266,8 +270,37 @@ impl Section {
 /// roots found are not the whole spectrum): see the module doc. Not sorted; conjugate pairs
 /// exactly conjugate.
 pub fn eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
+    // first the matrix times an exact power of two that brings its largest entry into [1, 2):
+    // the recurrences' products e_k·D (e_k the square of an entry) then stay far from
+    // subnormal and overflow whatever the units (a copy scaled by 1e-83 once came back with a
+    // wrong spectrum: D lost its digits to subnormals and Newton stopped off the roots)
+    let mx = t.diag.iter().chain(&t.lower).chain(&t.upper).fold(0.0f64, |a, x| a.max(x.abs()));
+    if !(mx > 0.0 && mx.is_finite()) {
+        return None;
+    }
+    let e = exponent(mx);
+    if e == 0 {
+        return eigenvalues_unit(t);
+    }
+    let f = 2f64.powi(-e);
+    let sc = |v: &[f64]| v.iter().map(|x| x * f).collect();
+    let u = Tridiag { lower: sc(&t.lower), diag: sc(&t.diag), upper: sc(&t.upper) };
+    let back = 2f64.powi(e);
+    eigenvalues_unit(&u).map(|v| v.into_iter().map(|z| z * back).collect())
+}
+
+/// [`eigenvalues`] for a matrix whose largest entry is in [1, 2).
+fn eigenvalues_unit(t: &Tridiag) -> Option<Vec<C64>> {
     let sec = section(t)?;
     let n = t.dim();
+    // Newton evaluations allowed (≈ 7 per root are made; a matrix the band's guesses do not
+    // fit would otherwise spend O(n) evaluations per root before handing it to the QL)
+    let budget = std::cell::Cell::new(40 * n);
+    let spend = || {
+        let b = budget.get();
+        budget.set(b.saturating_sub(1));
+        b > 0
+    };
     let scale = t.diag.iter().map(|d| d.abs()).fold(0.0, f64::max) + 2.0 * (0..n - 1).map(|k| (t.lower[k] * t.upper[k]).abs().sqrt()).fold(0.0, f64::max);
     let conv = 1e-14 * scale;
     let apart = 1e-9 * scale;
@@ -277,6 +310,9 @@ pub fn eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
     let newton = |mut lam: C64, found: Option<&[C64]>| -> Option<C64> {
         let mut prev = f64::INFINITY;
         for _ in 0..60 {
+            if !spend() {
+                return None;
+            }
             let ev = sec.eval(t, lam);
             if ev.root && found.is_none() {
                 return Some(lam);
@@ -322,6 +358,9 @@ pub fn eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
         let mut th = C64::new((j as f64 + off) * std::f64::consts::PI / p, 0.0);
         let mut ok = false;
         for _ in 0..30 {
+            if !spend() {
+                return None;
+            }
             let (lam, dlam) = sec.band(th);
             let ev = sec.eval(t, lam);
             if ev.root {
@@ -452,19 +491,21 @@ mod tests {
         }
     }
 
-    /// A matrix scaled by 10^e has the spectrum scaled by 10^e: the transfer form returns that
-    /// or nothing, over e = −60 … 60. (It returned a wrong one once: D's leading minor at a
-    /// band point fell below 1e-162, |D|² underflowed to zero and the point passed for an
-    /// exact root; found by review, at p = 16 and e = −36.192.) Now every copy gets its
-    /// spectrum, because the recurrence is rescaled by powers of two on its largest part and D'/D
-    /// divides without squaring.
+    /// A matrix scaled by 10^e has the spectrum scaled by 10^e, over e = −150 … 150. It
+    /// returned wrong ones twice, both found by review: D's leading minor at a band point fell
+    /// below 1e-162, |D|² underflowed to zero and the point passed for an exact root (p = 16,
+    /// e = −36.192); and below e ≈ −80.5 the recurrences' products went subnormal and Newton
+    /// stopped off the roots (32 wrong of 77 055 copies, p = 17 … 70, e = −80.6 … −83.1). Now
+    /// the matrix is first brought to unit scale by a power of two, the recurrence is rescaled by
+    /// powers of two on its largest part, D'/D divides without squaring: every copy gets its
+    /// spectrum.
     #[test]
     fn a_scaled_copy_has_the_scaled_spectrum() {
         let (mut some, mut all) = (0, 0);
         for &p in &[16usize, 17, 40] {
             let base = shaft_like(p, 1.0).eigenvalues_ql().unwrap();
-            let grid = (0..165).map(|i| -60.0 + 0.731 * i as f64);
-            for e in grid.chain([-36.192]) {
+            let grid = (0..411).map(|i| -150.0 + 0.731 * i as f64);
+            for e in grid.chain([-36.192, -83.0779, -82.6363]) {
                 let f = 10f64.powf(e);
                 let t = shaft_like(p, f);
                 if let Some(tr) = eigenvalues(&t) {
