@@ -113,6 +113,13 @@ fn rescale(s: &mut [C64; 2], ds: &mut [C64; 2]) {
     }
 }
 
+/// The matrix's scale for the tolerances: max |d_k| + 2 max √|e_k| (a bound of ‖T‖ for the
+/// similar complex-symmetric matrix).
+fn scale_of(t: &Tridiag) -> f64 {
+    let n = t.dim();
+    t.diag.iter().map(|d| d.abs()).fold(0.0, f64::max) + 2.0 * (0..n.saturating_sub(1)).map(|k| (t.lower[k] * t.upper[k]).abs().sqrt()).fold(0.0, f64::max)
+}
+
 /// The binary exponent of a positive finite x.
 fn exponent(x: f64) -> i32 {
     ((x.to_bits() >> 52) & 0x7ff) as i32 - 1023
@@ -301,7 +308,7 @@ fn eigenvalues_unit(t: &Tridiag) -> Option<Vec<C64>> {
         budget.set(b.saturating_sub(1));
         b > 0
     };
-    let scale = t.diag.iter().map(|d| d.abs()).fold(0.0, f64::max) + 2.0 * (0..n - 1).map(|k| (t.lower[k] * t.upper[k]).abs().sqrt()).fold(0.0, f64::max);
+    let scale = scale_of(t);
     let conv = 1e-14 * scale;
     let apart = 1e-9 * scale;
     let real_tol = 1e-12 * scale;
@@ -541,11 +548,6 @@ mod model_tests {
             .fold(0.0, f64::max)
     }
 
-    fn scale(t: &Tridiag) -> f64 {
-        let n = t.dim();
-        t.diag.iter().map(|d| d.abs()).fold(0.0, f64::max) + 2.0 * (0..n - 1).map(|k| (t.lower[k] * t.upper[k]).abs().sqrt()).fold(0.0, f64::max)
-    }
-
     /// The eigenvalues of the balanced dense copy (D⁻¹ T D with |lower| = |upper|) by
     /// nalgebra's Schur decomposition: the reference, independent of both tridiagonal methods.
     fn dense_reference(t: &Tridiag) -> Vec<C64> {
@@ -603,7 +605,7 @@ mod model_tests {
                         let got = eigenvalues(t).unwrap_or_else(|| panic!("n = {n}, J {j1}/{j2}, γ ×{gamma}, slope {slope}: no spectrum ({} states)", t.dim()));
                         assert_eq!(got.len(), t.dim());
                         let want = dense_reference(t);
-                        let sc = scale(t);
+                        let sc = scale_of(t);
                         tr_worst = tr_worst.max(worst(&got, &want, sc));
                         ql_worst = ql_worst.max(worst(&t.eigenvalues_ql().unwrap(), &want, sc));
                         cases += 1;
@@ -628,7 +630,7 @@ mod model_tests {
             for &(slope, k) in &[(-75.0, 8010.0), (0.0, 8010.0), (5.0, 15255.0)] {
                 let t = crate::analysis::pfc_closed_loop(&sh.velocity_realization(slope), &f.0, f.1, k).unwrap();
                 let got = eigenvalues(&t).unwrap_or_else(|| panic!("n = {n}, slope {slope}, k = {k}: no spectrum"));
-                let w = worst(&got, &t.eigenvalues_ql().unwrap(), scale(&t));
+                let w = worst(&got, &t.eigenvalues_ql().unwrap(), scale_of(&t));
                 assert!(w < 1e-10, "n = {n}, slope {slope}, k = {k}: {w:e} of the scale from the QL");
             }
         }

@@ -84,9 +84,12 @@ impl Tridiag {
     /// returned exactly conjugate. `PFCLAB_EIGENVALUES=ql` in the environment skips the
     /// transfer form (to compare the two, as in `pfclab bench`).
     pub fn eigenvalues(&self) -> Result<Vec<C64>> {
-        if std::env::var("PFCLAB_EIGENVALUES").map_or(true, |v| v != "ql") {
-            if let Some(v) = super::periodic::eigenvalues(self) {
-                return Ok(conjugate_pairs(v));
+        static QL_ONLY: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        if !*QL_ONLY.get_or_init(|| std::env::var("PFCLAB_EIGENVALUES").is_ok_and(|v| v == "ql")) {
+            if let Some(mut v) = super::periodic::eigenvalues(self) {
+                // exact pairs already (no pairing search): only the order of `conjugate_pairs`
+                sort_spectrum(&mut v);
+                return Ok(v);
             }
         }
         self.eigenvalues_ql()
@@ -447,8 +450,13 @@ pub fn conjugate_pairs(mut v: Vec<C64>) -> Vec<C64> {
         out.push(m.conj());
     }
     out.extend(neg);
-    out.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
+    sort_spectrum(&mut out);
     out
+}
+
+/// The order of a returned spectrum: by real part, then imaginary part.
+fn sort_spectrum(v: &mut [C64]) {
+    v.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
 }
 
 #[cfg(test)]
