@@ -354,10 +354,8 @@ fn eigenvalues_unit(t: &Tridiag) -> Option<Vec<C64>> {
     };
     // roots with Im ≥ 0 (real ones with Im = 0)
     let mut roots: Vec<C64> = Vec::with_capacity(n / 2 + 8);
-    let push = |roots: &mut Vec<C64>, z: C64| {
-        let z = if z.im.abs() <= real_tol { C64::new(z.re, 0.0) } else if z.im < 0.0 { z.conj() } else { z };
-        roots.push(z);
-    };
+    // a root as kept: the one of its pair with Im > 0, or real if within `real_tol`
+    let upper = |z: C64| if z.im.abs() <= real_tol { C64::new(z.re, 0.0) } else if z.im < 0.0 { z.conj() } else { z };
     // the band, in ϑ, from the previous root onwards
     let p = sec.p as f64;
     let mut off = 0.5;
@@ -388,7 +386,7 @@ fn eigenvalues_unit(t: &Tridiag) -> Option<Vec<C64>> {
             let (lam, _) = sec.band(th);
             if let Some(z) = newton(lam, None) {
                 off = (th.re * p / std::f64::consts::PI - j as f64).clamp(-0.9, 0.9);
-                push(&mut roots, z);
+                roots.push(upper(z));
             }
         }
     }
@@ -410,7 +408,7 @@ fn eigenvalues_unit(t: &Tridiag) -> Option<Vec<C64>> {
             }
             // a root of the deflated function, then confirmed (and polished) on D itself
             if let Some(z) = newton(g, Some(&roots)).and_then(|z| newton(z, None)) {
-                let z = if z.im.abs() <= real_tol { C64::new(z.re, 0.0) } else if z.im < 0.0 { z.conj() } else { z };
+                let z = upper(z);
                 if roots.iter().all(|r| (r - z).norm() > apart) {
                     roots.push(z);
                 }
