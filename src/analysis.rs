@@ -83,8 +83,13 @@ pub fn core(sc: &Scenario) -> Result<Core> {
     let relative_degree = plant
         .relative_degree()
         .ok_or_else(|| Error::Other("the plant's transfer function is identically zero".into()))?;
-    // the two eigenproblems are independent: side by side when a core is free
-    let (poles, zeros) = rayon::join(|| plant.poles(), || plant.zeros());
+    // one after the other: with the transfer-form eigenvalues both take ≈ 0.3 ms at n = 100,
+    // and side by side (rayon::join) cost more than they saved, most of all in the app, whose
+    // worker is not a pool thread (`pfclab bench`, core: 1.0–1.4 against 0.85–0.88 ms at
+    // n = 100, 7.4–7.8 against 7.1 ms at n = 400; `pfclab bench --gui`: the app's core and
+    // controller 1.45–1.55 ms median, 2.5–3.8 ms at the 80th percentile, against 1.0–1.15
+    // and 1.1–1.3 ms)
+    let (poles, zeros) = (plant.poles(), plant.zeros());
     let (poles, zeros) = (poles?, zeros?);
     let res = residues(plant.b0, &poles, &zeros);
     let reduced = modal_truncation(&poles, &res, sc.design.reduced_order, sc.design.mode_selection)?;

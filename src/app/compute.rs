@@ -432,19 +432,26 @@ fn field_image(tr: &sim::Trace, length: f64) -> Option<FieldImage> {
         hi = lo + 1.0;
     }
     let width = cols.len();
-    let mut rgba = vec![0u8; width * height * 4];
-    let lut = colormap_lut();
     let scale = 1023.0 / (hi - lo);
+    // the colour levels in the image's layout first (a frame is a column: read in order,
+    // written a row apart), then the pixels row by row; pixel by pixel a column at a time, a
+    // write per cache line, took 1.1 ms of the app's 13 ms simulation stage at n = 100 (now
+    // 0.5–0.6 ms, `pfclab bench --gui`)
+    let mut level = vec![0u16; width * height];
     for (x, &c) in cols.iter().enumerate() {
+        let frame = &tr.field[c];
         for node in 0..height {
-            let row = height - 1 - node; // row 0 = load end z = L at the top
-            let v = tr.field[c].get(node).copied().unwrap_or(f64::NAN);
-            // NaN → level 0, as colormap does; the cast saturates
-            let level = if v.is_finite() { (((v - lo) * scale).round().clamp(0.0, 1023.0)) as usize } else { 0 };
-            let [r, g, b] = lut[level];
-            let i = (row * width + x) * 4;
-            rgba[i..i + 4].copy_from_slice(&[r, g, b, 255]);
+            let v = frame.get(node).copied().unwrap_or(f64::NAN);
+            // NaN → level 0, as colormap does; x + 0.5 truncated is x rounded for x ≥ 0
+            let l = if v.is_finite() { ((v - lo) * scale).clamp(0.0, 1023.0) + 0.5 } else { 0.0 };
+            level[(height - 1 - node) * width + x] = l as u16; // row 0 = load end z = L at the top
         }
+    }
+    let lut = colormap_lut();
+    let mut rgba = Vec::with_capacity(width * height * 4);
+    for &l in &level {
+        let [r, g, b] = lut[usize::from(l).min(1023)];
+        rgba.extend_from_slice(&[r, g, b, 255]);
     }
     Some(FieldImage {
         width,
@@ -606,4 +613,42 @@ pub fn slow_view(
         emit(&v);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The field image puts the load end (the last point) in row 0 and frame c in column
+    /// c / stride, each pixel the colour map at its level in [min, max]; a NaN is level 0.
+    #[test]
+    fn the_field_image_is_the_colour_map_of_the_frames() {
+        let (frames, points) = (2 * FIELD_COLUMNS + 1, 7);
+        let mut tr = sim::Trace::default();
+        for c in 0..frames {
+            tr.field_t.push(c as f64 * 0.04);
+            tr.field.push((0..points).map(|i| (c as f64 * 0.37 + i as f64 * 1.3).sin()).collect());
+        }
+        tr.field[4][2] = f64::NAN;
+        let img = field_image(&tr, 2.5).unwrap();
+        // 1601 frames, every third (stride ⌈1601 / 800⌉ = 3): 534 columns
+        assert_eq!((img.width, img.height), (534, points));
+        assert_eq!(img.t_range, [0.0, tr.field_t[3 * 533]]);
+        let (lo, hi) = (img.v_range[0], img.v_range[1]);
+        assert!(lo < -0.99 && hi > 0.99 && lo >= -1.0 && hi <= 1.0);
+        let px = |x: usize, row: usize| &img.rgba[4 * (row * img.width + x)..4 * (row * img.width + x) + 4];
+        for x in [0, 1, 200, 533] {
+            for node in 0..points {
+                let v = tr.field[3 * x][node];
+                let want = if v.is_finite() { colormap(((v - lo) / (hi - lo) * 1023.0).round() / 1023.0) } else { colormap(0.0) };
+                let got = px(x, points - 1 - node);
+                assert_eq!(&got[..3], &want[..], "column {x}, point {node}");
+                assert_eq!(got[3], 255);
+            }
+        }
+        // the NaN of frame 4 is not in a kept column; put one in frame 3 (column 1)
+        tr.field[3][2] = f64::NAN;
+        let img = field_image(&tr, 2.5).unwrap();
+        assert_eq!(&img.rgba[4 * ((points - 1 - 2) * img.width + 1)..][..3], &colormap(0.0)[..]);
+    }
 }
