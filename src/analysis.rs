@@ -89,8 +89,8 @@ pub fn core(sc: &Scenario) -> Result<Core> {
     // n = 100, 7.4–7.8 against 7.1 ms at n = 400; `pfclab bench --gui`: the app's core and
     // controller 1.45–1.55 ms median, 2.5–3.8 ms at the 80th percentile, against 1.0–1.15
     // and 1.1–1.3 ms)
-    let (poles, zeros) = (plant.poles(), plant.zeros());
-    let (poles, zeros) = (poles?, zeros?);
+    let poles = plant.poles()?;
+    let zeros = plant.zeros()?;
     let res = residues(plant.b0, &poles, &zeros);
     let reduced = modal_truncation(&poles, &res, sc.design.reduced_order, sc.design.mode_selection)?;
     let ld = pfc::ld_from_factors(&sc.design.ld_factors);
