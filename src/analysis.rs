@@ -83,19 +83,20 @@ pub fn core(sc: &Scenario) -> Result<Core> {
     let relative_degree = plant
         .relative_degree()
         .ok_or_else(|| Error::Other("the plant's transfer function is identically zero".into()))?;
-    // one after the other: with the transfer-form eigenvalues both take ≈ 0.3 ms at n = 100,
-    // and side by side (rayon::join) cost more than they saved, most of all in the app, whose
-    // worker is not a pool thread (`pfclab bench`, core: 1.0–1.4 against 0.85–0.88 ms at
-    // n = 100, 7.4–7.8 against 7.1 ms at n = 400; `pfclab bench --gui`: the app's core and
-    // controller 1.45–1.55 ms median, 2.5–3.8 ms at the 80th percentile, against 1.0–1.15
-    // and 1.1–1.3 ms)
+    // one after the other, not side by side (rayon::join): with the transfer-form
+    // eigenvalues both are short, and a join costs more than it saves, most of all in the
+    // app, whose worker is not a pool thread (the core's time: `pfclab bench`; the app's core
+    // and controller: `pfclab bench --gui`)
     let poles = plant.poles()?;
     let zeros = plant.zeros()?;
     let res = residues(plant.b0, &poles, &zeros);
     let reduced = modal_truncation(&poles, &res, sc.design.reduced_order, sc.design.mode_selection)?;
     let ld = pfc::ld_from_factors(&sc.design.ld_factors);
     let designed = match &sc.design.given_pfc {
-        Some(g) => pfc::given(&poly::scale(&pfc::ld_from_factors(&g.num_factors), g.gain), &pfc::ld_from_factors(&g.den_factors)),
+        Some(g) => pfc::given(
+            &poly::scale(&pfc::ld_from_factors(&g.num_factors), g.gain),
+            &pfc::ld_from_factors(&g.den_factors),
+        ),
         None => pfc::design(&reduced.num, &reduced.den, &ld),
     };
     let design = designed.and_then(|p| {
@@ -165,7 +166,9 @@ pub fn pfc_closed_loop(plant: &VelocityModel, f: &TridiagSiso, sign: f64, k: f64
     let g = sign * k;
     let den = 1.0 + g * f.d;
     if den == 0.0 || !den.is_finite() {
-        return Err(Error::Other(format!("the loop u = sign·k·e with k = {k} has no solution for u (1 + sign·k·D_F = 0)")));
+        return Err(Error::Other(format!(
+            "the loop u = sign·k·e with k = {k} has no solution for u (1 + sign·k·D_F = 0)"
+        )));
     }
     let kappa = g / den;
     let a = &plant.a;
@@ -267,7 +270,12 @@ pub fn pi_kp_stable(sc: &Scenario, core: &Core, check: &dyn Fn() -> Result<()>) 
 
 /// Stable k intervals of the full-order plant + F under u = sign·k·e over `analysis.k_range`
 /// (dense eigenvalues per gain); `check` runs before each eigenvalue problem.
-pub fn full_k_stable(sc: &Scenario, core: &Core, d: &Design, check: &dyn Fn() -> Result<()>) -> Result<Vec<(f64, f64)>> {
+pub fn full_k_stable(
+    sc: &Scenario,
+    core: &Core,
+    d: &Design,
+    check: &dyn Fn() -> Result<()>,
+) -> Result<Vec<(f64, f64)>> {
     let ap = &sc.analysis;
     let sign = d.aspr_reduced.feedback_sign();
     let ss = augmented_full(core, &d.pfc)?;
@@ -330,7 +338,12 @@ fn rhp(v: &[C64]) -> i32 {
 /// Stable k_P of the PI loop (16) on the full linear model, from the frequency response
 /// ([`crate::linear::nyquist`]): L(s) = (1 + 1/(T_I s)) P(s). `poles`, `zeros` are P's.
 /// For small k_P the integrator's pole leaves s = 0 to the right if P(0)/T_I < 0.
-pub fn pi_margins(plant: &VelocityModel, poles: &[C64], zeros: &[C64], ti: f64) -> Result<crate::linear::nyquist::GainStability> {
+pub fn pi_margins(
+    plant: &VelocityModel,
+    poles: &[C64],
+    zeros: &[C64],
+    ti: f64,
+) -> Result<crate::linear::nyquist::GainStability> {
     let p0 = plant.eval(C64::new(0.0, 0.0))?.re;
     let z0 = rhp(poles) + i32::from(p0 / ti < 0.0);
     let (lo, hi) = omega_range(&[poles, zeros]);
@@ -348,7 +361,13 @@ pub fn pi_margins(plant: &VelocityModel, poles: &[C64], zeros: &[C64], ti: f64) 
 /// frequency response: L(s) = sign (P(s) + F(s)). `poles`, `zeros` are P's; the RHP poles
 /// of L are those of P and of F. Its `z_inf` counts the RHP zeros of P̃ (relative degree 1
 /// with sign·CB̃ > 0), so `z_inf == 0` is the minimum-phase verdict without computing the zeros.
-pub fn pfc_margins(plant: &VelocityModel, poles: &[C64], zeros: &[C64], f: &Pfc, sign: f64) -> Result<crate::linear::nyquist::GainStability> {
+pub fn pfc_margins(
+    plant: &VelocityModel,
+    poles: &[C64],
+    zeros: &[C64],
+    f: &Pfc,
+    sign: f64,
+) -> Result<crate::linear::nyquist::GainStability> {
     let f_tf = f.tf();
     let fe = |s: C64| Ok(f_tf.eval(s));
     pfc_margins_with(plant, poles, zeros, &fe, &f.poles, &f.zeros, sign)

@@ -64,7 +64,13 @@ impl Progress {
         let left = (self.total.saturating_sub(n)) as f64 / rate.max(1e-9);
         let hms = |s: f64| {
             let s = s.round() as u64;
-            if s >= 3600 { format!("{} h {:02} min", s / 3600, s / 60 % 60) } else if s >= 60 { format!("{} min {:02} s", s / 60, s % 60) } else { format!("{s} s") }
+            if s >= 3600 {
+                format!("{} h {:02} min", s / 3600, s / 60 % 60)
+            } else if s >= 60 {
+                format!("{} min {:02} s", s / 60, s % 60)
+            } else {
+                format!("{s} s")
+            }
         };
         let mut e = std::io::stderr().lock();
         let _ = write!(

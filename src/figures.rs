@@ -127,14 +127,26 @@ pub fn fig2(sc: &Scenario) -> Result<Figure> {
     let (mut pl, mut pr, mut zl, mut zr) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for (ps, zs) in sw.low_poles.iter().zip(&sw.low_zeros) {
         for p in ps.iter().filter(|z| z.norm() < 6.0) {
-            if p.re > 0.0 { pr.push((p.re, p.im)) } else { pl.push((p.re, p.im)) }
+            if p.re > 0.0 {
+                pr.push((p.re, p.im))
+            } else {
+                pl.push((p.re, p.im))
+            }
         }
         for z in zs.iter().filter(|z| z.norm() < 6.0) {
-            if z.re > 0.0 { zr.push((z.re, z.im)) } else { zl.push((z.re, z.im)) }
+            if z.re > 0.0 {
+                zr.push((z.re, z.im))
+            } else {
+                zl.push((z.re, z.im))
+            }
         }
     }
     let right = Panel {
-        title: format!("low poles and zeros for k_fr = {} … {} N m s", fmt_g(sw.kfr[0], 3), fmt_g(*sw.kfr.last().unwrap_or(&0.0), 3)),
+        title: format!(
+            "low poles and zeros for k_fr = {} … {} N m s",
+            fmt_g(sw.kfr[0], 3),
+            fmt_g(*sw.kfr.last().unwrap_or(&0.0), 3)
+        ),
         x_label: "Re s [1/s]".into(),
         y_label: "Im s [1/s]".into(),
         series: vec![
@@ -163,10 +175,16 @@ pub fn fig4(sc: &Scenario, core: &Core) -> Result<Figure> {
     let ti = sc.controller.ti;
     let gains = analysis::log_gains(1.0, 1e6, 40);
     let locus = analysis::rlocus_pi(&core.plant, ti, &gains)?;
-    let at = |kp: f64| analysis::rlocus_pi(&core.plant, ti, &[kp]).map(|v| v.poles.into_iter().next().unwrap_or_default());
+    let at =
+        |kp: f64| analysis::rlocus_pi(&core.plant, ti, &[kp]).map(|v| v.poles.into_iter().next().unwrap_or_default());
     let (p405, p2e5) = (at(405.0)?, at(2e5)?);
     let th = analysis::thresholds(sc, core)?;
-    let iv = th.pi_kp_stable.iter().map(|(a, b)| format!("{} … {}", fmt_g(*a, 3), fmt_g(*b, 3))).collect::<Vec<_>>().join(", ");
+    let iv = th
+        .pi_kp_stable
+        .iter()
+        .map(|(a, b)| format!("{} … {}", fmt_g(*a, 3), fmt_g(*b, 3)))
+        .collect::<Vec<_>>()
+        .join(", ");
     let panel = |r: f64, title: &str| {
         let all: Vec<(f64, f64)> = locus.poles.iter().flat_map(|v| cpts(v, r)).collect();
         Panel {
@@ -207,7 +225,10 @@ pub fn fig8(core: &Core) -> Result<Figure> {
         title: "magnitude".into(),
         x_label: "ω [rad/s]".into(),
         y_label: "|P(jω)| [dB]".into(),
-        series: vec![s(&format!("full model (n = {})", core.shaft.n), BLUE, Mark::Line(3), xy(&full.mag_db)), s(&format!("reduced (n_r = {nr})"), GREEN, Mark::Dashed(3), xy(&red.mag_db))],
+        series: vec![
+            s(&format!("full model (n = {})", core.shaft.n), BLUE, Mark::Line(3), xy(&full.mag_db)),
+            s(&format!("reduced (n_r = {nr})"), GREEN, Mark::Dashed(3), xy(&red.mag_db)),
+        ],
         x_log10: true,
         ..Default::default()
     };
@@ -215,7 +236,10 @@ pub fn fig8(core: &Core) -> Result<Figure> {
         title: "phase".into(),
         x_label: "ω [rad/s]".into(),
         y_label: "arg P(jω) [deg]".into(),
-        series: vec![s("full model", BLUE, Mark::Line(3), xy(&full.phase_deg)), s("reduced", GREEN, Mark::Dashed(3), xy(&red.phase_deg))],
+        series: vec![
+            s("full model", BLUE, Mark::Line(3), xy(&full.phase_deg)),
+            s("reduced", GREEN, Mark::Dashed(3), xy(&red.phase_deg)),
+        ],
         x_log10: true,
         ..Default::default()
     };
@@ -263,7 +287,14 @@ pub fn fig9(sc: &Scenario, core: &Core) -> Result<Figure> {
 fn nominal(sc: &Scenario) -> usize {
     sc.cases
         .iter()
-        .position(|c| c.tau_st.is_none() && c.j2.is_none() && c.j1.is_none() && c.tau_co.is_none() && c.tau_vi.is_none() && c.beta.is_none())
+        .position(|c| {
+            c.tau_st.is_none()
+                && c.j2.is_none()
+                && c.j1.is_none()
+                && c.tau_co.is_none()
+                && c.tau_vi.is_none()
+                && c.beta.is_none()
+        })
         .unwrap_or(0)
 }
 
@@ -280,7 +311,13 @@ fn speeds(c: &CaseResult, with_ytilde: bool, title: &str) -> Panel {
     if with_ytilde {
         series.push(s("ỹ = φ̇₀ + y_F", RED, Mark::Line(1), tr(c, &c.trace.ytilde)));
     }
-    Panel { title: title.into(), x_label: "t [s]".into(), y_label: "angular velocity [rad/s]".into(), series, ..Default::default() }
+    Panel {
+        title: title.into(),
+        x_label: "t [s]".into(),
+        y_label: "angular velocity [rad/s]".into(),
+        series,
+        ..Default::default()
+    }
 }
 
 fn gain_panel(c: &CaseResult) -> Panel {
@@ -291,7 +328,15 @@ fn gain_panel(c: &CaseResult) -> Panel {
         title: "adaptive gain (27)".into(),
         x_label: "t [s]".into(),
         y_label: "k(t)".into(),
-        series: vec![s("k(t)", PURPLE, Mark::Line(2), tr(c, &lk)), s("paper: 2.25e4", GRAY, Mark::Dashed(1), vec![(t0, paper::K_ADAPTED.log10()), (t1, paper::K_ADAPTED.log10())])],
+        series: vec![
+            s("k(t)", PURPLE, Mark::Line(2), tr(c, &lk)),
+            s(
+                "paper: 2.25e4",
+                GRAY,
+                Mark::Dashed(1),
+                vec![(t0, paper::K_ADAPTED.log10()), (t1, paper::K_ADAPTED.log10())],
+            ),
+        ],
         y_log10: true,
         ..Default::default()
     }
@@ -327,9 +372,17 @@ pub fn paper_figure(name: &str) -> Option<u32> {
 /// The run figures of a scenario: the time responses (Figs. 5, 6, 11, 13, 14 or 16 by
 /// scenario), the field φ̇(z, t) (Fig. 12) and, for several cases, the box (Fig. 15).
 pub fn run_figures(sc: &Scenario, runs: &[CaseResult]) -> Result<Vec<Figure>> {
-    let Some(c) = runs.first() else { return Err(Error::Other(format!("scenario {}: no case was simulated", sc.name))) };
+    let Some(c) = runs.first() else {
+        return Err(Error::Other(format!("scenario {}: no case was simulated", sc.name)));
+    };
     let num = paper_figure(&sc.name);
-    let refer = |n: u32| if num == Some(n) { format!("Fig. {n} of the paper") } else { format!("Scenario '{}' (cf. Fig. {n} of the paper)", sc.name) };
+    let refer = |n: u32| {
+        if num == Some(n) {
+            format!("Fig. {n} of the paper")
+        } else {
+            format!("Scenario '{}' (cf. Fig. {n} of the paper)", sc.name)
+        }
+    };
     let verdict = crate::report::verdict(c);
     let mut out = Vec::new();
     let stem = |n: u32, what: &str| format!("fig{n:02}-{}-{what}", sc.name);
@@ -341,7 +394,11 @@ pub fn run_figures(sc: &Scenario, runs: &[CaseResult]) -> Result<Vec<Figure>> {
                 caption: format!(
                     "{}: step response of the nonlinear loop, {}. pfclab's verdict: {verdict}. {}.",
                     refer(n),
-                    if sc.controller.kind == ControllerKind::Pi { format!("PI (16) with k_P = {}, T_I = {} s", fmt_g(sc.controller.kp, 3), sc.controller.ti) } else { "open loop".into() },
+                    if sc.controller.kind == ControllerKind::Pi {
+                        format!("PI (16) with k_P = {}, T_I = {} s", fmt_g(sc.controller.kp, 3), sc.controller.ti)
+                    } else {
+                        "open loop".into()
+                    },
                     measures(c, None)
                 ),
                 panels: vec![speeds(c, false, &format!("{} (n = {})", sc.name, sc.plant.n))],
@@ -351,10 +408,18 @@ pub fn run_figures(sc: &Scenario, runs: &[CaseResult]) -> Result<Vec<Figure>> {
             let nom = nominal(sc);
             let mut series = Vec::new();
             for (i, r) in runs.iter().enumerate() {
-                let (name, color, mark) = if i == nom { (format!("{} (nominal)", r.name), BLUE, Mark::Line(3)) } else { (if i == usize::from(nom == 0) { "other cases".to_string() } else { String::new() }, GREEN, Mark::Dashed(1)) };
+                let (name, color, mark) = if i == nom {
+                    (format!("{} (nominal)", r.name), BLUE, Mark::Line(3))
+                } else {
+                    (
+                        if i == usize::from(nom == 0) { "other cases".to_string() } else { String::new() },
+                        GREEN,
+                        Mark::Dashed(1),
+                    )
+                };
                 series.push(s(&name, color, mark, tr(r, &r.trace.omega0)));
             }
-            let stable = runs.iter().filter(|r| crate::report::verdict(r) == "stable").count();
+            let stable = runs.iter().filter(|r| r.stability.verdict == crate::sim::verdict::Verdict::Stable).count();
             out.push(Figure {
                 file: stem(16, "cases"),
                 caption: format!(
@@ -366,17 +431,49 @@ pub fn run_figures(sc: &Scenario, runs: &[CaseResult]) -> Result<Vec<Figure>> {
                 ),
                 panels: vec![Panel { title: format!("{}: φ̇₀ of every case", sc.name), x_label: "t [s]".into(), y_label: "φ̇₀ [rad/s]".into(), series, ..Default::default() }],
             });
-            let pts: Vec<(f64, f64)> = sc.cases.iter().map(|k| (k.tau_st.unwrap_or(1.0), k.j2.unwrap_or(1.0))).collect();
-            let mut series = vec![s("box of ±50 %", GRAY, Mark::Line(1), vec![(0.5, 0.5), (1.5, 0.5), (1.5, 1.5), (0.5, 1.5), (0.5, 0.5)])];
+            let pts: Vec<(f64, f64)> =
+                sc.cases.iter().map(|k| (k.tau_st.unwrap_or(1.0), k.j2.unwrap_or(1.0))).collect();
+            let mut series = vec![s(
+                "box of ±50 %",
+                GRAY,
+                Mark::Line(1),
+                vec![(0.5, 0.5), (1.5, 0.5), (1.5, 1.5), (0.5, 1.5), (0.5, 0.5)],
+            )];
             for (i, p) in pts.iter().enumerate() {
-                let ok = runs.get(i).is_some_and(|r| crate::report::verdict(r) == "stable");
+                let ok = runs.get(i).is_some_and(|r| r.stability.verdict == crate::sim::verdict::Verdict::Stable);
                 let name = match (i, ok) {
                     (0, _) => "case 1 (nominal)",
-                    (_, true) if pts.iter().take(i).enumerate().skip(1).all(|(j, _)| runs.get(j).is_some_and(|r| crate::report::verdict(r) != "stable")) => "stable",
-                    (_, false) if pts.iter().take(i).enumerate().skip(1).all(|(j, _)| runs.get(j).is_some_and(|r| crate::report::verdict(r) == "stable")) => "not stable",
+                    (_, true)
+                        if pts
+                            .iter()
+                            .take(i)
+                            .enumerate()
+                            .skip(1)
+                            .all(|(j, _)| runs.get(j).is_some_and(|r| crate::report::verdict(r) != "stable")) =>
+                    {
+                        "stable"
+                    }
+                    (_, false)
+                        if pts.iter().take(i).enumerate().skip(1).all(|(j, _)| {
+                            runs.get(j).is_some_and(|r| r.stability.verdict == crate::sim::verdict::Verdict::Stable)
+                        }) =>
+                    {
+                        "not stable"
+                    }
                     _ => "",
                 };
-                series.push(s(name, if i == 0 { BLUE } else if ok { GREEN } else { RED }, Mark::Dot(8), vec![*p]));
+                series.push(s(
+                    name,
+                    if i == 0 {
+                        BLUE
+                    } else if ok {
+                        GREEN
+                    } else {
+                        RED
+                    },
+                    Mark::Dot(8),
+                    vec![*p],
+                ));
             }
             out.push(Figure {
                 file: stem(15, "parameter-box"),
@@ -387,14 +484,25 @@ pub fn run_figures(sc: &Scenario, runs: &[CaseResult]) -> Result<Vec<Figure>> {
         ControllerKind::Pfc => {
             let n = num.unwrap_or(11);
             let extra = if n == 11 {
-                format!(" pfclab: k(t_end) = {}, |e| ≤ λ from t = {} s [paper: k = {} after {} s].", fmt_g(c.k_final, 3), opt(c.t_adapted), fmt_g(paper::K_ADAPTED, 3), paper::T_ADAPTED)
+                format!(
+                    " pfclab: k(t_end) = {}, |e| ≤ λ from t = {} s [paper: k = {} after {} s].",
+                    fmt_g(c.k_final, 3),
+                    opt(c.t_adapted),
+                    fmt_g(paper::K_ADAPTED, 3),
+                    paper::T_ADAPTED
+                )
             } else {
                 format!(" k(t_end) = {}.", fmt_g(c.k_final, 3))
             };
             let table = if n == 11 { Some(0) } else { None };
             out.push(Figure {
                 file: stem(n, "transients"),
-                caption: format!("{}: transients of the PFC loop with λ-tracking (λ = {}). pfclab's verdict: {verdict}.{extra} {}.", refer(n), sc.controller.lambda, measures(c, table)),
+                caption: format!(
+                    "{}: transients of the PFC loop with λ-tracking (λ = {}). pfclab's verdict: {verdict}.{extra} {}.",
+                    refer(n),
+                    sc.controller.lambda,
+                    measures(c, table)
+                ),
                 panels: vec![speeds(c, true, &format!("{} (n = {})", sc.name, sc.plant.n)), gain_panel(c)],
             });
         }
@@ -436,7 +544,14 @@ fn heat(sc: &Scenario, c: &CaseResult) -> Option<Heat> {
     if !(lo.is_finite() && hi.is_finite()) {
         return None;
     }
-    Some(Heat { x: [c.trace.field_t[0], c.trace.field_t[frames - 1]], y: [0.0, sc.plant.l], rows, cols, v, v_range: [lo, hi.max(lo + 1e-9)] })
+    Some(Heat {
+        x: [c.trace.field_t[0], c.trace.field_t[frames - 1]],
+        y: [0.0, sc.plant.l],
+        rows,
+        cols,
+        v,
+        v_range: [lo, hi.max(lo + 1e-9)],
+    })
 }
 
 /// The analysis figures (2, 4, 8, 9) of a scenario's design.
@@ -448,7 +563,15 @@ pub fn analysis_figures(sc: &Scenario) -> Result<Vec<Figure>> {
 }
 
 /// The bundled scenarios of the paper's figures, in figure order.
-pub const PAPER_SET: [&str; 7] = ["paper", "pi-kp405", "pi-kp2e5", "scenario1-tracking", "scenario1-disturbance", "scenario2-noise", "scenario3-robustness"];
+pub const PAPER_SET: [&str; 7] = [
+    "paper",
+    "pi-kp405",
+    "pi-kp2e5",
+    "scenario1-tracking",
+    "scenario1-disturbance",
+    "scenario2-noise",
+    "scenario3-robustness",
+];
 
 fn register_font() {
     static ONCE: std::sync::Once = std::sync::Once::new();
@@ -483,14 +606,22 @@ pub fn write(f: &Figure, dir: &Path) -> Result<[PathBuf; 2]> {
         root.present().map_err(|e| io(&png_path, e.to_string()))?;
     }
     let mut png = Vec::new();
-    image::ImageEncoder::write_image(image::codecs::png::PngEncoder::new(&mut png), &buf, w, h, image::ExtendedColorType::Rgb8).map_err(|e| io(&png_path, e.to_string()))?;
+    image::ImageEncoder::write_image(
+        image::codecs::png::PngEncoder::new(&mut png),
+        &buf,
+        w,
+        h,
+        image::ExtendedColorType::Rgb8,
+    )
+    .map_err(|e| io(&png_path, e.to_string()))?;
     crate::fsio::write_atomic(&png_path, &png, "the figure")?;
     Ok([svg_path, png_path])
 }
 
 /// Combining marks of the labels (dot of φ̇, tilde of P̃) and the spacing forms the figure
 /// font has (Ubuntu Light has U+02D9, U+02DC, U+00AF, U+02C6 but no U+0300–U+036F).
-const MARKS: [(char, char); 4] = [('\u{307}', '\u{2d9}'), ('\u{303}', '\u{2dc}'), ('\u{304}', '\u{af}'), ('\u{302}', '\u{2c6}')];
+const MARKS: [(char, char); 4] =
+    [('\u{307}', '\u{2d9}'), ('\u{303}', '\u{2dc}'), ('\u{304}', '\u{af}'), ('\u{302}', '\u{2c6}')];
 
 /// Precomposed letters of the labels that the figure font lacks (ỹ of ỹ = φ̇₀ + y_F): base
 /// letter and spacing mark.
@@ -553,31 +684,74 @@ impl<B: DrawingBackend> DrawingBackend for Marks<B> {
     fn present(&mut self) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
         self.0.present()
     }
-    fn draw_pixel(&mut self, p: BackendCoord, c: plotters_backend::BackendColor) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
+    fn draw_pixel(
+        &mut self,
+        p: BackendCoord,
+        c: plotters_backend::BackendColor,
+    ) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
         self.0.draw_pixel(p, c)
     }
-    fn draw_line<S: plotters_backend::BackendStyle>(&mut self, a: BackendCoord, b: BackendCoord, s: &S) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
+    fn draw_line<S: plotters_backend::BackendStyle>(
+        &mut self,
+        a: BackendCoord,
+        b: BackendCoord,
+        s: &S,
+    ) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
         self.0.draw_line(a, b, s)
     }
-    fn draw_rect<S: plotters_backend::BackendStyle>(&mut self, a: BackendCoord, b: BackendCoord, s: &S, fill: bool) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
+    fn draw_rect<S: plotters_backend::BackendStyle>(
+        &mut self,
+        a: BackendCoord,
+        b: BackendCoord,
+        s: &S,
+        fill: bool,
+    ) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
         self.0.draw_rect(a, b, s, fill)
     }
-    fn draw_path<S: plotters_backend::BackendStyle, I: IntoIterator<Item = BackendCoord>>(&mut self, path: I, s: &S) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
+    fn draw_path<S: plotters_backend::BackendStyle, I: IntoIterator<Item = BackendCoord>>(
+        &mut self,
+        path: I,
+        s: &S,
+    ) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
         self.0.draw_path(path, s)
     }
-    fn draw_circle<S: plotters_backend::BackendStyle>(&mut self, c: BackendCoord, r: u32, s: &S, fill: bool) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
+    fn draw_circle<S: plotters_backend::BackendStyle>(
+        &mut self,
+        c: BackendCoord,
+        r: u32,
+        s: &S,
+        fill: bool,
+    ) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
         self.0.draw_circle(c, r, s, fill)
     }
-    fn fill_polygon<S: plotters_backend::BackendStyle, I: IntoIterator<Item = BackendCoord>>(&mut self, v: I, s: &S) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
+    fn fill_polygon<S: plotters_backend::BackendStyle, I: IntoIterator<Item = BackendCoord>>(
+        &mut self,
+        v: I,
+        s: &S,
+    ) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
         self.0.fill_polygon(v, s)
     }
-    fn blit_bitmap(&mut self, pos: BackendCoord, size: (u32, u32), src: &[u8]) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
+    fn blit_bitmap(
+        &mut self,
+        pos: BackendCoord,
+        size: (u32, u32),
+        src: &[u8],
+    ) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
         self.0.blit_bitmap(pos, size, src)
     }
-    fn estimate_text_size<S: plotters_backend::BackendTextStyle>(&self, text: &str, style: &S) -> std::result::Result<(u32, u32), DrawingErrorKind<B::ErrorType>> {
+    fn estimate_text_size<S: plotters_backend::BackendTextStyle>(
+        &self,
+        text: &str,
+        style: &S,
+    ) -> std::result::Result<(u32, u32), DrawingErrorKind<B::ErrorType>> {
         self.0.estimate_text_size(&split_marks(text).0, style)
     }
-    fn draw_text<S: plotters_backend::BackendTextStyle>(&mut self, text: &str, style: &S, pos: BackendCoord) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
+    fn draw_text<S: plotters_backend::BackendTextStyle>(
+        &mut self,
+        text: &str,
+        style: &S,
+        pos: BackendCoord,
+    ) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
         let (s, marks) = split_marks(text);
         self.0.draw_text(&s, style, pos)?;
         if marks.is_empty() || style.color().alpha == 0.0 {
@@ -609,7 +783,9 @@ impl<B: DrawingBackend> DrawingBackend for Marks<B> {
             if b.is_empty() {
                 continue;
             }
-            let span = |f: fn(&(i32, i32, plotters_backend::BackendColor)) -> i32| b.iter().map(f).fold((i32::MAX, i32::MIN), |(a, z), q| (a.min(q), z.max(q)));
+            let span = |f: fn(&(i32, i32, plotters_backend::BackendColor)) -> i32| {
+                b.iter().map(f).fold((i32::MAX, i32::MIN), |(a, z), q| (a.min(q), z.max(q)))
+            };
             let ((bx0, bx1), (by0, _)) = (span(|p| p.0), span(|p| p.1));
             // the mark is drawn as a shape (the font's spacing glyphs vanish at some sizes):
             // a dot, or a tilde / bar / hat as a short stroke, above the base's ink
@@ -629,10 +805,12 @@ impl<B: DrawingBackend> DrawingBackend for Marks<B> {
                     self.0.draw_circle(at(cx, cy), r.round().max(1.0) as u32, &colour.filled(), true)?;
                     continue;
                 }
-                '\u{2dc}' => (0..=8).map(|k| {
-                    let t = -1.0 + k as f64 / 4.0;
-                    at(cx + half * t, cy - 0.8 * r * (std::f64::consts::PI * t).sin())
-                }).collect(),
+                '\u{2dc}' => (0..=8)
+                    .map(|k| {
+                        let t = -1.0 + k as f64 / 4.0;
+                        at(cx + half * t, cy - 0.8 * r * (std::f64::consts::PI * t).sin())
+                    })
+                    .collect(),
                 '\u{2c6}' => vec![at(cx - half, cy + r), at(cx, cy - r), at(cx + half, cy + r)],
                 _ => vec![at(cx - half, cy), at(cx + half, cy)],
             };
@@ -666,7 +844,8 @@ fn draw<DB: DrawingBackend>(f: &Figure, root: &DrawingArea<DB, Shift>) -> std::r
     let cap_h = 20 + 22 * lines.len() as u32;
     let (plots, cap) = root.split_vertically(h.saturating_sub(cap_h));
     for (k, l) in lines.iter().enumerate() {
-        cap.draw_text(l, &TextStyle::from(("sans-serif", 18).into_font()).color(&BLACK), (20, 8 + 22 * k as i32)).map_err(e)?;
+        cap.draw_text(l, &TextStyle::from(("sans-serif", 18).into_font()).color(&BLACK), (20, 8 + 22 * k as i32))
+            .map_err(e)?;
     }
     let areas = plots.split_evenly((1, f.panels.len().max(1)));
     for (p, a) in f.panels.iter().zip(&areas) {
@@ -693,12 +872,16 @@ fn range(p: &Panel) -> ([f64; 2], [f64; 2]) {
         let d = (r[1] - r[0]).max(1e-9 * r[1].abs().max(1.0));
         [r[0] - f * d, r[1] + f * d]
     };
-    (p.x.unwrap_or_else(|| pad(x, if p.heat.is_some() { 0.0 } else { 0.03 })), p.y.unwrap_or_else(|| pad(y, if p.heat.is_some() { 0.0 } else { 0.06 })))
+    (
+        p.x.unwrap_or_else(|| pad(x, if p.heat.is_some() { 0.0 } else { 0.03 })),
+        p.y.unwrap_or_else(|| pad(y, if p.heat.is_some() { 0.0 } else { 0.06 })),
+    )
 }
 
 fn viridis(t: f64) -> RGBColor {
     // a five-stop approximation of viridis
-    const S: [[f64; 3]; 5] = [[68.0, 1.0, 84.0], [59.0, 82.0, 139.0], [33.0, 145.0, 140.0], [94.0, 201.0, 98.0], [253.0, 231.0, 37.0]];
+    const S: [[f64; 3]; 5] =
+        [[68.0, 1.0, 84.0], [59.0, 82.0, 139.0], [33.0, 145.0, 140.0], [94.0, 201.0, 98.0], [253.0, 231.0, 37.0]];
     let t = if t.is_finite() { t.clamp(0.0, 1.0) * 4.0 } else { 0.0 };
     let i = (t.floor() as usize).min(3);
     let u = t - i as f64;
@@ -718,7 +901,8 @@ fn panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> std::r
         .map_err(e)?;
     let logfmt = |v: &f64| format!("1e{}", v.round() as i64);
     let plain = |v: &f64| fmt_g(*v, 3);
-    let (xf, yf): (&dyn Fn(&f64) -> String, &dyn Fn(&f64) -> String) = (if p.x_log10 { &logfmt } else { &plain }, if p.y_log10 { &logfmt } else { &plain });
+    let (xf, yf): (&dyn Fn(&f64) -> String, &dyn Fn(&f64) -> String) =
+        (if p.x_log10 { &logfmt } else { &plain }, if p.y_log10 { &logfmt } else { &plain });
     chart
         .configure_mesh()
         .x_desc(p.x_label.as_str())
@@ -736,7 +920,9 @@ fn panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> std::r
     for (a, b) in &p.spans {
         let (a, b) = (a.max(x0), b.min(x1));
         if a < b {
-            chart.draw_series(std::iter::once(Rectangle::new([(a, y0), (b, y1)], shade.mix(0.6).filled()))).map_err(e)?;
+            chart
+                .draw_series(std::iter::once(Rectangle::new([(a, y0), (b, y1)], shade.mix(0.6).filled())))
+                .map_err(e)?;
         }
     }
     if let Some(hm) = &p.heat {
@@ -753,20 +939,34 @@ fn panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> std::r
     let mut any_legend = false;
     for sr in &p.series {
         let c = RGBColor(sr.color[0], sr.color[1], sr.color[2]);
-        let pts: Vec<(f64, f64)> = sr.pts.iter().copied().filter(|(a, b)| a.is_finite() && b.is_finite() && *a >= x0 && *a <= x1 && *b >= y0 && *b <= y1 || matches!(sr.mark, Mark::Line(_) | Mark::Dashed(_)) && a.is_finite() && b.is_finite()).collect();
+        let pts: Vec<(f64, f64)> = sr
+            .pts
+            .iter()
+            .copied()
+            .filter(|(a, b)| {
+                a.is_finite() && b.is_finite() && *a >= x0 && *a <= x1 && *b >= y0 && *b <= y1
+                    || matches!(sr.mark, Mark::Line(_) | Mark::Dashed(_)) && a.is_finite() && b.is_finite()
+            })
+            .collect();
         let anno = match sr.mark {
             Mark::Line(wd) => chart.draw_series(LineSeries::new(pts, c.stroke_width(wd))).map_err(e)?,
             Mark::Dashed(wd) => chart.draw_series(DashedLineSeries::new(pts, 10, 6, c.stroke_width(wd))).map_err(e)?,
             Mark::Dot(r) => chart.draw_series(pts.into_iter().map(|q| Circle::new(q, r, c.filled()))).map_err(e)?,
-            Mark::Circle(r) => chart.draw_series(pts.into_iter().map(|q| Circle::new(q, r, c.stroke_width(2)))).map_err(e)?,
-            Mark::Cross(r) => chart.draw_series(pts.into_iter().map(|q| Cross::new(q, r, c.stroke_width(2)))).map_err(e)?,
+            Mark::Circle(r) => {
+                chart.draw_series(pts.into_iter().map(|q| Circle::new(q, r, c.stroke_width(2)))).map_err(e)?
+            }
+            Mark::Cross(r) => {
+                chart.draw_series(pts.into_iter().map(|q| Cross::new(q, r, c.stroke_width(2)))).map_err(e)?
+            }
         };
         if !sr.name.is_empty() {
             any_legend = true;
             let m = sr.mark;
             anno.label(sr.name.as_str()).legend(move |(x, y)| -> DynElement<'static, _, _> {
                 match m {
-                    Mark::Line(wd) | Mark::Dashed(wd) => PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(wd)).into_dyn(),
+                    Mark::Line(wd) | Mark::Dashed(wd) => {
+                        PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(wd)).into_dyn()
+                    }
                     Mark::Cross(r) => Cross::new((x + 12, y), r as i32, c.stroke_width(2)).into_dyn(),
                     Mark::Circle(r) => Circle::new((x + 12, y), r as i32, c.stroke_width(2)).into_dyn(),
                     Mark::Dot(r) => Circle::new((x + 12, y), r.clamp(3, 6) as i32, c.filled()).into_dyn(),
@@ -802,10 +1002,18 @@ pub fn write_all(scenarios: &[(Scenario, String)], out: &Path) -> Result<Vec<Pat
     }
     figs.sort_by(|a, b| a.file.cmp(&b.file));
     let mut written = Vec::new();
-    let mut md = String::from("# pfclab figures\n\nThe paper's figures redrawn by `pfclab figures`; numbers in brackets are the paper's.\n\n");
+    let mut md = String::from(
+        "# pfclab figures\n\nThe paper's figures redrawn by `pfclab figures`; numbers in brackets are the paper's.\n\n",
+    );
     for f in &figs {
         let [svg, png] = write(f, out)?;
-        md.push_str(&format!("## {}\n\n![{}]({})\n\n{}\n\n", f.file, f.file, png.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned()), f.caption));
+        md.push_str(&format!(
+            "## {}\n\n![{}]({})\n\n{}\n\n",
+            f.file,
+            f.file,
+            png.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned()),
+            f.caption
+        ));
         written.push(svg);
         written.push(png);
     }
@@ -835,7 +1043,10 @@ mod tests {
     #[test]
     fn marks_are_split_off_their_base() {
         assert_eq!(split_marks("φ̇_L [rad/s]"), ("φ_L [rad/s]".to_string(), vec![('\u{2d9}', 0)]));
-        assert_eq!(split_marks("ỹ = φ̇₀ + P̃"), ("y = φ₀ + P".to_string(), vec![('\u{2dc}', 0), ('\u{2d9}', 4), ('\u{2dc}', 9)]));
+        assert_eq!(
+            split_marks("ỹ = φ̇₀ + P̃"),
+            ("y = φ₀ + P".to_string(), vec![('\u{2dc}', 0), ('\u{2d9}', 4), ('\u{2dc}', 9)])
+        );
         assert_eq!(split_marks("\u{307}x"), ("x".to_string(), vec![]));
     }
 
@@ -857,4 +1068,3 @@ mod tests {
         assert_eq!(ink_of("φ̇_L").len() - ink_of("φ_L").len(), extra.len());
     }
 }
-

@@ -30,4 +30,3 @@ pub mod signal;
 pub mod sim;
 
 pub use error::{Error, Result};
-

@@ -7,7 +7,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "pfclab", version, about = "Friction-induced instabilities in drive systems: shaft model, linear analysis, PFC design, λ-tracking simulation")]
+#[command(
+    name = "pfclab",
+    version,
+    about = "Friction-induced instabilities in drive systems: shaft model, linear analysis, PFC design, λ-tracking simulation"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Option<Cmd>,
@@ -120,9 +124,18 @@ enum Cmd {
         /// (bench/scipy/reference.py).
         #[arg(long)]
         export: Option<PathBuf>,
+        /// Run the benchmark suite (analysis, simulation, methods, app, atlas pilot and 41 × 41
+        /// atlas) and write it as Markdown with the date, commit, machine and each row's
+        /// command (default bench/REPORT.md; run from the repository root).
+        #[arg(long, value_name = "FILE.md", num_args = 0..=1, default_missing_value = "bench/REPORT.md")]
+        report: Option<PathBuf>,
+        /// With --report: only the rows whose title contains this text.
+        #[arg(long, requires = "report")]
+        only: Option<String>,
     },
-    /// Robustness atlas: linear verdicts and the nonlinear run over a grid of two plant or
-    /// design parameters (`pfclab atlas merge` joins shards).
+    /// Robustness atlas: linear verdicts and the nonlinear run over a grid of one to six
+    /// plant or design parameters, or a sampled design of any number (`pfclab atlas merge`
+    /// joins shards).
     Atlas(Box<AtlasCmd>),
     /// Mesh study: poles, zeros, crossings, F(s), k* and the scenario's measures for several n.
     Converge {
@@ -167,6 +180,11 @@ enum Cmd {
         /// such as Mesa's llvmpipe, where every triangle is rasterized on the CPU).
         #[arg(long, value_enum, default_value_t = Antialias::Auto)]
         antialias: Antialias,
+        /// Wait until every view is computed, save the window (1600 × 1000) as this PNG and
+        /// quit: pictures for slides, the docs and CI (`xvfb-run -a pfclab gui … --screenshot
+        /// F.png` without a display).
+        #[arg(long, value_name = "FILE.png")]
+        screenshot: Option<PathBuf>,
     },
     /// The scenarios on offer (bundled, plus the files of ./scenarios/) with their
     /// descriptions; `pfclab scenarios show NAME` prints one, to save and edit.
@@ -204,24 +222,51 @@ impl Antialias {
 }
 
 #[cfg(feature = "gui")]
-fn gui(path: Option<&std::path::Path>, lesson: Option<usize>, present: bool, antialias: Antialias) -> Result<()> {
-    pfclab::app::run_with(path, lesson, present, antialias.forced())
+fn gui(
+    path: Option<&std::path::Path>,
+    lesson: Option<usize>,
+    present: bool,
+    antialias: Antialias,
+    shot: Option<&std::path::Path>,
+) -> Result<()> {
+    pfclab::app::run_with(path, lesson, present, antialias.forced(), shot)
 }
 
 #[cfg(not(feature = "gui"))]
-fn gui(_path: Option<&std::path::Path>, _lesson: Option<usize>, _present: bool, _antialias: Antialias) -> Result<()> {
+fn gui(
+    _path: Option<&std::path::Path>,
+    _lesson: Option<usize>,
+    _present: bool,
+    _antialias: Antialias,
+    _shot: Option<&std::path::Path>,
+) -> Result<()> {
     Err(pfclab::Error::Other(
-        "this pfclab was built without the `gui` feature; rebuild with the default features (`cargo build --release`)".into(),
+        "this pfclab was built without the `gui` feature; rebuild with the default features (`cargo build --release`)"
+            .into(),
     ))
 }
 
 #[cfg(feature = "gui")]
-fn gui_bench(path: &std::path::Path, n: &[usize], reps: usize, rtol: Option<f64>, atol: Option<f64>, antialias: Antialias) -> Result<String> {
+fn gui_bench(
+    path: &std::path::Path,
+    n: &[usize],
+    reps: usize,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+    antialias: Antialias,
+) -> Result<String> {
     pfclab::app::bench::gui_latency(path, n, reps, rtol, atol, antialias.forced().unwrap_or(true))
 }
 
 #[cfg(not(feature = "gui"))]
-fn gui_bench(_path: &std::path::Path, _n: &[usize], _reps: usize, _rtol: Option<f64>, _atol: Option<f64>, _antialias: Antialias) -> Result<String> {
+fn gui_bench(
+    _path: &std::path::Path,
+    _n: &[usize],
+    _reps: usize,
+    _rtol: Option<f64>,
+    _atol: Option<f64>,
+    _antialias: Antialias,
+) -> Result<String> {
     Err(pfclab::Error::Other("bench --gui needs the `gui` feature".into()))
 }
 
@@ -297,7 +342,7 @@ fn run(cli: Cli) -> Result<()> {
     let Some(cmd) = cli.cmd else {
         // no subcommand: the app when a display is there, else the help and how to go headless
         if cfg!(feature = "gui") && pfclab::cli::display_available() {
-            return gui(None, None, false, Antialias::Auto);
+            return gui(None, None, false, Antialias::Auto, None);
         }
         let _ = Cli::command().print_help();
         let why = if cfg!(feature = "gui") {
@@ -318,7 +363,10 @@ fn run(cli: Cli) -> Result<()> {
             pfclab::runner::Overrides { rtol, atol, n: None, t_end: None }.apply(&mut sc);
             let rows = pfclab::converge::study(&sc, &n)?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&pfclab::converge::to_json(&sc, &rows)).unwrap_or_default());
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&pfclab::converge::to_json(&sc, &rows)).unwrap_or_default()
+                );
             } else {
                 print!("{}", pfclab::converge::text(&sc, &rows));
             }
@@ -337,7 +385,11 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Cmd::Figures { scenario, out } => {
-            let files: Vec<PathBuf> = if scenario.is_empty() { pfclab::figures::PAPER_SET.iter().map(PathBuf::from).collect() } else { scenario };
+            let files: Vec<PathBuf> = if scenario.is_empty() {
+                pfclab::figures::PAPER_SET.iter().map(PathBuf::from).collect()
+            } else {
+                scenario
+            };
             let mut scs = Vec::new();
             for f in &files {
                 scs.push((bundled::resolve(f)?.0, f.display().to_string()));
@@ -347,7 +399,9 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Cmd::Gui { scenario, lesson, present, antialias } => gui(scenario.as_deref(), lesson, present, antialias),
+        Cmd::Gui { scenario, lesson, present, antialias, screenshot } => {
+            gui(scenario.as_deref(), lesson, present, antialias, screenshot.as_deref())
+        }
         Cmd::Analyze { scenario, kfr, speed, n, json, no_timing, rec } => {
             #[cfg(feature = "rerun")]
             let sink = sink_of(&rec)?;
@@ -397,7 +451,9 @@ fn run(cli: Cli) -> Result<()> {
             no_rerun(&rec)?;
             let files = pfclab::cli::origins(&scenario, all)?;
             if files.is_empty() {
-                return Err(pfclab::Error::Other("give a scenario (a name from `pfclab scenarios`, or a file) or --all".into()));
+                return Err(pfclab::Error::Other(
+                    "give a scenario (a name from `pfclab scenarios`, or a file) or --all".into(),
+                ));
             }
             let ov = ov.overrides();
             let mut runs = Vec::new();
@@ -438,7 +494,14 @@ fn run(cli: Cli) -> Result<()> {
             let ov = ov.overrides();
             record_cmd(files, all, &out, verify, no_analysis, &ov)
         }
-        Cmd::Bench { n, reps, sim, rtol, atol, gui, antialias, methods, t_end, export } => {
+        Cmd::Bench { n, reps, sim, rtol, atol, gui, antialias, methods, t_end, export, report, only } => {
+            if let Some(p) = report {
+                let exe = std::env::current_exe()
+                    .map_err(|e| pfclab::Error::Other(format!("bench --report: cannot find this binary: {e}")))?;
+                pfclab::bench::report::write_report(&exe, &p, only.as_deref())?;
+                println!("wrote {}", p.display());
+                return Ok(());
+            }
             if let Some(p) = export {
                 println!("{}", pfclab::bench::export_model(&p, n.first().copied().unwrap_or(100), t_end)?);
                 return Ok(());
@@ -466,7 +529,14 @@ fn run(cli: Cli) -> Result<()> {
 /// `pfclab record`: one .rrd per scenario (analysis and run), each read back and checked;
 /// or, with --verify, only the check.
 #[cfg(feature = "rerun")]
-fn record_cmd(files: Vec<PathBuf>, all: bool, out: &std::path::Path, verify: bool, no_analysis: bool, ov: &pfclab::runner::Overrides) -> Result<()> {
+fn record_cmd(
+    files: Vec<PathBuf>,
+    all: bool,
+    out: &std::path::Path,
+    verify: bool,
+    no_analysis: bool,
+    ov: &pfclab::runner::Overrides,
+) -> Result<()> {
     use pfclab::record;
     if verify {
         if files.is_empty() {
@@ -481,7 +551,8 @@ fn record_cmd(files: Vec<PathBuf>, all: bool, out: &std::path::Path, verify: boo
     if files.is_empty() {
         return Err(pfclab::Error::Other("record: give scenarios (names or files) or --all".into()));
     }
-    std::fs::create_dir_all(out).map_err(|e| pfclab::fsio::write_error("the output folder", out, format!("cannot create it: {e}")))?;
+    std::fs::create_dir_all(out)
+        .map_err(|e| pfclab::fsio::write_error("the output folder", out, format!("cannot create it: {e}")))?;
     for f in &files {
         let mut sc = f.load()?;
         ov.apply(&mut sc);
@@ -501,8 +572,17 @@ fn record_cmd(files: Vec<PathBuf>, all: bool, out: &std::path::Path, verify: boo
 }
 
 #[cfg(not(feature = "rerun"))]
-fn record_cmd(_: Vec<PathBuf>, _: bool, _: &std::path::Path, _: bool, _: bool, _: &pfclab::runner::Overrides) -> Result<()> {
-    Err(pfclab::Error::Other("record: this pfclab was built without the rerun feature (rebuild with the default features)".into()))
+fn record_cmd(
+    _: Vec<PathBuf>,
+    _: bool,
+    _: &std::path::Path,
+    _: bool,
+    _: bool,
+    _: &pfclab::runner::Overrides,
+) -> Result<()> {
+    Err(pfclab::Error::Other(
+        "record: this pfclab was built without the rerun feature (rebuild with the default features)".into(),
+    ))
 }
 
 fn main() -> ExitCode {
@@ -609,7 +689,13 @@ struct AtlasArgs {
     rec: SinkArgs,
 }
 
-fn atlas_outputs(a: &pfclab::atlas::Atlas, out: Option<&std::path::Path>, csv: Option<&std::path::Path>, view: &ViewArgs, rec: &SinkArgs) -> Result<()> {
+fn atlas_outputs(
+    a: &pfclab::atlas::Atlas,
+    out: Option<&std::path::Path>,
+    csv: Option<&std::path::Path>,
+    view: &ViewArgs,
+    rec: &SinkArgs,
+) -> Result<()> {
     let v = pfclab::atlas::View::parse(a, view.view.as_deref(), view.view_as.as_deref(), view.bins)?;
     #[cfg(feature = "rerun")]
     if let Some(s) = sink_of(rec)? {
@@ -641,7 +727,9 @@ fn atlas_cmd(a: AtlasCmd) -> Result<()> {
     }
     let a = a.args;
     let Some(path) = &a.scenario else {
-        return Err(pfclab::Error::Other("atlas: give a scenario, a name or a file (or `pfclab atlas merge PARTS… --out FILE`)".into()));
+        return Err(pfclab::Error::Other(
+            "atlas: give a scenario, a name or a file (or `pfclab atlas merge PARTS… --out FILE`)".into(),
+        ));
     };
     let mut sc = bundled::resolve(path)?.0;
     a.ov.overrides().apply(&mut sc);
@@ -659,15 +747,24 @@ fn atlas_cmd(a: AtlasCmd) -> Result<()> {
         }
         Some(s) => {
             if a.param.is_empty() {
-                return Err(pfclab::Error::Other("atlas --sample: give the ranges with --param NAME=FROM:TO (once per parameter)".into()));
+                return Err(pfclab::Error::Other(
+                    "atlas --sample: give the ranges with --param NAME=FROM:TO (once per parameter)".into(),
+                ));
             }
-            (atlas::Sampling::parse(s, a.seed)?, a.param.iter().map(|g| atlas::Axis::parse_range(g, &sc)).collect::<Result<Vec<_>>>()?)
+            (
+                atlas::Sampling::parse(s, a.seed)?,
+                a.param.iter().map(|g| atlas::Axis::parse_range(g, &sc)).collect::<Result<Vec<_>>>()?,
+            )
         }
     };
     let shard = a.shard.as_deref().map(atlas::Shard::parse_arg).transpose()?;
     let out = match (shard, &a.out) {
-        (Some(_), None) => return Err(pfclab::Error::Other("atlas --shard: give --out PART.jsonl for the part".into())),
-        (Some(s), Some(p)) => Some(PathBuf::from(p.to_string_lossy().replace("{K}", &s.k.to_string()).replace("{N}", &s.n.to_string()))),
+        (Some(_), None) => {
+            return Err(pfclab::Error::Other("atlas --shard: give --out PART.jsonl for the part".into()))
+        }
+        (Some(s), Some(p)) => {
+            Some(PathBuf::from(p.to_string_lossy().replace("{K}", &s.k.to_string()).replace("{N}", &s.n.to_string())))
+        }
         (None, p) => p.clone(),
     };
     let compare = match &a.compare_ld {
@@ -680,7 +777,8 @@ fn atlas_cmd(a: AtlasCmd) -> Result<()> {
     let show = !a.quiet && std::io::stderr().is_terminal();
     let progress = pfclab::cli::Progress::new(owned * (1 + spec.compare.len()));
     let t = std::time::Instant::now();
-    let at = if show { atlas::compute_with_progress(&sc, &spec, &|| progress.tick())? } else { atlas::compute(&sc, &spec)? };
+    let at =
+        if show { atlas::compute_with_progress(&sc, &spec, &|| progress.tick())? } else { atlas::compute(&sc, &spec)? };
     if show {
         eprintln!();
     }

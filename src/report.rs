@@ -4,10 +4,10 @@
 
 use crate::analysis::Analysis;
 use crate::design::pfc::ld_from_factors;
+use crate::error::Result;
 use crate::linear::poly::{self, fmt_g};
 use crate::linear::tridiag::C64;
 use crate::paper;
-use crate::error::Result;
 use crate::scenario::{Linearize, PaperRun, Scenario};
 use crate::signal::Signal;
 use crate::sim::metrics::StepMetrics;
@@ -125,7 +125,10 @@ fn complex_text(z: &C64) -> String {
 fn low(v: &[C64], cut: f64) -> String {
     let mut w: Vec<&C64> = v.iter().filter(|z| z.norm() < cut && z.im >= 0.0).collect();
     w.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
-    w.iter().map(|z| if z.im == 0.0 { complex_text(z) } else { format!("{}(pair)", complex_text(z)) }).collect::<Vec<_>>().join(", ")
+    w.iter()
+        .map(|z| if z.im == 0.0 { complex_text(z) } else { format!("{}(pair)", complex_text(z)) })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// A threshold or crossing (4 significant digits), `none in range` when there is none.
@@ -153,10 +156,19 @@ fn factor_roots(r: &[C64]) -> String {
     v.iter()
         .map(|z| {
             if z.im == 0.0 {
-                if z.re.abs() < 1e-12 { "s".to_string() } else { format!("(s {} {})", if z.re > 0.0 { "-" } else { "+" }, fmt_g(z.re.abs(), 4)) }
+                if z.re.abs() < 1e-12 {
+                    "s".to_string()
+                } else {
+                    format!("(s {} {})", if z.re > 0.0 { "-" } else { "+" }, fmt_g(z.re.abs(), 4))
+                }
             } else {
                 let b = -2.0 * z.re;
-                format!("(s^2 {} {} s + {})", if b < 0.0 { "-" } else { "+" }, fmt_g(b.abs(), 4), fmt_g(z.norm_sqr(), 4))
+                format!(
+                    "(s^2 {} {} s + {})",
+                    if b < 0.0 { "-" } else { "+" },
+                    fmt_g(b.abs(), 4),
+                    fmt_g(z.norm_sqr(), 4)
+                )
             }
         })
         .collect::<Vec<_>>()
@@ -168,7 +180,11 @@ pub fn analysis_text(sc: &Scenario, a: &Analysis) -> String {
     let core = &a.core;
     let thr = &a.thresholds;
     let mut s = String::new();
-    let _ = writeln!(s, "pfclab analyze: scenario '{}', n = {}, d1 = {:?} form", sc.name, sc.plant.n, sc.plant.motor_damping);
+    let _ = writeln!(
+        s,
+        "pfclab analyze: scenario '{}', n = {}, d1 = {:?} form",
+        sc.name, sc.plant.n, sc.plant.motor_damping
+    );
     let _ = writeln!(
         s,
         "linearization: k_fr = {} N m s ({})",
@@ -178,37 +194,92 @@ pub fn analysis_text(sc: &Scenario, a: &Analysis) -> String {
             None => "design slope".into(),
         }
     );
-    let _ = writeln!(s, "relative degree (15): {}   high-frequency gain C B = {}", core.relative_degree, fmt_g(core.hf_gain, 5));
-    let _ = writeln!(s, "{} poles, {} zeros (angle mode at s = 0 and its cancelling zero left out)", core.poles.len(), core.zeros.len());
+    let _ = writeln!(
+        s,
+        "relative degree (15): {}   high-frequency gain C B = {}",
+        core.relative_degree,
+        fmt_g(core.hf_gain, 5)
+    );
+    let _ = writeln!(
+        s,
+        "{} poles, {} zeros (angle mode at s = 0 and its cancelling zero left out)",
+        core.poles.len(),
+        core.zeros.len()
+    );
     let _ = writeln!(s, "low-frequency poles (|s| < 15): {}", low(&core.poles, 15.0));
     let _ = writeln!(s, "low-frequency zeros (|s| < 15): {}", low(&core.zeros, 15.0));
-    let _ = writeln!(s, "friction (4): negative slope for φ̇_L in {} rad/s; slope at {} rad/s = {} N m s",
-        intervals_text(&a.friction_negative_slope), fmt_g(sc.design.operating_speed, 3),
-        fmt_g(crate::model::friction::Friction::from(&sc.friction).slope(sc.design.operating_speed), 4));
-    let _ = writeln!(s, "\nreduced model (modal truncation, n_r = {}, {:?}):", core.reduced.poles.len(), sc.design.mode_selection);
+    let _ = writeln!(
+        s,
+        "friction (4): negative slope for φ̇_L in {} rad/s; slope at {} rad/s = {} N m s",
+        intervals_text(&a.friction_negative_slope),
+        fmt_g(sc.design.operating_speed, 3),
+        fmt_g(crate::model::friction::Friction::from(&sc.friction).slope(sc.design.operating_speed), 4)
+    );
+    let _ = writeln!(
+        s,
+        "\nreduced model (modal truncation, n_r = {}, {:?}):",
+        core.reduced.poles.len(),
+        sc.design.mode_selection
+    );
     let _ = writeln!(s, "  M(s) = {}", poly::format(&core.reduced.num));
     let _ = writeln!(s, "  D(s) = {}", factor_roots(&core.reduced.poles));
     let _ = writeln!(s, "  zeros: {}", low(&core.reduced.zeros, 1e9));
     match &core.design {
         Ok(d) => {
             let f = &d.pfc;
-            let _ = writeln!(s, "\nPFC (20), L_d = {}", factors_text(&sc.design.ld_factors.iter().map(|v| v.as_slice()).collect::<Vec<_>>()));
-            let _ = writeln!(s, "  F(s) = {} {} / {}", fmt_g(f.gain, 4), factor_roots(&f.zeros), factor_roots(&f.poles));
-            let _ = writeln!(s, "  paper (24): F(s) = {} s{} / {}", paper::PFC_GAIN, factors_text(&paper::PFC_NUM_FACTORS), factors_text(&paper::PFC_DEN_FACTORS));
-            let _ = writeln!(s, "  identity residual {:.2e}, F(0) = {}, Sylvester condition {:.2e}", f.residual, f.f0.abs(), f.sylvester_cond);
+            let _ = writeln!(
+                s,
+                "\nPFC (20), L_d = {}",
+                factors_text(&sc.design.ld_factors.iter().map(|v| v.as_slice()).collect::<Vec<_>>())
+            );
+            let _ =
+                writeln!(s, "  F(s) = {} {} / {}", fmt_g(f.gain, 4), factor_roots(&f.zeros), factor_roots(&f.poles));
+            let _ = writeln!(
+                s,
+                "  paper (24): F(s) = {} s{} / {}",
+                paper::PFC_GAIN,
+                factors_text(&paper::PFC_NUM_FACTORS),
+                factors_text(&paper::PFC_DEN_FACTORS)
+            );
+            let _ = writeln!(
+                s,
+                "  identity residual {:.2e}, F(0) = {}, Sylvester condition {:.2e}",
+                f.residual,
+                f.f0.abs(),
+                f.sylvester_cond
+            );
             let red = &d.aspr_reduced;
-            let _ = writeln!(s, "  ASPR, reduced P_r + F: zeros in LHP: {}, relative degree {}, hf gain {} → {}", red.minimum_phase, red.relative_degree, fmt_g(red.hf_gain, 4), if red.aspr { "ASPR" } else { "NOT ASPR" });
+            let _ = writeln!(
+                s,
+                "  ASPR, reduced P_r + F: zeros in LHP: {}, relative degree {}, hf gain {} → {}",
+                red.minimum_phase,
+                red.relative_degree,
+                fmt_g(red.hf_gain, 4),
+                if red.aspr { "ASPR" } else { "NOT ASPR" }
+            );
             match &a.aspr_full {
                 Some(Ok(f)) => {
                     let worst = f.zeros.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
-                    let _ = writeln!(s, "  ASPR, full P + F:      zeros in LHP: {} (max Re = {}), relative degree {}, hf gain {} → {}", f.minimum_phase, fmt_g(worst, 3), f.relative_degree, fmt_g(f.hf_gain, 4), if f.aspr { "ASPR" } else { "NOT ASPR" });
+                    let _ = writeln!(
+                        s,
+                        "  ASPR, full P + F:      zeros in LHP: {} (max Re = {}), relative degree {}, hf gain {} → {}",
+                        f.minimum_phase,
+                        fmt_g(worst, 3),
+                        f.relative_degree,
+                        fmt_g(f.hf_gain, 4),
+                        if f.aspr { "ASPR" } else { "NOT ASPR" }
+                    );
                 }
                 Some(Err(e)) => {
                     let _ = writeln!(s, "  ASPR, full P + F: failed: {e}");
                 }
                 None => {}
             }
-            let _ = writeln!(s, "  λ-tracking sign (that of the hf gain of P_r + F): u = {}k(t) e(t)", if red.feedback_sign() < 0.0 { "−" } else { "+" });
+            let _ = writeln!(
+                s,
+                "  λ-tracking sign (that of the hf gain of P_r + F): u = {}k(t) e(t)",
+                if red.feedback_sign() < 0.0 { "−" } else { "+" }
+            );
         }
         Err(e) => {
             let _ = writeln!(s, "\nPFC design failed: {e}");
@@ -219,10 +290,25 @@ pub fn analysis_text(sc: &Scenario, a: &Analysis) -> String {
     let row = |s: &mut String, quantity: &str, theirs: String, ours: String| {
         let _ = writeln!(s, "  {quantity:<42} {theirs:>34} {ours:>36}");
     };
-    row(&mut s, "zero pair enters RHP for k_fr <", fmt_g(paper::ZERO_CROSSING_KFR, 3), found_text(a.sweep.zero_crossing_kfr));
-    row(&mut s, "real pole enters RHP for k_fr <", fmt_g(paper::REAL_POLE_CROSSING_KFR, 3), found_text(a.sweep.real_pole_crossing_kfr));
+    row(
+        &mut s,
+        "zero pair enters RHP for k_fr <",
+        fmt_g(paper::ZERO_CROSSING_KFR, 3),
+        found_text(a.sweep.zero_crossing_kfr),
+    );
+    row(
+        &mut s,
+        "real pole enters RHP for k_fr <",
+        fmt_g(paper::REAL_POLE_CROSSING_KFR, 3),
+        found_text(a.sweep.real_pole_crossing_kfr),
+    );
     row(&mut s, "complex pole pair enters RHP for k_fr <", "-".into(), found_text(a.sweep.complex_pole_crossing_kfr));
-    row(&mut s, &format!("PI stable k_P (T_I = {} s)", sc.controller.ti), format!("{} … {}", paper::PI_KP_STABLE[0], paper::PI_KP_STABLE[1]), intervals_text(&thr.pi_kp_stable));
+    row(
+        &mut s,
+        &format!("PI stable k_P (T_I = {} s)", sc.controller.ti),
+        format!("{} … {}", paper::PI_KP_STABLE[0], paper::PI_KP_STABLE[1]),
+        intervals_text(&thr.pi_kp_stable),
+    );
     row(&mut s, "reduced order n_r", paper::REDUCED_ORDER.to_string(), core.reduced.poles.len().to_string());
     if let Ok(d) = &core.design {
         row(&mut s, "F gain (leading coefficient)", fmt_g(paper::PFC_GAIN, 3), fmt_g(d.pfc.gain, 4));
@@ -235,7 +321,14 @@ pub fn analysis_text(sc: &Scenario, a: &Analysis) -> String {
     row(&mut s, "k* reduced P_r + F (stable for k >)", fmt_g(paper::K_STAR, 3), found_text(thr.k_star_reduced));
     row(&mut s, "k* full-order P + F, same F", "-".into(), found_text(thr.k_star_full));
     let _ = writeln!(s, "  L_d of (23) used as given: {}", poly::format(&ld_from_factors(&sc.design.ld_factors)));
-    let _ = writeln!(s, "  root-locus scans: k_P in [{}, {}], k in [{}, {}]", fmt_g(thr.kp_range[0], 3), fmt_g(thr.kp_range[1], 3), fmt_g(thr.k_range[0], 3), fmt_g(thr.k_range[1], 3));
+    let _ = writeln!(
+        s,
+        "  root-locus scans: k_P in [{}, {}], k in [{}, {}]",
+        fmt_g(thr.kp_range[0], 3),
+        fmt_g(thr.kp_range[1], 3),
+        fmt_g(thr.k_range[0], 3),
+        fmt_g(thr.k_range[1], 3)
+    );
     if let (Some(reduced), Some(full)) = (thr.k_star_reduced, thr.k_star_full) {
         if (full / reduced - 1.0).abs() > 0.05 {
             let _ = writeln!(s, "  note: the full-order loop needs k > {} while the reduced model promises stability above {}: the modes left out by the truncation matter.", fmt_g(full, 3), fmt_g(reduced, 3));
@@ -277,12 +370,25 @@ fn units_line() -> String {
 /// The text report of one scenario.
 pub fn run_text(sc: &Scenario, cases: &[CaseResult]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "pfclab run: scenario '{}' ({}), n = {}, rtol = {:e}, t_end = {} s", sc.name, sc.description, sc.plant.n, sc.sim.rtol, sc.sim.t_end);
+    let _ = writeln!(
+        s,
+        "pfclab run: scenario '{}' ({}), n = {}, rtol = {:e}, t_end = {} s",
+        sc.name, sc.description, sc.plant.n, sc.sim.rtol, sc.sim.t_end
+    );
     let run = sc.paper_run;
     let table2 = run == PaperRun::Scenario3;
-    let _ = writeln!(s, "measures after the step at t = {} s (rise to 98 %, settle to ±2 %, overshoot){}", sc.measure_from(), if table2 { "; paper Table 2 (φ̇0) in brackets" } else { "" });
+    let _ = writeln!(
+        s,
+        "measures after the step at t = {} s (rise to 98 %, settle to ±2 %, overshoot){}",
+        sc.measure_from(),
+        if table2 { "; paper Table 2 (φ̇0) in brackets" } else { "" }
+    );
     let _ = writeln!(s, "{}", units_line());
-    let _ = writeln!(s, "{:<22} {:>15} {:>15} {:>15} {:>8} {:>8} {:>8} {:>11} {:>9}  verdict", "case", "φ̇0 t_rise", "φ̇0 t_settle", "φ̇0 overshoot%", "φ̇L rise", "φ̇L set", "φ̇L os%", "k_final", "t_adapt");
+    let _ = writeln!(
+        s,
+        "{:<22} {:>15} {:>15} {:>15} {:>8} {:>8} {:>8} {:>11} {:>9}  verdict",
+        "case", "φ̇0 t_rise", "φ̇0 t_settle", "φ̇0 overshoot%", "φ̇L rise", "φ̇L set", "φ̇L os%", "k_final", "t_adapt"
+    );
     for (i, case) in cases.iter().enumerate() {
         let paper_value = |v: &[f64; 9]| if table2 && i < 9 { format!(" [{:.2}]", v[i]) } else { String::new() };
         let _ = writeln!(
@@ -300,21 +406,30 @@ pub fn run_text(sc: &Scenario, cases: &[CaseResult]) -> String {
             case.stability.verdict.word()
         );
     }
-    let _ = writeln!(s, "verdicts (full-order loop linearized at the end state; ripple over the last third of the run):");
+    let _ =
+        writeln!(s, "verdicts (full-order loop linearized at the end state; ripple over the last third of the run):");
     for case in cases {
         let _ = writeln!(s, "  {}: {}", case.name, verdict(case));
     }
     if run != PaperRun::None {
-        let _ = writeln!(s, "paper §5.1 (case 1): |e| ≤ λ after ≈ {} s, k → {}", paper::T_ADAPTED, fmt_g(paper::K_ADAPTED, 3));
+        let _ = writeln!(
+            s,
+            "paper §5.1 (case 1): |e| ≤ λ after ≈ {} s, k → {}",
+            paper::T_ADAPTED,
+            fmt_g(paper::K_ADAPTED, 3)
+        );
     }
-    let (steps, rhs_evals, wall_ms) = cases.iter().fold((0, 0, 0.0), |a, c| (a.0 + c.stats.steps, a.1 + c.stats.rhs_evals, a.2 + c.wall_ms));
+    let (steps, rhs_evals, wall_ms) =
+        cases.iter().fold((0, 0, 0.0), |a, c| (a.0 + c.stats.steps, a.1 + c.stats.rhs_evals, a.2 + c.wall_ms));
     let _ = writeln!(s, "integration: {steps} steps, {rhs_evals} rhs evaluations, {wall_ms:.1} ms wall");
     s
 }
 
 /// The JSON object of one scenario. The keys of the speeds are [`Signal::key`]s.
 pub fn run_json(sc: &Scenario, cases: &[CaseResult]) -> Value {
-    let per_speed = |f: &dyn Fn(Signal) -> Value| Value::Object(Signal::SPEEDS.into_iter().map(|s| (s.key().to_string(), f(s))).collect());
+    let per_speed = |f: &dyn Fn(Signal) -> Value| {
+        Value::Object(Signal::SPEEDS.into_iter().map(|s| (s.key().to_string(), f(s))).collect())
+    };
     let cs: Vec<_> = cases
         .iter()
         .map(|case| {
@@ -379,13 +494,26 @@ pub fn write_csv(path: &Path, runs: &[(Scenario, Vec<CaseResult>)]) -> Result<()
 /// The summary table of `pfclab run --all`.
 pub fn summary_text(runs: &[(Scenario, Vec<CaseResult>)]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "{:<24} {:<20} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8} {:>9}  verdict", "scenario", "case", "φ̇0 rise", "φ̇0 set", "φ̇0 os%", "φ̇L os%", "k_final", "steps", "wall ms");
+    let _ = writeln!(
+        s,
+        "{:<24} {:<20} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8} {:>9}  verdict",
+        "scenario", "case", "φ̇0 rise", "φ̇0 set", "φ̇0 os%", "φ̇L os%", "k_final", "steps", "wall ms"
+    );
     for (sc, cases) in runs {
         for c in cases {
             let _ = writeln!(
                 s,
                 "{:<24} {:<20} {:>9} {:>9} {:>9.2} {:>9.2} {:>10} {:>8} {:>9.1}  {}",
-                sc.name, c.name, secs(c.omega0.t_rise), secs(c.omega0.t_settle), c.omega0.overshoot_pct, c.omega_l.overshoot_pct, fmt_g(c.k_final, 4), c.stats.steps, c.wall_ms, c.stability.verdict.word()
+                sc.name,
+                c.name,
+                secs(c.omega0.t_rise),
+                secs(c.omega0.t_settle),
+                c.omega0.overshoot_pct,
+                c.omega_l.overshoot_pct,
+                fmt_g(c.k_final, 4),
+                c.stats.steps,
+                c.wall_ms,
+                c.stability.verdict.word()
             );
         }
     }
@@ -408,5 +536,8 @@ pub fn strip_timing(v: &mut Value) {
 
 /// Removes the lines of a text report that hold wall times.
 pub fn drop_timing_lines(text: &str) -> String {
-    text.lines().filter(|l| !(l.starts_with("timing:") || l.starts_with("integration:"))).map(|l| format!("{l}\n")).collect()
+    text.lines()
+        .filter(|l| !(l.starts_with("timing:") || l.starts_with("integration:")))
+        .map(|l| format!("{l}\n"))
+        .collect()
 }

@@ -34,8 +34,10 @@ impl Overrides {
 
 /// The scenario files of a folder, sorted.
 pub fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>> {
-    let rd = std::fs::read_dir(dir).map_err(|e| Error::Other(format!("cannot list the scenario folder {}: {e}", dir.display())))?;
-    let mut v: Vec<PathBuf> = rd.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "toml")).collect();
+    let rd = std::fs::read_dir(dir)
+        .map_err(|e| Error::Other(format!("cannot list the scenario folder {}: {e}", dir.display())))?;
+    let mut v: Vec<PathBuf> =
+        rd.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "toml")).collect();
     v.sort();
     Ok(v)
 }

@@ -433,9 +433,9 @@ pub struct Scenario {
 }
 
 /// What the validator accepts, so that every accepted scenario finishes in bounded time and
-/// memory (README "Limits"). The costs are estimates for one core of the 2-core reference
-/// VM; an input above a limit is refused up front with an error naming the key and the
-/// estimate.
+/// memory (README "Limits"). The costs are estimates for one core of the benchmark machine
+/// (the stage times of `pfclab bench`); an input above a limit is refused up front with an
+/// error naming the key and the estimate.
 pub mod limits {
     /// Largest grid n (the per-change core is O(n²): ≈ 5 s at n = 2000; a run is O(n) per step).
     pub const MAX_N: usize = 2000;
@@ -464,7 +464,7 @@ pub mod limits {
     pub const PI_S_PER_N2: f64 = 3.2e-7;
 }
 
-/// Estimated wall time of the stages of `pfclab analyze` \[s\] (one core of the reference VM);
+/// Estimated wall time of the stages of `pfclab analyze` \[s\] (one core of the benchmark machine);
 /// see [`Scenario::analysis_cost`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AnalysisCost {
@@ -518,11 +518,11 @@ fn range(key: &str, r: [f64; 2], need_positive: bool) -> Result<()> {
     if ok {
         Ok(())
     } else {
-        Err(invalid(key, format!("[{}, {}]", r[0], r[1]), if need_positive {
-            "must be [lo, hi] with 0 < lo < hi"
-        } else {
-            "must be [lo, hi] with lo < hi"
-        }))
+        Err(invalid(
+            key,
+            format!("[{}, {}]", r[0], r[1]),
+            if need_positive { "must be [lo, hi] with 0 < lo < hi" } else { "must be [lo, hi] with lo < hi" },
+        ))
     }
 }
 
@@ -544,7 +544,11 @@ impl PlantParams {
             return Err(invalid(
                 "plant.n",
                 self.n,
-                &format!("is larger than {} grid intervals (the analysis core alone would take ≈ {:.0} s)", limits::MAX_N, 2.0 * limits::SWEEP_S_PER_N2 * (self.n as f64).powi(2)),
+                &format!(
+                    "is larger than {} grid intervals (the analysis core alone would take ≈ {:.0} s)",
+                    limits::MAX_N,
+                    2.0 * limits::SWEEP_S_PER_N2 * (self.n as f64).powi(2)
+                ),
             ));
         }
         Ok(())
@@ -585,7 +589,9 @@ impl DesignParams {
             if !(g.gain.is_finite() && g.gain != 0.0) {
                 return Err(invalid("design.given_pfc.gain", g.gain, "must be finite and nonzero"));
             }
-            for (key, fs) in [("design.given_pfc.num_factors", &g.num_factors), ("design.given_pfc.den_factors", &g.den_factors)] {
+            for (key, fs) in
+                [("design.given_pfc.num_factors", &g.num_factors), ("design.given_pfc.den_factors", &g.den_factors)]
+            {
                 for (i, f) in fs.iter().enumerate() {
                     if f.is_empty() || f.iter().any(|c| !c.is_finite()) || f[0] == 0.0 {
                         return Err(invalid(&format!("{key}[{i}]"), format!("{f:?}"), "each factor must be a non-empty list of finite coefficients, highest power first, leading one nonzero"));
@@ -595,12 +601,20 @@ impl DesignParams {
             let deg = |fs: &[Vec<f64>]| fs.iter().map(|f| f.len() - 1).sum::<usize>();
             let (dn, dd) = (deg(&g.num_factors), deg(&g.den_factors));
             if dd == 0 || dn > dd || dd > 40 {
-                return Err(invalid("design.given_pfc", format!("degrees {dn}/{dd}"), "needs a proper F: 1 <= deg den <= 40 and deg num <= deg den"));
+                return Err(invalid(
+                    "design.given_pfc",
+                    format!("degrees {dn}/{dd}"),
+                    "needs a proper F: 1 <= deg den <= 40 and deg num <= deg den",
+                ));
             }
         }
         let degree: usize = self.ld_factors.iter().map(|f| f.len().saturating_sub(1)).sum();
         if degree > limits::MAX_LD_DEGREE {
-            return Err(invalid("design.ld_factors", format!("(degree {degree})"), &format!("L_d may have degree at most {} ((21) needs 2 n_r - 1)", limits::MAX_LD_DEGREE)));
+            return Err(invalid(
+                "design.ld_factors",
+                format!("(degree {degree})"),
+                &format!("L_d may have degree at most {} ((21) needs 2 n_r - 1)", limits::MAX_LD_DEGREE),
+            ));
         }
         for (i, f) in self.ld_factors.iter().enumerate() {
             if f.is_empty() || f.iter().any(|c| !c.is_finite()) || f[0] == 0.0 {
@@ -636,7 +650,11 @@ impl AnalysisParams {
     pub fn validate(&self) -> Result<()> {
         range("analysis.kfr_sweep", self.kfr_sweep, false)?;
         if self.sweep_points < 2 || self.sweep_points > limits::MAX_SWEEP_POINTS {
-            return Err(invalid("analysis.sweep_points", self.sweep_points, &format!("must be in 2..={}", limits::MAX_SWEEP_POINTS)));
+            return Err(invalid(
+                "analysis.sweep_points",
+                self.sweep_points,
+                &format!("must be in 2..={}", limits::MAX_SWEEP_POINTS),
+            ));
         }
         range("analysis.kp_range", self.kp_range, true)?;
         range("analysis.k_range", self.k_range, true)?;
@@ -673,8 +691,8 @@ impl Scenario {
 
     /// Parses a scenario from TOML text; `origin` names the source in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self> {
-        let mut s: Scenario = toml::from_str(text)
-            .map_err(|e| Error::Parse { path: origin.to_string(), reason: e.to_string() })?;
+        let mut s: Scenario =
+            toml::from_str(text).map_err(|e| Error::Parse { path: origin.to_string(), reason: e.to_string() })?;
         if s.name.is_empty() {
             s.name = std::path::Path::new(origin)
                 .file_stem()
@@ -688,8 +706,8 @@ impl Scenario {
     /// Reads and validates a scenario file.
     pub fn from_file(path: &std::path::Path) -> Result<Self> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::Io { path: origin.clone(), reason: e.to_string() })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|e| Error::Io { path: origin.clone(), reason: e.to_string() })?;
         Self::from_toml_str(&text, &origin)
     }
 
@@ -712,10 +730,18 @@ impl Scenario {
             }
             for (i, p) in v.iter().enumerate() {
                 if !p[0].is_finite() || !p[1].is_finite() || p[0] < 0.0 || (i > 0 && p[0] <= v[i - 1][0]) {
-                    return Err(invalid(&format!("{key}[{i}]"), format!("[{}, {}]", p[0], p[1]), "times must be finite, >= 0 and strictly increasing"));
+                    return Err(invalid(
+                        &format!("{key}[{i}]"),
+                        format!("[{}, {}]", p[0], p[1]),
+                        "times must be finite, >= 0 and strictly increasing",
+                    ));
                 }
                 if positive_value && p[1] <= 0.0 {
-                    return Err(invalid(&format!("{key}[{i}]"), format!("[{}, {}]", p[0], p[1]), "the value must be > 0"));
+                    return Err(invalid(
+                        &format!("{key}[{i}]"),
+                        format!("[{}, {}]", p[0], p[1]),
+                        "the value must be > 0",
+                    ));
                 }
             }
             Ok(())
@@ -725,7 +751,14 @@ impl Scenario {
         if let Some(m) = r.measure_from {
             non_negative("reference.measure_from", m)?;
             if m >= self.sim.t_end {
-                return Err(invalid("reference.measure_from", m, &format!("must be before the end of the run, sim.t_end = {} s (nothing would be measured)", self.sim.t_end)));
+                return Err(invalid(
+                    "reference.measure_from",
+                    m,
+                    &format!(
+                        "must be before the end of the run, sim.t_end = {} s (nothing would be measured)",
+                        self.sim.t_end
+                    ),
+                ));
             }
         }
         non_negative("noise.variance", self.noise.variance)?;
@@ -736,16 +769,31 @@ impl Scenario {
             }
             non_negative(&format!("disturbance[{i}].start"), d.start)?;
             if d.start >= self.sim.t_end {
-                return Err(invalid(&format!("disturbance[{i}].start"), d.start, &format!("must be before the end of the run, sim.t_end = {} s", self.sim.t_end)));
+                return Err(invalid(
+                    &format!("disturbance[{i}].start"),
+                    d.start,
+                    &format!("must be before the end of the run, sim.t_end = {} s", self.sim.t_end),
+                ));
             }
             positive(&format!("disturbance[{i}].width"), d.width)?;
             finite(&format!("disturbance[{i}].torque"), d.torque)?;
         }
         if self.cases.len() > limits::MAX_CASES {
-            return Err(invalid("case", format!("({} cases)", self.cases.len()), &format!("at most {} [[case]]s", limits::MAX_CASES)));
+            return Err(invalid(
+                "case",
+                format!("({} cases)", self.cases.len()),
+                &format!("at most {} [[case]]s", limits::MAX_CASES),
+            ));
         }
         for (i, c) in self.cases.iter().enumerate() {
-            for (k, v) in [("tau_st", c.tau_st), ("J2", c.j2), ("J1", c.j1), ("tau_co", c.tau_co), ("tau_vi", c.tau_vi), ("beta", c.beta)] {
+            for (k, v) in [
+                ("tau_st", c.tau_st),
+                ("J2", c.j2),
+                ("J1", c.j1),
+                ("tau_co", c.tau_co),
+                ("tau_vi", c.tau_vi),
+                ("beta", c.beta),
+            ] {
                 if let Some(v) = v {
                     positive(&format!("case[{i}].{k}"), v)?;
                 }
@@ -753,7 +801,11 @@ impl Scenario {
             // the case's plant and friction after its factors (a factor can overflow a value)
             let scaled = self.with_case(c);
             scaled.plant.validate().and(scaled.friction.validate()).map_err(|e| match e {
-                Error::Invalid { key, value, reason } => Error::Invalid { key: format!("case[{i}] ('{}'): {key}", c.name), value, reason: format!("{reason} (after the case's factors)") },
+                Error::Invalid { key, value, reason } => Error::Invalid {
+                    key: format!("case[{i}] ('{}'): {key}", c.name),
+                    value,
+                    reason: format!("{reason} (after the case's factors)"),
+                },
                 e => e,
             })?;
         }
@@ -776,15 +828,33 @@ impl Scenario {
         }
         let noise_samples = if self.noise.variance > 0.0 { s.t_end / self.noise.sample_time } else { 0.0 };
         if noise_samples > limits::MAX_MIN_STEPS {
-            return Err(invalid("noise.sample_time", self.noise.sample_time, &format!("gives {noise_samples:.3e} noise samples, each one an integrator step (at most {:e})", limits::MAX_MIN_STEPS)));
+            return Err(invalid(
+                "noise.sample_time",
+                self.noise.sample_time,
+                &format!(
+                    "gives {noise_samples:.3e} noise samples, each one an integrator step (at most {:e})",
+                    limits::MAX_MIN_STEPS
+                ),
+            ));
         }
         let min_steps = s.t_end / s.max_step;
         if min_steps > limits::MAX_MIN_STEPS {
-            return Err(invalid("sim.max_step", s.max_step, &format!("needs at least t_end / max_step = {min_steps:.3e} steps (at most {:e})", limits::MAX_MIN_STEPS)));
+            return Err(invalid(
+                "sim.max_step",
+                s.max_step,
+                &format!(
+                    "needs at least t_end / max_step = {min_steps:.3e} steps (at most {:e})",
+                    limits::MAX_MIN_STEPS
+                ),
+            ));
         }
         let breakpoints = (self.reference.steps.len() + self.reference.tp.len() + 2 * self.disturbances.len()) as f64;
         if breakpoints + noise_samples > limits::MAX_MIN_STEPS {
-            return Err(invalid("disturbance", format!("({} pulses)", self.disturbances.len()), &format!("the run would need more than {:e} steps for its breakpoints", limits::MAX_MIN_STEPS)));
+            return Err(invalid(
+                "disturbance",
+                format!("({} pulses)", self.disturbances.len()),
+                &format!("the run would need more than {:e} steps for its breakpoints", limits::MAX_MIN_STEPS),
+            ));
         }
         // memory of the sampled run: rows × 9 signals, frames × points (+ a time), f64 each
         let cases = self.cases.len().max(1) as f64;
@@ -794,7 +864,11 @@ impl Scenario {
         let points = s.field_points(self.plant.n);
         let field_bytes = cases * frames * (points as f64 + 1.0) * 8.0;
         if signal_bytes + field_bytes > limits::MAX_TRACE_BYTES {
-            let (key, v) = if field_bytes >= signal_bytes { ("sim.field_fps", s.field_fps) } else { ("sim.output_dt", s.output_dt) };
+            let (key, v) = if field_bytes >= signal_bytes {
+                ("sim.field_fps", s.field_fps)
+            } else {
+                ("sim.output_dt", s.output_dt)
+            };
             return Err(invalid(
                 key,
                 v,
@@ -838,11 +912,23 @@ impl Scenario {
             return Ok(());
         }
         let (key, value, stage) = if c.full_locus_s >= c.sweep_s.max(c.pi_locus_s) {
-            ("plant.n", self.plant.n.to_string(), format!("the full-order root locus (dense O(n³) per gain) ≈ {:.0} s", c.full_locus_s))
+            (
+                "plant.n",
+                self.plant.n.to_string(),
+                format!("the full-order root locus (dense O(n³) per gain) ≈ {:.0} s", c.full_locus_s),
+            )
         } else if c.sweep_s >= c.pi_locus_s {
-            ("analysis.sweep_points", self.analysis.sweep_points.to_string(), format!("the k_fr sweep ≈ {:.0} s", c.sweep_s))
+            (
+                "analysis.sweep_points",
+                self.analysis.sweep_points.to_string(),
+                format!("the k_fr sweep ≈ {:.0} s", c.sweep_s),
+            )
         } else {
-            ("analysis.kp_range", format!("[{}, {}]", self.analysis.kp_range[0], self.analysis.kp_range[1]), format!("the PI root locus ≈ {:.0} s", c.pi_locus_s))
+            (
+                "analysis.kp_range",
+                format!("[{}, {}]", self.analysis.kp_range[0], self.analysis.kp_range[1]),
+                format!("the PI root locus ≈ {:.0} s", c.pi_locus_s),
+            )
         };
         Err(invalid(
             key,

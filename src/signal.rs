@@ -35,7 +35,8 @@ pub enum Signal {
 
 impl Signal {
     /// The signals of a [`Trace`], in the order of the CSV columns and of the recordings.
-    pub const TRACE: [Signal; 8] = [Signal::R, Signal::Yr, Signal::Omega0, Signal::OmegaL, Signal::Ytilde, Signal::E, Signal::U, Signal::K];
+    pub const TRACE: [Signal; 8] =
+        [Signal::R, Signal::Yr, Signal::Omega0, Signal::OmegaL, Signal::Ytilde, Signal::E, Signal::U, Signal::K];
     /// The speeds whose ripple the verdict measures, motor first.
     pub const SPEEDS: [Signal; 2] = [Signal::Omega0, Signal::OmegaL];
 
@@ -130,7 +131,11 @@ mod tests {
         assert_eq!(Signal::from_name("omega_l"), None);
         // each signal reads its own column of a trace
         let mut tr = Trace::default();
-        for (i, v) in [&mut tr.r, &mut tr.yr, &mut tr.omega0, &mut tr.omega_l, &mut tr.ytilde, &mut tr.e, &mut tr.u, &mut tr.k].into_iter().enumerate() {
+        for (i, v) in
+            [&mut tr.r, &mut tr.yr, &mut tr.omega0, &mut tr.omega_l, &mut tr.ytilde, &mut tr.e, &mut tr.u, &mut tr.k]
+                .into_iter()
+                .enumerate()
+        {
             v.push(i as f64);
         }
         for (i, s) in Signal::TRACE.into_iter().enumerate() {
@@ -139,7 +144,10 @@ mod tests {
         // the keys of the existing CSV header and JSON
         assert_eq!(Signal::TRACE.map(Signal::key).join(","), "r,yr,omega0,omegaL,ytilde,e,u,k");
         // units: the speeds, r and e in rad/s, u a torque, k = |u/e| (like k0 and k_P)
-        assert_eq!(Signal::TRACE.map(Signal::unit), ["rad/s", "rad/s", "rad/s", "rad/s", "rad/s", "rad/s", "N m", "N m s/rad"]);
+        assert_eq!(
+            Signal::TRACE.map(Signal::unit),
+            ["rad/s", "rad/s", "rad/s", "rad/s", "rad/s", "rad/s", "N m", "N m s/rad"]
+        );
         assert!(Signal::TRACE.iter().all(|s| !s.description().contains('[')), "the unit is not in the description");
     }
 }

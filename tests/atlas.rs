@@ -1,6 +1,6 @@
 //! The robustness atlas and the mesh study.
 
-use pfclab::atlas::{self, Axis, AtlasSpec, Sampling, Shard};
+use pfclab::atlas::{self, AtlasSpec, Axis, Sampling, Shard};
 use pfclab::scenario::Scenario;
 use std::process::Command;
 
@@ -56,7 +56,11 @@ fn atlas_3x3_reproduces_scenario3_cases() {
         assert_eq!(p.linear.rhp_zeros, Some(0), "{}", r.name);
         let ks = p.linear.k_star_full.unwrap();
         assert!(ks > 5e4 && ks < 5e5 && s.k_final < ks, "{}: k* {ks}, k_final {}", r.name, s.k_final);
-        assert!(p.linear.pi_stable_at_kp, "{}: PI k_P = {} should be inside {:?}", r.name, sc.controller.kp, p.linear.pi_stable);
+        assert!(
+            p.linear.pi_stable_at_kp,
+            "{}: PI k_P = {} should be inside {:?}",
+            r.name, sc.controller.kp, p.linear.pi_stable
+        );
     }
 }
 
@@ -66,7 +70,20 @@ fn sharded_merged_equals_unsharded_and_jobs_do_not_matter() {
     let dir = std::env::temp_dir().join(format!("pfclab-atlas-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = |f: &str| dir.join(f).display().to_string();
-    let common = ["atlas", "scenarios/scenario1-tracking.toml", "--grid", "tau_st=0.5:1.5:3", "--grid", "J2=0.8:1.2:2", "--t-end", "12", "--rtol", "1e-4", "--atol", "1e-5"];
+    let common = [
+        "atlas",
+        "scenarios/scenario1-tracking.toml",
+        "--grid",
+        "tau_st=0.5:1.5:3",
+        "--grid",
+        "J2=0.8:1.2:2",
+        "--t-end",
+        "12",
+        "--rtol",
+        "1e-4",
+        "--atol",
+        "1e-5",
+    ];
     let run = |extra: &[&str]| {
         let mut a: Vec<&str> = common.to_vec();
         a.extend_from_slice(extra);
@@ -74,9 +91,15 @@ fn sharded_merged_equals_unsharded_and_jobs_do_not_matter() {
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         String::from_utf8_lossy(&out.stdout).to_string()
     };
-    let (full, j1, s1, s2, s3, merged) = (p("full.jsonl"), p("j1.jsonl"), p("s1.jsonl"), p("s2.jsonl"), p("s3.jsonl"), p("merged.jsonl"));
+    let (full, j1, s1, s2, s3, merged) =
+        (p("full.jsonl"), p("j1.jsonl"), p("s1.jsonl"), p("s2.jsonl"), p("s3.jsonl"), p("merged.jsonl"));
     let summary = run(&["--jobs", "2", "--out", &full]);
-    assert!(summary.contains("verdicts [% of the points]") && summary.contains("worst points") && summary.contains("marginal verdict shares"), "{summary}");
+    assert!(
+        summary.contains("verdicts [% of the points]")
+            && summary.contains("worst points")
+            && summary.contains("marginal verdict shares"),
+        "{summary}"
+    );
     run(&["--jobs", "1", "--out", &j1]);
     run(&["--shard", "1/3", "--out", &s1]);
     run(&["--shard", "2/3", "--out", &s2]);
@@ -125,18 +148,27 @@ fn invalid_grid_spec_is_an_error_naming_it() {
         let e = Axis::parse_range(spec, &sc).unwrap_err().to_string();
         assert!(e.contains("--param") && e.contains(says), "{spec}: {e}");
     }
-    for (spec, says) in [("sobol", "sobol:N or lhs:N"), ("halton:8", "unknown method 'halton'"), ("lhs:0", "N must be"), ("lhs:x", "not a whole number")] {
+    for (spec, says) in [
+        ("sobol", "sobol:N or lhs:N"),
+        ("halton:8", "unknown method 'halton'"),
+        ("lhs:0", "N must be"),
+        ("lhs:x", "not a whole number"),
+    ] {
         let e = Sampling::parse(spec, 1).unwrap_err().to_string();
         assert!(e.contains("--sample") && e.contains(says), "{spec}: {e}");
     }
     // 1 … 6 grid axes; seven is an error that points to sampling
-    let seven: Vec<String> = ["rho", "G", "gamma", "L", "J1", "J2", "beta"].iter().map(|n| format!("--grid={n}=1:1:1")).collect();
+    let seven: Vec<String> =
+        ["rho", "G", "gamma", "L", "J1", "J2", "beta"].iter().map(|n| format!("--grid={n}=1:1:1")).collect();
     let mut args = vec!["atlas", "scenarios/paper.toml"];
     args.extend(seven.iter().map(String::as_str));
     let out = pfclab(&args);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("1 to 6 --grid"), "{}", String::from_utf8_lossy(&out.stderr));
-    let axes: Vec<Axis> = ["rho", "G", "gamma", "L", "J1", "J2", "beta"].iter().map(|n| Axis::parse(&format!("{n}=1:1:1"), &sc).unwrap()).collect();
+    let axes: Vec<Axis> = ["rho", "G", "gamma", "L", "J1", "J2", "beta"]
+        .iter()
+        .map(|n| Axis::parse(&format!("{n}=1:1:1"), &sc).unwrap())
+        .collect();
     let e = atlas::check_design(&Sampling::Grid, &axes).unwrap_err().to_string();
     assert!(e.contains("--sample sobol:N"), "{e}");
     let e = atlas::check_design(&Sampling::Grid, &[axes[0].clone(), axes[0].clone()]).unwrap_err().to_string();
@@ -151,7 +183,16 @@ fn compare_ld_adds_a_design() {
     sc.sim.t_end = 12.0;
     sc.sim.rtol = 1e-4;
     sc.sim.atol = 1e-5;
-    let alt = atlas::LdChoice { name: "faster".into(), factors: vec![vec![1.0, 1.6], vec![1.0, 0.8, 0.3], vec![1.0, 2.5, 3.2], vec![1.0, 4.7, 44.3], vec![1.0, 5.0, 51.0]] };
+    let alt = atlas::LdChoice {
+        name: "faster".into(),
+        factors: vec![
+            vec![1.0, 1.6],
+            vec![1.0, 0.8, 0.3],
+            vec![1.0, 2.5, 3.2],
+            vec![1.0, 4.7, 44.3],
+            vec![1.0, 5.0, 51.0],
+        ],
+    };
     let axes = vec![Axis::parse("tau_st=1:1:1", &sc).unwrap(), Axis::parse("J2=0.5:1.5:2", &sc).unwrap()];
     let at = atlas::compute(&sc, &AtlasSpec { compare: vec![alt], jobs: Some(1), ..AtlasSpec::grid(axes) }).unwrap();
     assert_eq!(at.designs.len(), 2);
@@ -194,14 +235,38 @@ fn atlas_recording_reads_back() {
     std::fs::create_dir_all(&dir).unwrap();
     let rrd = dir.join("atlas.rrd");
     let out = pfclab(&[
-        "atlas", "scenarios/scenario1-tracking.toml", "--grid", "tau_st=0.5:1.5:5", "--grid", "J2=0.5:1.5:3",
-        "--t-end", "12", "--rtol", "1e-3", "--atol", "1e-4", "--save", rrd.to_str().unwrap(),
+        "atlas",
+        "scenarios/scenario1-tracking.toml",
+        "--grid",
+        "tau_st=0.5:1.5:5",
+        "--grid",
+        "J2=0.5:1.5:3",
+        "--t-end",
+        "12",
+        "--rtol",
+        "1e-3",
+        "--atol",
+        "1e-4",
+        "--save",
+        rrd.to_str().unwrap(),
     ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let r = pfclab::record::Rrd::open(&rrd).unwrap();
     let paths = r.entity_paths();
-    for m in ["verdict", "omegaL_overshoot", "omegaL_settle", "omega0_rise", "omega0_overshoot", "k_final", "k_star_full", "pi_kp_hi"] {
-        assert!(paths.iter().any(|p| p.trim_start_matches('/') == format!("atlas/scenario/{m}/map")), "no map for {m}: {paths:?}");
+    for m in [
+        "verdict",
+        "omegaL_overshoot",
+        "omegaL_settle",
+        "omega0_rise",
+        "omega0_overshoot",
+        "k_final",
+        "k_star_full",
+        "pi_kp_hi",
+    ] {
+        assert!(
+            paths.iter().any(|p| p.trim_start_matches('/') == format!("atlas/scenario/{m}/map")),
+            "no map for {m}: {paths:?}"
+        );
         assert_eq!(r.static_rows(&format!("atlas/scenario/{m}/map")), 1, "{m}");
     }
     assert_eq!(r.static_rows("atlas/scenario/margin/map"), 1);
@@ -217,7 +282,10 @@ fn atlas_recording_reads_back() {
         assert!((0.0..3.0).contains(&col) && [0.0, 2.0, 4.0].contains(&row), "{p:?}");
     }
     let text = r.text("report").unwrap();
-    assert!(text.contains("Robustness atlas") && text.contains("worst points") && text.contains("stability map"), "{text}");
+    assert!(
+        text.contains("Robustness atlas") && text.contains("worst points") && text.contains("stability map"),
+        "{text}"
+    );
     assert!(r.has_blueprint());
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -229,7 +297,10 @@ fn paper_case_table_matches_scenario3_file() {
     assert_eq!(sc.cases.len(), atlas::PAPER_CASES.len());
     for (k, c) in sc.cases.iter().enumerate() {
         let (t, j) = (c.tau_st.unwrap_or(1.0), c.j2.unwrap_or(1.0));
-        let entry = atlas::PAPER_CASES.iter().find(|e| e.0 == t && e.1 == j).unwrap_or_else(|| panic!("case {} ({t}, {j}) not in the table", k + 1));
+        let entry = atlas::PAPER_CASES
+            .iter()
+            .find(|e| e.0 == t && e.1 == j)
+            .unwrap_or_else(|| panic!("case {} ({t}, {j}) not in the table", k + 1));
         assert_eq!(entry.2 as usize, k + 1, "{}", c.name);
     }
 }
@@ -251,7 +322,22 @@ fn useless_axes_and_broken_atlas_files_are_errors() {
     let dir = std::env::temp_dir().join(format!("pfclab-atlas-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let good = dir.join("good.jsonl");
-    let out = pfclab(&["atlas", "scenarios/paper.toml", "--grid", "J2=0.9:1.1:2", "--grid", "tau_st=1:1:1", "--t-end", "2", "--rtol", "1e-3", "--atol", "1e-4", "--out", good.to_str().unwrap()]);
+    let out = pfclab(&[
+        "atlas",
+        "scenarios/paper.toml",
+        "--grid",
+        "J2=0.9:1.1:2",
+        "--grid",
+        "tau_st=1:1:1",
+        "--t-end",
+        "2",
+        "--rtol",
+        "1e-3",
+        "--atol",
+        "1e-4",
+        "--out",
+        good.to_str().unwrap(),
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = std::fs::read_to_string(&good).unwrap();
     // a point moved outside the 2 × 1 grid, and a trailing blank line (which is fine)
@@ -288,8 +374,22 @@ fn pfclab_env(args: &[&str], env: &[(&str, &str)]) -> std::process::Output {
 }
 
 const GRID3: [&str; 16] = [
-    "atlas", "scenarios/scenario1-tracking.toml", "--grid", "tau_st=0.5:1.5:3", "--grid", "J2=0.8:1.2:2", "--grid", "beta=0.5:1.5:2",
-    "--n", "30", "--t-end", "4", "--rtol", "1e-3", "--atol", "1e-4",
+    "atlas",
+    "scenarios/scenario1-tracking.toml",
+    "--grid",
+    "tau_st=0.5:1.5:3",
+    "--grid",
+    "J2=0.8:1.2:2",
+    "--grid",
+    "beta=0.5:1.5:2",
+    "--n",
+    "30",
+    "--t-end",
+    "4",
+    "--rtol",
+    "1e-3",
+    "--atol",
+    "1e-4",
 ];
 
 /// A 3-D grid in four shards (two of them from `--shard auto` with a Slurm array 0-3, whose
@@ -314,7 +414,15 @@ fn grid_3d_sharded_merged_equals_unsharded_and_merge_names_missing_shards() {
     run(&["--shard", "3/4", "--out", &pattern], &[]);
     // SLURM_ARRAY_TASK_ID 1 of an array 0-3 is shard 2, ID 3 is shard 4
     for id in ["1", "3"] {
-        run(&["--shard", "auto", "--out", &pattern], &[("SLURM_ARRAY_TASK_ID", id), ("SLURM_ARRAY_TASK_MIN", "0"), ("SLURM_ARRAY_TASK_MAX", "3"), ("SLURM_ARRAY_TASK_COUNT", "4")]);
+        run(
+            &["--shard", "auto", "--out", &pattern],
+            &[
+                ("SLURM_ARRAY_TASK_ID", id),
+                ("SLURM_ARRAY_TASK_MIN", "0"),
+                ("SLURM_ARRAY_TASK_MAX", "3"),
+                ("SLURM_ARRAY_TASK_COUNT", "4"),
+            ],
+        );
     }
     let parts: Vec<String> = (1..=4).map(|k| f(&format!("part-{k}-of-4.jsonl"))).collect();
     for (k, p) in parts.iter().enumerate() {
@@ -326,7 +434,10 @@ fn grid_3d_sharded_merged_equals_unsharded_and_merge_names_missing_shards() {
     let merged = f("merged.jsonl");
     let out = pfclab(&["atlas", "merge", &parts[3], &parts[1], &parts[0], &parts[2], "--out", &merged]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(std::fs::read(&full).unwrap() == std::fs::read(&merged).unwrap(), "merged 3-D atlas differs from the unsharded one");
+    assert!(
+        std::fs::read(&full).unwrap() == std::fs::read(&merged).unwrap(),
+        "merged 3-D atlas differs from the unsharded one"
+    );
     // the grid indices are row-major with the last axis fastest
     let a = atlas::read(std::path::Path::new(&full)).unwrap();
     let p7 = &a.designs[0].points[7];
@@ -341,7 +452,11 @@ fn grid_3d_sharded_merged_equals_unsharded_and_merge_names_missing_shards() {
     assert!(!std::path::Path::new(&f("broken.jsonl")).exists());
     // without shards 1 and 2
     let out = pfclab(&["atlas", "merge", &parts[2], &parts[3], "--out", &f("broken.jsonl")]);
-    assert!(String::from_utf8_lossy(&out.stderr).contains("2 of 4 shards missing or incomplete: 1-2 "), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("2 of 4 shards missing or incomplete: 1-2 "),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -368,9 +483,14 @@ fn shard_auto_from_slurm_environment() {
     assert!(id_count("17", Some("1"), "16").unwrap_err().to_string().contains("outside the array"));
     assert!(id_count("x", Some("1"), "16").unwrap_err().to_string().contains("SLURM_ARRAY_TASK_ID=x"));
     // --array=3,7: two tasks, MIN 3, MAX 7
-    let e = Shard::from_slurm(env(&[("SLURM_ARRAY_TASK_ID", "7"), ("SLURM_ARRAY_TASK_MIN", "3"), ("SLURM_ARRAY_TASK_MAX", "7"), ("SLURM_ARRAY_TASK_COUNT", "2")]))
-        .unwrap_err()
-        .to_string();
+    let e = Shard::from_slurm(env(&[
+        ("SLURM_ARRAY_TASK_ID", "7"),
+        ("SLURM_ARRAY_TASK_MIN", "3"),
+        ("SLURM_ARRAY_TASK_MAX", "7"),
+        ("SLURM_ARRAY_TASK_COUNT", "2"),
+    ]))
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("not a contiguous array") && e.contains("--shard K/N"), "{e}");
     let e = Shard::from_slurm(env(&[])).unwrap_err().to_string();
     assert!(e.contains("not a task of a Slurm job array") && e.contains("--shard K/N"), "{e}");
@@ -379,7 +499,11 @@ fn shard_auto_from_slurm_environment() {
     a.extend_from_slice(&["--shard", "auto", "--out", "/nonexistent/part.jsonl"]);
     let out = pfclab_env(&a, &[]);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT are not set"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT are not set"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// Sobol and Latin-hypercube designs: the same seed gives the same points, another seed
@@ -389,10 +513,11 @@ fn shard_auto_from_slurm_environment() {
 #[test]
 fn sampled_designs_are_reproducible_stratified_and_in_range() {
     let sc = Scenario::paper();
-    let axes: Vec<Axis> = ["tau_st=0.5:1.5", "J2=0.8:1.2", "beta=0.25:4", "J1=0.9:1.1", "tau_co=0.5:2", "gamma=0.5:1.5", "G=0.9:1.1"]
-        .iter()
-        .map(|s| Axis::parse_range(s, &sc).unwrap())
-        .collect();
+    let axes: Vec<Axis> =
+        ["tau_st=0.5:1.5", "J2=0.8:1.2", "beta=0.25:4", "J1=0.9:1.1", "tau_co=0.5:2", "gamma=0.5:1.5", "G=0.9:1.1"]
+            .iter()
+            .map(|s| Axis::parse_range(s, &sc).unwrap())
+            .collect();
     for (method, n) in [("sobol", 64usize), ("lhs", 50)] {
         let s1 = Sampling::parse(&format!("{method}:{n}"), 7).unwrap();
         let s2 = Sampling::parse(&format!("{method}:{n}"), 8).unwrap();
@@ -401,13 +526,22 @@ fn sampled_designs_are_reproducible_stratified_and_in_range() {
         let c = atlas::design_points(&s2, &axes, |_| true).unwrap();
         assert_eq!(a, b, "{method}: same seed, other points");
         assert_eq!(a.len(), n);
-        assert!(a.iter().zip(&c).filter(|(x, y)| x.factors != y.factors).count() > n / 2, "{method}: the seed does not change the design");
+        assert!(
+            a.iter().zip(&c).filter(|(x, y)| x.factors != y.factors).count() > n / 2,
+            "{method}: the seed does not change the design"
+        );
         for (k, ax) in axes.iter().enumerate() {
             let mut strata: Vec<usize> = a
                 .iter()
                 .map(|p| {
                     let f = p.factors[k];
-                    assert!(f >= ax.from && f < ax.to, "{method}: {} factor {f} outside {} … {}", ax.name, ax.from, ax.to);
+                    assert!(
+                        f >= ax.from && f < ax.to,
+                        "{method}: {} factor {f} outside {} … {}",
+                        ax.name,
+                        ax.from,
+                        ax.to
+                    );
                     ((f - ax.from) / (ax.to - ax.from) * n as f64).floor() as usize
                 })
                 .collect();
@@ -428,8 +562,27 @@ fn sampled_atlas_cli_shards_and_reproduces() {
     let dir = tmpdir("lhs");
     let f = |n: &str| dir.join(n).display().to_string();
     let base = [
-        "atlas", "scenarios/scenario1-tracking.toml", "--sample", "lhs:5", "--seed", "11", "--param", "tau_st=0.5:1.5", "--param", "J2=0.8:1.2",
-        "--param", "beta=0.5:1.5", "--n", "30", "--t-end", "4", "--rtol", "1e-3", "--atol", "1e-4", "--quiet",
+        "atlas",
+        "scenarios/scenario1-tracking.toml",
+        "--sample",
+        "lhs:5",
+        "--seed",
+        "11",
+        "--param",
+        "tau_st=0.5:1.5",
+        "--param",
+        "J2=0.8:1.2",
+        "--param",
+        "beta=0.5:1.5",
+        "--n",
+        "30",
+        "--t-end",
+        "4",
+        "--rtol",
+        "1e-3",
+        "--atol",
+        "1e-4",
+        "--quiet",
     ];
     let run = |extra: &[&str]| {
         let mut a: Vec<&str> = base.to_vec();
@@ -440,11 +593,25 @@ fn sampled_atlas_cli_shards_and_reproduces() {
     };
     let summary = run(&["--out", &f("a.jsonl"), "--view", "J2,beta"]);
     assert!(summary.contains("Latin hypercube of 5 points (seed 11) over 3 parameters"), "{summary}");
-    assert!(summary.contains("rows J2") && summary.contains("marginal over tau_st; sampled parameters in 10 bins"), "{summary}");
+    assert!(
+        summary.contains("rows J2") && summary.contains("marginal over tau_st; sampled parameters in 10 bins"),
+        "{summary}"
+    );
     run(&["--out", &f("b.jsonl")]);
     run(&["--shard", "1/2", "--out", &f("p1.jsonl")]);
     run(&["--shard", "2/2", "--out", &f("p2.jsonl")]);
-    let out = pfclab(&["atlas", "merge", &f("p2.jsonl"), &f("p1.jsonl"), "--out", &f("m.jsonl"), "--view", "beta", "--bins", "2"]);
+    let out = pfclab(&[
+        "atlas",
+        "merge",
+        &f("p2.jsonl"),
+        &f("p1.jsonl"),
+        "--out",
+        &f("m.jsonl"),
+        "--view",
+        "beta",
+        "--bins",
+        "2",
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = std::fs::read_to_string(f("a.jsonl")).unwrap();
     assert!(text.lines().next().unwrap().contains(r#""sampling":{"method":"lhs","points":5,"seed":11}"#));
@@ -462,7 +629,14 @@ fn synthetic_point(index: usize, grid: Vec<usize>, factors: Vec<f64>, verdict: O
         grid,
         values: factors.clone(),
         factors,
-        linear: atlas::LinearVerdict { pi_stable: vec![], pi_stable_at_kp: true, k_star_full: None, rhp_zeros: Some(0), design_error: None, error: None },
+        linear: atlas::LinearVerdict {
+            pi_stable: vec![],
+            pi_stable_at_kp: true,
+            k_star_full: None,
+            rhp_zeros: Some(0),
+            design_error: None,
+            error: None,
+        },
         sim: verdict.map(|v| atlas::SimVerdict {
             verdict: v.into(),
             margin: None,
@@ -497,7 +671,9 @@ fn marginal_tables_and_views_count_the_points() {
         _ => Some("stable"),
     };
     let f0 = axes[0].factors();
-    let points: Vec<atlas::Point> = (0..10).map(|n| synthetic_point(n, vec![n / 2, n % 2], vec![f0[n / 2], 1.0 + (n % 2) as f64], v(n / 2, n % 2))).collect();
+    let points: Vec<atlas::Point> = (0..10)
+        .map(|n| synthetic_point(n, vec![n / 2, n % 2], vec![f0[n / 2], 1.0 + (n % 2) as f64], v(n / 2, n % 2)))
+        .collect();
     let a = atlas::Atlas {
         scenario: "tiny".into(),
         sampling: Sampling::Grid,
@@ -537,7 +713,13 @@ fn marginal_tables_and_views_count_the_points() {
     assert_eq!(g.cell(0, 0), &[0, 1]);
     assert_eq!(g.what, "marginal over J2");
     let map = atlas::stability_map_view(&a, d, &view);
-    assert!(map.contains("     0.500 |0|") && map.contains("     0.750 |5|") && map.contains("     1.000 |.|") && map.contains("     1.500 |5|"), "{map}");
+    assert!(
+        map.contains("     0.500 |0|")
+            && map.contains("     0.750 |5|")
+            && map.contains("     1.000 |.|")
+            && map.contains("     1.500 |5|"),
+        "{map}"
+    );
     let e = atlas::View::parse(&a, Some("tau_st,beta"), None, None).unwrap_err().to_string();
     assert!(e.contains("'beta' is not an axis of this atlas (tau_st, J2)"), "{e}");
 }
@@ -548,7 +730,11 @@ fn marginal_tables_and_views_count_the_points() {
 fn slice_holds_other_axes_at_nominal_or_middle() {
     let sc = Scenario::paper();
     let mk = |third: &str| {
-        let axes = vec![Axis::parse("tau_st=0.5:1.5:2", &sc).unwrap(), Axis::parse("J2=0.5:1.5:2", &sc).unwrap(), Axis::parse(third, &sc).unwrap()];
+        let axes = vec![
+            Axis::parse("tau_st=0.5:1.5:2", &sc).unwrap(),
+            Axis::parse("J2=0.5:1.5:2", &sc).unwrap(),
+            Axis::parse(third, &sc).unwrap(),
+        ];
         let counts: Vec<usize> = axes.iter().map(|a| a.count.unwrap()).collect();
         let total: usize = counts.iter().product();
         let points = (0..total)
@@ -580,27 +766,37 @@ fn slice_holds_other_axes_at_nominal_or_middle() {
 }
 
 /// A damaged part can claim any shard count N and a header of up to 10⁷ points: the merge's
-/// report of what is missing costs the rows read, not N or the point count (it used to list
-/// every shard of N and scan every index, so `"n": 10¹⁵` never returned). Found while
-/// profiling the `atlas_parts` fuzz target.
+/// report of what is missing costs the rows read, not N or the point count (a report that
+/// listed every shard of N and scanned every index would never return for `"n": 10¹⁵`, an
+/// input the `atlas_parts` fuzz target makes).
 #[test]
 fn merge_report_of_a_huge_shard_count_or_grid_is_immediate() {
     let dir = tmpdir("huge-n");
-    let seed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fuzz/seeds/atlas_parts/one")).unwrap();
+    let seed =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fuzz/seeds/atlas_parts/one")).unwrap();
     let write = |name: &str, text: String| {
         let p = dir.join(name);
         std::fs::write(&p, text).unwrap();
         p
     };
     let t = std::time::Instant::now();
-    let huge_n = write("n.jsonl", seed.replace(r#"{"shard":{"k":1,"n":2}}"#, r#"{"shard":{"k":1,"n":1000000000000000}}"#));
+    let huge_n =
+        write("n.jsonl", seed.replace(r#"{"shard":{"k":1,"n":2}}"#, r#"{"shard":{"k":1,"n":1000000000000000}}"#));
     let err = atlas::merge_files(&[huge_n], &dir.join("out.jsonl")).unwrap_err().to_string();
     assert!(err.contains("999999999999999 of 1000000000000000 shards missing or incomplete: 2-1000000000000000 (2 of 4 points missing (first: 1, 3))"), "{err}");
     // a 1000 × 1000 grid (10⁶ points) of which the part holds two
-    let big = seed.replace(r#""count":2,"nominal":1500.0"#, r#""count":1000,"nominal":1500.0"#).replace(r#""count":2,"nominal":515.0"#, r#""count":1000,"nominal":515.0"#).replace(r#""total_points":4"#, r#""total_points":1000000"#);
+    let big = seed
+        .replace(r#""count":2,"nominal":1500.0"#, r#""count":1000,"nominal":1500.0"#)
+        .replace(r#""count":2,"nominal":515.0"#, r#""count":1000,"nominal":515.0"#)
+        .replace(r#""total_points":4"#, r#""total_points":1000000"#);
     let big = write("big.jsonl", big.replace(r#""index":2,"grid":[1,0]"#, r#""index":1000,"grid":[1,0]"#));
     let err = atlas::merge_files(&[big], &dir.join("out.jsonl")).unwrap_err().to_string();
-    assert!(err.contains("2 of 2 shards missing or incomplete: 1-2 (999998 of 1000000 points missing (first: 1, 2, 3, 4, 5))"), "{err}");
+    assert!(
+        err.contains(
+            "2 of 2 shards missing or incomplete: 1-2 (999998 of 1000000 points missing (first: 1, 2, 3, 4, 5))"
+        ),
+        "{err}"
+    );
     assert!(t.elapsed().as_secs_f64() < 2.0, "{:?}", t.elapsed());
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -78,7 +78,15 @@ fn run_json_and_csv() {
     let dir = std::env::temp_dir().join(format!("pfclab-run-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("s1.csv");
-    let out = pfclab(&["run", "scenarios/scenario1-tracking.toml", "--json", "--t-end", "40", "--csv", csv.to_str().unwrap()]);
+    let out = pfclab(&[
+        "run",
+        "scenarios/scenario1-tracking.toml",
+        "--json",
+        "--t-end",
+        "40",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["scenario"], "scenario1-tracking");
@@ -103,7 +111,15 @@ fn run_all_prints_the_summary() {
     let out = pfclab(&["run", "--all"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let s = String::from_utf8_lossy(&out.stdout);
-    for name in ["pi-kp405", "pi-kp2e5", "scenario1-tracking", "scenario1-disturbance", "scenario2-noise", "scenario3-robustness", "case 9"] {
+    for name in [
+        "pi-kp405",
+        "pi-kp2e5",
+        "scenario1-tracking",
+        "scenario1-disturbance",
+        "scenario2-noise",
+        "scenario3-robustness",
+        "case 9",
+    ] {
         assert!(s.contains(name), "{name} missing:\n{s}");
     }
 }
@@ -150,7 +166,10 @@ fn scenarios_lists_and_shows_the_bundled_files_from_anywhere() {
     let listed: Vec<&str> = s.lines().take_while(|l| !l.is_empty()).collect();
     assert_eq!(listed.len(), files.len(), "{s}");
     for ((name, text), line) in files.iter().zip(&listed) {
-        assert!(line.starts_with(name.as_str()) && line.contains(&description(text)) && !line.contains("local"), "{line}");
+        assert!(
+            line.starts_with(name.as_str()) && line.contains(&description(text)) && !line.contains("local"),
+            "{line}"
+        );
     }
     // show prints the file byte for byte, with or without .toml
     for (name, text) in &files {
@@ -172,7 +191,8 @@ fn a_bundled_name_runs_like_the_file() {
     let file = format!("{}/scenarios/scenario1-tracking.toml", env!("CARGO_MANIFEST_DIR"));
     let by_path = pfclab_in(&d, &[&["run", file.as_str()][..], &opts].concat());
     assert!(by_path.status.success());
-    let (a, b): (serde_json::Value, serde_json::Value) = (serde_json::from_slice(&by_name.stdout).unwrap(), serde_json::from_slice(&by_path.stdout).unwrap());
+    let (a, b): (serde_json::Value, serde_json::Value) =
+        (serde_json::from_slice(&by_name.stdout).unwrap(), serde_json::from_slice(&by_path.stdout).unwrap());
     assert_eq!(a["scenario"], "scenario1-tracking");
     // the same scenario, so the same deterministic run: the adapted gain agrees to the bit
     let k = a["cases"][0]["k_final"].as_f64().unwrap();
@@ -185,7 +205,11 @@ fn a_bundled_name_runs_like_the_file() {
 #[test]
 fn an_unknown_scenario_name_lists_the_bundled_ones() {
     let d = outside("unknown");
-    for cmd in [&["run", "scenario9-nonsense"][..], &["analyze", "scenario9-nonsense"], &["scenarios", "show", "scenario9-nonsense"]] {
+    for cmd in [
+        &["run", "scenario9-nonsense"][..],
+        &["analyze", "scenario9-nonsense"],
+        &["scenarios", "show", "scenario9-nonsense"],
+    ] {
         let out = pfclab_in(&d, cmd);
         assert!(!out.status.success(), "{cmd:?}");
         let e = String::from_utf8_lossy(&out.stderr);
@@ -201,8 +225,13 @@ fn an_unknown_scenario_name_lists_the_bundled_ones() {
 fn a_local_scenarios_folder_joins_and_overrides_the_bundled_set() {
     let d = outside("local");
     std::fs::create_dir_all(d.join("scenarios")).unwrap();
-    std::fs::write(d.join("scenarios/pi-kp405.toml"), "description = \"my PI copy\"\n[controller]\ntype = \"pi\"\nkp = 300.0\n[reference]\nsteps = [[0.0, 2.0]]\n").unwrap();
-    std::fs::write(d.join("scenarios/zz-mine.toml"), "description = \"my own\"\n[controller]\ntype = \"none\"\n").unwrap();
+    std::fs::write(
+        d.join("scenarios/pi-kp405.toml"),
+        "description = \"my PI copy\"\n[controller]\ntype = \"pi\"\nkp = 300.0\n[reference]\nsteps = [[0.0, 2.0]]\n",
+    )
+    .unwrap();
+    std::fs::write(d.join("scenarios/zz-mine.toml"), "description = \"my own\"\n[controller]\ntype = \"none\"\n")
+        .unwrap();
     let s = String::from_utf8_lossy(&pfclab_in(&d, &["scenarios"]).stdout).into_owned();
     let line = |n: &str| s.lines().find(|l| l.starts_with(n)).unwrap_or_else(|| panic!("{n} missing: {s}")).to_string();
     assert!(line("pi-kp405").contains("my PI copy") && line("pi-kp405").contains("overrides the bundled one"), "{s}");
@@ -216,7 +245,8 @@ fn a_local_scenarios_folder_joins_and_overrides_the_bundled_set() {
     assert_eq!(v["cases"][0]["k_final"].as_f64(), Some(300.0));
     // --all: every bundled scenario once (the local copy in place of the bundled one) plus the new one
     // (t_end past every scenario's last disturbance and measurement start: shorter is an error)
-    let out = pfclab_in(&d, &["run", "--all", "--json", "--t-end", "100", "--n", "10", "--rtol", "1e-3", "--atol", "1e-4"]);
+    let out =
+        pfclab_in(&d, &["run", "--all", "--json", "--t-end", "100", "--n", "10", "--rtol", "1e-3", "--atol", "1e-4"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let names: Vec<String> = serde_json::Deserializer::from_slice(&out.stdout)
         .into_iter::<serde_json::Value>()
@@ -237,14 +267,21 @@ fn table2_brackets_only_for_scenario3() {
         String::from_utf8_lossy(&out.stdout).into_owned()
     };
     let s3 = run("scenario3-robustness");
-    let case = |s: &str, n: &str| s.lines().find(|l| l.starts_with(n)).unwrap_or_else(|| panic!("{n}: {s}")).to_string();
+    let case =
+        |s: &str, n: &str| s.lines().find(|l| l.starts_with(n)).unwrap_or_else(|| panic!("{n}: {s}")).to_string();
     // Table 2 of the paper by case number: case 1 rise 9.27 s, case 9 overshoot 18.52 %
     assert!(case(&s3, "case 1 ").contains("[9.27]") && case(&s3, "case 9 ").contains("[18.52]"), "{s3}");
     assert!(s3.contains("paper Table 2") && s3.contains("paper §5.1"), "{s3}");
     // scenario 1: the §5.1 line, no Table 2; the derived-damping variant: neither
     let s1 = run("scenario1-tracking");
-    assert!(!case(&s1, "scenario1-tracking").contains('[') && !s1.contains("Table 2") && s1.contains("paper §5.1"), "{s1}");
+    assert!(
+        !case(&s1, "scenario1-tracking").contains('[') && !s1.contains("Table 2") && s1.contains("paper §5.1"),
+        "{s1}"
+    );
     let sd = run("derived-damping");
-    assert!(!case(&sd, "derived-damping").contains('[') && !sd.contains("paper §5.1") && !sd.contains("Table 2"), "{sd}");
+    assert!(
+        !case(&sd, "derived-damping").contains('[') && !sd.contains("paper §5.1") && !sd.contains("Table 2"),
+        "{sd}"
+    );
     std::fs::remove_dir_all(&d).unwrap();
 }

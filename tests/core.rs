@@ -1,4 +1,4 @@
-//! Tests of the numerical core (issue 2): each asserts numbers that change if the math breaks.
+//! Tests of the numerical core: each asserts numbers that change if the math breaks.
 
 use nalgebra::DMatrix;
 use pfclab::analysis;
@@ -46,11 +46,18 @@ fn undamped(n: usize) -> PlantParams {
 
 fn discrete_frequencies(p: &PlantParams, count: usize) -> Vec<f64> {
     let sh = Shaft::new(p);
-    let mut w: Vec<f64> = sh.velocity_realization(0.0).poles().unwrap().iter().filter(|x| x.im > 1e-6).map(|x| {
-        // undamped: eigenvalues are ±iω (up to rounding)
-        assert!(x.re.abs() < 1e-8 * x.im.max(1.0), "undamped shaft has a damped eigenvalue {x}");
-        x.im
-    }).collect();
+    let mut w: Vec<f64> = sh
+        .velocity_realization(0.0)
+        .poles()
+        .unwrap()
+        .iter()
+        .filter(|x| x.im > 1e-6)
+        .map(|x| {
+            // undamped: eigenvalues are ±iω (up to rounding)
+            assert!(x.re.abs() < 1e-8 * x.im.max(1.0), "undamped shaft has a damped eigenvalue {x}");
+            x.im
+        })
+        .collect();
     w.sort_by(f64::total_cmp);
     w.truncate(count);
     w
@@ -172,7 +179,9 @@ fn reported_thresholds_are_stability_boundaries() {
     assert_eq!(sign, -1.0);
     let f = analysis::pfc_statespace(&d.pfc).unwrap();
     let red = StateSpace::from_tf(&c.reduced.num, &c.reduced.den).unwrap().parallel(&f);
-    let ab = |ss: &StateSpace, k: f64| dense_eigenvalues(&ss.closed_loop_a(sign * k)).unwrap().iter().map(|x| x.re).fold(f64::NEG_INFINITY, f64::max);
+    let ab = |ss: &StateSpace, k: f64| {
+        dense_eigenvalues(&ss.closed_loop_a(sign * k)).unwrap().iter().map(|x| x.re).fold(f64::NEG_INFINITY, f64::max)
+    };
     let ks = th.k_star_reduced.unwrap();
     assert!(ab(&red, ks * 0.999) > 0.0 && ab(&red, ks * 1.001) < 0.0);
     assert!(ab(&red, 1e7) < 0.0);
@@ -258,7 +267,12 @@ fn nyquist_margins_match_eigenvalue_scans() {
         core_f.design = Ok(d.clone()); // nominal F on the varied plant
         let th = analysis::thresholds(&sc, &core_f).unwrap();
         let pi = analysis::pi_margins(&core.plant, &core.poles, &core.zeros, sc.controller.ti).unwrap();
-        let iv: Vec<(f64, f64)> = pi.stable.iter().map(|&(a, b)| (a, b.min(sc.analysis.kp_range[1]))).filter(|iv| iv.1 > sc.analysis.kp_range[0]).collect();
+        let iv: Vec<(f64, f64)> = pi
+            .stable
+            .iter()
+            .map(|&(a, b)| (a, b.min(sc.analysis.kp_range[1])))
+            .filter(|iv| iv.1 > sc.analysis.kp_range[0])
+            .collect();
         assert_eq!(iv.len(), th.pi_kp_stable.len(), "PI intervals {iv:?} vs {:?}", th.pi_kp_stable);
         for (a, b) in iv.iter().zip(&th.pi_kp_stable) {
             assert!((a.0 / b.0 - 1.0).abs() < 1e-5 && (a.1 / b.1 - 1.0).abs() < 1e-5, "PI {a:?} vs {b:?}");
@@ -276,21 +290,28 @@ fn nyquist_margins_match_eigenvalue_scans() {
     }
 }
 
-/// `[plant] G = 7e-4` at n = 8 (found by the `analyze` fuzz target, which clamps n to 8;
-/// minimized to those two lines): the reduced plant's numerator is NaN, and nalgebra's SVD
-/// of the Sylvester matrix of (20) then iterated forever, so `pfclab analyze` never
-/// returned. The design now refuses non-finite entries and caps the SVD's iterations: the
-/// analysis returns (in milliseconds) with the design's error.
+/// `[plant] G = 7e-4` at n = 8 (an input the `analyze` fuzz target reaches, as it clamps n to 8):
+/// the reduced plant's numerator is NaN, on which nalgebra's SVD of the Sylvester matrix of
+/// (20) would iterate forever, so that `pfclab analyze` would never return. The design
+/// refuses non-finite entries and caps the SVD's iterations: the analysis returns (in
+/// milliseconds) with the design's error.
 #[test]
 fn analysis_of_a_tiny_shear_modulus_returns() {
     let mut sc = Scenario::from_toml_str("\n[plant]\nG=7e-4 ", "fuzz.toml").unwrap();
     sc.plant.n = 8;
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
-        let r = analysis::analyze(&sc).map(|a| a.core.design.as_ref().err().map(|e| e.to_string())).map_err(|e| e.to_string());
+        let r = analysis::analyze(&sc)
+            .map(|a| a.core.design.as_ref().err().map(|e| e.to_string()))
+            .map_err(|e| e.to_string());
         let _ = tx.send(r);
     });
-    let r = rx.recv_timeout(std::time::Duration::from_secs(60)).expect("analysis of G = 7e-4, n = 8 did not return within 60 s");
+    let r = rx
+        .recv_timeout(std::time::Duration::from_secs(60))
+        .expect("analysis of G = 7e-4, n = 8 did not return within 60 s");
     let e = r.as_ref().ok().and_then(|e| e.clone()).unwrap_or_default();
-    assert!(e.contains("SVD of the Sylvester matrix of (20) did not converge") && e.contains("non-finite entries"), "{r:?}");
+    assert!(
+        e.contains("SVD of the Sylvester matrix of (20) did not converge") && e.contains("non-finite entries"),
+        "{r:?}"
+    );
 }

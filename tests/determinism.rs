@@ -1,4 +1,4 @@
-//! Deterministic output (issue 12): the same inputs give byte-identical JSON (with
+//! Deterministic output: the same inputs give byte-identical JSON (with
 //! `--no-timing`, which leaves the wall times out) and CSV, and .rrd files with the same
 //! decoded content apart from ids and wall-clock times.
 
@@ -24,7 +24,20 @@ fn ok(o: &Output) -> &[u8] {
 fn run_json_and_csv_are_byte_identical() {
     // scenario 2: noise (seeded) and the full controller, both cases of nondeterminism if any
     let (c1, c2) = (tmp("a.csv"), tmp("b.csv"));
-    let args = |c: &PathBuf| vec!["run".to_string(), "scenarios/scenario2-noise.toml".into(), "--json".into(), "--no-timing".into(), "--t-end".into(), "8".into(), "--n".into(), "30".into(), "--csv".into(), c.display().to_string()];
+    let args = |c: &PathBuf| {
+        vec![
+            "run".to_string(),
+            "scenarios/scenario2-noise.toml".into(),
+            "--json".into(),
+            "--no-timing".into(),
+            "--t-end".into(),
+            "8".into(),
+            "--n".into(),
+            "30".into(),
+            "--csv".into(),
+            c.display().to_string(),
+        ]
+    };
     let a1: Vec<String> = args(&c1);
     let a2: Vec<String> = args(&c2);
     let o1 = pfclab(&a1.iter().map(String::as_str).collect::<Vec<_>>());
@@ -58,16 +71,33 @@ fn analyze_json_is_byte_identical() {
 fn recordings_have_the_same_content() {
     let (r1, r2) = (tmp("a.rrd"), tmp("b.rrd"));
     for r in [&r1, &r2] {
-        let o = pfclab(&["run", "scenarios/scenario2-noise.toml", "--t-end", "3", "--n", "12", "--save", r.to_str().unwrap()]);
+        let o = pfclab(&[
+            "run",
+            "scenarios/scenario2-noise.toml",
+            "--t-end",
+            "3",
+            "--n",
+            "12",
+            "--save",
+            r.to_str().unwrap(),
+        ]);
         ok(&o);
     }
     let (a, b) = (pfclab::record::Rrd::open(&r1).unwrap(), pfclab::record::Rrd::open(&r2).unwrap());
     let (ca, cb) = (a.content(), b.content());
-    assert!(ca.keys().any(|k| k.starts_with("cases/scenario2-noise/signals/omega_0 ")), "{:?}", ca.keys().collect::<Vec<_>>());
+    assert!(
+        ca.keys().any(|k| k.starts_with("cases/scenario2-noise/signals/omega_0 ")),
+        "{:?}",
+        ca.keys().collect::<Vec<_>>()
+    );
     assert!(ca.values().map(Vec::len).sum::<usize>() > 1000);
     assert_eq!(ca.keys().collect::<Vec<_>>(), cb.keys().collect::<Vec<_>>());
     // the report's `integration:` line holds the wall time of the run: compared without it
-    let no_wall = |v: &Vec<String>| -> Vec<String> { v.iter().map(|r| r.split("\\n").filter(|l| !l.starts_with("integration:")).collect::<Vec<_>>().join("\\n")).collect() };
+    let no_wall = |v: &Vec<String>| -> Vec<String> {
+        v.iter()
+            .map(|r| r.split("\\n").filter(|l| !l.starts_with("integration:")).collect::<Vec<_>>().join("\\n"))
+            .collect()
+    };
     for (k, v) in &ca {
         if k.starts_with("report ") {
             assert_eq!(no_wall(v), no_wall(&cb[k]), "{k} differs between two recordings");

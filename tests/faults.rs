@@ -1,4 +1,4 @@
-//! Faults are reported, nothing is left half-done (issue 12): a failed write names the
+//! Faults are reported, nothing is left half-done: a failed write names the
 //! operation and the path and leaves no file that looks complete; a viewer that goes away
 //! is reported.
 
@@ -20,16 +20,46 @@ fn failed_with(o: &Output, needles: &[&str]) -> String {
 }
 
 fn entries(d: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(d).unwrap().filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+    let mut v: Vec<String> = std::fs::read_dir(d)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
     v.sort();
     v
 }
 
 #[test]
 fn write_into_a_missing_folder_names_operation_and_path() {
-    let out = pfclab(&["run", "scenarios/scenario1-tracking.toml", "--t-end", "0.5", "--n", "10", "--csv", "/nonexistent-pfclab/s1.csv"]);
+    let out = pfclab(&[
+        "run",
+        "scenarios/scenario1-tracking.toml",
+        "--t-end",
+        "0.5",
+        "--n",
+        "10",
+        "--csv",
+        "/nonexistent-pfclab/s1.csv",
+    ]);
     failed_with(&out, &["cannot write the CSV file /nonexistent-pfclab/s1.csv"]);
-    let out = pfclab(&["atlas", "scenarios/paper.toml", "--grid", "J2=0.9:1.1:2", "--grid", "tau_st=1:1:1", "--t-end", "0.5", "--n", "6", "--rtol", "1e-3", "--atol", "1e-4", "--out", "/nonexistent-pfclab/a.jsonl"]);
+    let out = pfclab(&[
+        "atlas",
+        "scenarios/paper.toml",
+        "--grid",
+        "J2=0.9:1.1:2",
+        "--grid",
+        "tau_st=1:1:1",
+        "--t-end",
+        "0.5",
+        "--n",
+        "6",
+        "--rtol",
+        "1e-3",
+        "--atol",
+        "1e-4",
+        "--out",
+        "/nonexistent-pfclab/a.jsonl",
+    ]);
     failed_with(&out, &["cannot write the atlas file /nonexistent-pfclab/a.jsonl"]);
 }
 
@@ -40,7 +70,11 @@ fn write_into_a_missing_folder_names_operation_and_path() {
 fn full_disk_leaves_no_partial_file() {
     let dir = std::env::temp_dir().join(format!("pfclab-full-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let mounted = Command::new("mount").args(["-t", "tmpfs", "-o", "size=1m", "tmpfs"]).arg(&dir).status().is_ok_and(|s| s.success());
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=1m", "tmpfs"])
+        .arg(&dir)
+        .status()
+        .is_ok_and(|s| s.success());
     if !mounted {
         eprintln!("skipped: cannot mount a tmpfs at {} (not root?)", dir.display());
         return;
@@ -50,19 +84,54 @@ fn full_disk_leaves_no_partial_file() {
         #[cfg(feature = "rerun")]
         {
             let rrd = d("s3.rrd");
-            let out = pfclab(&["run", "scenarios/scenario3-robustness.toml", "--t-end", "20", "--save", rrd.to_str().unwrap()]);
+            let out = pfclab(&[
+                "run",
+                "scenarios/scenario3-robustness.toml",
+                "--t-end",
+                "20",
+                "--save",
+                rrd.to_str().unwrap(),
+            ]);
             let e = failed_with(&out, &["cannot write recording", rrd.to_str().unwrap()]);
             assert!(!e.contains("cannot read"), "{e}");
             assert_eq!(entries(&dir), Vec::<String>::new(), "a failed recording leaves nothing");
         }
         let csv = d("s3.csv");
-        let out = pfclab(&["run", "scenarios/scenario3-robustness.toml", "--t-end", "20", "--rtol", "1e-3", "--atol", "1e-4", "--csv", csv.to_str().unwrap()]);
+        let out = pfclab(&[
+            "run",
+            "scenarios/scenario3-robustness.toml",
+            "--t-end",
+            "20",
+            "--rtol",
+            "1e-3",
+            "--atol",
+            "1e-4",
+            "--csv",
+            csv.to_str().unwrap(),
+        ]);
         failed_with(&out, &["cannot write the CSV file", csv.to_str().unwrap(), "No space left on device"]);
         assert_eq!(entries(&dir), Vec::<String>::new(), "a failed CSV leaves nothing");
         // fill the disk, then even a small atlas does not fit
         let _ = std::fs::write(d("filler"), vec![0u8; 2 << 20]);
         let out_p = d("a.jsonl");
-        let out = pfclab(&["atlas", "scenarios/paper.toml", "--grid", "J2=0.9:1.1:2", "--grid", "tau_st=1:1:1", "--t-end", "0.5", "--n", "6", "--rtol", "1e-3", "--atol", "1e-4", "--out", out_p.to_str().unwrap()]);
+        let out = pfclab(&[
+            "atlas",
+            "scenarios/paper.toml",
+            "--grid",
+            "J2=0.9:1.1:2",
+            "--grid",
+            "tau_st=1:1:1",
+            "--t-end",
+            "0.5",
+            "--n",
+            "6",
+            "--rtol",
+            "1e-3",
+            "--atol",
+            "1e-4",
+            "--out",
+            out_p.to_str().unwrap(),
+        ]);
         failed_with(&out, &["cannot write the atlas file", out_p.to_str().unwrap()]);
         assert_eq!(entries(&dir), vec!["filler".to_string()], "a failed atlas leaves nothing");
     });

@@ -1,4 +1,4 @@
-//! `pfclab figures` (issue 15): the files are written, are real pictures, and the captions
+//! `pfclab figures`: the files are written, are real pictures, and the captions
 //! carry pfclab's numbers beside the paper's.
 
 use pfclab::figures;
@@ -15,7 +15,12 @@ fn figures_are_written_with_the_library_numbers() {
     // the analysis figures (2, 4, 8, 9) of the first scenario, the PI run (Fig. 5) of the second
     for stem in ["fig02", "fig04", "fig08", "fig09", "fig05"] {
         for ext in ["svg", "png"] {
-            assert!(files.iter().any(|f| f.file_name().unwrap().to_string_lossy().starts_with(stem) && f.extension().unwrap() == ext), "{stem}.{ext} missing: {files:?}");
+            assert!(
+                files.iter().any(
+                    |f| f.file_name().unwrap().to_string_lossy().starts_with(stem) && f.extension().unwrap() == ext
+                ),
+                "{stem}.{ext} missing: {files:?}"
+            );
         }
     }
     for f in files.iter().filter(|f| f.extension().unwrap() == "png") {
@@ -27,7 +32,10 @@ fn figures_are_written_with_the_library_numbers() {
         colours.dedup();
         assert!(colours.len() > 20, "{}: only {} colours", f.display(), colours.len());
     }
-    let svg = std::fs::read_to_string(files.iter().find(|f| f.to_string_lossy().contains("fig04") && f.extension().unwrap() == "svg").unwrap()).unwrap();
+    let svg = std::fs::read_to_string(
+        files.iter().find(|f| f.to_string_lossy().contains("fig04") && f.extension().unwrap() == "svg").unwrap(),
+    )
+    .unwrap();
     assert!(svg.contains("Re s [1/s]") && svg.contains("Im s [1/s]"), "axis labels in the SVG");
     // the caption of Fig. 4 gives the PI interval of the README (115.7 … 1342 at 3 digits)
     // beside the paper's 90 … 1500

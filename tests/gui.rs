@@ -105,7 +105,10 @@ fn invalid_values_show_messages_not_panics() {
     settle(&mut h);
     let m = label_containing(&h, "L_d has degree");
     assert!(m.contains("L_d has degree 9, but (21) needs degree 5"), "{m:?} {:?}", h.state().messages());
-    assert!(!label_containing(&h, "the PFC controller needs a design").is_empty(), "the simulation must say why it did not run");
+    assert!(
+        !label_containing(&h, "the PFC controller needs a design").is_empty(),
+        "the simulation must say why it did not run"
+    );
     assert!(!label_containing(&h, "at k_fr = ").is_empty(), "the pole–zero analysis must still be shown");
     set_slider(&h, "reduced order n_r", 5.0);
     settle(&mut h);
@@ -150,7 +153,11 @@ fn exported_toml_reproduces_the_shown_measures_with_pfclab_run() {
     // `pfclab run --json` on the file: the same measures. serde_json's default float parser
     // is not correctly rounded (it can be off by one ulp), so the JSON numbers are compared
     // to 1e-14 relative; the exact comparison is the one above.
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_pfclab")).args(["run", "--json"]).arg(&path).output().expect("pfclab run");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_pfclab"))
+        .args(["run", "--json"])
+        .arg(&path)
+        .output()
+        .expect("pfclab run");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     let c = &v["cases"][0];
@@ -170,7 +177,10 @@ fn exported_toml_reproduces_the_shown_measures_with_pfclab_run() {
     assert_eq!(c["verdict_text"].as_str(), Some(verdict.text.as_str()));
     assert_eq!(c["steps"].as_u64(), Some(shown[0].steps as u64));
     // and the measures panel shows the verdict word, nothing pending
-    assert!(!label_containing(&h, &format!("{}: {}", shown[0].name, verdict.word.to_uppercase())).is_empty(), "the verdict word is shown");
+    assert!(
+        !label_containing(&h, &format!("{}: {}", shown[0].name, verdict.word.to_uppercase())).is_empty(),
+        "the verdict word is shown"
+    );
     assert!(label_containing(&h, "verdict: computing").is_empty());
     let _ = std::fs::remove_file(&path);
 }
@@ -186,7 +196,10 @@ fn the_time_responses_come_before_their_verdicts() {
         match w.rx.recv_timeout(Duration::from_secs(60)).expect("a message within 60 s") {
             Msg::Sim { id: 1, result, .. } => {
                 let s = result.expect("the simulation");
-                assert!(s.verdict_pending() && s.cases.iter().all(|c| c.verdict.is_none()), "the traces come without their verdicts");
+                assert!(
+                    s.verdict_pending() && s.cases.iter().all(|c| c.verdict.is_none()),
+                    "the traces come without their verdicts"
+                );
                 sim = Some(s);
             }
             Msg::Verdict { id: 1, result, .. } => {
@@ -205,7 +218,6 @@ fn the_time_responses_come_before_their_verdicts() {
     assert_eq!(shown.cases, vec![want]);
     assert_eq!(shown.omega0.last(), runs[0].trace.omega0.last());
 }
-
 
 #[test]
 fn save_session_writes_each_recompute_as_a_design_iteration() {
@@ -303,7 +315,11 @@ fn dragging_uses_the_scenarios_tolerances_by_default_and_release_sends_nothing_m
     assert_eq!(id, before, "the run of the value under the pointer is shown");
     h.drop_at(at(0.6));
     settle(&mut h);
-    assert_eq!(h.state().last_request(), before, "the run under the pointer was already accurate: no second run on release");
+    assert_eq!(
+        h.state().last_request(),
+        before,
+        "the run under the pointer was already accurate: no second run on release"
+    );
     assert_eq!(h.state().shown_sim().expect("sim").1.scenario.design.design_slope, held);
 }
 
@@ -316,14 +332,21 @@ fn the_app_opens_a_name_and_offers_the_catalogue() {
     let app = App::open(Some(Path::new("pi-kp2e5"))).expect("open by name");
     assert_eq!(app.params.sc.controller.kp, 2e5);
     assert_eq!(app.params.source, Some(Origin::File(Path::new("scenarios/pi-kp2e5.toml").to_path_buf())));
-    let files = std::fs::read_dir("scenarios").unwrap().filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "toml")).count();
+    let files = std::fs::read_dir("scenarios")
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "toml"))
+        .count();
     assert_eq!(app.params.scenario_choices.len(), files);
     assert!(app.params.scenario_choices.iter().all(|e| e.overrides_bundled));
     let empty = std::env::temp_dir().join(format!("pfclab-gui-empty-{}", std::process::id()));
     std::fs::create_dir_all(&empty).unwrap();
     let app2 = App::new(Scenario::paper(), Some(Origin::Bundled("paper")), &empty);
     assert_eq!(app2.params.scenario_choices.len(), bundled::bundled_names().len());
-    assert!(app2.params.scenario_choices.iter().all(|e| matches!(e.origin, Origin::Bundled(_)) && !e.description.is_empty()));
+    assert!(app2
+        .params
+        .scenario_choices
+        .iter()
+        .all(|e| matches!(e.origin, Origin::Bundled(_)) && !e.description.is_empty()));
     let e = App::open(Some(Path::new("no-such-scenario"))).err().expect("unknown name").to_string();
     assert!(e.contains("scenario1-tracking"), "{e}");
     std::fs::remove_dir_all(&empty).unwrap();
@@ -332,7 +355,10 @@ fn the_app_opens_a_name_and_offers_the_catalogue() {
 /// One frame of `app` on a plain context (as `pfclab bench --gui` runs it): the shapes it
 /// drew (nested lists flattened) and the triangles they tessellate to.
 fn frame_shapes(ctx: &egui::Context, app: &mut App) -> (Vec<egui::Shape>, usize) {
-    let input = egui::RawInput { screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1600.0, 1000.0))), ..Default::default() };
+    let input = egui::RawInput {
+        screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1600.0, 1000.0))),
+        ..Default::default()
+    };
     let out = ctx.run_ui(input, |ui| app.ui_root(ui));
     let mut flat = Vec::new();
     let mut todo: Vec<egui::Shape> = out.shapes.iter().map(|c| c.shape.clone()).collect();
@@ -346,7 +372,7 @@ fn frame_shapes(ctx: &egui::Context, app: &mut App) -> (Vec<egui::Shape>, usize)
     (flat, tris)
 }
 
-/// The plots' lines are stroked as paths, never as egui_plot's bands (which lost the steps of
+/// The plots' lines are stroked as paths, never as egui_plot's bands (which lose the steps of
 /// r, steep parts of the time responses and the Bode plot's spikes); turning anti-aliasing
 /// off (`pfclab gui --antialias off`, the default on a software OpenGL) reaches egui's
 /// tessellator and leaves well under half the triangles.
@@ -373,8 +399,8 @@ fn plot_lines_are_paths_and_antialiasing_off_cuts_the_triangles() {
     frame_shapes(&ctx, &mut app);
     assert!(!ctx.tessellation_options(|o| o.feathering), "the app's setting reaches egui");
     let (_, tris_plain) = frame_shapes(&ctx, &mut app);
-    // measured 27 900 against 67 700 (the text's quads are the same either way, so the bar
-    // is below the measured ratio of 2.4)
+    // the text's quads are the same either way, so the bar (under two thirds) is looser than
+    // the ratio of the plot lines alone
     assert!(3 * tris_plain < 2 * tris_aa, "{tris_plain} triangles without anti-aliasing, {tris_aa} with");
 }
 
@@ -382,10 +408,22 @@ fn plot_lines_are_paths_and_antialiasing_off_cuts_the_triangles() {
 #[test]
 fn software_renderers_are_recognized_by_name() {
     use pfclab::app::present::{software_renderer, Paint};
-    for soft in ["llvmpipe (LLVM 19.1.7, 256 bits)", "softpipe", "Mesa X11 swrast", "Google SwiftShader", "Apple Software Renderer", "GDI Generic"] {
+    for soft in [
+        "llvmpipe (LLVM 19.1.7, 256 bits)",
+        "softpipe",
+        "Mesa X11 swrast",
+        "Google SwiftShader",
+        "Apple Software Renderer",
+        "GDI Generic",
+    ] {
         assert!(software_renderer(soft), "{soft}");
     }
-    for hw in ["NVIDIA GeForce RTX 3060/PCIe/SSE2", "AMD Radeon Pro 5500M", "Mesa Intel(R) UHD Graphics 620 (KBL GT2)", "Apple M1"] {
+    for hw in [
+        "NVIDIA GeForce RTX 3060/PCIe/SSE2",
+        "AMD Radeon Pro 5500M",
+        "Mesa Intel(R) UHD Graphics 620 (KBL GT2)",
+        "Apple M1",
+    ] {
         assert!(!software_renderer(hw), "{hw}");
     }
     assert!(!Paint::for_renderer(Some("llvmpipe (LLVM 19.1.7, 256 bits)".into()), None).antialias);
@@ -414,7 +452,7 @@ fn the_antialiasing_checkbox_sets_the_paint() {
 }
 
 /// Presenter mode without a lesson: three views, the time responses across both columns
-/// above the pole–zero map (which sat beside them before, at half the width).
+/// above the pole–zero map.
 #[test]
 fn presenter_mode_puts_the_time_responses_across_the_width() {
     let mut h = harness(scenario1(40, 2.0));
@@ -430,5 +468,8 @@ fn presenter_mode_puts_the_time_responses_across_the_width() {
     let (time, pz, measures) = (rect("Time responses"), rect("Pole–zero map"), rect("Measures"));
     assert!(pz.top() > time.bottom() + 100.0, "the pole–zero map below the time responses: {time:?}, {pz:?}");
     assert!((pz.left() - time.left()).abs() < 1.0, "in the same column: {time:?}, {pz:?}");
-    assert!(measures.left() > pz.left() + 200.0 && (measures.top() - pz.top()).abs() < 1.0, "the measures beside it: {pz:?}, {measures:?}");
+    assert!(
+        measures.left() > pz.left() + 200.0 && (measures.top() - pz.top()).abs() < 1.0,
+        "the measures beside it: {pz:?}, {measures:?}"
+    );
 }

@@ -103,7 +103,10 @@ fn check(h: &Harness<'static, App>, n: usize, part: usize) {
         }
         (4, _) => {
             assert_eq!(sc.name, "paper");
-            assert_eq!((sc.controller.kind, sc.design.reduced_order, sc.design.ld_factors.len()), (ControllerKind::Pfc, 5, 5));
+            assert_eq!(
+                (sc.controller.kind, sc.design.reduced_order, sc.design.ld_factors.len()),
+                (ControllerKind::Pfc, 5, 5)
+            );
             let (_, a) = app.shown_analysis().expect("analysis");
             let p = a.pfc.as_ref().expect("the paper's design");
             assert!(p.aspr && p.relative_degree == 1, "P_r + F is ASPR with ν = 1");
@@ -111,7 +114,10 @@ fn check(h: &Harness<'static, App>, n: usize, part: usize) {
         }
         (5, _) => {
             assert_eq!(sc.name, "scenario1-tracking");
-            assert_eq!((sc.controller.kind, sc.controller.lambda, sc.controller.xi, sc.controller.k0), (ControllerKind::Pfc, 0.1, 1e8, 1.0));
+            assert_eq!(
+                (sc.controller.kind, sc.controller.lambda, sc.controller.xi, sc.controller.k0),
+                (ControllerKind::Pfc, 0.1, 1e8, 1.0)
+            );
             let c = &app.shown_measures().expect("measures")[0];
             assert!(c.k_final > 1e4 && c.k_final < 1e5, "k adapts to the order of the paper's 2.25e4: {}", c.k_final);
         }

@@ -1,4 +1,4 @@
-//! The figures the README reports, pinned (issue 12): a change that moves one of them fails
+//! The figures the README reports, pinned: a change that moves one of them fails
 //! here. Each tolerance says why it is what it is. The runs are deterministic (same inputs,
 //! same bits), so the tolerances only absorb the README's rounding, not noise.
 
@@ -117,7 +117,13 @@ fn at(c: &CaseResult, t: f64) -> (f64, f64) {
 #[test]
 fn pi_trajectories_at_a_few_times() {
     let c = run1(&scenario("pi-kp405.toml"));
-    for (t, w0, wl) in [(1.0, 1.7221366, 0.0393972), (5.0, 2.1211900, 2.6218552), (10.0, 2.6774493, 3.0948992), (20.0, 1.9725180, 2.1393655), (40.0, 2.2840136, 2.5135021)] {
+    for (t, w0, wl) in [
+        (1.0, 1.7221366, 0.0393972),
+        (5.0, 2.1211900, 2.6218552),
+        (10.0, 2.6774493, 3.0948992),
+        (20.0, 1.9725180, 2.1393655),
+        (40.0, 2.2840136, 2.5135021),
+    ] {
         let (a, b) = at(&c, t);
         close(&format!("k_P = 405: φ̇0({t})"), a, w0, 1e-3);
         close(&format!("k_P = 405: φ̇L({t})"), b, wl, 1e-3);

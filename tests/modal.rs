@@ -1,5 +1,5 @@
 //! Tests of the modal (exponential) integrator against known solutions and against a tight
-//! Rodas4 reference (issue 14).
+//! Rodas4 reference.
 
 use nalgebra::{DMatrix, DVector};
 use pfclab::model::friction::Friction;
@@ -92,7 +92,12 @@ fn scenario1_modal_matches_tight_rodas4() {
     let reference = rodas4_reference(&sc, ctrl, 1e-10);
     let (e0, el) = max_err(&fast, &reference);
     assert!(e0 < 1e-4 && el < 1e-4, "max error φ̇₀ {e0:e}, φ̇_L {el:e}");
-    assert!((fast.k_final - reference.k_final).abs() < 1e-3 * reference.k_final, "{} vs {}", fast.k_final, reference.k_final);
+    assert!(
+        (fast.k_final - reference.k_final).abs() < 1e-3 * reference.k_final,
+        "{} vs {}",
+        fast.k_final,
+        reference.k_final
+    );
     // most of the run is modal, in far fewer steps than Rodas4 takes at the same tolerance
     assert!(fast.stats.modal_steps * 2 > fast.stats.steps, "{:?}", fast.stats);
     let mut r4 = sc.clone();
@@ -109,10 +114,20 @@ fn scenario1_modal_matches_tight_rodas4() {
     assert!(e0 < 1e-4 && el < 1e-4, "rtol 1e-4: max error φ̇₀ {e0:e}, φ̇_L {el:e}");
     let e = |x: &[f64], y: &[f64]| x.iter().zip(y).fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
     let (tr, rf) = (&long.trace, &reference.trace);
-    assert!(e(&tr.e, &rf.e) < 1e-4 && e(&tr.ytilde, &rf.ytilde) < 1e-4, "e {:e}, ỹ {:e}", e(&tr.e, &rf.e), e(&tr.ytilde, &rf.ytilde));
+    assert!(
+        e(&tr.e, &rf.e) < 1e-4 && e(&tr.ytilde, &rf.ytilde) < 1e-4,
+        "e {:e}, ỹ {:e}",
+        e(&tr.e, &rf.e),
+        e(&tr.ytilde, &rf.ytilde)
+    );
     assert!(e(&tr.yr, &rf.yr) < 1e-9, "y_r {:e}", e(&tr.yr, &rf.yr));
     let kmax = rf.k.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    assert!(e(&tr.k, &rf.k) < 1e-4 * kmax && e(&tr.u, &rf.u) < 1e-4 * kmax, "k {:e}, u {:e} (k up to {kmax:e})", e(&tr.k, &rf.k), e(&tr.u, &rf.u));
+    assert!(
+        e(&tr.k, &rf.k) < 1e-4 * kmax && e(&tr.u, &rf.u) < 1e-4 * kmax,
+        "k {:e}, u {:e} (k up to {kmax:e})",
+        e(&tr.k, &rf.k),
+        e(&tr.u, &rf.u)
+    );
     // the app's live tolerances (rtol 1e-3, atol 1e-4: its "fast preview" while dragging)
     // are accurate too by the same measure (measured 2.0e-5 rad/s in φ̇₀)
     let mut live = sc.clone();
@@ -140,8 +155,12 @@ fn long_run_keeps_the_growth_rate() {
     assert!((wf - wr).abs() <= 1e-3 * wr, "frequency {wf} vs {wr}");
     // and the signals stay close over the whole run, relative to the ripple they carry
     let (e0, el) = max_err(&fast, &reference);
-    let swing = reference.trace.omega0.iter().skip(reference.trace.t.len() / 2).fold(0.0f64, |m, v| m.max((v - 2.0).abs()));
-    assert!(e0 < 2e-3 * swing && el < 2e-3 * swing, "max error over 400 s: φ̇₀ {e0:e}, φ̇_L {el:e}, ripple swing {swing:e}");
+    let swing =
+        reference.trace.omega0.iter().skip(reference.trace.t.len() / 2).fold(0.0f64, |m, v| m.max((v - 2.0).abs()));
+    assert!(
+        e0 < 2e-3 * swing && el < 2e-3 * swing,
+        "max error over 400 s: φ̇₀ {e0:e}, φ̇_L {el:e}, ripple swing {swing:e}"
+    );
 }
 
 /// A PI limit cycle through zero load speed (the stiff tanh corner of (4)) agrees with Rodas4.
@@ -160,9 +179,9 @@ fn stick_slip_limit_cycle_matches_rodas4() {
 
 /// Field frames at a rate that is not a whole number of signal samples (13.3 fps against
 /// 100 samples/s) are taken at the nearest signal sample, so the modal steps stay on the
-/// signal grid: about as many steps as at 12.5 fps (a frame every 8 samples), where before
-/// every frame between samples cut a step short (30 % more steps, and new step coefficients
-/// at almost every step). The frames are where they say they are.
+/// signal grid: about as many steps as at 12.5 fps (a frame every 8 samples), where a frame
+/// between samples would cut a step short at every frame (more steps, and new step
+/// coefficients at almost every step). The frames are where they say they are.
 #[test]
 fn field_frames_between_samples_do_not_cut_the_steps() {
     let mut sc = scenario("scenario1-tracking.toml");
@@ -232,10 +251,9 @@ fn fewer_field_frames_are_the_same_run() {
 /// inverse-iteration solves; the check, [`pfclab::sim::modal::basis_tolerance`], is a tenth of
 /// rtol), so even the tight run
 /// keeps both (its check is 1e-9) and stays modal to the end: two decompositions, Rodas4 only
-/// before the handover. Before, one solve left bases good to 1.3e-8 … 1.5e-8 only: the tight
-/// run refused them, and Rodas4 did the rest (25 828 steps) in between retries (and a fixed
-/// 1e-8 check, earlier, refused one even at rtol 1e-6: 2.2 s instead of 0.14 s). The two runs
-/// agree.
+/// before the handover. With one solve per eigenvector the bases are good to 1.3e-8 … 1.5e-8
+/// only, which the tight run's check refuses, leaving the rest of that run to Rodas4. The two
+/// runs agree.
 #[test]
 fn tight_runs_keep_their_modal_basis() {
     let mut sc = scenario("scenario1-long.toml");
@@ -278,14 +296,25 @@ fn a_settled_gain_gets_its_own_decomposition_when_it_pays() {
     longer.sim.t_end = 25.0;
     let long = sim::simulate(&longer, ctrl.clone(), "25 s").unwrap();
     assert_eq!(long.stats.decompositions, 2, "handover and settled gain: {:?}", long.stats);
-    assert!(long.stats.modal_steps < short.stats.modal_steps, "25 s in fewer steps than 20 s: {:?} vs {:?}", long.stats, short.stats);
+    assert!(
+        long.stats.modal_steps < short.stats.modal_steps,
+        "25 s in fewer steps than 20 s: {:?} vs {:?}",
+        long.stats,
+        short.stats
+    );
     let m = short.trace.t.len();
     let (a, b) = (&long.trace, &short.trace);
     assert!((a.t[m - 1] - b.t[m - 1]).abs() < 1e-12);
-    let d = (0..m).fold(0.0f64, |w, i| w.max((a.omega0[i] - b.omega0[i]).abs()).max((a.omega_l[i] - b.omega_l[i]).abs()));
+    let d =
+        (0..m).fold(0.0f64, |w, i| w.max((a.omega0[i] - b.omega0[i]).abs()).max((a.omega_l[i] - b.omega_l[i]).abs()));
     assert!(d < 1e-5, "the two runs over their common 20 s: {d:e}");
     let reference = rodas4_reference(&longer, ctrl, 1e-10);
     let (e0, el) = max_err(&long, &reference);
     assert!(e0 < 1e-4 && el < 1e-4, "max error φ̇₀ {e0:e}, φ̇_L {el:e}");
-    assert!((long.k_final - reference.k_final).abs() < 1e-3 * reference.k_final, "{} vs {}", long.k_final, reference.k_final);
+    assert!(
+        (long.k_final - reference.k_final).abs() < 1e-3 * reference.k_final,
+        "{} vs {}",
+        long.k_final,
+        reference.k_final
+    );
 }

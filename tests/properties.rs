@@ -1,4 +1,4 @@
-//! Property tests (proptest) of invariants a control engineer relies on (issue 12).
+//! Property tests (proptest) of invariants a control engineer relies on.
 
 use pfclab::analysis;
 use pfclab::design::pfc;

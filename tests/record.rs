@@ -15,7 +15,8 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn scenario(file: &str, t_end: f64, n: usize) -> Scenario {
-    let mut sc = Scenario::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(file).as_path()).unwrap();
+    let mut sc =
+        Scenario::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(file).as_path()).unwrap();
     sc.sim.t_end = t_end;
     sc.plant.n = n;
     sc.validate().unwrap();
@@ -60,7 +61,14 @@ fn run_recording_holds_the_simulated_signals_and_field() {
     for k in SIGNALS {
         assert!(ents.contains(&format!("{P}signals/{k}")), "{P}signals/{k} missing: {ents:?}");
     }
-    for e in [&format!("{P}shaft/profile"), &format!("{P}shaft/heatmap"), "analysis/pz/plant/poles", "analysis/pz/plant/zeros", "analysis/pz/pfc/poles", "report"] {
+    for e in [
+        &format!("{P}shaft/profile"),
+        &format!("{P}shaft/heatmap"),
+        "analysis/pz/plant/poles",
+        "analysis/pz/plant/zeros",
+        "analysis/pz/pfc/poles",
+        "report",
+    ] {
         assert!(ents.contains(e), "{e} missing: {ents:?}");
     }
     // the series are named with their units (Signal::description, Signal::unit)
@@ -73,11 +81,18 @@ fn run_recording_holds_the_simulated_signals_and_field() {
     let views = r.blueprint_views();
     let has = |class: &str, origin: &str| views.iter().any(|v| v.0 == class && v.1 == origin);
     assert_eq!(views.iter().filter(|v| v.0 == "TimeSeries").count(), 4, "{views:?}");
-    assert!(has("BarChart", &format!("/{P}shaft/profile")) && has("Tensor", &format!("/{P}shaft/heatmap")), "{views:?}");
+    assert!(
+        has("BarChart", &format!("/{P}shaft/profile")) && has("Tensor", &format!("/{P}shaft/heatmap")),
+        "{views:?}"
+    );
     assert!(has("2D", "/analysis/pz") && has("TextDocument", "/report"), "{views:?}");
     // the full-order closed loop at the end state (the verdict's evidence)
     assert!(has("2D", &format!("/{P}verdict/closed_loop")), "{views:?}");
-    assert!(ents.contains(&format!("{P}verdict/closed_loop/stable")) && ents.contains(&format!("{P}verdict/closed_loop/unstable")), "{ents:?}");
+    assert!(
+        ents.contains(&format!("{P}verdict/closed_loop/stable"))
+            && ents.contains(&format!("{P}verdict/closed_loop/unstable")),
+        "{ents:?}"
+    );
     assert!(has("3D", &format!("/{P}shaft/3d")), "the shaft in 3D: {views:?}");
     assert_eq!(views.len(), 10, "{views:?}");
     // every view shows data: each of its queries selects an entity of the recording
@@ -87,7 +102,9 @@ fn run_recording_holds_the_simulated_signals_and_field() {
         assert!(!q.is_empty() && q.iter().all(|q| !r.matching(q).is_empty()), "{class} '{name}': {q:?}");
     }
     let titles: Vec<&str> = queries.iter().filter(|v| v.0 == "TimeSeries").map(|v| v.1.as_str()).collect();
-    for t in ["speeds r, y_r, φ̇0, φ̇L, ỹ [rad/s]", "error e [rad/s]", "control u [N m]", "adaptive gain k(t) [N m s/rad]"] {
+    for t in
+        ["speeds r, y_r, φ̇0, φ̇L, ỹ [rad/s]", "error e [rad/s]", "control u [N m]", "adaptive gain k(t) [N m s/rad]"]
+    {
         assert!(titles.contains(&t), "{t}: {titles:?}");
     }
     assert!(queries.iter().any(|v| v.1 == "error e [rad/s]" && v.2 == [format!("/{P}signals/e")]), "{queries:?}");
@@ -172,17 +189,29 @@ fn shaft_in_3d(r: &Rrd, sc: &Scenario, tr: &pfclab::sim::Trace, p: &str, n1: usi
     let tw = twists(&tr.field_t, &tr.field, &keep);
     let f = twist_scale(&tw);
     let labels = r.labels(&e("labels"), "Points3D:labels");
-    assert!(labels.iter().any(|l| l.contains(&format!("z = {} m", sc.plant.l)) && l.ends_with(&format!("twist {}", shaft3d::fmt_scale(f)))), "{labels:?}");
+    assert!(
+        labels.iter().any(|l| l.contains(&format!("z = {} m", sc.plant.l))
+            && l.ends_with(&format!("twist {}", shaft3d::fmt_scale(f)))),
+        "{labels:?}"
+    );
     let (lo, hi) = colour_range(sc);
     let bar = r.labels(&e("colour_bar/labels"), "Points3D:labels");
-    assert!(bar.first().is_some_and(|l| l.contains(&format!("{lo} rad/s"))) && bar.last().is_some_and(|l| l.contains(&format!("{hi} rad/s"))), "{bar:?}");
+    assert!(
+        bar.first().is_some_and(|l| l.contains(&format!("{lo} rad/s")))
+            && bar.last().is_some_and(|l| l.contains(&format!("{hi} rad/s"))),
+        "{bar:?}"
+    );
     let cols = r.colors(&e("disks"), "Cylinders3D:colors", Some("sim_time"));
     let strips = r.strips3d(&e("stripes"), Some("sim_time"));
     assert_eq!((cols.len(), strips.len()), (frames, frames));
     for j in [0, frames / 2, frames - 1] {
         assert_eq!(cols[j].0, nanos(tr.field_t[j]));
         for i in [0, n1 / 2, n1 - 1] {
-            assert_eq!(cols[j].1[i], viridis((tr.field[j][i] - lo) / (hi - lo)).0 .0, "colour of disk {i} in frame {j}");
+            assert_eq!(
+                cols[j].1[i],
+                viridis((tr.field[j][i] - lo) / (hi - lo)).0 .0,
+                "colour of disk {i} in frame {j}"
+            );
             for (s, a0) in STRIPE_ANGLES.iter().enumerate() {
                 let q = strips[j].1[s][i];
                 let d = (q[1] as f64).atan2(q[0] as f64) - (a0 + f * tw[j][i]);
@@ -198,7 +227,12 @@ fn shaft_in_3d(r: &Rrd, sc: &Scenario, tr: &pfclab::sim::Trace, p: &str, n1: usi
     assert_eq!(r.blueprint_vec3(&format!("{v}/EyeControls3D"), "EyeControls3D:eye_up"), vec![EYE.2]);
     assert!(r.blueprint_components(&format!("{v}/LineGrid3D")).contains("LineGrid3D:plane"));
     let name = r.blueprint_views().into_iter().find(|x| x.0 == "3D").map(|x| x.2).unwrap_or_default();
-    assert!(name.contains("z compressed") && name.contains(&format!("L = {} m", sc.plant.l)) && name.contains(&format!("from {lo} (purple) to {hi} rad/s")), "{name}");
+    assert!(
+        name.contains("z compressed")
+            && name.contains(&format!("L = {} m", sc.plant.l))
+            && name.contains(&format!("from {lo} (purple) to {hi} rad/s")),
+        "{name}"
+    );
     // the largest drawn twist: between 36° and 90°
     let m = tw.iter().flatten().fold(0.0f64, |a, b| a.max(b.abs())) * f;
     assert!(m > std::f64::consts::FRAC_PI_2 / 2.5 && m <= std::f64::consts::FRAC_PI_2 + 1e-9, "{m}");
@@ -220,9 +254,13 @@ fn stick_slip_is_visible_on_the_3d_shaft() {
     let keep: Vec<usize> = (0..tr.field.len()).collect();
     let tw = pfclab::record::shaft3d::twists(&tr.field_t, &tr.field, &keep);
     let late: Vec<usize> = keep.iter().copied().filter(|&j| tr.field_t[j] >= 10.0).collect();
-    let (a, b) = late.iter().map(|&j| f * tw[j][20]).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let (a, b) =
+        late.iter().map(|&j| f * tw[j][20]).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     assert!(b - a > 20f64.to_radians(), "drawn twist swing {:.1}°", (b - a).to_degrees());
-    let (lo, hi) = late.iter().map(|&j| tr.field[j][20]).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let (lo, hi) = late
+        .iter()
+        .map(|&j| tr.field[j][20])
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     assert!(lo < 0.5 && hi > 2.5, "φ̇_L in {lo} … {hi}");
 }
 
@@ -311,7 +349,17 @@ fn every_case_of_scenario3_has_its_own_path() {
     record::record_run(&Sink::Save(path.clone()), &sc, &cases).unwrap();
     let r = Rrd::open(&path).unwrap();
     // the same shape as one case: cases/<the slug of the case's name>/…
-    let slugs = ["case_1_nominal", "case_2_0_5_0_5", "case_3_0_5_1_0", "case_4_0_5_1_5", "case_5_1_0_0_5", "case_6_1_0_1_5", "case_7_1_5_0_5", "case_8_1_5_1_0", "case_9_1_5_1_5"];
+    let slugs = [
+        "case_1_nominal",
+        "case_2_0_5_0_5",
+        "case_3_0_5_1_0",
+        "case_4_0_5_1_5",
+        "case_5_1_0_0_5",
+        "case_6_1_0_1_5",
+        "case_7_1_5_0_5",
+        "case_8_1_5_1_0",
+        "case_9_1_5_1_5",
+    ];
     assert_eq!(record::case_slugs(&cases.iter().map(|c| c.name.as_str()).collect::<Vec<_>>()), slugs);
     assert_eq!(r.cases().into_iter().collect::<Vec<_>>(), slugs);
     assert_one_shape(&r);
@@ -330,7 +378,10 @@ fn every_case_of_scenario3_has_its_own_path() {
         let h = r.tensors(&format!("{p}shaft/heatmap"), "Tensor:data", None);
         assert_eq!(h[0].1, vec![21u64, c.trace.field.len() as u64]);
         // the legend names the case
-        assert_eq!(r.labels(&format!("{p}signals/omega_0"), "SeriesLines:names"), [format!("φ̇₀ (motor) [rad/s]: {}", c.name)]);
+        assert_eq!(
+            r.labels(&format!("{p}signals/omega_0"), "SeriesLines:names"),
+            [format!("φ̇₀ (motor) [rad/s]: {}", c.name)]
+        );
     }
     assert_eq!(record::nominal_case(&sc), 0);
     assert!(r.has_blueprint());
@@ -346,7 +397,12 @@ fn every_case_of_scenario3_has_its_own_path() {
     let views = r.blueprint_views();
     let has = |class: &str, origin: &str| views.iter().any(|v| v.0 == class && v.1 == origin);
     let nom = "/cases/case_1_nominal/";
-    assert!(has("BarChart", &format!("{nom}shaft/profile")) && has("Tensor", &format!("{nom}shaft/heatmap")) && has("2D", &format!("{nom}verdict/closed_loop")), "{views:?}");
+    assert!(
+        has("BarChart", &format!("{nom}shaft/profile"))
+            && has("Tensor", &format!("{nom}shaft/heatmap"))
+            && has("2D", &format!("{nom}verdict/closed_loop")),
+        "{views:?}"
+    );
     shaft_in_3d(&r, &sc, &cases[0].trace, "cases/case_1_nominal/", 21);
     assert!(record::read::verify(&path).unwrap().contains("9 case(s) under cases/"));
 }
@@ -405,10 +461,15 @@ fn the_same_scenario_gives_the_same_logged_values() {
     }
     let (profile, heat) = (format!("{P}shaft/profile"), format!("{P}shaft/heatmap"));
     assert!(!a.tensors(&profile, "BarChart:values", Some("sim_time")).is_empty());
-    assert_eq!(a.tensors(&profile, "BarChart:values", Some("sim_time")), b.tensors(&profile, "BarChart:values", Some("sim_time")));
+    assert_eq!(
+        a.tensors(&profile, "BarChart:values", Some("sim_time")),
+        b.tensors(&profile, "BarChart:values", Some("sim_time"))
+    );
     assert_eq!(a.tensors(&heat, "Tensor:data", None), b.tensors(&heat, "Tensor:data", None));
     // the report too, except for the wall-clock times it states
-    let strip = |t: Option<String>| t.unwrap().lines().filter(|l| !l.contains("wall") && !l.contains("timing:")).collect::<Vec<_>>().join("\n");
+    let strip = |t: Option<String>| {
+        t.unwrap().lines().filter(|l| !l.contains("wall") && !l.contains("timing:")).collect::<Vec<_>>().join("\n")
+    };
     assert_eq!(strip(a.text("report")), strip(b.text("report")));
 }
 
@@ -425,7 +486,21 @@ fn pfclab(args: &[&str], path_env: Option<&str>) -> std::process::Output {
 fn record_cli_writes_one_file_per_scenario_and_verifies_it() {
     let dir = tmp("cli-out");
     let d = dir.to_str().unwrap();
-    let out = pfclab(&["record", "scenarios/scenario1-tracking.toml", "scenarios/pi-kp405.toml", "--out", d, "--t-end", "2", "--n", "20", "--no-analysis"], None);
+    let out = pfclab(
+        &[
+            "record",
+            "scenarios/scenario1-tracking.toml",
+            "scenarios/pi-kp405.toml",
+            "--out",
+            d,
+            "--t-end",
+            "2",
+            "--n",
+            "20",
+            "--no-analysis",
+        ],
+        None,
+    );
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(stdout.lines().filter(|l| l.contains(": ok,")).count(), 2, "{stdout}");
@@ -447,7 +522,19 @@ fn record_cli_writes_one_file_per_scenario_and_verifies_it() {
 #[test]
 fn sink_errors_name_what_is_wrong() {
     // unwritable path
-    let out = pfclab(&["run", "scenarios/scenario1-tracking.toml", "--t-end", "0.5", "--n", "10", "--save", "/nonexistent-dir/x.rrd"], None);
+    let out = pfclab(
+        &[
+            "run",
+            "scenarios/scenario1-tracking.toml",
+            "--t-end",
+            "0.5",
+            "--n",
+            "10",
+            "--save",
+            "/nonexistent-dir/x.rrd",
+        ],
+        None,
+    );
     assert!(!out.status.success());
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(e.contains("/nonexistent-dir"), "{e}");

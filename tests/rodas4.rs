@@ -1,4 +1,4 @@
-//! Rodas4 apart from the closed loop (issue 11): the stepper through its problem trait on
+//! Rodas4 apart from the closed loop: the stepper through its problem trait on
 //! small dense problems with known solutions. It shows the order of the method (global
 //! error ∝ h⁴), of its embedded estimate (local error ∝ h⁴, an order-3 solution), its
 //! L-stability on a stiff 2×2 system, the tolerance an adaptive run meets, and the limits
@@ -80,10 +80,17 @@ fn fixed_run(p: &mut Dense, y0: &[f64], t_end: f64, n: usize) -> Vec<f64> {
     let mut hmin = f64::INFINITY;
     let mut hmax = 0.0f64;
     let div = r
-        .run(p, &mut t, t_end, &mut x, |t0, _, _, t1, _, _| {
-            hmin = hmin.min(t1 - t0);
-            hmax = hmax.max(t1 - t0);
-        }, None)
+        .run(
+            p,
+            &mut t,
+            t_end,
+            &mut x,
+            |t0, _, _, t1, _, _| {
+                hmin = hmin.min(t1 - t0);
+                hmax = hmax.max(t1 - t0);
+            },
+            None,
+        )
         .unwrap();
     assert!(div.is_none());
     assert_eq!((r.stats.steps, r.stats.rejected), (n, 0), "not {n} fixed steps");
@@ -162,7 +169,8 @@ fn order_four_on_nonlinear_kaps() {
 /// One step of size h from y0: (the embedded estimate |k_6| as RMS, the local error of y₁).
 fn one_step(p: &mut Dense, y0: &[f64], h: f64, exact: &dyn Fn(f64) -> Vec<f64>) -> (f64, f64) {
     // rtol 0, atol 1: err is the RMS of k_6 itself
-    let opts = Rodas4Options { initial_step: h, ..Rodas4Options::from(Tolerances { rtol: 0.0, atol: 1.0, max_step: h }) };
+    let opts =
+        Rodas4Options { initial_step: h, ..Rodas4Options::from(Tolerances { rtol: 0.0, atol: 1.0, max_step: h }) };
     let mut r = Rodas4::new(p, opts);
     let mut x = y0.to_vec();
     let mut t = 0.0;
@@ -254,10 +262,17 @@ fn stiff_system_large_steps() {
         let mut x = y0.clone();
         let mut t = 0.0;
         let mut stiff_c = vec![c0[1]];
-        r.run(&mut p, &mut t, 1.0, &mut x, |_, _, _, _, x1, _| {
-            let c = &vi * nalgebra::DVector::from_column_slice(x1);
-            stiff_c.push(c[1]);
-        }, None)
+        r.run(
+            &mut p,
+            &mut t,
+            1.0,
+            &mut x,
+            |_, _, _, _, x1, _| {
+                let c = &vi * nalgebra::DVector::from_column_slice(x1);
+                stiff_c.push(c[1]);
+            },
+            None,
+        )
         .unwrap();
         assert_eq!((r.stats.steps, r.stats.rejected), (n, 0));
         // one step of ẏ = λ₂ y: R(hλ₂), to compare with the ratio of the stiff components
@@ -289,20 +304,30 @@ fn stiff_system_adaptive_meets_tolerance() {
         let mut x = y0.clone();
         let mut t = 0.0;
         let mut worst = 0.0f64;
-        r.run(&mut p, &mut t, 10.0, &mut x, |_, _, _, t1, x1, _| {
-            let ex = stiff_exact(&v, &c0, t1);
-            for (xi, ei) in x1.iter().zip(&ex) {
-                worst = worst.max((xi - ei).abs() / (atol + rtol * ei.abs()));
-            }
-        }, None)
+        r.run(
+            &mut p,
+            &mut t,
+            10.0,
+            &mut x,
+            |_, _, _, t1, x1, _| {
+                let ex = stiff_exact(&v, &c0, t1);
+                for (xi, ei) in x1.iter().zip(&ex) {
+                    worst = worst.max((xi - ei).abs() / (atol + rtol * ei.abs()));
+                }
+            },
+            None,
+        )
         .unwrap();
-        eprintln!("rtol {rtol:e}: {} steps, {} rejected, largest error / tolerance {worst:.3}", r.stats.steps, r.stats.rejected);
+        eprintln!(
+            "rtol {rtol:e}: {} steps, {} rejected, largest error / tolerance {worst:.3}",
+            r.stats.steps, r.stats.rejected
+        );
         assert!(worst <= 1.0, "rtol {rtol:e}: error {worst} × the tolerance");
         assert_eq!(p.rhs_calls, r.stats.rhs_evals);
     }
 }
 
-/// Today's limits, as [`Rodas4Options::from`] a [`Tolerances`] sets them.
+/// The limits, as [`Rodas4Options::from`] a [`Tolerances`] sets them.
 #[test]
 fn options_from_tolerances() {
     let o = Rodas4Options::from(Tolerances { rtol: 1e-6, atol: 1e-7, max_step: 0.01 });
@@ -332,7 +357,10 @@ fn cancel_interval_and_step_cap() {
     let mut r = Rodas4::new(&p, Rodas4Options { max_steps: 100, ..fixed(1e-3) });
     let (mut x, mut t) = (vec![1.0], 0.0);
     let out = r.run(&mut p, &mut t, 1.0, &mut x, |_, _, _, _, _, _| {}, None);
-    assert!(matches!(&out, Err(Error::Simulation { reason, .. }) if reason.starts_with("more than 1e2 steps")), "{out:?}");
+    assert!(
+        matches!(&out, Err(Error::Simulation { reason, .. }) if reason.starts_with("more than 1e2 steps")),
+        "{out:?}"
+    );
     assert_eq!(r.stats.steps, 101);
 }
 
@@ -353,11 +381,17 @@ fn singular_matrix_underflows() {
         fn solve(&mut self, _: &mut [f64]) {}
     }
     let mut p = Singular;
-    let opts = Rodas4Options { initial_step: 1.0, ..Rodas4Options::from(Tolerances { rtol: 1e-6, atol: 1e-6, max_step: 1.0 }) };
+    let opts = Rodas4Options {
+        initial_step: 1.0,
+        ..Rodas4Options::from(Tolerances { rtol: 1e-6, atol: 1e-6, max_step: 1.0 })
+    };
     let mut r = Rodas4::new(&p, opts);
     let (mut x, mut t) = (vec![0.0], 0.0);
     let out = r.run(&mut p, &mut t, 10.0, &mut x, |_, _, _, _, _, _| {}, None);
-    assert!(matches!(&out, Err(Error::Simulation { reason, .. }) if reason.ends_with("the iteration matrix is singular")), "{out:?}");
+    assert!(
+        matches!(&out, Err(Error::Simulation { reason, .. }) if reason.ends_with("the iteration matrix is singular")),
+        "{out:?}"
+    );
     // 1 · 0.25^j < 1e-12 first at j = 20
     assert_eq!(r.stats.rejected, 20);
     assert_eq!(r.h, 0.25f64.powi(20));

@@ -1,4 +1,4 @@
-//! Tests of the closed-loop simulation (issue 3).
+//! Tests of the closed-loop simulation.
 
 use pfclab::model::friction::Friction;
 use pfclab::model::shaft::Shaft;
@@ -18,7 +18,10 @@ fn run1(sc: &Scenario) -> CaseResult {
 
 #[test]
 fn structured_jacobian_and_solver_match_dense() {
-    let sc = Scenario { plant: pfclab::scenario::PlantParams { n: 12, ..Default::default() }, ..scenario("scenario1-tracking.toml") };
+    let sc = Scenario {
+        plant: pfclab::scenario::PlantParams { n: 12, ..Default::default() },
+        ..scenario("scenario1-tracking.toml")
+    };
     let ctrl = sim::controller_for(&Scenario::paper()).unwrap();
     let cl = ClosedLoop::new(Shaft::new(&sc.plant), Friction::from(&sc.friction), ctrl);
     let mut x = cl.initial_state(0.0);
@@ -120,12 +123,14 @@ fn undamped_free_shaft_keeps_its_energy() {
     let mut xe = x;
     let sig = pfclab::sim::signals::Signals::new(&sc, sc.sim.t_end);
     let tol = pfclab::sim::integrate::Tolerances { rtol: 1e-10, atol: 1e-10, max_step: 0.05 };
-    pfclab::sim::integrate::integrate(&cl, &sig, &mut xe, &tol.into(), 1e3, &mut |_, _, _, _, _, _, _| {}, None).unwrap();
+    pfclab::sim::integrate::integrate(&cl, &sig, &mut xe, &tol.into(), 1e3, &mut |_, _, _, _, _, _, _| {}, None)
+        .unwrap();
     let e1 = cl.shaft.energy(&xe);
     assert!(((e1 - e0) / e0).abs() < 1e-6, "energy {e0} -> {e1}");
     // and something moved: the motor speed changed along the way
     let w0 = &res.trace.omega0;
-    let spread = w0.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - w0.iter().cloned().fold(f64::INFINITY, f64::min);
+    let spread =
+        w0.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - w0.iter().cloned().fold(f64::INFINITY, f64::min);
     assert!(spread > 0.1, "{spread}");
 }
 
@@ -201,7 +206,11 @@ fn divergence_is_reported_not_a_nan_row() {
 /// a run whose cancel check never fires is the plain run.
 #[test]
 fn cancelled_run_stops_early() {
-    let sc = pfclab::scenario::Scenario::from_file(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/scenario1-tracking.toml"))).unwrap();
+    let sc = pfclab::scenario::Scenario::from_file(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/scenario1-tracking.toml"
+    )))
+    .unwrap();
     let mut sc = sc;
     sc.sim.t_end = 20.0;
     sc.sim.rtol = 1e-4;

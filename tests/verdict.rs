@@ -1,4 +1,4 @@
-//! Stability verdicts from the physics (issue 10): the full-order loop at the end state, the
+//! Stability verdicts from the physics: the full-order loop at the end state, the
 //! simulated ripple, and the verdict word.
 
 use pfclab::analysis;
@@ -93,7 +93,12 @@ fn spillover_ripple_grows_like_a_predicted_mode() {
     assert!(fo.rightmost.iter().filter(|m| m[0] >= 0.0).all(|m| m[1] > fo.design_band.unwrap()));
     let r = st.ripple().unwrap();
     assert_eq!(r.signal, "omega_0");
-    let mode = fo.poles.iter().filter(|z| z.re > 0.0 && z.im > 0.0).min_by(|a, b| (a.im - r.freq).abs().total_cmp(&(b.im - r.freq).abs())).unwrap();
+    let mode = fo
+        .poles
+        .iter()
+        .filter(|z| z.re > 0.0 && z.im > 0.0)
+        .min_by(|a, b| (a.im - r.freq).abs().total_cmp(&(b.im - r.freq).abs()))
+        .unwrap();
     assert!((r.freq - mode.im).abs() < 1e-3 * mode.im, "ripple at {} rad/s, nearest unstable mode {mode}", r.freq);
     let g = r.growth_rate.unwrap();
     assert!((g - mode.re).abs() < 0.05 * mode.re, "ripple grows at {g} 1/s, the mode at {} 1/s", mode.re);

@@ -21,7 +21,7 @@
 #
 #   sbatch --array=3,7 --export=ALL,PFCLAB_SHARDS=64 deploy/slurm/atlas.sbatch SCENARIO OUTDIR ATLAS-ARGS...
 #
-# PFCLAB: the pfclab binary (default: pfclab from PATH). Sizing: README, "Scale out".
+# PFCLAB: the pfclab binary (default: pfclab from PATH). Sizing: docs/src/atlas.md.
 #SBATCH --job-name=pfclab-atlas
 #SBATCH --array=1-16
 #SBATCH --cpus-per-task=2

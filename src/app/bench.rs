@@ -103,7 +103,11 @@ impl Pacer {
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
-    if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[v.len() / 2]
+    }
 }
 
 fn max(v: &[f64]) -> f64 {
@@ -117,7 +121,14 @@ fn max(v: &[f64]) -> f64 {
 /// frame times with a new result and without one (the decimated traces cached).
 /// `rtol`, `atol` set the live tolerances (default [`super::worker::LIVE_RTOL`], `LIVE_ATOL`);
 /// `antialias`: egui's anti-aliasing on or off ([`super::present::Paint`]).
-pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, atol: Option<f64>, antialias: bool) -> Result<String> {
+pub fn gui_latency(
+    path: &Path,
+    ns: &[usize],
+    steps: usize,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+    antialias: bool,
+) -> Result<String> {
     let mut s = String::new();
     let (base, origin) = crate::scenario::bundled::resolve(path)?;
     let live = (rtol.unwrap_or(super::worker::LIVE_RTOL), atol.unwrap_or(super::worker::LIVE_ATOL));
@@ -134,7 +145,17 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
     let _ = writeln!(
         s,
         "{:>9} {:>6} {:>14} {:>14} {:>14} {:>14} {:>10} {:>12} {:>10} {:>10} {:>7}",
-        "drag", "n", "analysis_med", "analysis_max", "plots_med", "plots_max", "sim_med", "verdict_med", "frame_med", "idle_med", "tris"
+        "drag",
+        "n",
+        "analysis_med",
+        "analysis_max",
+        "plots_med",
+        "plots_max",
+        "sim_med",
+        "verdict_med",
+        "frame_med",
+        "idle_med",
+        "tris"
     );
     for (mode, word) in [(TolMode::FastPreview, "preview"), (TolMode::Accurate, "accurate")] {
         for &n in ns {
@@ -153,7 +174,8 @@ pub fn gui_latency(path: &Path, ns: &[usize], steps: usize, rtol: Option<f64>, a
                 pacer.frame(&ctx, &mut app);
                 pacer.wait(Instant::now() + Duration::from_millis(100));
             }
-            let (mut an, mut pl, mut fr, mut sm, mut idle, mut vd) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            let (mut an, mut pl, mut fr, mut sm, mut idle, mut vd) =
+                (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
             let mut tris = Vec::new();
             for i in 0..steps {
                 app.params.sc.design.design_slope = -75.0 + 0.5 * (i as f64 + 1.0);

@@ -229,10 +229,12 @@ fn near(v: &[C64]) -> Vec<C64> {
 pub fn friction_view(sc: &Scenario, kfr: f64) -> FrictionView {
     let f = Friction::from(&sc.friction);
     let w_max = 5.0f64.max(sc.design.operating_speed * 1.5);
-    let curve = (0..=600).map(|i| {
-        let w = -0.5 + (w_max + 0.5) * i as f64 / 600.0;
-        [w, f.torque(w)]
-    }).collect();
+    let curve = (0..=600)
+        .map(|i| {
+            let w = -0.5 + (w_max + 0.5) * i as f64 / 600.0;
+            [w, f.torque(w)]
+        })
+        .collect();
     let w = sc.design.operating_speed;
     let (tau, slope) = f.torque_and_slope(w);
     // where (4) has the design slope: scan down from w_max for the first sign change of
@@ -247,7 +249,11 @@ pub fn friction_view(sc: &Scenario, kfr: f64) -> FrictionView {
             let (mut lo, mut hi) = (a, b);
             for _ in 0..60 {
                 let m = 0.5 * (lo + hi);
-                if g(m).signum() == g(lo).signum() { lo = m } else { hi = m }
+                if g(m).signum() == g(lo).signum() {
+                    lo = m
+                } else {
+                    hi = m
+                }
             }
             let x = 0.5 * (lo + hi);
             design_point = Some([x, f.torque(x)]);
@@ -349,7 +355,16 @@ pub fn case_view(c: &CaseResult) -> CaseView {
 /// The measures of an integrated case, its verdict pending.
 fn pending_case_view(r: &sim::Run) -> CaseView {
     let m = r.measures();
-    CaseView { name: r.name.clone(), omega0: m.omega0, omega_l: m.omega_l, t_adapted: m.t_adapted, k_final: m.k_final, steps: r.stats.steps, wall_ms: r.wall_ms, verdict: None }
+    CaseView {
+        name: r.name.clone(),
+        omega0: m.omega0,
+        omega_l: m.omega_l,
+        t_adapted: m.t_adapted,
+        k_final: m.k_final,
+        steps: r.stats.steps,
+        wall_ms: r.wall_ms,
+        verdict: None,
+    }
 }
 
 /// The verdict of a case as the app shows it.
@@ -365,7 +380,11 @@ pub fn verdict_view(c: &CaseResult) -> VerdictView {
         fastest: fo.and_then(|f| f.fastest()),
         ripple: c.stability.ripple().map(|r| (r.signal.clone(), r.freq, r.amplitude, r.growth_rate)),
         cl_poles: fo.map_or_else(Vec::new, |f| {
-            f.poles.iter().copied().filter(|z| z.norm() < if z.re >= 0.0 { CL_UNSTABLE_RADIUS } else { MAP_RADIUS }).collect()
+            f.poles
+                .iter()
+                .copied()
+                .filter(|z| z.norm() < if z.re >= 0.0 { CL_UNSTABLE_RADIUS } else { MAP_RADIUS })
+                .collect()
         }),
     }
 }
@@ -434,9 +453,9 @@ fn field_image(tr: &sim::Trace, length: f64) -> Option<FieldImage> {
     let width = cols.len();
     let scale = 1023.0 / (hi - lo);
     // the colour levels in the image's layout first (a frame is a column: read in order,
-    // written a row apart), then the pixels row by row; pixel by pixel a column at a time, a
-    // write per cache line, took 1.1 ms of the app's 13 ms simulation stage at n = 100 (now
-    // 0.5–0.6 ms, `pfclab bench --gui`)
+    // written a row apart), then the pixels row by row: pixel by pixel a column at a time
+    // would cost a write per cache line (the simulation stage that makes the image is timed
+    // by `pfclab bench --gui`)
     let mut level = vec![0u16; width * height];
     for (x, &c) in cols.iter().enumerate() {
         let frame = &tr.field[c];
@@ -477,14 +496,20 @@ pub fn sim_view(sc: &Scenario, a: &AnalysisView, tol: Tol) -> Result<SimView> {
 /// measures; the verdicts pending. Returns
 /// the view and the runs for [`verdicts`]. Gives up with [`Error::Cancelled`] once
 /// `cancel()` says so (checked every 64 integrator steps of every case).
-pub fn sim_runs(sc: &Scenario, plan: &SimPlan, tol: Tol, cancel: &(dyn Fn() -> bool + Sync)) -> Result<(SimView, Vec<sim::Run>)> {
+pub fn sim_runs(
+    sc: &Scenario,
+    plan: &SimPlan,
+    tol: Tol,
+    cancel: &(dyn Fn() -> bool + Sync),
+) -> Result<(SimView, Vec<sim::Run>)> {
     let t0 = Instant::now();
     sc.validate()?;
     let ctrl = plan.controller.clone().map_err(Error::Other)?;
     // the field image has FIELD_COLUMNS time columns at most: only every m-th frame is
     // made (the run itself is the scenario's, bit for bit: the exported TOML reproduces it)
     let frames = (sc.sim.t_end * sc.sim.field_fps + 1e-9).floor() + 1.0;
-    let every = if frames > FIELD_COLUMNS as f64 { (frames / FIELD_COLUMNS as f64).ceil().min(1e6) as usize } else { 1 };
+    let every =
+        if frames > FIELD_COLUMNS as f64 { (frames / FIELD_COLUMNS as f64).ceil().min(1e6) as usize } else { 1 };
     let runs = sim::integrate_cases_frames(sc, ctrl, cancel, every)?;
     let first = &runs[0];
     let tr = &first.trace;
@@ -521,7 +546,10 @@ pub fn sim_runs(sc: &Scenario, plan: &SimPlan, tol: Tol, cancel: &(dyn Fn() -> b
 pub fn verdicts(runs: Vec<sim::Run>, cancel: &(dyn Fn() -> bool + Sync)) -> Result<Verdicts> {
     use rayon::prelude::*;
     let t0 = Instant::now();
-    let cases = runs.into_par_iter().map(|r| if cancel() { Err(Error::Cancelled) } else { Ok(verdict_view(&r.evaluate())) }).collect::<Result<_>>()?;
+    let cases = runs
+        .into_par_iter()
+        .map(|r| if cancel() { Err(Error::Cancelled) } else { Ok(verdict_view(&r.evaluate())) })
+        .collect::<Result<_>>()?;
     Ok(Verdicts { cases, ms: t0.elapsed().as_secs_f64() * 1e3 })
 }
 
@@ -574,7 +602,11 @@ pub fn slow_view(
     if let Ok(d) = &core.design {
         v.k_star_reduced = Some(analysis::k_star(&analysis::reduced_k_stable(sc, core, d)?, ap.k_range[1]));
         check()?;
-        v.aspr_full = Some(analysis::aspr_full(core, &d.pfc).map(|c| (c.aspr, analysis::abscissa(&c.zeros))).map_err(|e| e.to_string()));
+        v.aspr_full = Some(
+            analysis::aspr_full(core, &d.pfc)
+                .map(|c| (c.aspr, analysis::abscissa(&c.zeros)))
+                .map_err(|e| e.to_string()),
+        );
         v.ms = t0.elapsed().as_secs_f64() * 1e3;
         emit(&v);
     }
@@ -640,7 +672,11 @@ mod tests {
         for x in [0, 1, 200, 533] {
             for node in 0..points {
                 let v = tr.field[3 * x][node];
-                let want = if v.is_finite() { colormap(((v - lo) / (hi - lo) * 1023.0).round() / 1023.0) } else { colormap(0.0) };
+                let want = if v.is_finite() {
+                    colormap(((v - lo) / (hi - lo) * 1023.0).round() / 1023.0)
+                } else {
+                    colormap(0.0)
+                };
                 let got = px(x, points - 1 - node);
                 assert_eq!(&got[..3], &want[..], "column {x}, point {node}");
                 assert_eq!(got[3], 255);

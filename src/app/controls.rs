@@ -77,8 +77,16 @@ impl App {
             let mut pick = None;
             egui::ComboBox::from_label("scenario").selected_text(current).show_ui(ui, |ui| {
                 for f in &self.params.scenario_choices {
-                    let text = if f.overrides_bundled { format!("{} (local file, overrides the bundled one)", label(&f.origin)) } else { label(&f.origin) };
-                    if ui.selectable_label(Some(&f.origin) == self.params.source.as_ref(), text).on_hover_text(&f.description).clicked() {
+                    let text = if f.overrides_bundled {
+                        format!("{} (local file, overrides the bundled one)", label(&f.origin))
+                    } else {
+                        label(&f.origin)
+                    };
+                    if ui
+                        .selectable_label(Some(&f.origin) == self.params.source.as_ref(), text)
+                        .on_hover_text(&f.description)
+                        .clicked()
+                    {
                         pick = Some(f.origin.clone());
                     }
                 }
@@ -107,7 +115,11 @@ impl App {
             let live = format!("live (rtol {:e}, atol {:e})", self.params.live_tol.0, self.params.live_tol.1);
             let before = self.params.tol_mode;
             ui.radio_value(&mut self.params.tol_mode, TolMode::Accurate, "accurate (the scenario's rtol, atol)");
-            ui.radio_value(&mut self.params.tol_mode, TolMode::FastPreview, format!("fast preview, {live}; accurate on release"));
+            ui.radio_value(
+                &mut self.params.tol_mode,
+                TolMode::FastPreview,
+                format!("fast preview, {live}; accurate on release"),
+            );
             ui.radio_value(&mut self.params.tol_mode, TolMode::Live, format!("always {live}, released too"));
             t.changed |= before != self.params.tol_mode;
             slider(ui, t, &mut self.params.live_tol.0, 1e-6, 1e-2, "live rtol", "", true);
@@ -155,7 +167,13 @@ impl App {
     fn rerun_group(&mut self, ui: &mut Ui) {
         use super::session::Target;
         egui::CollapsingHeader::new(RichText::new("Rerun").strong()).default_open(false).show(ui, |ui| {
-            ui.label(RichText::new(format!("each recompute is a step on `design_iteration` ({} so far)", self.session.first + self.session.steps.len())).small());
+            ui.label(
+                RichText::new(format!(
+                    "each recompute is a step on `design_iteration` ({} so far)",
+                    self.session.first + self.session.steps.len()
+                ))
+                .small(),
+            );
             let mut spawn = self.rerun_target == Target::Spawn;
             ui.horizontal(|ui| {
                 ui.radio_value(&mut spawn, true, "spawn viewer");
@@ -165,7 +183,10 @@ impl App {
                         Target::Connect(u) => u.clone(),
                         Target::Spawn => String::new(),
                     };
-                    ui.add(egui::TextEdit::singleline(&mut url).hint_text(rerun::DEFAULT_CONNECT_URL).desired_width(150.0)).labelled_by(connect.id);
+                    ui.add(
+                        egui::TextEdit::singleline(&mut url).hint_text(rerun::DEFAULT_CONNECT_URL).desired_width(150.0),
+                    )
+                    .labelled_by(connect.id);
                     self.rerun_target = Target::Connect(url);
                 } else {
                     self.rerun_target = Target::Spawn;
@@ -250,7 +271,9 @@ fn design_group(ui: &mut Ui, t: &mut Touch, sc: &mut Scenario) {
             match f.len() {
                 2 if f[0] != 0.0 => {
                     let mut root = -f[1] / f[0];
-                    let r = ui.add(Slider::new(&mut root, -20.0..=2.0).text(format!("L_d real root {}", i + 1)).suffix(" 1/s"));
+                    let r = ui.add(
+                        Slider::new(&mut root, -20.0..=2.0).text(format!("L_d real root {}", i + 1)).suffix(" 1/s"),
+                    );
                     t.note(&r);
                     if r.changed() {
                         *f = vec![1.0, -root];
@@ -261,7 +284,12 @@ fn design_group(ui: &mut Ui, t: &mut Touch, sc: &mut Scenario) {
                     let (mut w, mut z) = (w0, f[1] / f[0] / (2.0 * w0));
                     ui.horizontal(|ui| {
                         let r1 = ui.add(Slider::new(&mut z, -0.5..=2.0).text(format!("ζ{}", i + 1)));
-                        let r2 = ui.add(Slider::new(&mut w, 0.05..=50.0).logarithmic(true).text(format!("ω{}", i + 1)).suffix(" rad/s"));
+                        let r2 = ui.add(
+                            Slider::new(&mut w, 0.05..=50.0)
+                                .logarithmic(true)
+                                .text(format!("ω{}", i + 1))
+                                .suffix(" rad/s"),
+                        );
                         t.note(&r1);
                         t.note(&r2);
                         if r1.changed() || r2.changed() {

@@ -35,7 +35,16 @@ pub enum View {
 
 impl View {
     /// Every view, in the order of the full workbench.
-    pub const ALL: [View; 8] = [View::PoleZero, View::RootLocus, View::Bode, View::Time, View::Gain, View::Field, View::Friction, View::Measures];
+    pub const ALL: [View; 8] = [
+        View::PoleZero,
+        View::RootLocus,
+        View::Bode,
+        View::Time,
+        View::Gain,
+        View::Field,
+        View::Friction,
+        View::Measures,
+    ];
 
     /// The view's title (the heading drawn above it).
     pub fn title(self) -> &'static str {
@@ -109,11 +118,11 @@ pub const LESSONS: [Lesson; 7] = [
         title: "1. The friction curve (4) and its negative slope",
         text: &[
             "The load feels the friction torque τ_fr(ω_L) of (4): Coulomb τ_co, viscous τ_vi, the Stribeck peak τ_st decaying with b_sb.",
-            "Between ≈ 0.1 and 4 rad/s the curve falls (Fig. 2 left, red band): more speed, less friction.",
+            "Where the curve falls (the red band), more speed means less friction. The paper's Fig. 2 puts that band at 0.1 … 4 rad/s; (4) with Table 1's values falls over a narrower band, which the measures give.",
             "Linearized there, (10)–(11) get a negative slope k_fr: friction feeds energy into the load instead of damping it.",
             "The paper designs at k_fr = −75 N m s (Table 1), the steepest part of the Stribeck branch.",
         ],
-        try_this: "Switch \"linearize at\" to operating speed and move ω_L from 0.05 to 6 rad/s: the tangent turns, and k_fr changes sign near 4 rad/s. Raise τ_st and watch the dip deepen.",
+        try_this: "Switch \"linearize at\" to operating speed and move ω_L from 0.05 to 6 rad/s: the tangent turns, and k_fr changes sign where the red band ends. Raise τ_st and watch the dip deepen.",
         parts: &[Part { label: "open loop, paper's plant", source: Source::Nominal, name: Some("lesson-1-friction"), tweak: open_loop }],
         views: &[View::Friction, View::PoleZero, View::Measures],
         present_views: &[View::Friction, View::PoleZero],
@@ -187,9 +196,9 @@ pub const LESSONS: [Lesson; 7] = [
         title: "7. Beyond the paper: spillover over long horizons",
         text: &[
             "The PFC is designed on the reduced P_r (n_r = 5); the plant is the full-order model (8)–(9).",
-            "λ-tracking stops adapting as soon as |e| ≤ λ, at k ≈ 1.5e4; the full-order P + F needs k above k*_full (measures: ≈ 1.1e5).",
-            "So shaft modes near 26–66 rad/s are unstable at the adapted gain: they grow slowly (σ ≈ 0.02 1/s) — spillover of the neglected modes.",
-            "After a few hundred seconds ω₀ oscillates by about ±1 rad/s, while |e| stays near λ: y_F cancels most of it in the augmented output y + y_F.",
+            "λ-tracking stops adapting as soon as |e| ≤ λ; the full-order P + F needs k above k*_full, several times more (both in the measures).",
+            "So shaft modes above the reduced model's band are unstable at the adapted gain: they grow slowly (the verdict gives σ and ω) — spillover of the neglected modes.",
+            "Over a few hundred seconds the ω₀ ripple grows, while |e| stays near λ: y_F cancels most of it in the augmented output y + y_F.",
             "The paper's simulations stop at 60 s (Figs. 11, 12), where this is not yet visible.",
         ],
         try_this: "Watch ω₀ after 200 s and the ripple in the field; compare \"k*: full P + F\" with k_final in the measures and the red closed-loop poles in the pole–zero map. Move the gain floor m to 1.2 (k never below 1.2 k*_full): the verdict turns stable. Shorten t_end to 60 s and the paper's design looks clean.",
@@ -335,7 +344,9 @@ impl App {
     /// "name: computing…" while the verdict follows the time responses.
     pub fn verdict_lines(&self) -> Vec<String> {
         let text = |c: &super::CaseView| c.verdict.as_ref().map_or("computing…", |v| v.text.as_str()).to_string();
-        self.shown_measures().map(|cs| cs.iter().map(|c| format!("{}: {}", c.name, text(c))).collect()).unwrap_or_default()
+        self.shown_measures()
+            .map(|cs| cs.iter().map(|c| format!("{}: {}", c.name, text(c))).collect())
+            .unwrap_or_default()
     }
 
     /// The lesson panel (top of the window): picker, text, "try this", parts, buttons.
@@ -371,7 +382,11 @@ impl App {
             }
             ui.separator();
             let mut p = self.present;
-            if ui.checkbox(&mut p, "presenter mode").on_hover_text("F5: larger text, fewer and larger views, high contrast").changed() {
+            if ui
+                .checkbox(&mut p, "presenter mode")
+                .on_hover_text("F5: larger text, fewer and larger views, high contrast")
+                .changed()
+            {
                 let ctx = ui.ctx().clone();
                 action = Some(Box::new(move |a| a.set_present(&ctx, p)));
             }
@@ -405,7 +420,11 @@ impl App {
                     ui.separator();
                 }
                 let v = self.verdict_lines();
-                let text = if v.is_empty() { "verdict: simulating…".to_string() } else { format!("verdict: {}", v.join(" | ")) };
+                let text = if v.is_empty() {
+                    "verdict: simulating…".to_string()
+                } else {
+                    format!("verdict: {}", v.join(" | "))
+                };
                 ui.label(RichText::new(text).strong());
             });
         }

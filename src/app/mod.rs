@@ -220,6 +220,8 @@ pub struct App {
     pub shots: present::Shots,
     /// Anti-aliasing and the window's renderer.
     pub paint: present::Paint,
+    /// `pfclab gui --screenshot`: the picture to take once everything is computed.
+    exit_shot: Option<present::ExitShot>,
 }
 
 impl App {
@@ -234,7 +236,10 @@ impl App {
                     Origin::Bundled(n) => n.to_string(),
                     Origin::File(p) => p.display().to_string(),
                 };
-                files.insert(0, Entry { name, description: sc.description.clone(), origin: s.clone(), overrides_bundled: false });
+                files.insert(
+                    0,
+                    Entry { name, description: sc.description.clone(), origin: s.clone(), overrides_bundled: false },
+                );
             }
         }
         let stem = sc.name.clone();
@@ -274,6 +279,7 @@ impl App {
             saved_visuals: None,
             shots: present::Shots::default(),
             paint: present::Paint::new(),
+            exit_shot: None,
         };
         app.request(false);
         app
@@ -492,7 +498,11 @@ impl App {
         if self.jobs.save.as_ref().is_some_and(|j| j.is_finished()) {
             if let Some(j) = self.jobs.save.take() {
                 self.rerun_msg = Some(match j.join() {
-                    Ok(Ok(p)) => Ok(format!("saved the session ({} steps on `design_iteration`) to {}", self.session.steps.len(), p.display())),
+                    Ok(Ok(p)) => Ok(format!(
+                        "saved the session ({} steps on `design_iteration`) to {}",
+                        self.session.steps.len(),
+                        p.display()
+                    )),
                     Ok(Err(e)) => Err(e.to_string()),
                     Err(_) => Err("saving the session failed".into()),
                 });
@@ -518,10 +528,9 @@ impl App {
         if !self.jobs.wake_set {
             let c = ctx.clone();
             // one frame per message: egui answers `request_repaint()` with two frames ("to give
-            // some things time to settle"), a request with any delay with one; the second
-            // frame of a worker's message found nothing new, and ran beside the simulation
-            // (`pfclab bench --gui`: five frames before the time responses were drawn, two of
-            // them empty)
+            // some things time to settle") and a request with any delay with one; the second
+            // frame of a worker's message would find nothing new and run beside the simulation
+            // (`pfclab bench --gui` counts the frames)
             if let Ok(mut w) = self.jobs.wake.lock() {
                 *w = Some(Arc::new(move || c.request_repaint_after(std::time::Duration::from_nanos(1))));
             }
@@ -583,6 +592,7 @@ impl App {
             None => egui::CentralPanel::default().frame(central).show(ui, |ui| self.views(ui)),
         };
         self.note_drawn(&ctx);
+        self.exit_shot_step(&ctx);
     }
 
     fn update_texture(&mut self, ctx: &egui::Context) {
@@ -618,14 +628,22 @@ headless commands (`pfclab analyze SCENARIO`, `pfclab run SCENARIO`), or run the
 
 /// Opens the window (glow renderer, so it also runs on software OpenGL).
 pub fn run(path: Option<&Path>) -> Result<()> {
-    run_with(path, None, false, None)
+    run_with(path, None, false, None, None)
 }
 
 /// Opens the window on lesson `lesson` (1-based, see [`lessons::LESSONS`]; it replaces the
 /// scenario) and in presenter mode if `present`.
 /// `antialias`: anti-aliased lines and shapes on or off; `None`: on unless the window's
 /// OpenGL is a software renderer ([`present::Paint`]).
-pub fn run_with(path: Option<&Path>, lesson: Option<usize>, present: bool, antialias: Option<bool>) -> Result<()> {
+/// `screenshot`: once every view of the scenario is computed (the slow worker's thresholds
+/// included), save the window as this PNG and close it ([`present::ExitShot`]).
+pub fn run_with(
+    path: Option<&Path>,
+    lesson: Option<usize>,
+    present: bool,
+    antialias: Option<bool>,
+    screenshot: Option<&Path>,
+) -> Result<()> {
     if let Some(n) = lesson {
         if n == 0 || n > lessons::LESSONS.len() {
             return Err(Error::Other(format!("--lesson {n}: there are lessons 1 … {}", lessons::LESSONS.len())));
@@ -639,6 +657,12 @@ pub fn run_with(path: Option<&Path>, lesson: Option<usize>, present: bool, antia
         app.open_lesson(n)?;
     }
     app.request_present(present);
+    let shot_result = screenshot.map(|p| {
+        let shot = present::ExitShot::new(p.to_path_buf());
+        let result = shot.result.clone();
+        app.exit_shot = Some(shot);
+        result
+    });
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default().with_inner_size([1600.0, 1000.0]).with_title("pfclab workbench"),
         renderer: eframe::Renderer::Glow,
@@ -655,7 +679,15 @@ pub fn run_with(path: Option<&Path>, lesson: Option<usize>, present: bool, antia
             Ok(Box::new(app))
         }),
     )
-        .map_err(|e| Error::Other(format!("cannot open the window: {e}")))
+    .map_err(|e| Error::Other(format!("cannot open the window: {e}")))?;
+    match shot_result {
+        None => Ok(()),
+        Some(r) => match r.lock().ok().and_then(|mut g| g.take()) {
+            Some(Ok(_)) => Ok(()),
+            Some(Err(e)) => Err(Error::Other(format!("--screenshot: {e}"))),
+            None => Err(Error::Other("--screenshot: the window was closed before the picture was taken".into())),
+        },
+    }
 }
 
 #[cfg(test)]
@@ -666,12 +698,14 @@ mod tests {
 
     #[test]
     fn the_verdicts_fill_in_the_traces_they_belong_to() {
-        let mut sc = crate::scenario::Scenario::from_file(Path::new("scenarios/scenario1-tracking.toml")).expect("scenario 1");
+        let mut sc =
+            crate::scenario::Scenario::from_file(Path::new("scenarios/scenario1-tracking.toml")).expect("scenario 1");
         (sc.plant.n, sc.sim.t_end) = (20, 2.0);
         // the app's own workers answer request 1; their messages are never polled here
         let mut app = App::new(sc.clone(), None, Path::new("scenarios"));
         let core = crate::analysis::core(&sc).expect("core");
-        let (view, runs) = compute::sim_runs(&sc, &compute::sim_plan(&sc, &core), Tol::Accurate, &|| false).expect("sim");
+        let (view, runs) =
+            compute::sim_runs(&sc, &compute::sim_plan(&sc, &core), Tol::Accurate, &|| false).expect("sim");
         let verdicts = compute::verdicts(runs, &|| false).expect("verdicts");
         let (name, text) = (view.cases[0].name.clone(), verdicts.cases[0].text.clone());
         let t = Instant::now();
@@ -700,7 +734,11 @@ mod tests {
         assert!(!s.accept(1, Ok(10)), "an older value");
         assert_eq!(s.get(), Some((2, &20)));
         assert!(s.accept(3, Err("bad".into())));
-        assert_eq!((s.value(), s.error()), (Some(&20), Some((3, "bad"))), "the error of newer parameters beside the last value");
+        assert_eq!(
+            (s.value(), s.error()),
+            (Some(&20), Some((3, "bad"))),
+            "the error of newer parameters beside the last value"
+        );
         assert!(!s.accept(2, Ok(21)), "older than the error");
         assert!(s.accept(3, Ok(30)), "a piece of the same request");
         assert_eq!((s.get(), s.error()), (Some((3, &30)), None), "a value clears the error");

@@ -101,7 +101,14 @@ impl TraceCache {
     /// whose x span is the one it showed in the last frame (`data_span` before the first
     /// frame). `make(dx)` builds them with column width `dx` (see [`decimate`]); it is called
     /// only when the result, the width or the span changed.
-    pub fn get(&mut self, plot: Series, id: u64, columns: f32, data_span: f64, make: impl FnOnce(f64) -> Vec<Vec<PlotPoint>>) -> &[Vec<PlotPoint>] {
+    pub fn get(
+        &mut self,
+        plot: Series,
+        id: u64,
+        columns: f32,
+        data_span: f64,
+        make: impl FnOnce(f64) -> Vec<Vec<PlotPoint>>,
+    ) -> &[Vec<PlotPoint>] {
         let e = &mut self.entries[plot.index()];
         let span = e.shown_span.filter(|s| s.is_finite() && *s > 0.0).unwrap_or(data_span);
         let columns = if columns.is_finite() { columns.round().clamp(1.0, 1e5) as u32 } else { 1 };

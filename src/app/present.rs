@@ -35,13 +35,10 @@ pub fn present_visuals() -> Visuals {
 }
 
 /// How lines and shapes are drawn: with egui's anti-aliasing (feathered edges, more than
-/// twice the triangles) or without. A software OpenGL (Mesa's llvmpipe, a virtual machine, a
-/// lecture-hall PC without a driver) rasterizes every triangle on the CPU, beside the
-/// workers: there the scenario 1 window's ≈ 67 700 triangles per frame are ≈ 27 900 without
-/// anti-aliasing (`pfclab bench --gui`, `tris`); in an xvfb window on llvmpipe the time
-/// responses of a k_fr drag were drawn after a median of 37.9–41.2 ms instead of 46.1–53.5
-/// ms anti-aliased (README, "Latency"). Text is smoothed either way (it comes from the font
-/// texture).
+/// twice the triangles) or without. A software OpenGL (Mesa's llvmpipe, a lecture-hall PC
+/// without a driver) rasterizes every triangle on the CPU, beside the workers, so there the
+/// window draws without it (`pfclab bench --gui --antialias on|off` counts the triangles of
+/// each, column `tris`). Text is smoothed either way (it comes from the font texture).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Paint {
     /// Anti-aliased lines and shapes.
@@ -55,7 +52,18 @@ pub struct Paint {
 /// render drivers).
 pub fn software_renderer(name: &str) -> bool {
     let n = name.to_ascii_lowercase();
-    ["llvmpipe", "softpipe", "swrast", "swiftshader", "software rasterizer", "software renderer", "gdi generic", "basic render"].iter().any(|s| n.contains(s))
+    [
+        "llvmpipe",
+        "softpipe",
+        "swrast",
+        "swiftshader",
+        "software rasterizer",
+        "software renderer",
+        "gdi generic",
+        "basic render",
+    ]
+    .iter()
+    .any(|s| n.contains(s))
 }
 
 impl Default for Paint {
@@ -102,13 +110,99 @@ pub struct Shots {
 }
 
 /// Writes an egui screenshot as PNG.
+/// The picture is written beside `path` first and renamed into place, so `path` is either the
+/// complete PNG or untouched.
 pub fn save_png(img: &egui::ColorImage, path: &std::path::Path) -> std::result::Result<(), String> {
     let [w, h] = img.size;
     let bytes: Vec<u8> = img.pixels.iter().flat_map(|c| c.to_array()).collect();
-    image::save_buffer(path, &bytes, w as u32, h as u32, image::ExtendedColorType::Rgba8).map_err(|e| format!("{}: {e}", path.display()))
+    let part = crate::fsio::temp_path(path);
+    image::save_buffer_with_format(
+        &part,
+        &bytes,
+        w as u32,
+        h as u32,
+        image::ExtendedColorType::Rgba8,
+        image::ImageFormat::Png,
+    )
+    .and_then(|()| std::fs::rename(&part, path).map_err(image::ImageError::IoError))
+    .map_err(|e| {
+        let _ = std::fs::remove_file(&part);
+        format!("{}: {e}", path.display())
+    })
+}
+
+/// `pfclab gui --screenshot PNG`: wait until every worker has answered the latest request,
+/// let the layout settle for a few frames, save the window as PNG, then close the window.
+/// Bounded: after [`ExitShot::TIMEOUT`] the window closes with an error instead.
+#[derive(Debug)]
+pub struct ExitShot {
+    /// Where the PNG goes.
+    pub path: PathBuf,
+    /// Frames drawn since the app became idle.
+    settled_frames: u32,
+    /// The picture has been asked for.
+    requested: bool,
+    /// When waiting began.
+    started: std::time::Instant,
+    /// The outcome, read by [`super::run_with`] after the window closed.
+    pub result: Arc<Mutex<Option<std::result::Result<PathBuf, String>>>>,
+}
+
+impl ExitShot {
+    /// Frames drawn after the results are in, before the picture (text layout, textures).
+    pub const SETTLE_FRAMES: u32 = 3;
+    /// The longest wait for the results.
+    pub const TIMEOUT: std::time::Duration = std::time::Duration::from_secs(600);
+
+    /// Waits for the results, then writes `path`.
+    pub fn new(path: PathBuf) -> Self {
+        Self {
+            path,
+            settled_frames: 0,
+            requested: false,
+            started: std::time::Instant::now(),
+            result: Arc::new(Mutex::new(None)),
+        }
+    }
 }
 
 impl App {
+    /// One frame of `--screenshot`: counts settled frames, asks for the picture, and closes the
+    /// window once it is written (or the wait timed out).
+    pub(super) fn exit_shot_step(&mut self, ctx: &egui::Context) {
+        let ready = self.is_idle()
+            && self.shown_analysis().is_some()
+            && self.shown_sim().is_some_and(|s| !s.1.verdict_pending());
+        let Some(shot) = self.exit_shot.as_mut() else { return };
+        let done = shot.result.lock().map(|r| r.is_some()).unwrap_or(true);
+        if done {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
+        if shot.started.elapsed() > ExitShot::TIMEOUT {
+            if let Ok(mut r) = shot.result.lock() {
+                *r = Some(Err(format!("the results were not in after {} s", ExitShot::TIMEOUT.as_secs())));
+            }
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
+        if !shot.requested {
+            shot.settled_frames = if ready { shot.settled_frames + 1 } else { 0 };
+            if shot.settled_frames > ExitShot::SETTLE_FRAMES {
+                shot.requested = true;
+                let (path, result, c) = (shot.path.clone(), shot.result.clone(), ctx.clone());
+                ctx.request_screenshot(move |img| {
+                    let r = save_png(&img, &path).map(|()| path);
+                    if let Ok(mut l) = result.lock() {
+                        *l = Some(r);
+                    }
+                    c.request_repaint();
+                });
+            }
+        }
+        ctx.request_repaint_after(std::time::Duration::from_millis(50));
+    }
+
     /// Turns presenter mode on or off: zoom, visuals (the previous ones come back on off).
     pub fn set_present(&mut self, ctx: &egui::Context, on: bool) {
         if on == self.present {

@@ -132,7 +132,8 @@ impl Session {
     /// Writes the kept steps to an .rrd file (in a background thread); the result comes
     /// back through the returned handle.
     pub fn save(&self, path: &Path) -> std::thread::JoinHandle<Result<PathBuf>> {
-        let steps: Vec<(usize, SessionStep)> = self.steps.iter().enumerate().map(|(k, s)| (self.first + k, s.to_record())).collect();
+        let steps: Vec<(usize, SessionStep)> =
+            self.steps.iter().enumerate().map(|(k, s)| (self.first + k, s.to_record())).collect();
         let path = path.to_path_buf();
         std::thread::spawn(move || rs::save(&path, &steps))
     }

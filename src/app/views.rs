@@ -10,7 +10,9 @@ use crate::linear::tridiag::C64;
 use crate::paper;
 use crate::scenario::{ControllerKind, Linearize, PaperRun};
 use egui::{Color32, RichText, Ui};
-use egui_plot::{AxisHints, Corner, Legend, Line, MarkerShape, Plot, PlotImage, PlotPoint, PlotPoints, Points, Span, Text, VLine};
+use egui_plot::{
+    AxisHints, Corner, Legend, Line, MarkerShape, Plot, PlotImage, PlotPoint, PlotPoints, Points, Span, Text, VLine,
+};
 
 const RHP: Color32 = Color32::from_rgba_premultiplied(60, 10, 10, 40);
 const C_FULL: Color32 = Color32::from_rgb(120, 160, 255);
@@ -67,8 +69,8 @@ fn crossing(x: Option<Option<f64>>) -> String {
 
 /// A spinner that turns only when the app repaints anyway (every 100 ms while the workers
 /// run, and on every result): egui's `Spinner` asks for a repaint every frame, so while the
-/// workers were busy (the root loci take seconds) a software-rendered window painted without
-/// pause, on the cores the workers need.
+/// workers are busy (the root loci take seconds) a software-rendered window would paint
+/// without pause, on the cores the workers need.
 fn busy_mark(ui: &mut Ui) {
     let size = ui.style().spacing.interact_size.y;
     let (rect, response) = ui.allocate_exact_size(egui::vec2(size, size), egui::Sense::hover());
@@ -89,7 +91,11 @@ fn busy_mark(ui: &mut Ui) {
 impl App {
     pub(super) fn status_bar(&mut self, ui: &mut Ui) {
         ui.horizontal(|ui| {
-            let busy = |w: Worker| self.jobs.busy[super::slot(w)].filter(|_| !self.jobs.idle(w)).map_or("idle".to_string(), |w| format!("running {w}…"));
+            let busy = |w: Worker| {
+                self.jobs.busy[super::slot(w)]
+                    .filter(|_| !self.jobs.idle(w))
+                    .map_or("idle".to_string(), |w| format!("running {w}…"))
+            };
             let (fast, verdict, slow) = (busy(Worker::Fast), busy(Worker::Verdict), busy(Worker::Slow));
             if !self.is_idle() {
                 busy_mark(ui);
@@ -230,32 +236,83 @@ fn pole_zero(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, w: f32, h: f3
         .show(ui, |p| {
             p.span(Span::new("RHP", 0.0..=1e6).fill(RHP));
             p.points(Points::new("P poles", pts(&a.poles)).shape(MarkerShape::Cross).radius(4.0).color(C_FULL));
-            p.points(Points::new("P zeros", pts(&a.zeros)).shape(MarkerShape::Circle).filled(false).radius(4.0).color(C_FULL));
-            p.points(Points::new("P_r poles", pts(&a.reduced_poles)).shape(MarkerShape::Cross).radius(6.0).color(C_RED));
-            p.points(Points::new("P_r zeros", pts(&a.reduced_zeros)).shape(MarkerShape::Circle).filled(false).radius(6.0).color(C_RED));
+            p.points(
+                Points::new("P zeros", pts(&a.zeros))
+                    .shape(MarkerShape::Circle)
+                    .filled(false)
+                    .radius(4.0)
+                    .color(C_FULL),
+            );
+            p.points(
+                Points::new("P_r poles", pts(&a.reduced_poles)).shape(MarkerShape::Cross).radius(6.0).color(C_RED),
+            );
+            p.points(
+                Points::new("P_r zeros", pts(&a.reduced_zeros))
+                    .shape(MarkerShape::Circle)
+                    .filled(false)
+                    .radius(6.0)
+                    .color(C_RED),
+            );
             if let Ok(f) = &a.pfc {
                 p.points(Points::new("F poles", pts(&f.poles)).shape(MarkerShape::Diamond).radius(5.0).color(C_F));
-                p.points(Points::new("F zeros", pts(&f.zeros)).shape(MarkerShape::Square).filled(false).radius(5.0).color(C_F));
-                p.points(Points::new("P_r+F zeros", pts(&f.ptilde_zeros)).shape(MarkerShape::Circle).radius(3.5).color(C_PT));
+                p.points(
+                    Points::new("F zeros", pts(&f.zeros))
+                        .shape(MarkerShape::Square)
+                        .filled(false)
+                        .radius(5.0)
+                        .color(C_F),
+                );
+                p.points(
+                    Points::new("P_r+F zeros", pts(&f.ptilde_zeros)).shape(MarkerShape::Circle).radius(3.5).color(C_PT),
+                );
             }
             if let Some(v) = sim.and_then(|s| s.cases.first()).and_then(|c| c.verdict.as_ref()) {
                 let (st, un): (Vec<C64>, Vec<C64>) = v.cl_poles.iter().partition(|z| z.re < 0.0);
-                p.points(Points::new("closed loop at k_final (full order)", pts(&st)).shape(MarkerShape::Plus).radius(3.0).color(Color32::GRAY));
+                p.points(
+                    Points::new("closed loop at k_final (full order)", pts(&st))
+                        .shape(MarkerShape::Plus)
+                        .radius(3.0)
+                        .color(Color32::GRAY),
+                );
                 if !un.is_empty() {
-                    p.points(Points::new(format!("  unstable: {} mode(s)", v.unstable_modes), pts(&un)).shape(MarkerShape::Plus).radius(5.0).color(Color32::from_rgb(255, 60, 60)));
+                    p.points(
+                        Points::new(format!("  unstable: {} mode(s)", v.unstable_modes), pts(&un))
+                            .shape(MarkerShape::Plus)
+                            .radius(5.0)
+                            .color(Color32::from_rgb(255, 60, 60)),
+                    );
                 }
             }
         });
 }
 
 #[allow(clippy::too_many_arguments)]
-fn root_locus(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option<&SlowView>, kind: &ControllerKind, kp: f64, w: f32, h: f32) {
+fn root_locus(
+    ui: &mut Ui,
+    a: &AnalysisView,
+    sim: Option<&SimView>,
+    slow: Option<&SlowView>,
+    kind: &ControllerKind,
+    kp: f64,
+    w: f32,
+    h: f32,
+) {
     let pi = *kind == ControllerKind::Pi;
     let caption = if pi {
-        format!("PI loop (16), full model, over k_P; now k_P = {}: {}", fmt_g(kp, 4), if a.pi_stable_now { "stable" } else { "UNSTABLE" })
+        format!(
+            "PI loop (16), full model, over k_P; now k_P = {}: {}",
+            fmt_g(kp, 4),
+            if a.pi_stable_now { "stable" } else { "UNSTABLE" }
+        )
     } else {
-        let k = sim.filter(|s| s.scenario.controller.kind == ControllerKind::Pfc).and_then(|s| s.cases.first()).map(|c| c.k_final);
-        format!("reduced P_r+F under u = −k e, k = 1 … 1e8; red: at k(t_end) = {}", k.map_or("—".into(), |k| fmt_g(k, 4)))
+        let k = sim
+            .filter(|s| s.scenario.controller.kind == ControllerKind::Pfc)
+            .and_then(|s| s.cases.first())
+            .map(|c| c.k_final);
+        format!(
+            "reduced P_r+F under u = −k e, k = 1 … 1e8; red: at k(t_end) = {}",
+            k.map_or("—".into(), |k| fmt_g(k, 4))
+        )
     };
     ui.label(RichText::new(caption).small());
     Plot::new("locus")
@@ -264,30 +321,44 @@ fn root_locus(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option
         .legend(legend(ui, Corner::LeftBottom).background_alpha(0.6))
         .custom_x_axes(x_axis("Re s [1/s]"))
         .show(ui, |p| {
-        p.span(Span::new("RHP", 0.0..=1e6).fill(RHP));
-        if pi {
-            if let Some(l) = slow.and_then(|s| s.locus_pi.as_ref()) {
-                let all: Vec<[f64; 2]> = l.iter().flat_map(|(_, v)| v.iter().map(|z| [z.re, z.im])).collect();
-                p.points(Points::new("closed-loop poles over k_P", all).radius(1.5).color(Color32::GRAY));
+            p.span(Span::new("RHP", 0.0..=1e6).fill(RHP));
+            if pi {
+                if let Some(l) = slow.and_then(|s| s.locus_pi.as_ref()) {
+                    let all: Vec<[f64; 2]> = l.iter().flat_map(|(_, v)| v.iter().map(|z| [z.re, z.im])).collect();
+                    p.points(Points::new("closed-loop poles over k_P", all).radius(1.5).color(Color32::GRAY));
+                }
+                p.points(Points::new("at the current k_P", pts(&a.pi_poles_now)).radius(4.0).color(C_NOW));
+            } else {
+                let all: Vec<[f64; 2]> = a
+                    .locus_reduced
+                    .iter()
+                    .flat_map(|(_, v)| v.iter().filter(|z| z.norm() < 40.0).map(|z| [z.re, z.im]))
+                    .collect();
+                p.points(Points::new("closed-loop poles over k", all).radius(1.5).color(Color32::GRAY));
+                if let Ok(f) = &a.pfc {
+                    p.points(
+                        Points::new(
+                            "open-loop poles (k = 0)",
+                            pts(&[a.reduced_poles.clone(), f.poles.clone()].concat()),
+                        )
+                        .shape(MarkerShape::Cross)
+                        .radius(5.0)
+                        .color(C_RED),
+                    );
+                    p.points(
+                        Points::new("P_r+F zeros (k large)", pts(&f.ptilde_zeros))
+                            .shape(MarkerShape::Circle)
+                            .filled(false)
+                            .radius(5.0)
+                            .color(C_PT),
+                    );
+                }
+                if let Some(s) = sim {
+                    let near: Vec<C64> = s.poles_at_k.iter().copied().filter(|z| z.norm() < 40.0).collect();
+                    p.points(Points::new("at k(t_end)", pts(&near)).radius(4.0).color(C_NOW));
+                }
             }
-            p.points(Points::new("at the current k_P", pts(&a.pi_poles_now)).radius(4.0).color(C_NOW));
-        } else {
-            let all: Vec<[f64; 2]> = a
-                .locus_reduced
-                .iter()
-                .flat_map(|(_, v)| v.iter().filter(|z| z.norm() < 40.0).map(|z| [z.re, z.im]))
-                .collect();
-            p.points(Points::new("closed-loop poles over k", all).radius(1.5).color(Color32::GRAY));
-            if let Ok(f) = &a.pfc {
-                p.points(Points::new("open-loop poles (k = 0)", pts(&[a.reduced_poles.clone(), f.poles.clone()].concat())).shape(MarkerShape::Cross).radius(5.0).color(C_RED));
-                p.points(Points::new("P_r+F zeros (k large)", pts(&f.ptilde_zeros)).shape(MarkerShape::Circle).filled(false).radius(5.0).color(C_PT));
-            }
-            if let Some(s) = sim {
-                let near: Vec<C64> = s.poles_at_k.iter().copied().filter(|z| z.norm() < 40.0).collect();
-                p.points(Points::new("at k(t_end)", pts(&near)).radius(4.0).color(C_NOW));
-            }
-        }
-    });
+        });
 }
 
 fn bode(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
@@ -321,7 +392,7 @@ fn bode(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
 
 /// A plot's legend in `corner`. When the UI is zoomed as much as presenter mode zooms it
 /// ([`super::present::PRESENT_ZOOM`], or more with ctrl +) it takes the small text style:
-/// at the body size, five entries covered most of the time responses in presenter mode. (A
+/// at the body size, five entries would cover most of the time responses in presenter mode. (A
 /// smaller zoom keeps the body size: the small style at 1.1 would read smaller than at 1.)
 fn legend(ui: &Ui, corner: Corner) -> Legend {
     let l = Legend::default().position(corner);
@@ -335,8 +406,8 @@ fn legend(ui: &Ui, corner: Corner) -> Legend {
 /// A line of the plots, stroked as a path through its points. egui_plot would draw a line
 /// with two consecutive points within 1 px in x as a band (each 1-px bucket's y range,
 /// linear between the buckets' centres), which loses what happens between two buckets: the
-/// reference's steps and steep parts of the time responses had gaps (whole pixel rows
-/// without anti-aliasing, faint ones with it), the Bode plot's resonance spikes were cut
+/// reference's steps and steep parts of the time responses would have gaps (whole pixel rows
+/// without anti-aliasing, faint ones with it), the Bode plot's resonance spikes would be cut
 /// short and its phase jumps drawn as dots. The time responses are decimated to the plot's
 /// pixel columns already ([`decimate`]: about two points per column), the Bode plot has 400
 /// frequencies and the friction curve 601 speeds, so the paths stay short.
@@ -415,7 +486,13 @@ fn gain_plot(ui: &mut Ui, sim: Option<(u64, &SimView)>, traces: &mut TraceCache,
         .show(ui, |p| {
             p.line(trace(label, PlotPoints::Borrowed(lk)).color(C_NOW));
             if s.scenario.controller.kind == ControllerKind::Pfc {
-                p.line(trace("paper: k = 2.25e4", lin(&[s.t[0], *s.t.last().unwrap_or(&1.0)], &[paper::K_ADAPTED.log10(); 2])).color(Color32::DARK_GRAY));
+                p.line(
+                    trace(
+                        "paper: k = 2.25e4",
+                        lin(&[s.t[0], *s.t.last().unwrap_or(&1.0)], &[paper::K_ADAPTED.log10(); 2]),
+                    )
+                    .color(Color32::DARK_GRAY),
+                );
             }
         });
     traces.shown(Series::Gain, resp.transform.bounds().width());
@@ -427,41 +504,64 @@ fn field_plot(ui: &mut Ui, sim: Option<&SimView>, tex: Option<egui::TextureId>, 
         return;
     };
     let Some(f) = &s.field else { return };
-    ui.label(RichText::new(format!("colour: dφ/dt from {:.2} (dark) to {:.2} rad/s (yellow); z = 0 motor, z = L load", f.v_range[0], f.v_range[1])).small());
+    ui.label(
+        RichText::new(format!(
+            "colour: dφ/dt from {:.2} (dark) to {:.2} rad/s (yellow); z = 0 motor, z = L load",
+            f.v_range[0], f.v_range[1]
+        ))
+        .small(),
+    );
     let [t0, t1] = f.t_range;
     Plot::new("field").width(w).height(h - 16.0).custom_x_axes(x_axis("t [s]")).y_axis_label("z [m]").show(ui, |p| {
-        p.image(PlotImage::new("dφ/dt (z,t)", tex, PlotPoint::new(0.5 * (t0 + t1), 0.5 * f.length), [(t1 - t0) as f32, f.length as f32]));
+        p.image(PlotImage::new(
+            "dφ/dt (z,t)",
+            tex,
+            PlotPoint::new(0.5 * (t0 + t1), 0.5 * f.length),
+            [(t1 - t0) as f32, f.length as f32],
+        ));
     });
 }
 
 fn friction_plot(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
     let f = &a.friction;
     let [w0, tau0, s0] = f.op;
-    ui.label(RichText::new(format!(
-        "slope of (4) at {:.2} rad/s: {:.2} N m s; linearized with k_fr = {:.2} N m s{}",
-        w0,
-        s0,
-        a.kfr,
-        if a.linearize == Linearize::DesignSlope { " (design slope)" } else { "" }
-    )).small());
-    Plot::new("friction").width(w).height(h - 16.0).custom_x_axes(x_axis("ω_L [rad/s]")).y_axis_label("τ_fr [N m]").legend(legend(ui, Corner::RightBottom)).show(ui, |p| {
-        for (lo, hi) in &f.negative {
-            p.span(Span::new("negative slope", *lo..=*hi).fill(RHP));
-        }
-        p.line(trace("τ_fr (4)", PlotPoints::new(f.curve.clone())).color(C_FULL));
-        let d = 0.6;
-        p.line(trace("tangent at the operating point", vec![[w0 - d, tau0 - s0 * d], [w0 + d, tau0 + s0 * d]]).color(Color32::GRAY));
-        p.points(Points::new("operating point", vec![[w0, tau0]]).radius(5.0).color(C_NOW));
-        if a.linearize == Linearize::DesignSlope {
-            if let Some([wd, td]) = f.design_point {
-                let k = a.kfr;
-                p.line(trace("slope k_fr", vec![[wd - 0.3, td - k * 0.3], [wd + 0.3, td + k * 0.3]]).color(C_RED));
-                p.points(Points::new("slope = k_fr here", vec![[wd, td]]).radius(4.0).color(C_RED));
-            } else {
-                p.text(Text::new("nodp", PlotPoint::new(w0, tau0), "(4) never has slope k_fr").color(C_RED));
+    ui.label(
+        RichText::new(format!(
+            "slope of (4) at {:.2} rad/s: {:.2} N m s; linearized with k_fr = {:.2} N m s{}",
+            w0,
+            s0,
+            a.kfr,
+            if a.linearize == Linearize::DesignSlope { " (design slope)" } else { "" }
+        ))
+        .small(),
+    );
+    Plot::new("friction")
+        .width(w)
+        .height(h - 16.0)
+        .custom_x_axes(x_axis("ω_L [rad/s]"))
+        .y_axis_label("τ_fr [N m]")
+        .legend(legend(ui, Corner::RightBottom))
+        .show(ui, |p| {
+            for (lo, hi) in &f.negative {
+                p.span(Span::new("negative slope", *lo..=*hi).fill(RHP));
             }
-        }
-    });
+            p.line(trace("τ_fr (4)", PlotPoints::new(f.curve.clone())).color(C_FULL));
+            let d = 0.6;
+            p.line(
+                trace("tangent at the operating point", vec![[w0 - d, tau0 - s0 * d], [w0 + d, tau0 + s0 * d]])
+                    .color(Color32::GRAY),
+            );
+            p.points(Points::new("operating point", vec![[w0, tau0]]).radius(5.0).color(C_NOW));
+            if a.linearize == Linearize::DesignSlope {
+                if let Some([wd, td]) = f.design_point {
+                    let k = a.kfr;
+                    p.line(trace("slope k_fr", vec![[wd - 0.3, td - k * 0.3], [wd + 0.3, td + k * 0.3]]).color(C_RED));
+                    p.points(Points::new("slope = k_fr here", vec![[wd, td]]).radius(4.0).color(C_RED));
+                } else {
+                    p.text(Text::new("nodp", PlotPoint::new(w0, tau0), "(4) never has slope k_fr").color(C_RED));
+                }
+            }
+        });
 }
 
 /// The crossing/threshold line for the current k_fr (the kittest tests read it).
@@ -471,11 +571,23 @@ pub fn crossing_status(a: &AnalysisView) -> String {
     } else {
         format!("zeros: {} in the RHP (max Re = {:.4} 1/s)", a.rhp_zeros, a.zero_abscissa)
     };
-    let poles = if a.rhp_poles == 0 { "poles: none in the RHP".to_string() } else { format!("poles: {} in the RHP", a.rhp_poles) };
+    let poles = if a.rhp_poles == 0 {
+        "poles: none in the RHP".to_string()
+    } else {
+        format!("poles: {} in the RHP", a.rhp_poles)
+    };
     format!("at k_fr = {:.3} N m s: {zeros}; {poles}", a.kfr)
 }
 
-fn measures(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option<&SlowView>, slow_stale: bool, w: f32, h: f32) {
+fn measures(
+    ui: &mut Ui,
+    a: &AnalysisView,
+    sim: Option<&SimView>,
+    slow: Option<&SlowView>,
+    slow_stale: bool,
+    w: f32,
+    h: f32,
+) {
     egui::ScrollArea::both().id_salt("measures").max_height(h).max_width(w).show(ui, |ui| {
         // the verdict first: word, margin, unstable modes, ripple (the sentence on hover)
         for c in sim.map_or(&[][..], |s| &s.cases[..]) {
@@ -493,16 +605,32 @@ fn measures(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option<&
                 (Some(m), Some(ks)) => format!(", k/k*_full = {m:.3} (k*_full = {})", fmt_g(ks, 3)),
                 _ => String::new(),
             };
-            let fastest = v.fastest.map_or(String::new(), |[sg, w]| format!(", {} unstable, rightmost σ = {sg:+.4} 1/s at {w:.1} rad/s", v.unstable_modes));
-            let ripple = v.ripple.as_ref().map_or(String::new(), |(sig, w, a, g)| {
-                format!(", ripple {sig} ±{} at {w:.1} rad/s, σ = {}", fmt_g(*a, 2), g.map_or("—".into(), |g| format!("{g:+.4}")))
+            let fastest = v.fastest.map_or(String::new(), |[sg, w]| {
+                format!(", {} unstable, rightmost σ = {sg:+.4} 1/s at {w:.1} rad/s", v.unstable_modes)
             });
-            ui.label(RichText::new(format!("{}: {}{margin}{fastest}{ripple}", c.name, v.word.to_uppercase())).small().strong().color(col))
-                .on_hover_text(&v.text);
+            let ripple = v.ripple.as_ref().map_or(String::new(), |(sig, w, a, g)| {
+                format!(
+                    ", ripple {sig} ±{} at {w:.1} rad/s, σ = {}",
+                    fmt_g(*a, 2),
+                    g.map_or("—".into(), |g| format!("{g:+.4}"))
+                )
+            });
+            ui.label(
+                RichText::new(format!("{}: {}{margin}{fastest}{ripple}", c.name, v.word.to_uppercase()))
+                    .small()
+                    .strong()
+                    .color(col),
+            )
+            .on_hover_text(&v.text);
         }
         ui.label(RichText::new(crossing_status(a)).small());
         if slow_stale {
-            ui.label(RichText::new("crossings, PI interval and k* below: previous parameters, updating…").small().italics().color(Color32::GRAY));
+            ui.label(
+                RichText::new("crossings, PI interval and k* below: previous parameters, updating…")
+                    .small()
+                    .italics()
+                    .color(Color32::GRAY),
+            );
         }
         egui::Grid::new("lin").striped(true).num_columns(3).show(ui, |ui| {
             let mut row = |q: &str, ours: String, theirs: String| {
@@ -511,9 +639,21 @@ fn measures(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option<&
                 ui.label(RichText::new(theirs).small());
                 ui.end_row();
             };
-            row("zero pair enters RHP for k_fr <", crossing(slow.and_then(|s| s.zero_crossing_kfr)), format!("[{}]", paper::ZERO_CROSSING_KFR));
-            row("real pole enters RHP for k_fr <", crossing(slow.and_then(|s| s.real_pole_crossing_kfr)), format!("[{}]", paper::REAL_POLE_CROSSING_KFR));
-            row("complex pole pair enters RHP for k_fr <", crossing(slow.and_then(|s| s.complex_pole_crossing_kfr)), "[—]".into());
+            row(
+                "zero pair enters RHP for k_fr <",
+                crossing(slow.and_then(|s| s.zero_crossing_kfr)),
+                format!("[{}]", paper::ZERO_CROSSING_KFR),
+            );
+            row(
+                "real pole enters RHP for k_fr <",
+                crossing(slow.and_then(|s| s.real_pole_crossing_kfr)),
+                format!("[{}]", paper::REAL_POLE_CROSSING_KFR),
+            );
+            row(
+                "complex pole pair enters RHP for k_fr <",
+                crossing(slow.and_then(|s| s.complex_pole_crossing_kfr)),
+                "[—]".into(),
+            );
             row(
                 "PI stable k_P (T_I)",
                 slow.and_then(|s| s.pi_kp_stable.as_ref()).map_or("…".into(), |iv| interval(iv)),
@@ -522,7 +662,16 @@ fn measures(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option<&
             match &a.pfc {
                 Ok(f) => {
                     row("F gain", fmt_g(f.gain, 4), format!("[{}]", paper::PFC_GAIN));
-                    row("P_r + F ASPR", format!("{} (ν = {}, hf {:.4})", if f.aspr { "yes" } else { "NO" }, f.relative_degree, f.hf_gain), "[yes]".into());
+                    row(
+                        "P_r + F ASPR",
+                        format!(
+                            "{} (ν = {}, hf {:.4})",
+                            if f.aspr { "yes" } else { "NO" },
+                            f.relative_degree,
+                            f.hf_gain
+                        ),
+                        "[yes]".into(),
+                    );
                 }
                 Err(_) => row("F", "no design".into(), String::new()),
             }
@@ -531,17 +680,35 @@ fn measures(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option<&
                 Some(None) => "none in range".to_string(),
                 Some(Some(v)) => format!("k > {}", fmt_g(v, 4)),
             };
-            row("k*: P_r + F stable for", ks(slow.and_then(|s| s.k_star_reduced)), format!("[k > {}]", fmt_g(paper::K_STAR, 3)));
+            row(
+                "k*: P_r + F stable for",
+                ks(slow.and_then(|s| s.k_star_reduced)),
+                format!("[k > {}]", fmt_g(paper::K_STAR, 3)),
+            );
             row("k*: full P + F stable for", ks(slow.and_then(|s| s.k_star_full)), "[—]".into());
             if let Some(Some(r)) = slow.map(|s| s.aspr_full.clone()) {
-                row("full P + F ASPR", r.map_or_else(|e| e, |(ok, re)| format!("{} (max Re z = {:.4})", if ok { "yes" } else { "NO" }, re)), "[—]".into());
+                row(
+                    "full P + F ASPR",
+                    r.map_or_else(
+                        |e| e,
+                        |(ok, re)| format!("{} (max Re z = {:.4})", if ok { "yes" } else { "NO" }, re),
+                    ),
+                    "[—]".into(),
+                );
             }
         });
         ui.separator();
         let Some(s) = sim else { return };
         let table = s.scenario.paper_run == PaperRun::Scenario3;
         let adapt = s.scenario.paper_run != PaperRun::None;
-        ui.label(RichText::new(format!("after the step at t = {} s (ω₀: rise to 98 %, settle ±2 %, overshoot){}", s.scenario.measure_from(), if table { "; Table 2 in brackets" } else { "" })).small());
+        ui.label(
+            RichText::new(format!(
+                "after the step at t = {} s (ω₀: rise to 98 %, settle ±2 %, overshoot){}",
+                s.scenario.measure_from(),
+                if table { "; Table 2 in brackets" } else { "" }
+            ))
+            .small(),
+        );
         egui::Grid::new("sim").striped(true).num_columns(6).show(ui, |ui| {
             for hd in ["case", "rise s", "settle s", "os %", "k_final", "t_adapt s"] {
                 ui.label(RichText::new(hd).small().strong());
@@ -552,7 +719,9 @@ fn measures(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, slow: Option<&
                 ui.label(RichText::new(&c.name).small());
                 ui.label(RichText::new(format!("{}{}", opt(c.omega0.t_rise), p(&paper::TABLE2_T_RISE))).small());
                 ui.label(RichText::new(format!("{}{}", opt(c.omega0.t_settle), p(&paper::TABLE2_T_SETTLE))).small());
-                ui.label(RichText::new(format!("{:.2}{}", c.omega0.overshoot_pct, p(&paper::TABLE2_OVERSHOOT))).small());
+                ui.label(
+                    RichText::new(format!("{:.2}{}", c.omega0.overshoot_pct, p(&paper::TABLE2_OVERSHOOT))).small(),
+                );
                 let kp = if adapt && i == 0 { format!(" [{}]", fmt_g(paper::K_ADAPTED, 3)) } else { String::new() };
                 ui.label(RichText::new(format!("{}{kp}", fmt_g(c.k_final, 4))).small());
                 let tp = if adapt && i == 0 { format!(" [{}]", paper::T_ADAPTED) } else { String::new() };

@@ -26,11 +26,11 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// Live relative tolerance, of the fast preview while a slider is dragged
-/// ([`super::TolMode::FastPreview`]; the default is accurate runs while dragging). With the
-/// modal integrator scenario 1 at n = 100 integrates in ≈ 11 ms then instead of ≈ 17 ms at
-/// the scenario's 1e-6 / 1e-7 (`pfclab bench --gui`, sim_med); with `sim.method = "rodas4"`
-/// in ≈ 18 ms instead of ≈ 0.3 s, φ̇₀ then off by ≈ 1e-2 rad/s. The accurate run follows on
-/// release.
+/// ([`super::TolMode::FastPreview`]; the default is accurate runs while dragging). It trades
+/// accuracy for speed: fewer steps than at the scenario's 1e-6 / 1e-7, most of all with
+/// `sim.method = "rodas4"`, whose φ̇₀ is then off by ≈ 1e-2 rad/s (the modal method's by
+/// ≈ 2e-5 rad/s, `tests/modal.rs`); the time is measured by `pfclab bench --gui` (sim_med).
+/// The accurate run follows on release.
 pub const LIVE_RTOL: f64 = 1e-3;
 /// Live absolute tolerance [rad/s].
 pub const LIVE_ATOL: f64 = 1e-4;
@@ -173,7 +173,10 @@ pub struct Workers {
 }
 
 fn panic_text(p: Box<dyn std::any::Any + Send>) -> String {
-    p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned()).unwrap_or_else(|| "unknown panic".into())
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into())
 }
 
 fn send(tx: &Sender<Msg>, wake: &Mutex<Option<Wake>>, m: Msg) {
@@ -205,16 +208,32 @@ impl Workers {
         let wake: Arc<Mutex<Option<Wake>>> = Arc::new(Mutex::new(None));
         let mut handles = Vec::new();
         {
-            let (slot, verdict, stop, tx, wake) = (fast.clone(), verdict.clone(), stop.clone(), tx.clone(), wake.clone());
-            handles.push(std::thread::Builder::new().name("pfclab-fast".into()).spawn(move || fast_loop(&slot, &verdict, &stop, &tx, &wake)).ok());
+            let (slot, verdict, stop, tx, wake) =
+                (fast.clone(), verdict.clone(), stop.clone(), tx.clone(), wake.clone());
+            handles.push(
+                std::thread::Builder::new()
+                    .name("pfclab-fast".into())
+                    .spawn(move || fast_loop(&slot, &verdict, &stop, &tx, &wake))
+                    .ok(),
+            );
         }
         {
             let (slot, stop, tx, wake) = (verdict.clone(), stop.clone(), tx.clone(), wake.clone());
-            handles.push(std::thread::Builder::new().name("pfclab-verdict".into()).spawn(move || verdict_loop(&slot, &stop, &tx, &wake)).ok());
+            handles.push(
+                std::thread::Builder::new()
+                    .name("pfclab-verdict".into())
+                    .spawn(move || verdict_loop(&slot, &stop, &tx, &wake))
+                    .ok(),
+            );
         }
         {
             let (slot, stop, tx, wake) = (slow.clone(), stop.clone(), tx, wake.clone());
-            handles.push(std::thread::Builder::new().name("pfclab-slow".into()).spawn(move || slow_loop(&slot, &stop, &tx, &wake)).ok());
+            handles.push(
+                std::thread::Builder::new()
+                    .name("pfclab-slow".into())
+                    .spawn(move || slow_loop(&slot, &stop, &tx, &wake))
+                    .ok(),
+            );
         }
         (Self { fast, verdict, slow, stop, rx, handles: handles.into_iter().flatten().collect() }, wake)
     }
@@ -239,10 +258,17 @@ impl Drop for Workers {
 }
 
 fn catch<T>(what: &str, f: impl FnOnce() -> crate::Result<T>) -> crate::Result<T> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|p| Err(crate::error::Error::Other(format!("internal error in the {what}: {}", panic_text(p)))))
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
+        .unwrap_or_else(|p| Err(crate::error::Error::Other(format!("internal error in the {what}: {}", panic_text(p)))))
 }
 
-fn fast_loop(slot: &Slot<Request>, verdicts: &Slot<VerdictJob>, stop: &AtomicBool, tx: &Sender<Msg>, wake: &Mutex<Option<Wake>>) {
+fn fast_loop(
+    slot: &Slot<Request>,
+    verdicts: &Slot<VerdictJob>,
+    stop: &AtomicBool,
+    tx: &Sender<Msg>,
+    wake: &Mutex<Option<Wake>>,
+) {
     while let Some(req) = slot.take(stop) {
         let (id, submitted, sc) = (req.id, req.submitted, &req.scenario);
         send(tx, wake, Msg::Busy { id, worker: Worker::Fast, what: "analysis" });
@@ -263,7 +289,8 @@ fn fast_loop(slot: &Slot<Request>, verdicts: &Slot<VerdictJob>, stop: &AtomicBoo
         let plan = compute::sim_plan(sc, &core);
         // the rest of the analysis view (Bode, loci, friction) beside the simulation
         let rest = || {
-            let result = catch("analysis", || compute::analysis_view_of(sc, &core, plan.clone(), t0)).map_err(|e| e.to_string());
+            let result =
+                catch("analysis", || compute::analysis_view_of(sc, &core, plan.clone(), t0)).map_err(|e| e.to_string());
             send(tx, wake, Msg::Analysis { id, submitted, result });
         };
         let runs = std::thread::scope(|s| {
@@ -288,7 +315,13 @@ fn fast_loop(slot: &Slot<Request>, verdicts: &Slot<VerdictJob>, stop: &AtomicBoo
 
 /// Simulates `req` unless a newer request is waiting, sends the time responses and returns
 /// the runs for the verdicts (None if there is no simulation or it was superseded).
-fn simulate(req: &Request, plan: &compute::SimPlan, slot: &Slot<Request>, tx: &Sender<Msg>, wake: &Mutex<Option<Wake>>) -> Option<Vec<crate::sim::Run>> {
+fn simulate(
+    req: &Request,
+    plan: &compute::SimPlan,
+    slot: &Slot<Request>,
+    tx: &Sender<Msg>,
+    wake: &Mutex<Option<Wake>>,
+) -> Option<Vec<crate::sim::Run>> {
     let id = req.id;
     // a newer request is waiting: skip this simulation, the newer one is better
     if slot.is_stale(id) {

@@ -3,10 +3,10 @@
 
 use super::spec::{design_points, DesignPoint};
 use super::{param_mut, Atlas, Axis, DesignAtlas, LdChoice, LinearVerdict, ParamKind, Point, Sampling, Shard};
-use crate::sim::verdict::sim_verdict;
 use crate::analysis;
 use crate::error::{invalid, Error, Result};
 use crate::scenario::Scenario;
+use crate::sim::verdict::sim_verdict;
 use crate::sim::{self, closed_loop::Controller};
 use rayon::prelude::*;
 

@@ -67,7 +67,8 @@ fn parse_err(path: &Path, line: usize, e: impl std::fmt::Display) -> Error {
 }
 
 fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| Error::Other(format!("cannot read the atlas file {}: {e}", path.display())))
+    std::fs::read_to_string(path)
+        .map_err(|e| Error::Other(format!("cannot read the atlas file {}: {e}", path.display())))
 }
 
 /// Checks a header read from a file: a valid design, its point count, a design list.
@@ -96,11 +97,30 @@ fn check_point(path: &Path, line: usize, h: &Header, design: usize, p: &Point) -
     };
     // (a grid's last factor from + (to − from) may round 1 ulp past `to`)
     let tol = |x: f64| 1e-9 * x.abs();
-    let in_box = p.factors.iter().zip(&h.axes).all(|(f, a)| f.is_finite() && *f >= a.from - tol(a.from) && *f <= a.to + tol(a.to));
-    if design < h.designs.len() && p.index < h.total_points && p.factors.len() == d && p.values.len() == d && fits_grid && in_box {
+    let in_box = p
+        .factors
+        .iter()
+        .zip(&h.axes)
+        .all(|(f, a)| f.is_finite() && *f >= a.from - tol(a.from) && *f <= a.to + tol(a.to));
+    if design < h.designs.len()
+        && p.index < h.total_points
+        && p.factors.len() == d
+        && p.values.len() == d
+        && fits_grid
+        && in_box
+    {
         Ok(())
     } else {
-        Err(parse_err(path, line, format!("point {} (design {design}) does not fit the design of the header ({} of {} points over {d} axes)", p.index, h.sampling.describe(), h.total_points)))
+        Err(parse_err(
+            path,
+            line,
+            format!(
+                "point {} (design {design}) does not fit the design of the header ({} of {} points over {d} axes)",
+                p.index,
+                h.sampling.describe(),
+                h.total_points
+            ),
+        ))
     }
 }
 
@@ -128,14 +148,25 @@ fn head<'a>(path: &Path, it: &mut impl Iterator<Item = (usize, &'a str)>) -> Res
 pub fn parse_jsonl(path: &Path, text: &str) -> Result<Atlas> {
     let mut it = lines(text);
     let (h, _, shard) = head(path, &mut it)?;
-    let mut designs: Vec<DesignAtlas> =
-        h.designs.iter().map(|d| DesignAtlas { name: d.name.clone(), ld_factors: d.factors.clone(), points: vec![] }).collect();
+    let mut designs: Vec<DesignAtlas> = h
+        .designs
+        .iter()
+        .map(|d| DesignAtlas { name: d.name.clone(), ld_factors: d.factors.clone(), points: vec![] })
+        .collect();
     for (ln, l) in it {
         let pl: PointLine<Point> = serde_json::from_str(l).map_err(|e| parse_err(path, ln, e))?;
         check_point(path, ln, &h, pl.design, &pl.point)?;
         designs[pl.design].points.push(pl.point);
     }
-    Ok(Atlas { scenario: h.scenario, sampling: h.sampling, axes: h.axes, total_points: h.total_points, shard, scenario_toml: h.scenario_toml, designs })
+    Ok(Atlas {
+        scenario: h.scenario,
+        sampling: h.sampling,
+        axes: h.axes,
+        total_points: h.total_points,
+        shard,
+        scenario_toml: h.scenario_toml,
+        designs,
+    })
 }
 
 /// Reads an atlas file.
@@ -214,7 +245,10 @@ pub fn merge_files(parts: &[PathBuf], out: &Path) -> Result<Atlas> {
     let (total, ndesigns) = (hd.total_points, hd.designs.len());
     rows.sort_by_key(|r| r.0);
     if let Some(w) = rows.windows(2).find(|w| w[0].0 == w[1].0) {
-        return Err(Error::Other(format!("atlas merge: point {} (design '{}') is in more than one part", w[0].0 .1, hd.designs[w[0].0 .0].name)));
+        return Err(Error::Other(format!(
+            "atlas merge: point {} (design '{}') is in more than one part",
+            w[0].0 .1, hd.designs[w[0].0 .0].name
+        )));
     }
     if rows.len() != total * ndesigns {
         // Work proportional to the rows and parts read, not to the header's point count or
@@ -227,7 +261,12 @@ pub fn merge_files(parts: &[PathBuf], out: &Path) -> Result<Atlas> {
         // (lazy: the first five are among the first `complete points + 5` indices)
         let first: Vec<String> = (0..total).filter(|i| !complete(i)).take(5).map(|i| i.to_string()).collect();
         let ns: BTreeSet<usize> = shards.iter().flatten().map(|s| s.n).collect();
-        let what = format!("{} of {} points missing (first: {})", total * ndesigns - rows.len(), total * ndesigns, first.join(", "));
+        let what = format!(
+            "{} of {} points missing (first: {})",
+            total * ndesigns - rows.len(),
+            total * ndesigns,
+            first.join(", ")
+        );
         return Err(Error::Other(match (ns.len(), ns.first()) {
             (1, Some(&n)) => {
                 // a shard is complete when its part is present and holds every point it owns
@@ -237,8 +276,12 @@ pub fn merge_files(parts: &[PathBuf], out: &Path) -> Result<Atlas> {
                     *done.entry(i % n + 1).or_default() += 1;
                 }
                 let owned = |k: usize| if k <= total { (total - k) / n + 1 } else { 0 };
-                let ok: BTreeSet<usize> =
-                    shards.iter().flatten().map(|s| s.k).filter(|&k| done.get(&k).copied().unwrap_or(0) == owned(k)).collect();
+                let ok: BTreeSet<usize> = shards
+                    .iter()
+                    .flatten()
+                    .map(|s| s.k)
+                    .filter(|&k| done.get(&k).copied().unwrap_or(0) == owned(k))
+                    .collect();
                 let ms = other_shards(&ok, n);
                 let list = ranges(&ms);
                 format!(
@@ -249,7 +292,9 @@ pub fn merge_files(parts: &[PathBuf], out: &Path) -> Result<Atlas> {
                     k = ms.first().map_or(1, |r| r.0),
                 )
             }
-            (0, _) => format!("atlas merge: {what}; the parts are not shards (no --shard), so nothing else can complete them"),
+            (0, _) => {
+                format!("atlas merge: {what}; the parts are not shards (no --shard), so nothing else can complete them")
+            }
             _ => format!("atlas merge: {what}; the parts come from different shard counts N ({ns:?})"),
         }));
     }

@@ -28,8 +28,13 @@ pub mod summary;
 pub use crate::sim::verdict::{sim_verdict, SimVerdict};
 pub use compute::{compute, compute_with_progress, AtlasSpec};
 pub use io::{merge_files, parse_jsonl, read, to_jsonl, write};
-pub use spec::{check_design, design_points, grid_indices, Axis, DesignPoint, Sampling, Shard, MAX_AXES, MAX_COUNT, MAX_POINTS};
-pub use summary::{csv, marginal, stability_map, stability_map_view, summary_text, summary_with_view, verdict_of, verdict_words, view_grid, Marginal, MarginalBin, View, ViewGrid, ViewMode, DEFAULT_BINS, NOT_SIMULATED, STABLE};
+pub use spec::{
+    check_design, design_points, grid_indices, Axis, DesignPoint, Sampling, Shard, MAX_AXES, MAX_COUNT, MAX_POINTS,
+};
+pub use summary::{
+    csv, marginal, stability_map, stability_map_view, summary_text, summary_with_view, verdict_of, verdict_words,
+    view_grid, Marginal, MarginalBin, View, ViewGrid, ViewMode, DEFAULT_BINS, NOT_SIMULATED, STABLE,
+};
 
 use crate::error::{invalid, Error, Result};
 use crate::scenario::Scenario;
@@ -47,8 +52,17 @@ pub enum ParamKind {
 /// The paper's nine cases of Figs. 15, 16 as (τ_st factor, J₂ factor, case number), in the
 /// numbering of `scenarios/scenario3-robustness.toml` (our choice, [what the paper leaves open](crate::model::choices#what-the-paper-leaves-open); a test checks
 /// that the file and this table agree).
-pub const PAPER_CASES: [(f64, f64, u8); 9] =
-    [(1.0, 1.0, 1), (0.5, 0.5, 2), (0.5, 1.0, 3), (0.5, 1.5, 4), (1.0, 0.5, 5), (1.0, 1.5, 6), (1.5, 0.5, 7), (1.5, 1.0, 8), (1.5, 1.5, 9)];
+pub const PAPER_CASES: [(f64, f64, u8); 9] = [
+    (1.0, 1.0, 1),
+    (0.5, 0.5, 2),
+    (0.5, 1.0, 3),
+    (0.5, 1.5, 4),
+    (1.0, 0.5, 5),
+    (1.0, 1.5, 6),
+    (1.5, 0.5, 7),
+    (1.5, 1.0, 8),
+    (1.5, 1.5, 9),
+];
 
 /// The parameters an axis can vary, by their scenario-file names.
 pub const PARAMS: [(&str, &str, ParamKind); 15] = [
@@ -108,8 +122,10 @@ struct LdFile {
 /// Reads the designs of `--compare-ld`: a TOML file with one or more `[[ld]]` tables, each
 /// with `name` and `factors`.
 pub fn read_ld_file(path: &std::path::Path) -> Result<Vec<LdChoice>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::Other(format!("cannot read the L_d file {}: {e}", path.display())))?;
-    let f: LdFile = toml::from_str(&text).map_err(|e| Error::Parse { path: path.display().to_string(), reason: e.to_string() })?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::Other(format!("cannot read the L_d file {}: {e}", path.display())))?;
+    let f: LdFile =
+        toml::from_str(&text).map_err(|e| Error::Parse { path: path.display().to_string(), reason: e.to_string() })?;
     if f.ld.is_empty() {
         return Err(invalid("ld", path.display(), "lists no [[ld]] table"));
     }

@@ -64,13 +64,19 @@ fn parse_axis(spec: &str, sc: &Scenario, flag: &str, grid: bool) -> Result<Axis>
     let (name, range) = spec.split_once('=').ok_or_else(|| bad(&format!("must be {form}")))?;
     let name = name.trim();
     let short = name.rsplit('.').next().unwrap_or(name);
-    let Some(&(pname, table, kind)) = PARAMS.iter().find(|p| p.0 == short && (name == short || name == format!("{}.{}", p.1, p.0))) else {
+    let Some(&(pname, table, kind)) =
+        PARAMS.iter().find(|p| p.0 == short && (name == short || name == format!("{}.{}", p.1, p.0)))
+    else {
         let names: Vec<String> = PARAMS.iter().map(|p| format!("{}.{}", p.1, p.0)).collect();
         return Err(bad(&format!("unknown parameter '{name}'; known: {}", names.join(", "))));
     };
     let parts: Vec<&str> = range.split(':').collect();
     if parts.len() != if grid { 3 } else { 2 } {
-        return Err(bad(if grid { "the range must be FROM:TO:COUNT" } else { "the range must be FROM:TO (a sampled design has no COUNT)" }));
+        return Err(bad(if grid {
+            "the range must be FROM:TO:COUNT"
+        } else {
+            "the range must be FROM:TO (a sampled design has no COUNT)"
+        }));
     }
     let num = |s: &str, what: &str| s.trim().parse::<f64>().map_err(|_| bad(&format!("{what} '{s}' is not a number")));
     let from = num(parts[0], "FROM")?;
@@ -79,7 +85,8 @@ fn parse_axis(spec: &str, sc: &Scenario, flag: &str, grid: bool) -> Result<Axis>
         return Err(bad("FROM and TO are factors on the scenario's value and must be > 0"));
     }
     let count = if grid {
-        let count: usize = parts[2].trim().parse().map_err(|_| bad(&format!("COUNT '{}' is not a whole number", parts[2])))?;
+        let count: usize =
+            parts[2].trim().parse().map_err(|_| bad(&format!("COUNT '{}' is not a whole number", parts[2])))?;
         if count == 0 || count > MAX_COUNT {
             return Err(bad(&format!("COUNT must be 1 … {MAX_COUNT}")));
         }
@@ -99,7 +106,9 @@ fn parse_axis(spec: &str, sc: &Scenario, flag: &str, grid: bool) -> Result<Axis>
     let mut probe = sc.clone();
     let nominal = *param_mut(&mut probe, pname).ok_or_else(|| bad("unknown parameter"))?;
     if nominal == 0.0 || !nominal.is_finite() {
-        return Err(bad(&format!("the scenario's {table}.{pname} is {nominal}: factors on it would not change anything")));
+        return Err(bad(&format!(
+            "the scenario's {table}.{pname} is {nominal}: factors on it would not change anything"
+        )));
     }
     if !(nominal * from).is_finite() || !(nominal * to).is_finite() {
         return Err(bad("the factors times the scenario's value overflow"));
@@ -177,8 +186,21 @@ pub fn check_design(sampling: &Sampling, axes: &[Axis]) -> Result<usize> {
         if !PARAMS.iter().any(|p| p.0 == a.name && p.2 == a.kind) {
             return Err(invalid(flag, &a.name, "unknown parameter"));
         }
-        if !(a.from.is_finite() && a.to.is_finite() && a.from > 0.0 && a.from <= a.to && a.nominal.is_finite() && a.nominal != 0.0) {
-            return Err(invalid(flag, &a.name, &format!("needs finite factors 0 < FROM <= TO on a finite, non-zero value (got {} … {} of {})", a.from, a.to, a.nominal)));
+        if !(a.from.is_finite()
+            && a.to.is_finite()
+            && a.from > 0.0
+            && a.from <= a.to
+            && a.nominal.is_finite()
+            && a.nominal != 0.0)
+        {
+            return Err(invalid(
+                flag,
+                &a.name,
+                &format!(
+                    "needs finite factors 0 < FROM <= TO on a finite, non-zero value (got {} … {} of {})",
+                    a.from, a.to, a.nominal
+                ),
+            ));
         }
     }
     match sampling {
@@ -193,14 +215,24 @@ pub fn check_design(sampling: &Sampling, axes: &[Axis]) -> Result<usize> {
                     c => return Err(invalid("--grid", &a.name, &format!("needs 1 … {MAX_COUNT} points (got {c:?})"))),
                 };
                 total = total.checked_mul(c).filter(|&t| t <= MAX_POINTS).ok_or_else(|| {
-                    invalid("--grid", &a.name, &format!("the grid has more than {MAX_POINTS} points; sample it with --sample sobol:N or lhs:N"))
+                    invalid(
+                        "--grid",
+                        &a.name,
+                        &format!(
+                            "the grid has more than {MAX_POINTS} points; sample it with --sample sobol:N or lhs:N"
+                        ),
+                    )
                 })?;
             }
             Ok(total)
         }
         Sampling::Sobol { points, .. } | Sampling::Lhs { points, .. } => {
             if let Some(a) = axes.iter().find(|a| a.count.is_some()) {
-                return Err(invalid("--param", &a.name, "a sampled design takes ranges NAME=FROM:TO (--param), not grid axes"));
+                return Err(invalid(
+                    "--param",
+                    &a.name,
+                    "a sampled design takes ranges NAME=FROM:TO (--param), not grid axes",
+                ));
             }
             if let Some(a) = axes.iter().find(|a| a.from >= a.to) {
                 return Err(invalid("--param", &a.name, "needs FROM < TO"));
@@ -261,7 +293,11 @@ pub fn design_points(sampling: &Sampling, axes: &[Axis], owns: impl Fn(usize) ->
                 .enumerate()
                 .filter(|(i, _)| owns(*i))
                 .map(|(index, v)| {
-                    let f = axes.iter().zip(v.iter().zip(&shifts)).map(|(a, (&x, &s))| scale(a, f64::from(x ^ s) / 4_294_967_296.0)).collect();
+                    let f = axes
+                        .iter()
+                        .zip(v.iter().zip(&shifts))
+                        .map(|(a, (&x, &s))| scale(a, f64::from(x ^ s) / 4_294_967_296.0))
+                        .collect();
                     DesignPoint { index, grid: vec![], factors: f }
                 })
                 .collect()
@@ -290,7 +326,11 @@ pub fn design_points(sampling: &Sampling, axes: &[Axis], owns: impl Fn(usize) ->
             owned
                 .iter()
                 .enumerate()
-                .map(|(s, &index)| DesignPoint { index, grid: vec![], factors: axes.iter().enumerate().map(|(k, a)| scale(a, u[s * d + k]).min(a.to)).collect() })
+                .map(|(s, &index)| DesignPoint {
+                    index,
+                    grid: vec![],
+                    factors: axes.iter().enumerate().map(|(k, a)| scale(a, u[s * d + k]).min(a.to)).collect(),
+                })
                 .collect()
         }
     })
@@ -324,7 +364,11 @@ impl Shard {
         let get = |name: &str| -> Result<Option<usize>> {
             match var(name) {
                 None => Ok(None),
-                Some(v) => v.trim().parse().map(Some).map_err(|_| invalid("--shard auto", format!("{name}={v}"), "is not a whole number")),
+                Some(v) => v
+                    .trim()
+                    .parse()
+                    .map(Some)
+                    .map_err(|_| invalid("--shard auto", format!("{name}={v}"), "is not a whole number")),
             }
         };
         let (Some(id), Some(count)) = (get("SLURM_ARRAY_TASK_ID")?, get("SLURM_ARRAY_TASK_COUNT")?) else {
@@ -345,7 +389,11 @@ impl Shard {
             }
         }
         if id < min || id - min + 1 > count {
-            return Err(invalid("--shard auto", format!("SLURM_ARRAY_TASK_ID={id}"), &format!("is outside the array (MIN {min}, {count} tasks)")));
+            return Err(invalid(
+                "--shard auto",
+                format!("SLURM_ARRAY_TASK_ID={id}"),
+                &format!("is outside the array (MIN {min}, {count} tasks)"),
+            ));
         }
         Shard::parse(&format!("{}/{count}", id - min + 1))
     }

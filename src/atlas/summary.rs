@@ -84,7 +84,14 @@ impl View {
             let find = |n: &str| {
                 let short = n.rsplit('.').next().unwrap_or(n);
                 a.axes.iter().position(|x| x.name == short).ok_or_else(|| {
-                    invalid("--view", spec, &format!("'{n}' is not an axis of this atlas ({})", a.axes.iter().map(|x| x.name.as_str()).collect::<Vec<_>>().join(", ")))
+                    invalid(
+                        "--view",
+                        spec,
+                        &format!(
+                            "'{n}' is not an axis of this atlas ({})",
+                            a.axes.iter().map(|x| x.name.as_str()).collect::<Vec<_>>().join(", ")
+                        ),
+                    )
                 })
             };
             match names.as_slice() {
@@ -104,7 +111,13 @@ impl View {
         }
         if let Some(m) = mode {
             v.mode = match m.trim() {
-                "slice" if !a.sampling.is_grid() => return Err(invalid("--view-as", m, "a sampled design has no slice (its points are scattered): use marginal")),
+                "slice" if !a.sampling.is_grid() => {
+                    return Err(invalid(
+                        "--view-as",
+                        m,
+                        "a sampled design has no slice (its points are scattered): use marginal",
+                    ))
+                }
                 "slice" => ViewMode::Slice,
                 "marginal" => ViewMode::Marginal,
                 _ => return Err(invalid("--view-as", m, "must be slice or marginal")),
@@ -194,10 +207,13 @@ pub fn view_grid(a: &Atlas, d: &DesignAtlas, v: &View) -> ViewGrid {
     let others: Vec<usize> = (0..a.axes.len()).filter(|&k| k != v.rows && Some(k) != v.cols).collect();
     let slice = v.mode == ViewMode::Slice && a.sampling.is_grid();
     let held: Vec<(usize, usize, &'static str)> = if slice {
-        others.iter().map(|&k| {
-            let (i, why) = slice_index(&a.axes[k]);
-            (k, i, why)
-        }).collect()
+        others
+            .iter()
+            .map(|&k| {
+                let (i, why) = slice_index(&a.axes[k]);
+                (k, i, why)
+            })
+            .collect()
     } else {
         vec![]
     };
@@ -224,20 +240,35 @@ pub fn view_grid(a: &Atlas, d: &DesignAtlas, v: &View) -> ViewGrid {
             None => vec![(1.0, 1.0)],
         }
     };
-    let names = |ks: &[usize]| ks.iter().filter_map(|&k| a.axes.get(k)).map(|x| x.name.clone()).collect::<Vec<_>>().join(", ");
+    let names =
+        |ks: &[usize]| ks.iter().filter_map(|&k| a.axes.get(k)).map(|x| x.name.clone()).collect::<Vec<_>>().join(", ");
     let what = if others.is_empty() {
         "all points".to_string()
     } else if slice {
         let h: Vec<String> = held
             .iter()
-            .map(|&(k, i, why)| format!("{} ×{} ({why})", a.axes[k].name, fmt_g(a.axes[k].factors().get(i).copied().unwrap_or(f64::NAN), 4)))
+            .map(|&(k, i, why)| {
+                format!(
+                    "{} ×{} ({why})",
+                    a.axes[k].name,
+                    fmt_g(a.axes[k].factors().get(i).copied().unwrap_or(f64::NAN), 4)
+                )
+            })
             .collect();
         format!("slice at {}", h.join(", "))
     } else {
         format!("marginal over {}", names(&others))
     };
     let what = if !a.sampling.is_grid() { format!("{what}; sampled parameters in {bins} bins") } else { what };
-    ViewGrid { nrows, ncols, mode: if slice { ViewMode::Slice } else { ViewMode::Marginal }, cells, row_range: range(Some(v.rows), nrows), col_range: range(v.cols, ncols), what }
+    ViewGrid {
+        nrows,
+        ncols,
+        mode: if slice { ViewMode::Slice } else { ViewMode::Marginal },
+        cells,
+        row_range: range(Some(v.rows), nrows),
+        col_range: range(v.cols, ncols),
+        what,
+    }
 }
 
 /// One bin of a marginal table.
@@ -401,7 +432,15 @@ fn axes_text(a: &Atlas) -> String {
     let mut s = String::new();
     for x in &a.axes {
         let pts = x.count.map_or("sampled".to_string(), |c| format!("{c} points"));
-        let _ = writeln!(s, "  {:<16} ×{} … ×{} ({pts}) of {} ({:?})", x.name, fmt_g(x.from, 4), fmt_g(x.to, 4), fmt_g(x.nominal, 4), x.kind);
+        let _ = writeln!(
+            s,
+            "  {:<16} ×{} … ×{} ({pts}) of {} ({:?})",
+            x.name,
+            fmt_g(x.from, 4),
+            fmt_g(x.to, 4),
+            fmt_g(x.nominal, 4),
+            x.kind
+        );
     }
     s
 }
@@ -455,7 +494,11 @@ pub fn summary_with_view(a: &Atlas, view: &View) -> String {
         let pct = |c: usize| 100.0 * c as f64 / np;
         let mp = d.points.iter().filter(|p| p.linear.error.is_none() && p.linear.rhp_zeros == Some(0)).count();
         let pi = d.points.iter().filter(|p| p.linear.pi_stable_at_kp).count();
-        let above = d.points.iter().filter(|p| matches!((&p.sim, p.linear.k_star_full), (Some(v), Some(k)) if v.k_final > k)).count();
+        let above = d
+            .points
+            .iter()
+            .filter(|p| matches!((&p.sim, p.linear.k_star_full), (Some(v), Some(k)) if v.k_final > k))
+            .count();
         let max_m = sims.iter().filter_map(|v| v.margin).fold(f64::NAN, f64::max);
         let max_os = sims.iter().filter(|v| v.bounded).map(|v| v.omegal_overshoot_pct).fold(f64::NAN, f64::max);
         let max_ts = sims.iter().filter(|v| v.bounded).filter_map(|v| v.omegal_t_settle).fold(f64::NAN, f64::max);
@@ -502,8 +545,12 @@ pub fn summary_with_view(a: &Atlas, view: &View) -> String {
                     v.note.as_ref().map_or(String::new(), |n| format!(" ({n})"))
                 ),
             };
-            let at: Vec<String> =
-                a.axes.iter().zip(p.values.iter().zip(&p.factors)).map(|(x, (v, f))| format!("{} = {} (×{})", x.name, fmt_g(*v, 4), fmt_g(*f, 4))).collect();
+            let at: Vec<String> = a
+                .axes
+                .iter()
+                .zip(p.values.iter().zip(&p.factors))
+                .map(|(x, (v, f))| format!("{} = {} (×{})", x.name, fmt_g(*v, 4), fmt_g(*f, 4)))
+                .collect();
             let _ = writeln!(s, "  {}: {what}", at.join(", "));
         }
     }
@@ -534,7 +581,12 @@ fn marginal_text(a: &Atlas, d: &DesignAtlas, bins: usize, words: &[String]) -> S
             let _ = write!(s, "  {:<22} {:>7}", range_text(b.lo, b.hi), b.points);
             for (k, word) in words.iter().enumerate() {
                 let x = b.share_pct(k);
-                let _ = write!(s, " {:>w$}", if x.is_finite() { format!("{x:.1}") } else { "-".into() }, w = word.len().max(7));
+                let _ = write!(
+                    s,
+                    " {:>w$}",
+                    if x.is_finite() { format!("{x:.1}") } else { "-".into() },
+                    w = word.len().max(7)
+                );
             }
             s.push('\n');
         }
@@ -592,7 +644,9 @@ pub fn stability_map_view(a: &Atlas, d: &DesignAtlas, view: &View) -> String {
             k.push("'*' stable but P~ not minimum phase".into());
             k.join(", ")
         }
-        ViewMode::Marginal => "'.' every point of the cell stable, '0'…'9' tenths of its points stable, ' ' no point".into(),
+        ViewMode::Marginal => {
+            "'.' every point of the cell stable, '0'…'9' tenths of its points stable, ' ' no point".into()
+        }
     };
     let _ = writeln!(
         s,
@@ -632,6 +686,12 @@ pub fn stability_map_view(a: &Atlas, d: &DesignAtlas, view: &View) -> String {
         let _ = writeln!(s, "  {:>8.3} |{}|", 0.5 * (lo + hi), row);
     }
     let (c0, c1) = (g.col_range.first().map_or(f64::NAN, |r| r.0), g.col_range.last().map_or(f64::NAN, |r| r.1));
-    let _ = writeln!(s, "  {:>8} +{}+  {}", "", "-".repeat(g.ncols), ca.map_or("(one column)".to_string(), |c| format!("{} ×{:.3} … ×{:.3}", c.name, c0, c1)));
+    let _ = writeln!(
+        s,
+        "  {:>8} +{}+  {}",
+        "",
+        "-".repeat(g.ncols),
+        ca.map_or("(one column)".to_string(), |c| format!("{} ×{:.3} … ×{:.3}", c.name, c0, c1))
+    );
     s
 }

@@ -93,15 +93,19 @@ pub fn design(m_num: &[f64], d_den: &[f64], ld: &[f64]) -> Result<Pfc> {
         }
     }
     // nalgebra's `singular_values()` iterates without a limit and never returns on a matrix
-    // with a NaN (`[plant] G = 7e-4, n = 8` gives M = [NaN]: found by the `analyze` fuzz
-    // target), so: finite entries only, then an SVD with an iteration cap.
-    let no_svd = |why: &str| Error::NoConvergence { what: "SVD of the Sylvester matrix of (20)".into(), detail: format!("{nrow}×{ncol} matrix, {why}") };
+    // with a NaN (`[plant] G = 7e-4, n = 8` gives M = [NaN], see `tests/core.rs`), so:
+    // finite entries only, then an SVD with an iteration cap.
+    let no_svd = |why: &str| Error::NoConvergence {
+        what: "SVD of the Sylvester matrix of (20)".into(),
+        detail: format!("{nrow}×{ncol} matrix, {why}"),
+    };
     if syl.iter().any(|x| !x.is_finite()) {
         return Err(no_svd("non-finite entries (the reduced plant M(s)/D(s) is not finite)"));
     }
-    let sv = nalgebra::linalg::SVD::try_new_unordered(syl.clone(), false, false, 5.0 * f64::EPSILON, 200 * nrow.max(10))
-        .ok_or_else(|| no_svd("no convergence in the iteration limit"))?
-        .singular_values;
+    let sv =
+        nalgebra::linalg::SVD::try_new_unordered(syl.clone(), false, false, 5.0 * f64::EPSILON, 200 * nrow.max(10))
+            .ok_or_else(|| no_svd("no convergence in the iteration limit"))?
+            .singular_values;
     let smax = sv.iter().copied().fold(0.0, f64::max);
     let smin = sv.iter().copied().fold(f64::INFINITY, f64::min);
     let cond = if smin > 0.0 { smax / smin } else { f64::INFINITY };
@@ -123,11 +127,11 @@ pub fn design(m_num: &[f64], d_den: &[f64], ld: &[f64]) -> Result<Pfc> {
             root_m: format!("{:.6}", best.2),
         });
     }
-    let x = syl
-        .clone()
-        .lu()
-        .solve(&DVector::from_vec(l.clone()))
-        .ok_or_else(|| Error::SingularSylvester { cond, root_d: "?".into(), root_m: "?".into() })?;
+    let x = syl.clone().lu().solve(&DVector::from_vec(l.clone())).ok_or_else(|| Error::SingularSylvester {
+        cond,
+        root_d: "?".into(),
+        root_m: "?".into(),
+    })?;
     let a_asc: Vec<f64> = x.rows(0, deg_a + 1).iter().copied().collect();
     let b_asc: Vec<f64> = x.rows(deg_a + 1, d + 1).iter().copied().collect();
     let bd = b_asc[d];
@@ -169,7 +173,11 @@ pub fn given(num: &[f64], den: &[f64]) -> Result<Pfc> {
     let den = poly::trim(den, 0.0);
     let num = poly::trim(num, 0.0);
     if den.len() < 2 || num.len() > den.len() {
-        return Err(Error::Other(format!("given F: needs 1 <= deg den and deg num <= deg den (got {}/{})", num.len() - 1, den.len() - 1)));
+        return Err(Error::Other(format!(
+            "given F: needs 1 <= deg den and deg num <= deg den (got {}/{})",
+            num.len() - 1,
+            den.len() - 1
+        )));
     }
     let lead = den[0];
     let den: Vec<f64> = den.iter().map(|c| c / lead).collect();
@@ -213,7 +221,13 @@ impl AsprCheck {
     /// Builds the verdict from zeros, relative degree and hf gain.
     pub fn new(zeros: Vec<C64>, relative_degree: usize, hf_gain: f64) -> Self {
         let minimum_phase = zeros.iter().all(|z| z.re < 0.0);
-        Self { aspr: minimum_phase && relative_degree <= 1 && hf_gain != 0.0, zeros, relative_degree, hf_gain, minimum_phase }
+        Self {
+            aspr: minimum_phase && relative_degree <= 1 && hf_gain != 0.0,
+            zeros,
+            relative_degree,
+            hf_gain,
+            minimum_phase,
+        }
     }
 
     /// Sign of the λ-tracking law u = sign · k e: the sign of the hf gain
@@ -227,7 +241,7 @@ impl AsprCheck {
     }
 }
 
-/// P̃ = M/D + sA/B (19) as one rational function: numerator s D A + M B, denominator D B.
+/// P̃ = M/D + s A / B (19) as one rational function: numerator s D A + M B, denominator D B.
 pub fn augmented(m_num: &[f64], d_den: &[f64], f: &Pfc) -> TransferFunction {
     TransferFunction::new(m_num.to_vec(), d_den.to_vec()).parallel(&f.tf())
 }

@@ -68,7 +68,7 @@ mod tests {
 
     #[test]
     fn huge_range_does_not_overflow() {
-        // hi / lo = 1e400 overflows to inf: the grid is built in logarithms (was: capacity overflow)
+        // hi / lo = 1e400 overflows to inf: the grid is built in logarithms (no capacity overflow)
         let mut f = |k: f64| Ok(if k > 90.0 && k < 1500.0 { -1.0 } else { 1.0 });
         let iv = stable_intervals(1e-200, 1e200, 2, &mut f).unwrap();
         assert_eq!(iv.len(), 1);

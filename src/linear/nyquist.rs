@@ -82,14 +82,17 @@ pub fn gain_stability(
         *evals += 1;
         let v = l(w)?;
         if !(v.re.is_finite() && v.im.is_finite()) {
-            return Err(Error::Other(format!("L(jω) is not finite at ω = {w:.6e} rad/s (a pole on the imaginary axis?)")));
+            return Err(Error::Other(format!(
+                "L(jω) is not finite at ω = {w:.6e} rad/s (a pole on the imaginary axis?)"
+            )));
         }
         Ok(v)
     };
     // seed grid: log grid plus points around each feature
     let decades = (omega_hi / omega_lo).log10();
     let nlog = (decades * 24.0).ceil() as usize;
-    let mut grid: Vec<f64> = (0..=nlog).map(|i| omega_lo * (omega_hi / omega_lo).powf(i as f64 / nlog as f64)).collect();
+    let mut grid: Vec<f64> =
+        (0..=nlog).map(|i| omega_lo * (omega_hi / omega_lo).powf(i as f64 / nlog as f64)).collect();
     const OFFS: [f64; 9] = [-10.0, -3.0, -1.0, -0.5, 0.0, 0.5, 1.0, 3.0, 10.0];
     for &(wc, w) in features {
         if !(wc > omega_lo && wc < omega_hi) {
@@ -144,7 +147,11 @@ pub fn gain_stability(
             let (w1, l1) = refined[0];
             let slope = l1.im / w1;
             if slope != 0.0 {
-                crossings.push(AxisCrossing { omega: 0.0, gain: -1.0 / l0.re, delta: if slope > 0.0 { 1 } else { -1 } });
+                crossings.push(AxisCrossing {
+                    omega: 0.0,
+                    gain: -1.0 / l0.re,
+                    delta: if slope > 0.0 { 1 } else { -1 },
+                });
             }
         }
     }
@@ -200,7 +207,11 @@ pub fn gain_stability(
         let s = if la.im == lb.im { 0.0 } else { la.im / (la.im - lb.im) };
         let re = la.re + s * (lb.re - la.re);
         if re < 0.0 {
-            crossings.push(AxisCrossing { omega: wa + s * (wb - wa), gain: -1.0 / re, delta: if rising { 2 } else { -2 } });
+            crossings.push(AxisCrossing {
+                omega: wa + s * (wb - wa),
+                gain: -1.0 / re,
+                delta: if rising { 2 } else { -2 },
+            });
         }
     }
     crossings.sort_by(|a, b| a.gain.total_cmp(&b.gain));
@@ -212,7 +223,10 @@ pub fn gain_stability(
         if nz < 0 {
             return Err(Error::NoConvergence {
                 what: "Nyquist crossing count".into(),
-                detail: format!("the count of unstable poles went negative at g = {:.6e} (ω = {:.6e}): a crossing was missed", c.gain, c.omega),
+                detail: format!(
+                    "the count of unstable poles went negative at g = {:.6e} (ω = {:.6e}): a crossing was missed",
+                    c.gain, c.omega
+                ),
             });
         }
         if z == 0 && nz > 0 {

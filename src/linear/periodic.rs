@@ -117,7 +117,8 @@ fn rescale(s: &mut [C64; 2], ds: &mut [C64; 2]) {
 /// similar complex-symmetric matrix).
 fn scale_of(t: &Tridiag) -> f64 {
     let n = t.dim();
-    t.diag.iter().map(|d| d.abs()).fold(0.0, f64::max) + 2.0 * (0..n.saturating_sub(1)).map(|k| (t.lower[k] * t.upper[k]).abs().sqrt()).fold(0.0, f64::max)
+    t.diag.iter().map(|d| d.abs()).fold(0.0, f64::max)
+        + 2.0 * (0..n.saturating_sub(1)).map(|k| (t.lower[k] * t.upper[k]).abs().sqrt()).fold(0.0, f64::max)
 }
 
 /// The binary exponent of a positive finite x.
@@ -233,7 +234,11 @@ impl Section {
             // sin ϑ = 2 sin(ϑ/2) cos(ϑ/2); ϑ from the half nearer its end of the band
             let (rb, rt) = (csqrt(sb), csqrt(st));
             let sin_t = rb * rt * 2.0;
-            let th = if sb.norm() <= st.norm() { rb.asin() * 2.0 } else { C64::new(std::f64::consts::PI, 0.0) - rt.asin() * 2.0 };
+            let th = if sb.norm() <= st.norm() {
+                rb.asin() * 2.0
+            } else {
+                C64::new(std::f64::consts::PI, 0.0) - rt.asin() * 2.0
+            };
             let ct = cot(th * p);
             let dth = -dx / sin_t;
             let r = x - sin_t * ct;
@@ -279,8 +284,8 @@ impl Section {
 pub fn eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
     // first the matrix times an exact power of two that brings its largest entry into [1, 2):
     // the recurrences' products e_k·D (e_k the square of an entry) then stay far from
-    // subnormal and overflow whatever the units (a copy scaled by 1e-83 once came back with a
-    // wrong spectrum: D lost its digits to subnormals and Newton stopped off the roots)
+    // subnormal and overflow whatever the units (unscaled, a copy scaled by 1e-83 would lose
+    // D's digits to subnormals, and Newton would stop off the roots)
     let mx = t.diag.iter().chain(&t.lower).chain(&t.upper).fold(0.0f64, |a, x| a.max(x.abs()));
     if !(mx > 0.0 && mx.is_finite()) {
         return None;
@@ -355,7 +360,15 @@ fn eigenvalues_unit(t: &Tridiag) -> Option<Vec<C64>> {
     // roots with Im ≥ 0 (real ones with Im = 0)
     let mut roots: Vec<C64> = Vec::with_capacity(n / 2 + 8);
     // a root as kept: the one of its pair with Im > 0, or real if within `real_tol`
-    let upper = |z: C64| if z.im.abs() <= real_tol { C64::new(z.re, 0.0) } else if z.im < 0.0 { z.conj() } else { z };
+    let upper = |z: C64| {
+        if z.im.abs() <= real_tol {
+            C64::new(z.re, 0.0)
+        } else if z.im < 0.0 {
+            z.conj()
+        } else {
+            z
+        }
+    };
     // the band, in ϑ, from the previous root onwards
     let p = sec.p as f64;
     let mut off = 0.5;
@@ -418,7 +431,12 @@ fn eigenvalues_unit(t: &Tridiag) -> Option<Vec<C64>> {
     // a complex root closer to its own conjugate than `apart` would be two roots not shown apart
     if count(&roots) != n || roots.iter().any(|z| z.im != 0.0 && 2.0 * z.im.abs() <= apart) {
         if std::env::var_os("PFCLAB_DEBUG_EIG").is_some() {
-            eprintln!("periodic eigenvalues: {} of {n} roots found (head {}, {} periods); QL instead", count(&roots), sec.a, sec.p);
+            eprintln!(
+                "periodic eigenvalues: {} of {n} roots found (head {}, {} periods); QL instead",
+                count(&roots),
+                sec.a,
+                sec.p
+            );
         }
         return None;
     }
@@ -475,7 +493,8 @@ mod tests {
         let mut tr = super::super::tridiag::conjugate_pairs(tr);
         ql.iter()
             .map(|q| {
-                let (j, d) = tr.iter().enumerate().map(|(j, z)| (j, (z - q).norm())).min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+                let (j, d) =
+                    tr.iter().enumerate().map(|(j, z)| (j, (z - q).norm())).min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
                 tr.swap_remove(j);
                 d / q.norm().max(floor)
             })
@@ -496,14 +515,13 @@ mod tests {
         }
     }
 
-    /// A matrix scaled by 10^e has the spectrum scaled by 10^e, over e = −150 … 150. It
-    /// returned wrong ones twice, both found by review: D's leading minor at a band point fell
-    /// below 1e-162, |D|² underflowed to zero and the point passed for an exact root (p = 16,
-    /// e = −36.192); and below e ≈ −80.5 the recurrences' products went subnormal and Newton
-    /// stopped off the roots (32 wrong of 77 055 copies, p = 17 … 70, e = −80.6 … −83.1). Now
-    /// the matrix is first brought to unit scale by a power of two, the recurrence is rescaled by
-    /// powers of two on its largest part, D'/D divides without squaring: every copy gets its
-    /// spectrum.
+    /// A matrix scaled by 10^e has the spectrum scaled by 10^e, over e = −150 … 150. The range
+    /// covers the two ways the scale can break the transfer form: D's leading minor at a band
+    /// point below 1e-162, whose |D|² would underflow to zero and pass for an exact root
+    /// (p = 16, e = −36.192); and, below e ≈ −80.5, recurrence products that go subnormal, so
+    /// that Newton stops off the roots (p = 17 … 70, e = −80.6 … −83.1). The matrix is first
+    /// brought to unit scale by a power of two, the recurrence is rescaled by powers of two on
+    /// its largest part, D'/D divides without squaring: every copy gets its spectrum.
     #[test]
     fn a_scaled_copy_has_the_scaled_spectrum() {
         let (mut some, mut all) = (0, 0);
@@ -539,7 +557,12 @@ mod model_tests {
         let mut got = got.to_vec();
         want.iter()
             .map(|q| {
-                let (j, d) = got.iter().enumerate().map(|(j, z)| (j, (z - q).norm())).min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+                let (j, d) = got
+                    .iter()
+                    .enumerate()
+                    .map(|(j, z)| (j, (z - q).norm()))
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .unwrap();
                 got.swap_remove(j);
                 d / scale
             })
@@ -600,7 +623,9 @@ mod model_tests {
                         mats.push(crate::analysis::pfc_closed_loop(&plant, &f.0, f.1, k).unwrap());
                     }
                     for t in &mats {
-                        let got = eigenvalues(t).unwrap_or_else(|| panic!("n = {n}, J {j1}/{j2}, γ ×{gamma}, slope {slope}: no spectrum ({} states)", t.dim()));
+                        let got = eigenvalues(t).unwrap_or_else(|| {
+                            panic!("n = {n}, J {j1}/{j2}, γ ×{gamma}, slope {slope}: no spectrum ({} states)", t.dim())
+                        });
                         assert_eq!(got.len(), t.dim());
                         let want = dense_reference(t);
                         let sc = scale_of(t);
@@ -616,8 +641,8 @@ mod model_tests {
     }
 
     /// On fine grids (n = 1 000 and 2 000, the largest the scenario checks admit) the band
-    /// ends need the series of U_k (the recurrence of U_k that this replaced lost too much
-    /// there, and the spectrum went to the QL): the transfer form still finds every spectrum of
+    /// ends need the series of U_k (the recurrence of U_k loses too much there, which would
+    /// leave the spectrum to the QL): the transfer form still finds every spectrum of
     /// scenario 1's loop, at the handover's gain and the settled one, and agrees with the QL
     /// within 1e-10 of the scale (the QL's own error, measured above, is up to 5e-11).
     #[test]

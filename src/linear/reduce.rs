@@ -59,7 +59,11 @@ impl Scaled {
         let m = self.c.re.abs().max(self.c.im.abs());
         if m > 0.0 && m.is_finite() {
             // m = 2^k · f with f ∈ [1, 2): the exponent bits (subnormals go through a scale)
-            let k = if m < f64::MIN_POSITIVE { ((m * pow2(600)).to_bits() >> 52) as i32 - 1023 - 600 } else { (m.to_bits() >> 52) as i32 - 1023 };
+            let k = if m < f64::MIN_POSITIVE {
+                ((m * pow2(600)).to_bits() >> 52) as i32 - 1023 - 600
+            } else {
+                (m.to_bits() >> 52) as i32 - 1023
+            };
             // two factors, so that k = ±1074 (subnormals) stays in pow2's range
             let (a, b) = (-k / 2, -k - (-k / 2));
             self.c = self.c * pow2(a) * pow2(b);
@@ -201,8 +205,8 @@ mod residue_tests {
         }
     }
 
-    /// The scaled products agree with the same products summed as logarithms (the former
-    /// implementation), also for a negative gain and a zero on a pole.
+    /// The scaled products agree with the same products summed as logarithms, also for a
+    /// negative gain and a zero on a pole.
     #[test]
     fn scaled_products_match_logarithms() {
         let poles = [C64::new(-1.0, 3.0), C64::new(-1.0, -3.0), C64::new(-1e-3, 0.0), C64::new(-2e4, 0.0)];

@@ -256,7 +256,8 @@ impl StateSpace {
         }
         // reverse the order: the coupling state becomes the last
         diag.reverse();
-        let (lo, up): (Vec<f64>, Vec<f64>) = (upper.iter().rev().copied().collect(), lower.iter().rev().copied().collect());
+        let (lo, up): (Vec<f64>, Vec<f64>) =
+            (upper.iter().rev().copied().collect(), lower.iter().rev().copied().collect());
         let out = TridiagSiso { t: Tridiag { lower: lo, diag, upper: up }, h, d: self.d };
         // check against the dense transfer function at points around the poles' scale
         let rho = self.a.norm().max(1e-300);
@@ -293,10 +294,15 @@ mod tests {
     fn zeros_equal_roots_of_known_numerator() {
         let ss = test_plant();
         assert_eq!(ss.relative_degree(), Some(2));
-        let mut z: Vec<f64> = ss.zeros().unwrap().iter().map(|x| {
-            assert!(x.im.abs() < 1e-9);
-            x.re
-        }).collect();
+        let mut z: Vec<f64> = ss
+            .zeros()
+            .unwrap()
+            .iter()
+            .map(|x| {
+                assert!(x.im.abs() < 1e-9);
+                x.re
+            })
+            .collect();
         z.sort_by(f64::total_cmp);
         assert_eq!(z.len(), 2);
         assert!((z[0] + 1.0).abs() < 1e-9 && (z[1] - 2.0).abs() < 1e-9, "{z:?}");

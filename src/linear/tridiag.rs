@@ -1,4 +1,4 @@
-//! Tridiagonal matrices: the shaft's operators stay tridiagonal (DESIGN.md), so that solves
+//! Tridiagonal matrices: the shaft's operators are kept tridiagonal throughout, so that solves
 //! cost O(n) and eigenvalues O(n²) by the QL, O(n) where the middle rows repeat
 //! ([`super::periodic`]).
 //!
@@ -56,11 +56,7 @@ impl Tridiag {
 
     /// The submatrix without the first row and column (still tridiagonal).
     pub fn without_first(&self) -> Tridiag {
-        Tridiag {
-            lower: self.lower[1..].to_vec(),
-            diag: self.diag[1..].to_vec(),
-            upper: self.upper[1..].to_vec(),
-        }
+        Tridiag { lower: self.lower[1..].to_vec(), diag: self.diag[1..].to_vec(), upper: self.upper[1..].to_vec() }
     }
 
     /// Solves (s I − T) x = b for complex s in O(n) (LU with partial pivoting).
@@ -221,11 +217,13 @@ fn cs_pwk_eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
     let zero = C64::new(0.0, 0.0);
     let one = C64::new(1.0, 0.0);
     let mut d: Vec<C64> = t.diag.iter().map(|&x| C64::new(x, 0.0)).collect();
-    let mut e2: Vec<C64> = (0..n).map(|k| if k + 1 < n { C64::new(t.lower[k] * t.upper[k], 0.0) } else { zero }).collect();
+    let mut e2: Vec<C64> =
+        (0..n).map(|k| if k + 1 < n { C64::new(t.lower[k] * t.upper[k], 0.0) } else { zero }).collect();
     if d.iter().chain(e2.iter()).any(|x| !(x.re.is_finite() && x.im.is_finite())) {
         return None;
     }
-    let anorm = d.iter().map(|x| x.norm()).fold(0.0, f64::max) + 2.0 * e2.iter().map(|x| x.norm().sqrt()).fold(0.0, f64::max);
+    let anorm =
+        d.iter().map(|x| x.norm()).fold(0.0, f64::max) + 2.0 * e2.iter().map(|x| x.norm().sqrt()).fold(0.0, f64::max);
     let eps = f64::EPSILON;
     // the deflation tests of `cs_ql_eigenvalues`, squared
     let tiny = (0.5 * eps * anorm) * (0.5 * eps * anorm);
@@ -271,9 +269,8 @@ fn cs_pwk_eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
                 // γ = c (α − σ) − s γ_old = X/r with X = p (α − σ) − b γ_old, and the next
                 // p = γ²/c = X²/(r p). X and X² are made beside the division, so the sweep's
                 // chain of dependent operations holds one division and three products instead
-                // of two divisions and five. Measured on the closed loop of scenario 1
-                // (`PFCLAB_DEBUG_MODAL=1 pfclab bench --sim`, "eigenvalues"): n = 100
-                // 1.29–1.50 → 0.96–1.08 ms, n = 400 18.4 → 13.8 ms
+                // of two divisions and five (timed on the closed loop of scenario 1 by
+                // `PFCLAB_DEBUG_MODAL=1 pfclab bench --sim`, "eigenvalues")
                 let rp = r * pp;
                 let rq = rp.norm_sqr();
                 if rq.is_normal() {
@@ -480,7 +477,9 @@ mod tests {
             let n = 5 + trial * 7;
             // negative off-diagonal products as in the shaft, plus some positive ones
             let t = Tridiag {
-                lower: (0..n - 1).map(|k| if k % 5 == 3 { 1.0 + lcg(&mut seed) } else { -1.0 - lcg(&mut seed) }).collect(),
+                lower: (0..n - 1)
+                    .map(|k| if k % 5 == 3 { 1.0 + lcg(&mut seed) } else { -1.0 - lcg(&mut seed) })
+                    .collect(),
                 diag: (0..n).map(|_| lcg(&mut seed)).collect(),
                 upper: (0..n - 1).map(|_| 2.0 + lcg(&mut seed)).collect(),
             };
@@ -500,7 +499,9 @@ mod tests {
         for trial in 0..12 {
             let n = 10 + trial * 37;
             let t = Tridiag {
-                lower: (0..n - 1).map(|k| if k % 7 == 2 { 0.5 + lcg(&mut seed) } else { -1.0 - lcg(&mut seed) }).collect(),
+                lower: (0..n - 1)
+                    .map(|k| if k % 7 == 2 { 0.5 + lcg(&mut seed) } else { -1.0 - lcg(&mut seed) })
+                    .collect(),
                 diag: (0..n).map(|k| if k % 2 == 1 { 0.0 } else { -0.05 + 0.02 * lcg(&mut seed) }).collect(),
                 upper: (0..n - 1).map(|_| 3.0 + lcg(&mut seed)).collect(),
             };

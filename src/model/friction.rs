@@ -60,9 +60,7 @@ impl Friction {
     pub fn negative_slope_intervals(&self, w_max: f64) -> Vec<(f64, f64)> {
         let npts = 4000;
         let w_min = 1e-6_f64.min(w_max / 10.0);
-        let grid: Vec<f64> = (0..=npts)
-            .map(|i| w_min * (w_max / w_min).powf(i as f64 / npts as f64))
-            .collect();
+        let grid: Vec<f64> = (0..=npts).map(|i| w_min * (w_max / w_min).powf(i as f64 / npts as f64)).collect();
         let neg = |w: f64| self.slope(w) < 0.0;
         let edge = |mut a: f64, mut b: f64| {
             // invariant: neg(a) != neg(b)
@@ -132,7 +130,7 @@ mod tests {
     #[test]
     fn negative_slope_search_converges_at_high_speed() {
         // a Stribeck velocity of 1e6 rad/s moves the upper edge to ≈ 1e6 · ln(τ_st−τ_co)/(b τ_vi)…
-        // far above 5e5 rad/s, where an absolute tolerance of 1e-10 never converged
+        // far above 5e5 rad/s, where an absolute tolerance of 1e-10 cannot converge
         let p = FrictionParams { b_sb: 1e6, tau_vi: 1e-6, ..FrictionParams::default() };
         let f = Friction::from(&p);
         let iv = f.negative_slope_intervals(1e8);

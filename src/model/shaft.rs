@@ -240,7 +240,9 @@ impl VelocityModel {
         let mut g = s - a.diag[n - 1];
         for k in (0..n - 1).rev() {
             if g.re == 0.0 && g.im == 0.0 {
-                return Err(crate::error::Error::Other(format!("P(s) at s = {s}: s is a pole of a trailing section of A")));
+                return Err(crate::error::Error::Other(format!(
+                    "P(s) at s = {s}: s is a pole of a trailing section of A"
+                )));
             }
             let ul = a.upper[k] * a.lower[k];
             // ul / g with a real numerator, without hypot

@@ -12,7 +12,9 @@
 
 use super::style::{ui, viridis};
 use super::{layout, rerr, slug, Recorder};
-use crate::atlas::{summary_with_view, verdict_of, view_grid, Atlas, DesignAtlas, Point, View, ViewGrid, ViewMode, PAPER_CASES, STABLE};
+use crate::atlas::{
+    summary_with_view, verdict_of, view_grid, Atlas, DesignAtlas, Point, View, ViewGrid, ViewMode, PAPER_CASES, STABLE,
+};
 use crate::error::Result;
 use crate::sim::verdict::Verdict;
 use rerun::blueprint::{Blueprint, ContainerLike, Grid, Horizontal, Spatial2DView, TextDocumentView};
@@ -61,13 +63,15 @@ fn paper_cases(a: &Atlas, v: &View, g: &ViewGrid) -> Vec<([f32; 2], String)> {
     if !a.sampling.is_grid() {
         return vec![];
     }
-    let paper_axes = a.axes.get(v.rows).is_some_and(|x| x.name == "tau_st") && a.axes.get(ck).is_some_and(|x| x.name == "J2");
+    let paper_axes =
+        a.axes.get(v.rows).is_some_and(|x| x.name == "tau_st") && a.axes.get(ck).is_some_and(|x| x.name == "J2");
     let near = |x: f64, f: f64| (x - f).abs() < 1e-9;
     let mut out = Vec::new();
     for r in 0..g.nrows {
         for c in 0..g.ncols {
             let (fr, fc) = (g.row_range[r].0, g.col_range[c].0);
-            if g.cell(r, c).is_empty() || !FACTORS.iter().any(|f| near(fr, *f)) || !FACTORS.iter().any(|f| near(fc, *f)) {
+            if g.cell(r, c).is_empty() || !FACTORS.iter().any(|f| near(fr, *f)) || !FACTORS.iter().any(|f| near(fc, *f))
+            {
                 continue;
             }
             let label = PAPER_CASES
@@ -82,18 +86,33 @@ fn paper_cases(a: &Atlas, v: &View, g: &ViewGrid) -> Vec<([f32; 2], String)> {
 
 /// One measure as an RGB image (grey where there is no value) and its value range; a
 /// marginal cell shows the mean over its points.
-fn image(d: &DesignAtlas, g: &ViewGrid, value: fn(&Point) -> Option<f64>, fixed: Option<(f64, f64)>, cell: usize) -> (Image, Option<(f64, f64)>) {
+fn image(
+    d: &DesignAtlas,
+    g: &ViewGrid,
+    value: fn(&Point) -> Option<f64>,
+    fixed: Option<(f64, f64)>,
+    cell: usize,
+) -> (Image, Option<(f64, f64)>) {
     let (n0, n1) = (g.nrows, g.ncols);
     let mut vals: Vec<(usize, usize, f64)> = Vec::new();
     for r in 0..n0 {
         for c in 0..n1 {
-            let v: Vec<f64> = g.cell(r, c).iter().filter_map(|&i| d.points.get(i)).filter_map(value).filter(|v| v.is_finite()).collect();
+            let v: Vec<f64> = g
+                .cell(r, c)
+                .iter()
+                .filter_map(|&i| d.points.get(i))
+                .filter_map(value)
+                .filter(|v| v.is_finite())
+                .collect();
             if !v.is_empty() {
                 vals.push((r, c, v.iter().sum::<f64>() / v.len() as f64));
             }
         }
     }
-    let range = fixed.or_else(|| vals.iter().fold(None, |r: Option<(f64, f64)>, &(_, _, v)| Some(r.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))))));
+    let range = fixed.or_else(|| {
+        vals.iter()
+            .fold(None, |r: Option<(f64, f64)>, &(_, _, v)| Some(r.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v)))))
+    });
     let (w, h) = (n1 * cell, n0 * cell);
     let mut px = vec![90u8; w * h * 3];
     for &(i, j, v) in &vals {
@@ -113,7 +132,9 @@ fn image(d: &DesignAtlas, g: &ViewGrid, value: fn(&Point) -> Option<f64>, fixed:
 fn report(a: &Atlas, v: &View, what: &str, ranges: &[(String, &str, Option<(f64, f64)>)]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# Robustness atlas of `{}`\n", a.scenario);
-    let ax = |k: usize| a.axes.get(k).map_or(String::new(), |x| format!("**{}** ×{} … ×{} of {}", x.name, x.from, x.to, x.nominal));
+    let ax = |k: usize| {
+        a.axes.get(k).map_or(String::new(), |x| format!("**{}** ×{} … ×{} of {}", x.name, x.from, x.to, x.nominal))
+    };
     let _ = writeln!(
         s,
         "Rows: {} (largest at the top); columns: {}. {} ({}). \
@@ -125,7 +146,9 @@ fn report(a: &Atlas, v: &View, what: &str, ranges: &[(String, &str, Option<(f64,
     );
     let _ = writeln!(s, "| map | low | high |\n|---|---|---|");
     for (path, title, r) in ranges {
-        let (lo, hi) = r.map_or(("—".into(), "—".into()), |(lo, hi)| (crate::linear::poly::fmt_g(lo, 4), crate::linear::poly::fmt_g(hi, 4)));
+        let (lo, hi) = r.map_or(("—".into(), "—".into()), |(lo, hi)| {
+            (crate::linear::poly::fmt_g(lo, 4), crate::linear::poly::fmt_g(hi, 4))
+        });
         let _ = writeln!(s, "| `{path}`: {title} | {lo} | {hi} |");
     }
     let _ = writeln!(s, "\n```text\n{}```", summary_with_view(a, v));
@@ -153,14 +176,17 @@ impl Recorder {
                 if !cases.is_empty() {
                     let pts = Points2D::new(cases.iter().map(|c| c.0))
                         .with_labels(cases.iter().map(|c| c.1.clone()))
-                        .with_colors(cases.iter().map(|c| if c.1 == "case 1" { [255u8, 255, 255] } else { [255, 80, 80] }))
+                        .with_colors(
+                            cases.iter().map(|c| if c.1 == "case 1" { [255u8, 255, 255] } else { [255, 80, 80] }),
+                        )
                         .with_radii([ui(4.0)]);
                     rec.log_static(format!("{path}/cases"), &pts).map_err(|e| rerr("logging the atlas", e))?;
                 }
                 ranges.push((path, title, range));
             }
         }
-        rec.log_static("report", &TextDocument::from_markdown(report(a, v, &what, &ranges))).map_err(|e| rerr("logging the atlas report", e))?;
+        rec.log_static("report", &TextDocument::from_markdown(report(a, v, &what, &ranges)))
+            .map_err(|e| rerr("logging the atlas report", e))?;
         Ok(())
     }
 }
@@ -170,7 +196,9 @@ fn atlas_blueprint(a: &Atlas) -> Blueprint {
     let ds = a.designs.first().map_or("scenario".to_string(), |d| slug(&d.name));
     let views: Vec<ContainerLike> = MEASURES
         .iter()
-        .map(|(key, title, _)| Spatial2DView::new(format!("{title} ({ds})")).with_origin(format!("/atlas/{ds}/{key}")).into())
+        .map(|(key, title, _)| {
+            Spatial2DView::new(format!("{title} ({ds})")).with_origin(format!("/atlas/{ds}/{key}")).into()
+        })
         .collect();
     let root = Horizontal::new([
         Grid::new(views).with_grid_columns(3).into(),

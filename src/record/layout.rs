@@ -4,14 +4,14 @@
 use super::{nominal_case, shaft3d, Kind, KFR, SIM_TIME};
 use crate::scenario::Scenario;
 use crate::signal::Signal;
-use rerun::external::re_sdk_types::blueprint::archetypes::{EyeControls3D, LineGrid3D};
 use rerun::blueprint::components::PanelState;
+use rerun::blueprint::{
+    BarChartView, Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Grid, Horizontal, SelectionPanel,
+    Spatial2DView, Spatial3DView, Tabs, TensorView, TextDocumentView, TimePanel, TimeSeriesView, Vertical,
+};
+use rerun::external::re_sdk_types::blueprint::archetypes::{EyeControls3D, LineGrid3D};
 use rerun::log::LogMsg;
 use rerun::{EntityPath, RecordingStream, RecordingStreamBuilder, RecordingStreamResult};
-use rerun::blueprint::{
-    BarChartView, Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Grid, Horizontal, SelectionPanel, Spatial2DView, Spatial3DView, Tabs, TensorView, TextDocumentView,
-    TimePanel, TimeSeriesView, Vertical,
-};
 
 fn ts(name: &str, contents: Vec<String>) -> ContainerLike {
     TimeSeriesView::new(name).with_origin("/").with_contents(contents).into()
@@ -59,18 +59,27 @@ fn run_layout(sc: &Scenario, cases: &[String]) -> (ContainerLike, EntityPath) {
     };
     let nominal = if n_cases > 1 { " (nominal case)" } else { "" };
     let middle = Vertical::new([
-        BarChartView::new(format!("shaft speed φ̇(z) [rad/s] over z [m] at the time cursor{nominal}")).with_origin(format!("/{p}shaft/profile")).into(),
+        BarChartView::new(format!("shaft speed φ̇(z) [rad/s] over z [m] at the time cursor{nominal}"))
+            .with_origin(format!("/{p}shaft/profile"))
+            .into(),
         Tabs::new([
-            Spatial2DView::new(format!("full-order closed loop at the end state{nominal}, |s| < 80 rad/s, red = unstable (Re right, Im down)"))
-                .with_origin(format!("/{p}verdict/closed_loop"))
+            Spatial2DView::new(format!(
+                "full-order closed loop at the end state{nominal}, |s| < 80 rad/s, red = unstable (Re right, Im down)"
+            ))
+            .with_origin(format!("/{p}verdict/closed_loop"))
+            .into(),
+            Spatial2DView::new("poles and zeros, |s| < 25 rad/s (Re right, Im down)")
+                .with_origin("/analysis/pz")
                 .into(),
-            Spatial2DView::new("poles and zeros, |s| < 25 rad/s (Re right, Im down)").with_origin("/analysis/pz").into(),
         ])
         .into(),
     ]);
-    let top = Horizontal::new([left, middle.into(), TextDocumentView::new("report").with_origin("/report").into()]).with_column_shares([4.0, 3.0, 3.0]);
-    let heat = TensorView::new(format!("φ̇(z, t) [rad/s]: rows z from the motor (top) to the load, columns t from 0 to t_end (Fig. 12){nominal}"))
-        .with_origin(format!("/{p}shaft/heatmap"));
+    let top = Horizontal::new([left, middle.into(), TextDocumentView::new("report").with_origin("/report").into()])
+        .with_column_shares([4.0, 3.0, 3.0]);
+    let heat = TensorView::new(format!(
+        "φ̇(z, t) [rad/s]: rows z from the motor (top) to the load, columns t from 0 to t_end (Fig. 12){nominal}"
+    ))
+    .with_origin(format!("/{p}shaft/heatmap"));
     let shaft: ContainerLike = Spatial3DView::new(shaft_title(sc, nominal)).with_origin(format!("/{p}shaft/3d")).into();
     let eye = match &shaft {
         ContainerLike::View(v) => v.blueprint_path(),
@@ -93,22 +102,34 @@ pub fn shaft_title(sc: &Scenario, nominal: &str) -> String {
 /// Pole–zero map, k_fr sweep, report | friction, Bode, root loci.
 fn analysis_layout() -> ContainerLike {
     Grid::new([
-        Spatial2DView::new("poles and zeros of P, P_r, P~ = P_r + F and F (|s| < 25 rad/s)").with_origin("/analysis/pz").into(),
-        Spatial2DView::new("k_fr sweep: poles and zeros at the k_fr cursor, red = RHP").with_origin("/analysis/sweep/map").into(),
+        Spatial2DView::new("poles and zeros of P, P_r, P~ = P_r + F and F (|s| < 25 rad/s)")
+            .with_origin("/analysis/pz")
+            .into(),
+        Spatial2DView::new("k_fr sweep: poles and zeros at the k_fr cursor, red = RHP")
+            .with_origin("/analysis/sweep/map")
+            .into(),
         TextDocumentView::new("report").with_origin("/report").into(),
-        BarChartView::new("friction (4): τ_fr [N m] over φ̇_L [rad/s], red = negative slope").with_origin("/analysis/friction").into(),
+        BarChartView::new("friction (4): τ_fr [N m] over φ̇_L [rad/s], red = negative slope")
+            .with_origin("/analysis/friction")
+            .into(),
         Tabs::new([
             ts(
                 "largest real parts over k_fr [N m s]; red dots: RHP crossings",
                 vec!["+ /analysis/sweep/max_re/**".into(), "+ /analysis/sweep/crossings".into()],
             ),
-            BarChartView::new("Bode |P(jω)| [dB] over log10 ω; blue full, orange reduced").with_origin("/analysis/bode/magnitude").into(),
+            BarChartView::new("Bode |P(jω)| [dB] over log10 ω; blue full, orange reduced")
+                .with_origin("/analysis/bode/magnitude")
+                .into(),
             BarChartView::new("Bode phase [deg] over log10 ω").with_origin("/analysis/bode/phase").into(),
         ])
         .into(),
         Tabs::new([
-            Spatial2DView::new("root locus, PI (16) over k_P (Fig. 4); dark = low gain").with_origin("/analysis/locus/pi").into(),
-            Spatial2DView::new("root locus, P~_r = P_r + F over k (Fig. 9); dark = low gain").with_origin("/analysis/locus/p_tilde").into(),
+            Spatial2DView::new("root locus, PI (16) over k_P (Fig. 4); dark = low gain")
+                .with_origin("/analysis/locus/pi")
+                .into(),
+            Spatial2DView::new("root locus, P~_r = P_r + F over k (Fig. 9); dark = low gain")
+                .with_origin("/analysis/locus/p_tilde")
+                .into(),
         ])
         .into(),
     ])
@@ -183,14 +204,24 @@ pub fn send(rec: &RecordingStream, kind: Kind, sc: &Scenario, cases: &[String]) 
     });
     let Some(cmd) = cmd else { return bp.send(rec, activation) };
     let id = cmd.blueprint_id.clone();
-    let mut out: Vec<LogMsg> = msgs.into_iter().filter(|m| !matches!(m, LogMsg::BlueprintActivationCommand(_)) && *m.store_id() == id).collect();
-    let (props, pstore) = RecordingStreamBuilder::new(app.clone()).recording_id(id.recording_id().clone()).blueprint().memory()?;
+    let mut out: Vec<LogMsg> = msgs
+        .into_iter()
+        .filter(|m| !matches!(m, LogMsg::BlueprintActivationCommand(_)) && *m.store_id() == id)
+        .collect();
+    let (props, pstore) =
+        RecordingStreamBuilder::new(app.clone()).recording_id(id.recording_id().clone()).blueprint().memory()?;
     props.set_time_sequence("blueprint", 0);
     let (pos, target, up) = shaft3d::EYE;
-    props.log(format!("{eye}/EyeControls3D"), &EyeControls3D::new().with_position(pos).with_look_target(target).with_eye_up(up))?;
+    props.log(
+        format!("{eye}/EyeControls3D"),
+        &EyeControls3D::new().with_position(pos).with_look_target(target).with_eye_up(up),
+    )?;
     props.log(
         format!("{eye}/LineGrid3D"),
-        &LineGrid3D::new().with_visible(true).with_plane(rerun::components::Plane3D::new([0.0, 1.0, 0.0], -shaft3d::FLOOR)).with_spacing(1.0),
+        &LineGrid3D::new()
+            .with_visible(true)
+            .with_plane(rerun::components::Plane3D::new([0.0, 1.0, 0.0], -shaft3d::FLOOR))
+            .with_spacing(1.0),
     )?;
     out.extend(pstore.take().into_iter().filter(|m| matches!(m, LogMsg::ArrowMsg(..)) && *m.store_id() == id));
     rec.send_blueprint(out, cmd);

@@ -2,6 +2,7 @@
 //! Time series and per-frame data go in column batches (`send_columns`); everything that
 //! does not change with a timeline is logged static. Non-finite values are left out.
 
+use super::style::{points, ramp, signal_color, tensor1, ui, PzSet, BLUE, CASE_PALETTE, GRAY, RED};
 use super::{case_prefixes, kfr_scale, kfr_tick, nominal_case, KFR, SIM_TIME};
 use crate::analysis::{self, Analysis, Core};
 use crate::design::pfc::AsprCheck;
@@ -11,12 +12,11 @@ use crate::linear::tf::Locus;
 use crate::linear::tridiag::C64;
 use crate::model::friction::Friction;
 use crate::scenario::Scenario;
-use crate::sim::CaseResult;
-use super::style::{points, ramp, signal_color, tensor1, ui, PzSet, BLUE, CASE_PALETTE, GRAY, RED};
 use crate::signal::Signal;
+use crate::sim::CaseResult;
 use rerun::{
-    BarChart, Color, LineStrips2D, Points2D, RecordingStream, RecordingStreamResult as R, Scalars, SeriesLines, SeriesPoints, Tensor, TensorBuffer, TensorData,
-    TextDocument, TimeColumn,
+    BarChart, Color, LineStrips2D, Points2D, RecordingStream, RecordingStreamResult as R, Scalars, SeriesLines,
+    SeriesPoints, Tensor, TensorBuffer, TensorData, TextDocument, TimeColumn,
 };
 
 /// Poles and zeros farther from the origin than this are left out of the maps [rad/s].
@@ -33,7 +33,15 @@ fn finite_rows(t: &[f64], v: &[f64]) -> (Vec<f64>, Vec<f64>) {
 }
 
 /// Logs a scalar series on `timeline` (values already finite) with its styling.
-fn series(rec: &RecordingStream, path: &str, time: TimeColumn, v: Vec<f64>, name: &str, color: [u8; 3], width: f32) -> R<()> {
+fn series(
+    rec: &RecordingStream,
+    path: &str,
+    time: TimeColumn,
+    v: Vec<f64>,
+    name: &str,
+    color: [u8; 3],
+    width: f32,
+) -> R<()> {
     rec.log_static(path, &SeriesLines::new().with_names([name]).with_colors([color]).with_widths([width]))?;
     if !v.is_empty() {
         rec.send_columns(path, [time], Scalars::new(v).columns_of_unit_batches()?)?;
@@ -85,17 +93,31 @@ fn closed_loop_poles(rec: &RecordingStream, p: &str, c: &CaseResult) -> R<()> {
     let Some(fo) = &c.stability.full_order else { return Ok(()) };
     let (un, st): (Vec<C64>, Vec<C64>) = fo.poles.iter().copied().filter(|z| z.norm() < CUT).partition(|z| z.re >= 0.0);
     let base = format!("{p}verdict/closed_loop");
-    rec.log_static(format!("{base}/stable"), &Points2D::new(points(&st, CUT)).with_colors([BLUE]).with_radii([ui(3.0)]))?;
+    rec.log_static(
+        format!("{base}/stable"),
+        &Points2D::new(points(&st, CUT)).with_colors([BLUE]).with_radii([ui(3.0)]),
+    )?;
     // labels on the three fastest-growing only (more overlap on the narrow strip near Re = 0)
     let mut upper: Vec<C64> = un.iter().copied().filter(|z| z.im >= 0.0).collect();
     upper.sort_by(|a, b| b.re.total_cmp(&a.re));
-    let labels: Vec<String> = upper.iter().enumerate().map(|(i, z)| if i < 3 { format!("σ = {:+.4}, ω = {:.1}", z.re, z.im) } else { String::new() }).collect();
+    let labels: Vec<String> = upper
+        .iter()
+        .enumerate()
+        .map(|(i, z)| if i < 3 { format!("σ = {:+.4}, ω = {:.1}", z.re, z.im) } else { String::new() })
+        .collect();
     rec.log_static(
         format!("{base}/unstable"),
-        &Points2D::new(points(&upper, CUT)).with_colors([RED]).with_radii([ui(5.0)]).with_labels(labels).with_show_labels(true),
+        &Points2D::new(points(&upper, CUT))
+            .with_colors([RED])
+            .with_radii([ui(5.0)])
+            .with_labels(labels)
+            .with_show_labels(true),
     )?;
     let lower: Vec<C64> = un.iter().copied().filter(|z| z.im < 0.0).collect();
-    rec.log_static(format!("{base}/unstable_conj"), &Points2D::new(points(&lower, CUT)).with_colors([RED]).with_radii([ui(5.0)]))?;
+    rec.log_static(
+        format!("{base}/unstable_conj"),
+        &Points2D::new(points(&lower, CUT)).with_colors([RED]).with_radii([ui(5.0)]),
+    )?;
     axes(rec, &format!("{base}/axes"), CUT)
 }
 
@@ -143,7 +165,8 @@ fn field(rec: &RecordingStream, p: &str, sc: &Scenario, c: &CaseResult, with_pro
             buf[i * frames + col] = *v as f32;
         }
     }
-    let data = TensorData::new(vec![n1 as u64, frames as u64], TensorBuffer::F32(buf.into())).with_dim_names(["z", "t"]);
+    let data =
+        TensorData::new(vec![n1 as u64, frames as u64], TensorBuffer::F32(buf.into())).with_dim_names(["z", "t"]);
     rec.log_static(format!("{p}shaft/heatmap"), &Tensor::new(data))?;
     if with_profile {
         super::shaft3d::log(rec, p, sc, c, &keep)?;
@@ -165,18 +188,13 @@ fn axes(rec: &RecordingStream, path: &str, cut: f64) -> R<()> {
 /// the axes' ±cut square, so no label covers a pole or zero). Rerun's 2D views draw y
 /// downwards, so the list starts at −y (the top); labels are centered on their points.
 fn legend(rec: &RecordingStream, path: &str, cut: f64, entries: &[(String, [u8; 3])]) -> R<()> {
-    let pos: Vec<(f32, f32)> = (0..entries.len())
-        .map(|k| ((1.5 * cut) as f32, (-0.9 * cut + 0.12 * cut * k as f64) as f32))
-        .collect();
+    let pos: Vec<(f32, f32)> =
+        (0..entries.len()).map(|k| ((1.5 * cut) as f32, (-0.9 * cut + 0.12 * cut * k as f64) as f32)).collect();
     let colors: Vec<Color> = entries.iter().map(|e| Color::from(e.1)).collect();
     let labels: Vec<String> = entries.iter().map(|e| e.0.clone()).collect();
     rec.log_static(
         path,
-        &Points2D::new(pos)
-            .with_colors(colors)
-            .with_labels(labels)
-            .with_show_labels(true)
-            .with_radii([ui(4.0)]),
+        &Points2D::new(pos).with_colors(colors).with_labels(labels).with_show_labels(true).with_radii([ui(4.0)]),
     )
 }
 
@@ -252,11 +270,7 @@ fn sweep(rec: &RecordingStream, a: &Analysis) -> R<()> {
         rec,
         "analysis/sweep/map/legend",
         PZ_CUTOFF,
-        &[
-            ("poles (LHP)".into(), [31, 119, 180]),
-            ("zeros (LHP)".into(), [44, 160, 44]),
-            ("in the RHP".into(), RED),
-        ],
+        &[("poles (LHP)".into(), [31, 119, 180]), ("zeros (LHP)".into(), [44, 160, 44]), ("in the RHP".into(), RED)],
     )?;
     type Pick = fn(&C64) -> bool;
     let picks: [(&str, &str, Pick, &[Vec<C64>], [u8; 3]); 3] = [
@@ -265,21 +279,9 @@ fn sweep(rec: &RecordingStream, a: &Analysis) -> R<()> {
         ("complex_poles", "max Re of the complex poles", |z| z.im != 0.0, &s.low_poles, [255, 127, 14]),
     ];
     for (key, name, pick, lists, color) in picks {
-        let (t, v): (Vec<i64>, Vec<f64>) = seq
-            .iter()
-            .zip(lists.iter())
-            .map(|(k, l)| (*k, max_re(l, pick)))
-            .filter(|(_, v)| v.is_finite())
-            .unzip();
-        series(
-            rec,
-            &format!("analysis/sweep/max_re/{key}"),
-            TimeColumn::new_sequence(KFR, t),
-            v,
-            name,
-            color,
-            2.0,
-        )?;
+        let (t, v): (Vec<i64>, Vec<f64>) =
+            seq.iter().zip(lists.iter()).map(|(k, l)| (*k, max_re(l, pick))).filter(|(_, v)| v.is_finite()).unzip();
+        series(rec, &format!("analysis/sweep/max_re/{key}"), TimeColumn::new_sequence(KFR, t), v, name, color, 2.0)?;
     }
     let cr: Vec<i64> = [s.zero_crossing_kfr, s.real_pole_crossing_kfr, s.complex_pole_crossing_kfr]
         .into_iter()
@@ -290,10 +292,7 @@ fn sweep(rec: &RecordingStream, a: &Analysis) -> R<()> {
     let path = "analysis/sweep/crossings";
     rec.log_static(
         path,
-        &SeriesPoints::new()
-            .with_names(["RHP crossing (bisected)"])
-            .with_colors([RED])
-            .with_marker_sizes([6.0]),
+        &SeriesPoints::new().with_names(["RHP crossing (bisected)"]).with_colors([RED]).with_marker_sizes([6.0]),
     )?;
     if !cr.is_empty() {
         let zeros = vec![0.0; cr.len()];
@@ -304,15 +303,12 @@ fn sweep(rec: &RecordingStream, a: &Analysis) -> R<()> {
 
 /// A static BarChart of y over x (bars as wide as the grid spacing).
 fn bars(rec: &RecordingStream, path: &str, x: &[f64], y: &[f64], color: [u8; 4]) -> R<()> {
-    let (x, y): (Vec<f64>, Vec<f64>) = x.iter().zip(y).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(a, b)| (*a, *b)).unzip();
+    let (x, y): (Vec<f64>, Vec<f64>) =
+        x.iter().zip(y).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(a, b)| (*a, *b)).unzip();
     if x.is_empty() {
         return Ok(());
     }
-    let w = if x.len() > 1 {
-        ((x[x.len() - 1] - x[0]) / (x.len() - 1) as f64).abs() as f32
-    } else {
-        1.0
-    };
+    let w = if x.len() > 1 { ((x[x.len() - 1] - x[0]) / (x.len() - 1) as f64).abs() as f32 } else { 1.0 };
     rec.log_static(
         path,
         &BarChart::new(tensor1(&y))

@@ -1,5 +1,5 @@
 //! Rerun recordings of analyses and runs: the adapter between pfclab's plain results and
-//! Rerun (DESIGN.md: "one module logs a result"). Nothing outside this module sees a Rerun
+//! Rerun, the one module that logs a result. Nothing outside this module sees a Rerun
 //! type; the numerics hand over `Analysis`, `CaseResult` and `Scenario` values.
 //!
 //! Entity paths. What belongs to one case of a run is under `cases/<case>/`, one shape
@@ -152,11 +152,17 @@ pub fn open(sink: &Sink, name: &str, blueprint: Option<Blueprint>) -> Result<Rec
         Sink::Save(path) => {
             if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
                 if !dir.is_dir() {
-                    return Err(crate::fsio::write_error("recording", path, format!("the folder {} does not exist", dir.display())));
+                    return Err(crate::fsio::write_error(
+                        "recording",
+                        path,
+                        format!("the folder {} does not exist", dir.display()),
+                    ));
                 }
             }
             let tmp = crate::fsio::temp_path(path);
-            let rec = b.save(&tmp).map_err(|e| crate::fsio::write_error("recording", path, format!("cannot create it: {e}")))?;
+            let rec = b
+                .save(&tmp)
+                .map_err(|e| crate::fsio::write_error("recording", path, format!("cannot create it: {e}")))?;
             return Ok(Recorder { rec, sink: sink.clone(), tmp: Some(tmp) });
         }
         Sink::Spawn => {
@@ -164,7 +170,9 @@ pub fn open(sink: &Sink, name: &str, blueprint: Option<Blueprint>) -> Result<Rec
                 return Err(Error::Other(format!("--spawn: no `rerun` viewer found in PATH; {INSTALL_HINT}")));
             }
             b.spawn().map_err(|e| match e {
-                rerun::RecordingStreamError::SpawnViewer(e) => Error::Other(format!("--spawn: cannot start the `rerun` viewer: {e}; {INSTALL_HINT}")),
+                rerun::RecordingStreamError::SpawnViewer(e) => {
+                    Error::Other(format!("--spawn: cannot start the `rerun` viewer: {e}; {INSTALL_HINT}"))
+                }
                 e => rerr("--spawn", e),
             })?
         }
@@ -178,7 +186,9 @@ pub fn open(sink: &Sink, name: &str, blueprint: Option<Blueprint>) -> Result<Rec
                     )));
                 }
             }
-            b.connect_grpc_opts(url.clone()).map_err(|e| Error::Other(format!("--connect {url}: {e} (expected e.g. {})", rerun::DEFAULT_CONNECT_URL)))?
+            b.connect_grpc_opts(url.clone()).map_err(|e| {
+                Error::Other(format!("--connect {url}: {e} (expected e.g. {})", rerun::DEFAULT_CONNECT_URL))
+            })?
         }
     };
     Ok(Recorder { rec, sink: sink.clone(), tmp: None })
@@ -223,16 +233,16 @@ impl Recorder {
                 // on an error the temporary file is removed by Drop
                 self.rec.flush_blocking().map_err(|e| crate::fsio::write_error("recording", path, e))?;
                 self.rec.finalize_deferred_sinks();
-                let tmp = self.tmp.take().ok_or_else(|| crate::fsio::write_error("recording", path, "finished twice"))?;
+                let tmp =
+                    self.tmp.take().ok_or_else(|| crate::fsio::write_error("recording", path, "finished twice"))?;
                 // the writer thread holds the file until the stream is gone
                 let rec = std::mem::replace(&mut self.rec, rerun::RecordingStream::disabled());
                 drop(rec);
                 crate::fsio::commit(&tmp, path, "recording")
             }
-            Sink::Spawn | Sink::Connect(_) => self
-                .rec
-                .flush_with_timeout(Duration::from_secs(20))
-                .map_err(|e| Error::Other(format!("the Rerun viewer did not take the data ({e}); is it running? {INSTALL_HINT}"))),
+            Sink::Spawn | Sink::Connect(_) => self.rec.flush_with_timeout(Duration::from_secs(20)).map_err(|e| {
+                Error::Other(format!("the Rerun viewer did not take the data ({e}); is it running? {INSTALL_HINT}"))
+            }),
         }
     }
 
@@ -289,7 +299,11 @@ pub fn slug(name: &str) -> String {
         }
     }
     let s = s.trim_matches('_').to_string();
-    if s.is_empty() { "unnamed".into() } else { s }
+    if s.is_empty() {
+        "unnamed".into()
+    } else {
+        s
+    }
 }
 
 /// The `<case>` of the entity paths `cases/<case>/…` of a run's cases, given their names
@@ -331,7 +345,14 @@ pub fn case_prefixes(cases: &[CaseResult]) -> Vec<String> {
 pub fn nominal_case(sc: &Scenario) -> usize {
     sc.cases
         .iter()
-        .position(|c| c.tau_st.is_none() && c.j2.is_none() && c.j1.is_none() && c.tau_co.is_none() && c.tau_vi.is_none() && c.beta.is_none())
+        .position(|c| {
+            c.tau_st.is_none()
+                && c.j2.is_none()
+                && c.j1.is_none()
+                && c.tau_co.is_none()
+                && c.tau_vi.is_none()
+                && c.beta.is_none()
+        })
         .unwrap_or(0)
 }
 
@@ -375,9 +396,15 @@ mod tests {
         assert_eq!(slug("scenario1-tracking"), "scenario1-tracking");
         assert_eq!(slug("  "), "unnamed");
         assert_eq!(case_prefix("scenario1-tracking"), "cases/scenario1-tracking/");
-        assert_eq!(case_slugs(&["case 1 (nominal)", "J2 x 0.3", "tau_st x 3"]), ["case_1_nominal", "j2_x_0_3", "tau_st_x_3"]);
+        assert_eq!(
+            case_slugs(&["case 1 (nominal)", "J2 x 0.3", "tau_st x 3"]),
+            ["case_1_nominal", "j2_x_0_3", "tau_st_x_3"]
+        );
         // unique even when names give the same slug, or a suffix meets a later name
-        assert_eq!(case_slugs(&["a b", "a-b", "a_b", "a b", "a_b_2", ""]), ["a_b", "a-b", "a_b_2", "a_b_3", "a_b_2_2", "unnamed"]);
+        assert_eq!(
+            case_slugs(&["a b", "a-b", "a_b", "a b", "a_b_2", ""]),
+            ["a_b", "a-b", "a_b_2", "a_b_3", "a_b_2_2", "unnamed"]
+        );
         let s = Sink::Save(PathBuf::from("/tmp/runs.rrd"));
         assert_eq!(s.for_scenario("scenario 3", true), Sink::Save(PathBuf::from("/tmp/runs-scenario_3.rrd")));
         assert_eq!(s.for_scenario("scenario 3", false), s);

@@ -36,7 +36,12 @@ fn texts(c: &Chunk, comp: &str) -> Vec<String> {
         .filter(|col| col.descriptor.component.as_str() == comp)
         .flat_map(|col| {
             let la = &col.list_array;
-            (0..la.len()).filter(|i| !la.is_null(*i)).filter_map(|i| rerun::components::Text::from_arrow(&*la.value(i)).ok()).flatten().map(|t| t.as_str().to_string()).collect::<Vec<_>>()
+            (0..la.len())
+                .filter(|i| !la.is_null(*i))
+                .filter_map(|i| rerun::components::Text::from_arrow(&*la.value(i)).ok())
+                .flatten()
+                .map(|t| t.as_str().to_string())
+                .collect::<Vec<_>>()
         })
         .collect()
 }
@@ -51,7 +56,14 @@ impl Rrd {
         let io = |reason: String| Error::Other(format!("cannot read the recording {}: {reason}", path.display()));
         let file = std::fs::File::open(path).map_err(|e| io(e.to_string()))?;
         let bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
-        let mut r = Rrd { chunks: vec![], blueprint: vec![], blueprint_chunks: 0, blueprint_activations: 0, recordings: 0, bytes };
+        let mut r = Rrd {
+            chunks: vec![],
+            blueprint: vec![],
+            blueprint_chunks: 0,
+            blueprint_activations: 0,
+            recordings: 0,
+            bytes,
+        };
         for msg in re_log_encoding::DecoderApp::decode_lazy(std::io::BufReader::new(file)) {
             match msg.map_err(|e| io(format!("not a readable Rerun recording: {e}")))? {
                 LogMsg::SetStoreInfo(info) => {
@@ -104,7 +116,8 @@ impl Rrd {
                 let la = &col.list_array;
                 let rows = out.entry(key).or_default();
                 for i in 0..la.len() {
-                    let times: Vec<String> = tls.iter().map(|(k, t)| format!("{k}={}", t.get(i).copied().unwrap_or_default())).collect();
+                    let times: Vec<String> =
+                        tls.iter().map(|(k, t)| format!("{k}={}", t.get(i).copied().unwrap_or_default())).collect();
                     let value = if la.is_null(i) { "null".to_string() } else { format!("{:?}", la.value(i)) };
                     rows.push(format!("{} {value}", times.join(",")));
                 }
@@ -142,7 +155,9 @@ impl Rrd {
             let times: Option<Vec<i64>> = match timeline {
                 None if c.is_static() => Some(vec![0; c.num_rows()]),
                 None => None,
-                Some(tl) => c.timelines().iter().find(|(k, _)| k.as_str() == tl).map(|(_, col)| col.times_raw().to_vec()),
+                Some(tl) => {
+                    c.timelines().iter().find(|(k, _)| k.as_str() == tl).map(|(_, col)| col.times_raw().to_vec())
+                }
             };
             let Some(times) = times else { continue };
             for col in c.components().0.values() {
@@ -165,7 +180,9 @@ impl Rrd {
     pub fn scalars(&self, entity: &str, timeline: &str) -> Vec<(i64, f64)> {
         self.rows_of(entity, "Scalars:scalars", Some(timeline))
             .into_iter()
-            .flat_map(|(t, a)| rerun::components::Scalar::from_arrow(&*a).unwrap_or_default().into_iter().map(move |s| (t, s.0 .0)))
+            .flat_map(|(t, a)| {
+                rerun::components::Scalar::from_arrow(&*a).unwrap_or_default().into_iter().map(move |s| (t, s.0 .0))
+            })
             .collect()
     }
 
@@ -191,16 +208,24 @@ impl Rrd {
     pub fn positions(&self, entity: &str, timeline: Option<&str>) -> Vec<(i64, Vec<[f32; 2]>)> {
         self.rows_of(entity, "Points2D:positions", timeline)
             .into_iter()
-            .map(|(t, a)| (t, rerun::components::Position2D::from_arrow(&*a).unwrap_or_default().into_iter().map(|p| [p.x(), p.y()]).collect()))
+            .map(|(t, a)| {
+                (
+                    t,
+                    rerun::components::Position2D::from_arrow(&*a)
+                        .unwrap_or_default()
+                        .into_iter()
+                        .map(|p| [p.x(), p.y()])
+                        .collect(),
+                )
+            })
             .collect()
     }
 
     /// The static text of a TextDocument entity.
     pub fn text(&self, entity: &str) -> Option<String> {
-        self.rows_of(entity, "TextDocument:text", None)
-            .into_iter()
-            .next()
-            .and_then(|(_, a)| rerun::components::Text::from_arrow(&*a).ok()?.into_iter().next().map(|t| t.as_str().to_string()))
+        self.rows_of(entity, "TextDocument:text", None).into_iter().next().and_then(|(_, a)| {
+            rerun::components::Text::from_arrow(&*a).ok()?.into_iter().next().map(|t| t.as_str().to_string())
+        })
     }
 
     /// The views of the blueprint: (class, origin, display name), e.g.
@@ -209,7 +234,11 @@ impl Rrd {
         let text = |c: &Chunk, comp: &str| -> Option<String> {
             let col = c.components().0.values().find(|col| col.descriptor.component.as_str() == comp)?;
             let la = &col.list_array;
-            (0..la.len()).rev().filter(|i| !la.is_null(*i)).find_map(|i| rerun::components::Text::from_arrow(&*la.value(i)).ok()?.into_iter().next()).map(|t| t.as_str().to_string())
+            (0..la.len())
+                .rev()
+                .filter(|i| !la.is_null(*i))
+                .find_map(|i| rerun::components::Text::from_arrow(&*la.value(i)).ok()?.into_iter().next())
+                .map(|t| t.as_str().to_string())
         };
         let mut by_view: BTreeMap<String, (Option<String>, Option<String>, Option<String>)> = BTreeMap::new();
         for c in &self.blueprint {
@@ -222,7 +251,10 @@ impl Rrd {
             v.1 = v.1.take().or_else(|| text(c, "ViewBlueprint:space_origin"));
             v.2 = v.2.take().or_else(|| text(c, "ViewBlueprint:display_name"));
         }
-        let mut out: Vec<_> = by_view.into_values().filter_map(|(c, o, n)| Some((c?, o.unwrap_or_default(), n.unwrap_or_default()))).collect();
+        let mut out: Vec<_> = by_view
+            .into_values()
+            .filter_map(|(c, o, n)| Some((c?, o.unwrap_or_default(), n.unwrap_or_default())))
+            .collect();
         out.sort();
         out
     }
@@ -233,7 +265,8 @@ impl Rrd {
     /// sorted by view.
     pub fn blueprint_view_queries(&self) -> Vec<(String, String, Vec<String>)> {
         // view/<id> → (class, origin, name, queries)
-        let mut views: BTreeMap<String, (Option<String>, Option<String>, Option<String>, Vec<String>)> = BTreeMap::new();
+        let mut views: BTreeMap<String, (Option<String>, Option<String>, Option<String>, Vec<String>)> =
+            BTreeMap::new();
         for c in &self.blueprint {
             let e = ent(c);
             let parts: Vec<&str> = e.split('/').collect();
@@ -244,7 +277,9 @@ impl Rrd {
                     v.1 = v.1.take().or_else(|| texts(c, "ViewBlueprint:space_origin").pop());
                     v.2 = v.2.take().or_else(|| texts(c, "ViewBlueprint:display_name").pop());
                 }
-                ["view", id, "ViewContents"] => views.entry(format!("view/{id}")).or_default().3.extend(texts(c, "ViewContents:query")),
+                ["view", id, "ViewContents"] => {
+                    views.entry(format!("view/{id}")).or_default().3.extend(texts(c, "ViewContents:query"))
+                }
                 _ => {}
             }
         }
@@ -255,14 +290,20 @@ impl Rrd {
                 let origin = origin.trim_end_matches('/');
                 let q = queries
                     .iter()
-                    .flat_map(|q| q.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('-')).map(|l| l.trim_start_matches('+').trim().replace("$origin", origin)).collect::<Vec<_>>())
+                    .flat_map(|q| {
+                        q.lines()
+                            .map(str::trim)
+                            .filter(|l| !l.is_empty() && !l.starts_with('-'))
+                            .map(|l| l.trim_start_matches('+').trim().replace("$origin", origin))
+                            .collect::<Vec<_>>()
+                    })
                     .collect();
                 Some((class?, name.unwrap_or_default(), q))
             })
             .collect()
     }
 
-    /// The entities with data that a view query (`/a/b`, `/a/b/**`) selects.
+    /// The entities with data that a view query (`/x/y`, `/x/y/**`) selects.
     pub fn matching(&self, query: &str) -> Vec<String> {
         let (path, subtree) = match query.strip_suffix("/**").or_else(|| query.strip_suffix("**")) {
             Some(p) => (p.trim_matches('/'), true),
@@ -276,7 +317,12 @@ impl Rrd {
 
     /// The `<case>`s of the entity paths `cases/<case>/…` ([`super::case_slugs`]).
     pub fn cases(&self) -> BTreeSet<String> {
-        self.entity_paths().iter().filter_map(|e| e.strip_prefix("cases/")).filter_map(|e| e.split('/').next()).map(str::to_string).collect()
+        self.entity_paths()
+            .iter()
+            .filter_map(|e| e.strip_prefix("cases/"))
+            .filter_map(|e| e.split('/').next())
+            .map(str::to_string)
+            .collect()
     }
 
     /// The blueprint path (`view/<id>`) of the view of `class` with `origin`.
@@ -290,7 +336,10 @@ impl Rrd {
                 origins.entry(e).or_default().extend(texts(c, "ViewBlueprint:space_origin"));
             }
         }
-        classes.into_iter().find(|(e, cl)| cl.contains(class) && origins.get(e).is_some_and(|o| o.contains(origin))).map(|(e, _)| e)
+        classes
+            .into_iter()
+            .find(|(e, cl)| cl.contains(class) && origins.get(e).is_some_and(|o| o.contains(origin)))
+            .map(|(e, _)| e)
     }
 
     /// The 3-vectors (`[f32; 3]` per instance) of a blueprint component at `entity`, e.g.
@@ -299,9 +348,21 @@ impl Rrd {
         self.blueprint
             .iter()
             .filter(|c| ent(c) == entity.trim_start_matches('/'))
-            .flat_map(|c| c.components().0.values().filter(|col| col.descriptor.component.as_str() == component).map(|col| col.list_array.clone()).collect::<Vec<_>>())
+            .flat_map(|c| {
+                c.components()
+                    .0
+                    .values()
+                    .filter(|col| col.descriptor.component.as_str() == component)
+                    .map(|col| col.list_array.clone())
+                    .collect::<Vec<_>>()
+            })
             .flat_map(|la| (0..la.len()).filter(|i| !la.is_null(*i)).map(|i| la.value(i)).collect::<Vec<_>>())
-            .flat_map(|a| rerun::components::Position3D::from_arrow(&*a).unwrap_or_default().into_iter().map(|p| [p.x(), p.y(), p.z()]))
+            .flat_map(|a| {
+                rerun::components::Position3D::from_arrow(&*a)
+                    .unwrap_or_default()
+                    .into_iter()
+                    .map(|p| [p.x(), p.y(), p.z()])
+            })
             .collect()
     }
 
@@ -310,7 +371,9 @@ impl Rrd {
         self.blueprint
             .iter()
             .filter(|c| ent(c) == entity.trim_start_matches('/'))
-            .flat_map(|c| c.components().0.values().map(|col| col.descriptor.component.as_str().to_string()).collect::<Vec<_>>())
+            .flat_map(|c| {
+                c.components().0.values().map(|col| col.descriptor.component.as_str().to_string()).collect::<Vec<_>>()
+            })
             .collect()
     }
 
@@ -319,7 +382,16 @@ impl Rrd {
     pub fn vec3s(&self, entity: &str, component: &str, timeline: Option<&str>) -> Vec<(i64, Vec<[f32; 3]>)> {
         self.rows_of(entity, component, timeline)
             .into_iter()
-            .map(|(t, a)| (t, rerun::components::Position3D::from_arrow(&*a).unwrap_or_default().into_iter().map(|p| [p.x(), p.y(), p.z()]).collect()))
+            .map(|(t, a)| {
+                (
+                    t,
+                    rerun::components::Position3D::from_arrow(&*a)
+                        .unwrap_or_default()
+                        .into_iter()
+                        .map(|p| [p.x(), p.y(), p.z()])
+                        .collect(),
+                )
+            })
             .collect()
     }
 
@@ -327,7 +399,16 @@ impl Rrd {
     pub fn strips3d(&self, entity: &str, timeline: Option<&str>) -> Vec<(i64, Vec<Vec<[f32; 3]>>)> {
         self.rows_of(entity, "LineStrips3D:strips", timeline)
             .into_iter()
-            .map(|(t, a)| (t, rerun::components::LineStrip3D::from_arrow(&*a).unwrap_or_default().into_iter().map(|s| s.0.iter().map(|p| [p.x(), p.y(), p.z()]).collect()).collect()))
+            .map(|(t, a)| {
+                (
+                    t,
+                    rerun::components::LineStrip3D::from_arrow(&*a)
+                        .unwrap_or_default()
+                        .into_iter()
+                        .map(|s| s.0.iter().map(|p| [p.x(), p.y(), p.z()]).collect())
+                        .collect(),
+                )
+            })
             .collect()
     }
 
@@ -335,7 +416,9 @@ impl Rrd {
     pub fn colors(&self, entity: &str, component: &str, timeline: Option<&str>) -> Vec<(i64, Vec<u32>)> {
         self.rows_of(entity, component, timeline)
             .into_iter()
-            .map(|(t, a)| (t, rerun::components::Color::from_arrow(&*a).unwrap_or_default().into_iter().map(|c| c.0 .0).collect()))
+            .map(|(t, a)| {
+                (t, rerun::components::Color::from_arrow(&*a).unwrap_or_default().into_iter().map(|c| c.0 .0).collect())
+            })
             .collect()
     }
 
@@ -343,7 +426,9 @@ impl Rrd {
     pub fn labels(&self, entity: &str, component: &str) -> Vec<String> {
         self.rows_of(entity, component, None)
             .into_iter()
-            .flat_map(|(_, a)| rerun::components::Text::from_arrow(&*a).unwrap_or_default().into_iter().map(|t| t.as_str().to_string()))
+            .flat_map(|(_, a)| {
+                rerun::components::Text::from_arrow(&*a).unwrap_or_default().into_iter().map(|t| t.as_str().to_string())
+            })
             .collect()
     }
 
@@ -389,7 +474,9 @@ pub fn verify(path: &Path) -> Result<String> {
     if let Some(e) = ents.iter().find(|e| CASE_PARTS.iter().any(|p| e.split('/').next() == Some(p))) {
         return Err(bad(&format!("per-case data at the top ({e}); it belongs under cases/<case>/")));
     }
-    if let Some(e) = ents.iter().find(|e| e.starts_with("cases/") && !CASE_PARTS.iter().any(|p| e.split('/').nth(2) == Some(p))) {
+    if let Some(e) =
+        ents.iter().find(|e| e.starts_with("cases/") && !CASE_PARTS.iter().any(|p| e.split('/').nth(2) == Some(p)))
+    {
         return Err(bad(&format!("{e} is not of the shape cases/<case>/{{{}}}/…", CASE_PARTS.join(","))));
     }
     for (class, name, queries) in r.blueprint_view_queries() {

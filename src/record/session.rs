@@ -108,7 +108,10 @@ pub fn log_step(rec: &RecordingStream, i: usize, s: &SessionStep) -> Result<()> 
             let y: Vec<f64> = v.iter().step_by(stride).copied().collect();
             rec.log(
                 format!("response/{}", sig.name()),
-                &BarChart::new(tensor1(&y)).with_abscissa(tensor1(&t)).with_color(Color::from(signal_color(sig))).with_widths(vec![w; t.len()]),
+                &BarChart::new(tensor1(&y))
+                    .with_abscissa(tensor1(&t))
+                    .with_color(Color::from(signal_color(sig)))
+                    .with_widths(vec![w; t.len()]),
             )
             .map_err(r)?;
         }

@@ -16,7 +16,10 @@
 use super::SIM_TIME;
 use crate::scenario::Scenario;
 use crate::sim::CaseResult;
-use rerun::{Boxes3D, Color, Cylinders3D, LineStrips3D, Points3D, RecordingStream, RecordingStreamResult as R, TimeColumn, ViewCoordinates};
+use rerun::{
+    Boxes3D, Color, Cylinders3D, LineStrips3D, Points3D, RecordingStream, RecordingStreamResult as R, TimeColumn,
+    ViewCoordinates,
+};
 
 /// Drawn length of the shaft (scene units); z is compressed by L / DRAWN_LENGTH.
 pub const DRAWN_LENGTH: f32 = 10.0;
@@ -121,7 +124,11 @@ pub fn fmt_scale(f: f64) -> String {
 pub fn log(rec: &RecordingStream, p: &str, sc: &Scenario, c: &CaseResult, keep: &[usize]) -> R<()> {
     let tr = &c.trace;
     let n1 = tr.field.first().map_or(0, Vec::len);
-    let keep: Vec<usize> = keep.iter().copied().filter(|&j| j < tr.field.len() && j < tr.field_t.len() && tr.field[j].len() == n1).collect();
+    let keep: Vec<usize> = keep
+        .iter()
+        .copied()
+        .filter(|&j| j < tr.field.len() && j < tr.field_t.len() && tr.field[j].len() == n1)
+        .collect();
     if n1 < 2 || keep.len() < 2 {
         return Ok(());
     }
@@ -164,13 +171,23 @@ pub fn log(rec: &RecordingStream, p: &str, sc: &Scenario, c: &CaseResult, keep: 
         }
     }
     let time = || TimeColumn::new_duration_secs(SIM_TIME, frames.iter().map(|&j| tr.field_t[j]));
-    rec.send_columns(disks.as_str(), [time()], Cylinders3D::update_fields().with_colors(colors).columns(std::iter::repeat_n(nd, frames.len()))?)?;
+    rec.send_columns(
+        disks.as_str(),
+        [time()],
+        Cylinders3D::update_fields().with_colors(colors).columns(std::iter::repeat_n(nd, frames.len()))?,
+    )?;
     let stripes = format!("{root}/stripes");
     rec.log_static(
         stripes.as_str(),
-        &LineStrips3D::update_fields().with_colors([Color::from_rgb(255, 255, 255), Color::from_rgb(255, 140, 60)]).with_radii([rerun::Radius::new_ui_points(2.5)]),
+        &LineStrips3D::update_fields()
+            .with_colors([Color::from_rgb(255, 255, 255), Color::from_rgb(255, 140, 60)])
+            .with_radii([rerun::Radius::new_ui_points(2.5)]),
     )?;
-    rec.send_columns(stripes.as_str(), [time()], LineStrips3D::update_fields().with_strips(strips).columns(std::iter::repeat_n(2, frames.len()))?)?;
+    rec.send_columns(
+        stripes.as_str(),
+        [time()],
+        LineStrips3D::update_fields().with_strips(strips).columns(std::iter::repeat_n(2, frames.len()))?,
+    )?;
 
     // the untwisted stripe (thin, grey) and the axis
     let (ca, sa) = (STRIPE_ANGLES[0].cos() as f32, STRIPE_ANGLES[0].sin() as f32);
@@ -183,7 +200,8 @@ pub fn log(rec: &RecordingStream, p: &str, sc: &Scenario, c: &CaseResult, keep: 
     )?;
     rec.log_static(
         format!("{root}/axis"),
-        &LineStrips3D::new([vec![(0.0f32, 0.0f32, -0.8f32), (0.0, 0.0, DRAWN_LENGTH + 0.8)]]).with_colors([Color::from_rgb(160, 160, 160)]),
+        &LineStrips3D::new([vec![(0.0f32, 0.0f32, -0.8f32), (0.0, 0.0, DRAWN_LENGTH + 0.8)]])
+            .with_colors([Color::from_rgb(160, 160, 160)]),
     )?;
 
     // the colour bar above the shaft, along z: lo at the motor side, hi at the load side
@@ -192,15 +210,22 @@ pub fn log(rec: &RecordingStream, p: &str, sc: &Scenario, c: &CaseResult, keep: 
     let zk = |k: usize| z0 + (z1 - z0) * k as f32 / (BAR - 1) as f32;
     rec.log_static(
         format!("{root}/colour_bar"),
-        &Boxes3D::from_centers_and_half_sizes((0..BAR).map(|k| (0.0f32, yb, zk(k))), (0..BAR).map(|_| (0.15f32, 0.12f32, 0.5 * (z1 - z0) / (BAR - 1) as f32)))
-            .with_colors((0..BAR).map(|k| viridis(k as f64 / (BAR - 1) as f64)))
-            .with_fill_mode(rerun::components::FillMode::Solid),
+        &Boxes3D::from_centers_and_half_sizes(
+            (0..BAR).map(|k| (0.0f32, yb, zk(k))),
+            (0..BAR).map(|_| (0.15f32, 0.12f32, 0.5 * (z1 - z0) / (BAR - 1) as f32)),
+        )
+        .with_colors((0..BAR).map(|k| viridis(k as f64 / (BAR - 1) as f64)))
+        .with_fill_mode(rerun::components::FillMode::Solid),
     )?;
     let mid = 0.5 * (lo + hi);
     rec.log_static(
         format!("{root}/colour_bar/labels"),
         &Points3D::new([(0.0f32, yb + 0.35, zk(0)), (0.0, yb + 0.35, zk(BAR / 2)), (0.0, yb + 0.35, zk(BAR - 1))])
-            .with_labels([format!("φ̇ = {} rad/s", fmt_num(lo)), format!("{} rad/s", fmt_num(mid)), format!("{} rad/s", fmt_num(hi))])
+            .with_labels([
+                format!("φ̇ = {} rad/s", fmt_num(lo)),
+                format!("{} rad/s", fmt_num(mid)),
+                format!("{} rad/s", fmt_num(hi)),
+            ])
             .with_show_labels(true)
             .with_radii([rerun::Radius::new_ui_points(1.0)]),
     )?;
@@ -210,7 +235,12 @@ pub fn log(rec: &RecordingStream, p: &str, sc: &Scenario, c: &CaseResult, keep: 
         &Points3D::new([(0.0f32, below, 0.0f32), (0.0, below, DRAWN_LENGTH)])
             .with_labels([
                 "motor, z = 0".to_string(),
-                format!("load, z = {} m (drawn {} units); twist {}", fmt_num(sc.plant.l), fmt_num(DRAWN_LENGTH as f64), fmt_scale(scale)),
+                format!(
+                    "load, z = {} m (drawn {} units); twist {}",
+                    fmt_num(sc.plant.l),
+                    fmt_num(DRAWN_LENGTH as f64),
+                    fmt_scale(scale)
+                ),
             ])
             .with_show_labels(true)
             .with_radii([rerun::Radius::new_ui_points(2.0)]),

@@ -101,7 +101,8 @@ impl PzSet {
 /// A compact viridis over x ∈ [0, 1] (clamped; NaN → 0): 0 → dark violet, 1 → yellow (the atlas
 /// maps, the 3D shaft).
 pub fn viridis(x: f64) -> [u8; 3] {
-    const C: [[f64; 3]; 5] = [[68.0, 1.0, 84.0], [59.0, 82.0, 139.0], [33.0, 145.0, 140.0], [94.0, 201.0, 98.0], [253.0, 231.0, 37.0]];
+    const C: [[f64; 3]; 5] =
+        [[68.0, 1.0, 84.0], [59.0, 82.0, 139.0], [33.0, 145.0, 140.0], [94.0, 201.0, 98.0], [253.0, 231.0, 37.0]];
     let x = if x.is_finite() { x.clamp(0.0, 1.0) * 4.0 } else { 0.0 };
     let i = (x.floor() as usize).min(3);
     let f = x - i as f64;

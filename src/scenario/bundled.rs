@@ -46,7 +46,8 @@ impl Origin {
     pub fn text(&self) -> Result<String> {
         match self {
             Origin::Bundled(n) => bundled_text(n).map(str::to_string).ok_or_else(|| unknown(n)),
-            Origin::File(p) => std::fs::read_to_string(p).map_err(|e| Error::Io { path: p.display().to_string(), reason: e.to_string() }),
+            Origin::File(p) => std::fs::read_to_string(p)
+                .map_err(|e| Error::Io { path: p.display().to_string(), reason: e.to_string() }),
         }
     }
 
@@ -120,8 +121,13 @@ fn local_files(dir: &Path) -> Result<Vec<PathBuf>> {
     if !dir.is_dir() {
         return Ok(Vec::new());
     }
-    let rd = std::fs::read_dir(dir).map_err(|e| Error::Io { path: dir.display().to_string(), reason: e.to_string() })?;
-    let mut v: Vec<PathBuf> = rd.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_file() && p.extension().is_some_and(|x| x == "toml")).collect();
+    let rd =
+        std::fs::read_dir(dir).map_err(|e| Error::Io { path: dir.display().to_string(), reason: e.to_string() })?;
+    let mut v: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.is_file() && p.extension().is_some_and(|x| x == "toml"))
+        .collect();
     v.sort();
     Ok(v)
 }
@@ -131,7 +137,12 @@ fn local_files(dir: &Path) -> Result<Vec<PathBuf>> {
 pub fn catalogue(local_dir: &Path) -> Result<Vec<Entry>> {
     let mut v: Vec<Entry> = BUNDLED
         .iter()
-        .map(|(n, t)| Entry { name: n.to_string(), description: description_of(t), origin: Origin::Bundled(n), overrides_bundled: false })
+        .map(|(n, t)| Entry {
+            name: n.to_string(),
+            description: description_of(t),
+            origin: Origin::Bundled(n),
+            overrides_bundled: false,
+        })
         .collect();
     for p in local_files(local_dir)? {
         let name = p.file_stem().map(|x| x.to_string_lossy().into_owned()).unwrap_or_default();

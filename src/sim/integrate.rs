@@ -4,9 +4,9 @@
 //! problem, is [`super::rodas4`]; here the closed loop on a segment of constant inputs is its
 //! problem ([`LoopSegment`]), and [`integrate`] runs it over the segments.
 //!
-//! (A first version used ode23s, order 2: on scenario 1 it needed 30 000 steps at rtol 1e-6
-//! and changed φ̇0 by 1e-2 rad/s when rtol went to 1e-9, because the lightly damped shaft
-//! modes must be resolved.) Why implicit: the shaft's highest mode (≈ 2c/h, 420 rad/s at
+//! (A method of order 2 such as ode23s needs about 30 000 steps on scenario 1 at rtol 1e-6,
+//! and its φ̇0 still moves by 1e-2 rad/s from rtol 1e-6 to 1e-9, because the lightly damped
+//! shaft modes must be resolved.) Why implicit: the shaft's highest mode (≈ 2c/h, 420 rad/s at
 //! n = 100, growing with n) and the fast adapted-gain pole make an explicit method
 //! stability-bound ([numerical character of the loop](crate::model::choices#numerical-character-of-the-loop)).
 //! Why this method: one Jacobian and one O(n) factorization per step (the Jacobian is
@@ -79,7 +79,8 @@ pub fn integrate(
     for &t_seg_end in sig.breakpoints() {
         let inp = sig.at(t);
         seg.at(&inp);
-        let step = |t0: f64, x0: &[f64], f0: &[f64], t1: f64, x1: &[f64], f1: &[f64]| on_step(t0, x0, f0, t1, x1, f1, &inp);
+        let step =
+            |t0: f64, x0: &[f64], f0: &[f64], t1: f64, x1: &[f64], f1: &[f64]| on_step(t0, x0, f0, t1, x1, f1, &inp);
         if let Some(d) = r.run(&mut seg, &mut t, t_seg_end, x, step, cancel)? {
             return Ok((r.stats, Some(d)));
         }

@@ -192,7 +192,16 @@ pub fn ripple_near(name: &str, t: &[f64], y: &[f64], t_from: f64, band: Option<[
     } else {
         (None, None)
     };
-    Some(Ripple { signal: name.into(), window: [tt[0], tt[n - 1]], freq, amplitude, half_p2p: 0.5 * (mx - mn), growth_rate, growth_se, blocks })
+    Some(Ripple {
+        signal: name.into(),
+        window: [tt[0], tt[n - 1]],
+        freq,
+        amplitude,
+        half_p2p: 0.5 * (mx - mn),
+        growth_rate,
+        growth_se,
+        blocks,
+    })
 }
 
 #[cfg(test)]
@@ -217,7 +226,8 @@ mod tests {
         let z: f64 = 0.5;
         let wd = (1.0 - z * z).sqrt();
         let t: Vec<f64> = (0..30001).map(|i| i as f64 * 1e-3).collect();
-        let y: Vec<f64> = t.iter().map(|&x| 1.0 - (-z * x).exp() * ((wd * x).cos() + z / wd * (wd * x).sin())).collect();
+        let y: Vec<f64> =
+            t.iter().map(|&x| 1.0 - (-z * x).exp() * ((wd * x).cos() + z / wd * (wd * x).sin())).collect();
         let m = step_metrics(&t, &y, 0.0, 1.0);
         let want = (-z * std::f64::consts::PI / wd).exp() * 100.0;
         assert!((m.overshoot_pct - want).abs() < 1e-3, "{} vs {want}", m.overshoot_pct);
@@ -230,7 +240,11 @@ mod tests {
         let t: Vec<f64> = (0..10001).map(|i| i as f64 * 1e-2).collect();
         let y: Vec<f64> = t
             .iter()
-            .map(|&x| 2.0 + 0.3 * (-x / 20.0).exp() + 0.01 * (0.02 * x).exp() * (31.4 * x + 0.3).cos() + 0.003 * (-0.01 * x).exp() * (38.0 * x).sin())
+            .map(|&x| {
+                2.0 + 0.3 * (-x / 20.0).exp()
+                    + 0.01 * (0.02 * x).exp() * (31.4 * x + 0.3).cos()
+                    + 0.003 * (-0.01 * x).exp() * (38.0 * x).sin()
+            })
             .collect();
         let r = ripple("omega_0", &t, &y, 40.0).unwrap();
         assert!((r.freq - 31.4).abs() < 0.02, "freq {}", r.freq);

@@ -18,9 +18,9 @@ use crate::scenario::{limits, ControllerKind, Scenario};
 use closed_loop::{ClosedLoop, Controller};
 use integrate::{hermite, Divergence, Stats, Tolerances};
 use metrics::{Oscillation, StepMetrics};
-use verdict::{Stability, Verdict};
 use signals::Signals;
 use std::time::Instant;
+use verdict::{Stability, Verdict};
 
 /// Sampled signals of one run (uniform output grid; values from the integrator's cubic
 /// Hermite interpolant between accepted steps).
@@ -44,7 +44,11 @@ pub struct Trace {
 
 /// How many samples to make room for: `want` within `cap`, none if `want` is not finite.
 fn room(want: f64, cap: f64) -> usize {
-    if want.is_finite() { want.clamp(0.0, cap) as usize } else { 0 }
+    if want.is_finite() {
+        want.clamp(0.0, cap) as usize
+    } else {
+        0
+    }
 }
 
 impl Trace {
@@ -52,7 +56,19 @@ impl Trace {
     /// would otherwise be copied as they grow).
     fn with_capacity(signals: usize, frames: usize) -> Trace {
         let v = || Vec::with_capacity(signals);
-        Trace { t: v(), r: v(), yr: v(), omega0: v(), omega_l: v(), ytilde: v(), e: v(), u: v(), k: v(), field_t: Vec::with_capacity(frames), field: Vec::with_capacity(frames) }
+        Trace {
+            t: v(),
+            r: v(),
+            yr: v(),
+            omega0: v(),
+            omega_l: v(),
+            ytilde: v(),
+            e: v(),
+            u: v(),
+            k: v(),
+            field_t: Vec::with_capacity(frames),
+            field: Vec::with_capacity(frames),
+        }
     }
 }
 
@@ -101,7 +117,8 @@ fn controller_from_core_opt(design: &Scenario, core: Option<&analysis::Core>) ->
         ControllerKind::None => Controller::None,
         ControllerKind::Pfc => {
             let core = core.ok_or_else(|| Error::Other("the PFC controller needs the analysis".into()))?;
-            let d = core.design.as_ref().map_err(|e| Error::Other(format!("the PFC controller needs a design: {e}")))?;
+            let d =
+                core.design.as_ref().map_err(|e| Error::Other(format!("the PFC controller needs a design: {e}")))?;
             let sign = d.aspr_reduced.feedback_sign();
             Controller::Pfc {
                 f: analysis::pfc_statespace(&d.pfc)?,
@@ -141,7 +158,12 @@ pub fn simulate(plant_sc: &Scenario, controller: Controller, name: &str) -> Resu
 }
 
 /// [`simulate`] that stops with [`Error::Cancelled`] as soon as `cancel()` says so.
-pub fn simulate_cancellable(plant_sc: &Scenario, controller: Controller, name: &str, cancel: &dyn Fn() -> bool) -> Result<CaseResult> {
+pub fn simulate_cancellable(
+    plant_sc: &Scenario,
+    controller: Controller,
+    name: &str,
+    cancel: &dyn Fn() -> bool,
+) -> Result<CaseResult> {
     Ok(integrate_case(plant_sc, controller, name, cancel)?.evaluate())
 }
 
@@ -192,7 +214,12 @@ impl Run {
 
 /// Integrates the plant of `plant_sc` with `controller` (as [`simulate_cancellable`]) and
 /// stops before the verdict.
-pub fn integrate_case(plant_sc: &Scenario, controller: Controller, name: &str, cancel: &dyn Fn() -> bool) -> Result<Run> {
+pub fn integrate_case(
+    plant_sc: &Scenario,
+    controller: Controller,
+    name: &str,
+    cancel: &dyn Fn() -> bool,
+) -> Result<Run> {
     integrate_case_frames(plant_sc, controller, name, cancel, 1)
 }
 
@@ -202,7 +229,13 @@ pub fn integrate_case(plant_sc: &Scenario, controller: Controller, name: &str, c
 /// output, not another run). The frames kept agree with the full run's to rounding (not
 /// always to the bit: the modal method makes its frames in batches, and nalgebra multiplies
 /// a batch of up to 5 frames by another kernel than a larger one).
-pub fn integrate_case_frames(plant_sc: &Scenario, controller: Controller, name: &str, cancel: &dyn Fn() -> bool, field_every: usize) -> Result<Run> {
+pub fn integrate_case_frames(
+    plant_sc: &Scenario,
+    controller: Controller,
+    name: &str,
+    cancel: &dyn Fn() -> bool,
+    field_every: usize,
+) -> Result<Run> {
     let shaft = Shaft::new(&plant_sc.plant);
     let cl = ClosedLoop::new(shaft, Friction::from(&plant_sc.friction), controller);
     let x0 = cl.initial_state(plant_sc.sim.initial_speed);
@@ -210,7 +243,13 @@ pub fn integrate_case_frames(plant_sc: &Scenario, controller: Controller, name: 
     Ok(Run { sc: plant_sc.clone(), cl, name: name.into(), trace, stats, wall_ms, divergence })
 }
 
-fn integrate_loop(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, cancel: &dyn Fn() -> bool, field_every: usize) -> Result<(Trace, Stats, f64, Option<Divergence>)> {
+fn integrate_loop(
+    sc: &Scenario,
+    cl: &ClosedLoop,
+    mut x: Vec<f64>,
+    cancel: &dyn Fn() -> bool,
+    field_every: usize,
+) -> Result<(Trace, Stats, f64, Option<Divergence>)> {
     let t0 = Instant::now();
     let s = &sc.sim;
     let sig = Signals::new(sc, s.t_end);
@@ -219,12 +258,15 @@ fn integrate_loop(sc: &Scenario, cl: &ClosedLoop, mut x: Vec<f64>, cancel: &dyn 
     sink.first(&x, &sig.at(0.0));
     let (stats, divergence) = match s.method {
         crate::scenario::Method::Rodas4 => {
-            let mut on_step = |ta: f64, xa: &[f64], fa: &[f64], tb: f64, xb: &[f64], fb: &[f64], inp: &signals::Inputs| {
-                modal::Output::interpolated(&mut sink, ta, xa, fa, tb, xb, fb, inp);
-            };
+            let mut on_step =
+                |ta: f64, xa: &[f64], fa: &[f64], tb: f64, xb: &[f64], fb: &[f64], inp: &signals::Inputs| {
+                    modal::Output::interpolated(&mut sink, ta, xa, fa, tb, xb, fb, inp);
+                };
             integrate::integrate(cl, &sig, &mut x, &tol.into(), s.divergence_bound, &mut on_step, Some(cancel))?
         }
-        crate::scenario::Method::Modal => modal::integrate(cl, &sig, &mut x, tol, s.divergence_bound, &mut sink, cancel)?,
+        crate::scenario::Method::Modal => {
+            modal::integrate(cl, &sig, &mut x, tol, s.divergence_bound, &mut sink, cancel)?
+        }
     };
     let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
     Ok((sink.tr, stats, wall_ms, divergence))
@@ -268,7 +310,10 @@ impl<'a> Sampler<'a> {
             // frame costs its nodes and a Vec header and a time)
             tr: Trace::with_capacity(
                 room(s.t_end / s.output_dt + 2.0, limits::MAX_TRACE_BYTES / 72.0),
-                room(s.t_end * s.field_fps / field_every as f64 + 2.0, limits::MAX_TRACE_BYTES / (8.0 * (grid.points() as f64 + 1.0) + 32.0)),
+                room(
+                    s.t_end * s.field_fps / field_every as f64 + 2.0,
+                    limits::MAX_TRACE_BYTES / (8.0 * (grid.points() as f64 + 1.0) + 32.0),
+                ),
             ),
             dt: s.output_dt,
             fdt: 1.0 / s.field_fps,
@@ -300,15 +345,29 @@ impl<'a> Sampler<'a> {
     /// The next field frame's time: frame k at k / field_fps, moved to the nearest signal
     /// sample when frames are no denser than samples. Frames and signals then share one grid,
     /// so the modal method's steps, which end on both, stay on the signal grid and keep their
-    /// coefficients (frames between samples cut every step short: 30 fps cost 51 % more steps
-    /// at n = 100, 13.3 fps sixteen times the wall time). `field_t` holds the times taken.
+    /// coefficients (frames between samples would cut every step short and need new step
+    /// coefficients at almost every step). `field_t` holds the times taken.
     fn t_field(&self) -> f64 {
         let t = self.next_field as f64 * self.fdt;
-        if self.fdt >= self.dt { (t / self.dt).round() * self.dt } else { t }
+        if self.fdt >= self.dt {
+            (t / self.dt).round() * self.dt
+        } else {
+            t
+        }
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn hermite_into(&mut self, which_field: bool, tq: f64, t0: f64, x0: &[f64], f0: &[f64], t1: f64, x1: &[f64], f1: &[f64]) {
+    fn hermite_into(
+        &mut self,
+        which_field: bool,
+        tq: f64,
+        t0: f64,
+        x0: &[f64],
+        f0: &[f64],
+        t1: f64,
+        x1: &[f64],
+        f1: &[f64],
+    ) {
         let idx = if which_field { &self.field_states } else { &self.signal_states };
         for &i in idx {
             self.buf[i] = if tq >= t1 { x1[i] } else { hermite(t0, x0[i], f0[i], t1, x1[i], f1[i], tq) };
@@ -327,11 +386,19 @@ impl modal::Output for Sampler<'_> {
 
     fn signal_time(&self, ahead: usize) -> f64 {
         let t = (self.next_out + ahead) as f64 * self.dt;
-        if t <= self.t_end + 1e-9 { t } else { f64::INFINITY }
+        if t <= self.t_end + 1e-9 {
+            t
+        } else {
+            f64::INFINITY
+        }
     }
 
     fn next_field(&self) -> f64 {
-        if self.t_field() <= self.t_end + 1e-9 { self.t_field() } else { f64::INFINITY }
+        if self.t_field() <= self.t_end + 1e-9 {
+            self.t_field()
+        } else {
+            f64::INFINITY
+        }
     }
 
     fn dense(&mut self, omega0: f64, omega_l: f64, o: &closed_loop::LoopOutputs, inp: &signals::Inputs) {
@@ -340,7 +407,16 @@ impl modal::Output for Sampler<'_> {
         self.next_out += 1;
     }
 
-    fn interpolated(&mut self, ta: f64, xa: &[f64], fa: &[f64], tb: f64, xb: &[f64], fb: &[f64], inp: &signals::Inputs) {
+    fn interpolated(
+        &mut self,
+        ta: f64,
+        xa: &[f64],
+        fa: &[f64],
+        tb: f64,
+        xb: &[f64],
+        fb: &[f64],
+        inp: &signals::Inputs,
+    ) {
         let cl = self.cl;
         loop {
             let tq = self.t_out();
@@ -455,7 +531,10 @@ impl FieldGrid {
 
     /// The (node, weight) pairs of each point (one or two), for a linear map from node values.
     pub fn weights(&self) -> impl Iterator<Item = [(usize, f64); 2]> + '_ {
-        self.lo.iter().zip(&self.w).map(|(&i, &w)| if w > 0.0 { [(i, 1.0 - w), (i + 1, w)] } else { [(i, 1.0), (i, 0.0)] })
+        self.lo
+            .iter()
+            .zip(&self.w)
+            .map(|(&i, &w)| if w > 0.0 { [(i, 1.0 - w), (i + 1, w)] } else { [(i, 1.0), (i, 0.0)] })
     }
 }
 
@@ -487,7 +566,15 @@ fn measures(sc: &Scenario, cl: &ClosedLoop, trace: &Trace) -> Measures {
     Measures { omega0, omega_l, t_adapted, k_final }
 }
 
-fn evaluate(sc: &Scenario, cl: &ClosedLoop, name: &str, trace: Trace, stats: Stats, wall_ms: f64, divergence: Option<Divergence>) -> CaseResult {
+fn evaluate(
+    sc: &Scenario,
+    cl: &ClosedLoop,
+    name: &str,
+    trace: Trace,
+    stats: Stats,
+    wall_ms: f64,
+    divergence: Option<Divergence>,
+) -> CaseResult {
     let Measures { omega0, omega_l, t_adapted, k_final } = measures(sc, cl, &trace);
     let stability = verdict::assess(sc, cl, &trace, divergence.as_ref());
     let oscillations = stability
@@ -497,7 +584,20 @@ fn evaluate(sc: &Scenario, cl: &ClosedLoop, name: &str, trace: Trace, stats: Sta
         .map(|r| Oscillation { signal: r.signal.clone(), amplitude: r.amplitude, from: r.window[0] })
         .collect();
     let stable = stability.verdict == Verdict::Stable;
-    CaseResult { name: name.into(), trace, stats, wall_ms, divergence, oscillations, omega0, omega_l, t_adapted, k_final, stable, stability }
+    CaseResult {
+        name: name.into(),
+        trace,
+        stats,
+        wall_ms,
+        divergence,
+        oscillations,
+        omega0,
+        omega_l,
+        t_adapted,
+        k_final,
+        stable,
+        stability,
+    }
 }
 
 /// All cases of a scenario: the nominal plant if it lists no `[[case]]`, else each case's
@@ -522,13 +622,22 @@ pub fn integrate_cases(sc: &Scenario, ctrl: Controller, cancel: &(dyn Fn() -> bo
 }
 
 /// [`integrate_cases`] keeping every `field_every`-th field frame ([`integrate_case_frames`]).
-pub fn integrate_cases_frames(sc: &Scenario, ctrl: Controller, cancel: &(dyn Fn() -> bool + Sync), field_every: usize) -> Result<Vec<Run>> {
+pub fn integrate_cases_frames(
+    sc: &Scenario,
+    ctrl: Controller,
+    cancel: &(dyn Fn() -> bool + Sync),
+    field_every: usize,
+) -> Result<Vec<Run>> {
     for_cases(sc, ctrl, &|c, ctrl, name| integrate_case_frames(c, ctrl, name, cancel, field_every))
 }
 
 /// `f(case scenario, controller, name)` for every case of `sc` (the nominal plant if it lists
 /// no `[[case]]`), in parallel, the results in the cases' order.
-fn for_cases<T: Send>(sc: &Scenario, ctrl: Controller, f: &(dyn Fn(&Scenario, Controller, &str) -> Result<T> + Sync)) -> Result<Vec<T>> {
+fn for_cases<T: Send>(
+    sc: &Scenario,
+    ctrl: Controller,
+    f: &(dyn Fn(&Scenario, Controller, &str) -> Result<T> + Sync),
+) -> Result<Vec<T>> {
     use rayon::prelude::*;
     if sc.cases.is_empty() {
         return Ok(vec![f(sc, ctrl, &sc.name)?]);

@@ -26,8 +26,9 @@
 //! unknowns), integrated exactly against e^{λ(τ−σ)} with the φ-functions. The local error is
 //! estimated from the polynomial's leading (quartic) coefficient, what one degree less would
 //! have missed, as the speed change b_L ∫ δψ dt it causes at the load, measured with
-//! `rtol`/`atol`. (Measured against four points, `pfclab bench --sim`: half the steps, 40 006
-//! instead of 79 730 over the 400 s run, for about 40 % more work per step.)
+//! `rtol`/`atol`. (Five points rather than four cost about 40 % more work per step and take
+//! about half the steps; the steps and the time are measured by
+//! `pfclab bench --sim scenarios/scenario1-long.toml`.)
 //!
 //! Steps land on the output and field grids. A step that starts on the signal grid may span
 //! 2^p signal intervals (up to `max_step`, never past a field frame or a breakpoint): the
@@ -70,9 +71,10 @@ const MAX_SUB: usize = 64;
 const UPD: usize = 4 + 2 * S;
 /// How far κ(k) may move from the decomposition's κ_ref (relative) before the loop needs a new
 /// decomposition (or Rodas4). The mismatch μ = (κ(k) − κ_ref)·w is collocated with ψ, so this
-/// is a matter of cost, not of accuracy (the error test sees μ's leading term). Measured on
-/// scenario 1 (n = 100, rtol 1e-6; `pfclab bench --methods`): 0.25 → 4 decompositions and
-/// 1.6e-6 rad/s error in φ̇₀; 0.5 → 3 and 3.3e-7; 1 → 2 and 1.7e-7; 2 and 4 → still 2.
+/// is a matter of cost, not of accuracy (the error test sees μ's leading term): a smaller
+/// limit makes more decompositions, and on scenario 1 (n = 100, rtol 1e-6) a larger one than
+/// 1 makes no fewer. The decompositions and the error of φ̇₀ are measured by
+/// `pfclab bench --methods`.
 pub const DRIFT_LIMIT: f64 = 1.0;
 /// A decomposition made while the gain still adapts serves at a κ_ref that the gain leaves
 /// behind (scenario 1: k = 8 010 at the handover, t = 0.30 s, then 15 255 from t = 3.94 s on,
@@ -80,32 +82,26 @@ pub const DRIFT_LIMIT: f64 = 1.0;
 /// collocation sets the step: its error term is 10 to 100 times the friction's (n = 100,
 /// rtol 1e-6, 0.01–0.02 s steps to the end). Once k has held for [`SETTLE_HOLD`] and κ is more
 /// than this far from κ_ref, a new decomposition at the settled k makes μ ≡ 0, if it pays
-/// (see [`settle_cost`]). Smaller moves of the gain save fewer steps: over the 400 s of
-/// scenario 1 (`scenarios/scenario1-long.toml`, n = 50/100/200) a threshold of 0.05 makes 7
-/// decompositions and 20 171/26 766/27 391 steps, 0.2 makes 5/4/4 and 20 985/28 214/28 658,
-/// 0.5 makes 4/3/3 and 21 192/28 551/30 044, the least work counting a decomposition as
-/// 8·dim steps, the cost model then (24.6k/33.5k/39.8k step equivalents against
-/// 26.2k/38.4k/50.2k; without it, 37.9k/44.8k/50.8k). Measured with one inverse-iteration
-/// solve per eigenvector and that cost; with `MIN_SOLVES` and [`settle_cost`] the 0.5 counts
-/// are 21 305/28 664/30 156.
+/// (see [`settle_cost`]). Smaller moves of the gain save fewer steps: a smaller threshold
+/// makes more decompositions for less saving each, a larger one leaves the run longer on a
+/// drifted basis. The work (steps, and decompositions counted in steps) over the 400 s of
+/// `scenarios/scenario1-long.toml` at n = 50, 100 and 200 is measured by
+/// `PFCLAB_DEBUG_MODAL=1 pfclab bench --sim scenarios/scenario1-long.toml --n 50,100,200`
+/// (the steps, and the decompositions it prints).
 pub const SETTLE_DRIFT: f64 = 0.5;
 /// How long k must have held \[s\] before a decomposition is made for it.
 pub const SETTLE_HOLD: f64 = 1.0;
 /// What a decomposition costs, counted in modal steps, for the decision to make one once the
 /// gain has settled: it is made when half the steps expected to the end at the current rate
-/// (the saving measured on scenario 1, n = 100: 3 595 → 1 758 steps over the last 55 s)
-/// exceed this. A step is O(dim), a decomposition O(dim) + O(dim²) (the QL and the
-/// eigenvectors), so the ratio is a + b·dim steps per state, from two measurements
-/// (`PFCLAB_DEBUG_MODAL=1 RAYON_NUM_THREADS=1 taskset -c 0 pfclab bench --sim`, scenario 1):
-/// dim 207 (n = 100), 2.5 ms against 2.2 µs a step, 1 140 steps; dim 807 (n = 400), 43 ms
-/// against 4.7 µs, 9 150 steps. It predicts dim 407 (n = 200, not fitted): 3 030 steps,
-/// measured 10.9 ms against 3.5 µs, 3 100. A count, not a timing: the same run makes the same
-/// decompositions on any machine. Since the eigenvalues come from [`crate::linear::periodic`]
-/// a decomposition costs less (0.95 ms at dim 207, 12.5 ms at dim 807, medians of
-/// `PFCLAB_DEBUG_MODAL=1 … bench --sim paper --reps 5`), and the same fit of those,
-/// dim·(0.883 + 0.00133·dim), gives n = 200 its settled basis as well: 4 121 → 2 111 steps,
-/// but not less time (22.2–22.5 against 22.2–22.6 ms, two binaries alternating, three runs
-/// each), as the longer steps carry more output samples each. So the constants stay.
+/// (a settled basis about halves the rate on scenario 1) exceed this. A step is O(dim), a
+/// decomposition O(dim) + O(dim²) (the QL and the eigenvectors), so the cost is a + b·dim
+/// steps per state, fitted to the time of a decomposition and of a step at n = 100 and 400
+/// (`PFCLAB_DEBUG_MODAL=1 RAYON_NUM_THREADS=1 taskset -c 0 pfclab bench --sim`, scenario 1;
+/// it predicts n = 200, which is not fitted). A count, not a timing: the same run makes the
+/// same decompositions on any machine. The fit counts the QL's eigenvalues; with those of
+/// [`crate::linear::periodic`] a decomposition costs less, but a cost fitted to them gives
+/// n = 200 a settled basis too and no shorter run, as the longer steps carry more output
+/// samples each (`PFCLAB_DEBUG_MODAL=1 pfclab bench --sim paper --reps 5`).
 pub fn settle_cost(dim: usize) -> f64 {
     let d = dim as f64;
     d * (3.5 + 0.0097 * d)
@@ -184,9 +180,20 @@ struct Coeffs {
 #[derive(Debug, Clone)]
 enum Ctl {
     /// PFC with the frozen gain k: u = κ (y_r − y − c x_F), κ = sign·k / (1 + sign·k·d).
-    Pfc { kappa: f64, sign: f64, d: f64, cscale: f64, lambda: f64, vf: DMatrix<f64>, wf: DMatrix<f64> },
+    Pfc {
+        kappa: f64,
+        sign: f64,
+        d: f64,
+        cscale: f64,
+        lambda: f64,
+        vf: DMatrix<f64>,
+        wf: DMatrix<f64>,
+    },
     /// PI (16).
-    Pi { kp: f64, ti: f64 },
+    Pi {
+        kp: f64,
+        ti: f64,
+    },
     None,
 }
 
@@ -212,12 +219,11 @@ impl NoBasis {
 /// How well the modal basis must reproduce a state (the probe of [`Modal::new`], relative):
 /// a tenth of the local tolerance (the eigenvalues, and so the growth rates, come from the QL
 /// whatever this is); never looser than 1e-6, which still catches a missing or doubled mode
-/// (an error of order 1). The error a basis adds to a run can be many times its probe error:
-/// scenario 1 at n = 100 and rtol 1e-8 met a basis good to 8.9e-9 at the settled gain, and
-/// kept (a tolerance of rtol itself) it made the run err by 1.3e-7 rad/s against Rodas4 at
-/// rtol 1e-10 instead of 5.9e-9 (`pfclab bench --methods`). Since each eigenvector gets two
-/// inverse-iteration solves (`MIN_SOLVES`) the bases reproduce the probe to 1e-14 … 4e-13,
-/// and no decomposition of the bundled scenarios is refused down to rtol 1e-8.
+/// (an error of order 1). The error a basis adds to a run can be many times its probe error,
+/// hence a tenth of rtol rather than rtol itself; the error of a modal run against Rodas4 at
+/// rtol 1e-10 is measured by `pfclab bench --methods`. With two inverse-iteration solves per
+/// eigenvector (`MIN_SOLVES`) the bases reproduce the probe to 1e-14 … 4e-13, and no
+/// decomposition of the bundled scenarios is refused down to rtol 1e-8.
 pub fn basis_tolerance(rtol: f64) -> f64 {
     tolerance_override().unwrap_or((0.1 * rtol).clamp(1e-13, 1e-6))
 }
@@ -433,12 +439,11 @@ const LANES: usize = 4;
 
 /// Inverse-iteration solves before a vector's residual is tested. One solve from the fixed
 /// start vector already meets the residual test (1e-9·‖T‖) for almost every eigenvalue, but
-/// leaves the other modes' components at up to ≈ residual / gap: the basis then reproduced a
-/// probe state only to 4e-10 … 1.5e-8 (scenario 1, n = 100 … 400, worst at the load-end
-/// speed), and at rtol 1e-8 the run's first basis at n = 400 and the settled gain's at n = 100
-/// and 200 were refused (Rodas4 for the whole of the n = 400 run: 2.7 s instead of 0.11 s). A
-/// second solve squares that contamination away: 1e-14 … 4e-13 at the same points, for one
-/// more O(n) solve per mode.
+/// leaves the other modes' components at up to ≈ residual / gap, worst at the load-end
+/// speed: too coarse for the probe of [`basis_tolerance`] at rtol 1e-8 (scenario 1,
+/// n = 100 … 400), where a refused basis leaves the run to Rodas4. A second solve squares
+/// that contamination away (the bases then reproduce a probe state to 1e-14 … 4e-13), for
+/// one more O(n) solve per mode.
 const MIN_SOLVES: usize = 2;
 
 /// [`eigvec`] for many eigenvalues, written into `out` (mode-major, `lams.len()` × m): the
@@ -448,7 +453,14 @@ const MIN_SOLVES: usize = 2;
 /// pivots' reciprocals are taken once per factorization, so a solve multiplies only. Up to
 /// four solves, as [`eigvec`]; a lane that fails (a zero pivot, no convergence) is redone by
 /// [`eigvec`] alone. `Err(j)`: eigenvalue `j` has no vector.
-fn eigvecs_into(lower: &[f64], diag: &[f64], upper: &[f64], lams: &[C64], norm: f64, out: &mut [C64]) -> Result<(), usize> {
+fn eigvecs_into(
+    lower: &[f64],
+    diag: &[f64],
+    upper: &[f64],
+    lams: &[C64],
+    norm: f64,
+    out: &mut [C64],
+) -> Result<(), usize> {
     let m = diag.len();
     let zero = C64::new(0.0, 0.0);
     if m < 2 {
@@ -465,7 +477,8 @@ fn eigvecs_into(lower: &[f64], diag: &[f64], upper: &[f64], lams: &[C64], norm: 
     let mut b = vec![[zero; LANES]; m];
     for (c, chunk) in lams.chunks(LANES).enumerate() {
         let j0 = c * LANES;
-        let shift: [C64; LANES] = std::array::from_fn(|q| chunk[q.min(chunk.len() - 1)] + C64::new(1e-13 * norm, 1e-13 * norm));
+        let shift: [C64; LANES] =
+            std::array::from_fn(|q| chunk[q.min(chunk.len() - 1)] + C64::new(1e-13 * norm, 1e-13 * norm));
         for i in 0..m {
             d[i] = shift.map(|s| C64::new(diag[i], 0.0) - s);
             du[i] = [C64::new(if i + 1 < m { upper[i] } else { 0.0 }, 0.0); LANES];
@@ -675,12 +688,17 @@ impl Modal {
         let sl: Vec<f64> = (0..dim.saturating_sub(1)).map(|i| t.lower[i] * dsc[i] / dsc[i + 1]).collect();
         let su: Vec<f64> = (0..dim.saturating_sub(1)).map(|i| t.upper[i] * dsc[i + 1] / dsc[i]).collect();
         let snorm = (0..dim)
-            .map(|i| t.diag[i].abs() + if i > 0 { sl[i - 1].abs() } else { 0.0 } + if i + 1 < dim { su[i].abs() } else { 0.0 })
+            .map(|i| {
+                t.diag[i].abs()
+                    + if i > 0 { sl[i - 1].abs() } else { 0.0 }
+                    + if i + 1 < dim { su[i].abs() } else { 0.0 }
+            })
             .fold(0.0, f64::max)
             .max(1e-300);
         // with |lower| = |upper| everywhere, Tᵀ = S T S for the signature S (S_{i+1} S_i = sign of
         // lower·upper), so the left eigenvector is S v and costs nothing
-        let balanced = (0..dim.saturating_sub(1)).all(|i| sl[i] != 0.0 && (sl[i].abs() - su[i].abs()).abs() <= 1e-12 * sl[i].abs());
+        let balanced = (0..dim.saturating_sub(1))
+            .all(|i| sl[i] != 0.0 && (sl[i].abs() - su[i].abs()).abs() <= 1e-12 * sl[i].abs());
         let mut sig = vec![1.0; dim];
         for i in 0..dim.saturating_sub(1) {
             sig[i + 1] = sig[i] * (sl[i] * su[i]).signum();
@@ -688,7 +706,8 @@ impl Modal {
         let dinv: Vec<f64> = dsc.iter().map(|d| 1.0 / d).collect();
         // the right eigenvectors v' of D⁻¹ T D straight into their place, then v = D v' there
         let mut v = vec![C64::new(0.0, 0.0); kk * dim];
-        eigvecs_into(&sl, &t.diag, &su, &lam, snorm, &mut v).map_err(|j| NoBasis::here(format!("no right eigenvector for {}", lam[j])))?;
+        eigvecs_into(&sl, &t.diag, &su, &lam, snorm, &mut v)
+            .map_err(|j| NoBasis::here(format!("no right eigenvector for {}", lam[j])))?;
         let mut left = if balanced {
             Left::Scaled { row: (0..dim).map(|i| sig[i] * dinv[i] * dinv[i]).collect(), sinv: Vec::with_capacity(kk) }
         } else {
@@ -703,15 +722,21 @@ impl Modal {
                 if s.norm() > 1e-10 * vn * wn {
                     Ok(s.inv())
                 } else {
-                    Err(NoBasis::here(format!("eigenvalue {l} is (nearly) defective: |wᵀv| = {:e}", s.norm() / (vn * wn))))
+                    Err(NoBasis::here(format!(
+                        "eigenvalue {l} is (nearly) defective: |wᵀv| = {:e}",
+                        s.norm() / (vn * wn)
+                    )))
                 }
             };
             // back to ξ: v = D v', w = D⁻¹ w' / (w'ᵀ v') (= S D⁻² v / (w'ᵀ v') when balanced)
             match &mut left {
                 // w' = S v', so |w'| = |v'|
-                Left::Scaled { sinv, .. } => sinv.push(inv(vr.iter().zip(&sig).fold(C64::new(0.0, 0.0), |a, (x, g)| a + (x * *g) * x), vn)?),
+                Left::Scaled { sinv, .. } => {
+                    sinv.push(inv(vr.iter().zip(&sig).fold(C64::new(0.0, 0.0), |a, (x, g)| a + (x * *g) * x), vn)?)
+                }
                 Left::Full(w) => {
-                    let wl = eigvec(&su, &t.diag, &sl, l, snorm).ok_or_else(|| NoBasis::here(format!("no left eigenvector for {l}")))?;
+                    let wl = eigvec(&su, &t.diag, &sl, l, snorm)
+                        .ok_or_else(|| NoBasis::here(format!("no left eigenvector for {l}")))?;
                     let si = inv(dotc(&wl, vr), wl.iter().fold(0.0f64, |a, x| a.max(x.norm_sqr())).sqrt())?;
                     w.extend(wl.iter().zip(&dinv).map(|(x, di)| x * (si * *di)));
                 }
@@ -805,7 +830,9 @@ impl Modal {
             eprintln!("modal: the basis reproduces a probe state to {e:.2e} (allowed {basis_tol:.0e})");
         }
         if !(e <= basis_tol) {
-            return Err(NoBasis::here(format!("the modal basis reproduces a probe state to {e:e} only (allowed: {basis_tol:e})")));
+            return Err(NoBasis::here(format!(
+                "the modal basis reproduces a probe state to {e:e} only (allowed: {basis_tol:e})"
+            )));
         }
         let xi = me.xi_from_x(cl, x);
         me.set_z(&me.project(&xi));
@@ -842,9 +869,13 @@ impl Modal {
         match &self.left {
             Left::Scaled { row, sinv } => {
                 let y: Vec<f64> = xi.iter().zip(row).map(|(a, b)| a * b).collect();
-                (0..self.lam.len()).map(|j| self.v[j * dim..(j + 1) * dim].iter().zip(&y).map(|(a, b)| a * b).sum::<C64>() * sinv[j]).collect()
+                (0..self.lam.len())
+                    .map(|j| self.v[j * dim..(j + 1) * dim].iter().zip(&y).map(|(a, b)| a * b).sum::<C64>() * sinv[j])
+                    .collect()
             }
-            Left::Full(w) => (0..self.lam.len()).map(|j| w[j * dim..(j + 1) * dim].iter().zip(xi).map(|(a, b)| a * b).sum()).collect(),
+            Left::Full(w) => (0..self.lam.len())
+                .map(|j| w[j * dim..(j + 1) * dim].iter().zip(xi).map(|(a, b)| a * b).sum())
+                .collect(),
         }
     }
 
@@ -912,7 +943,8 @@ impl Modal {
 
     fn refresh_outputs(&mut self, cl: &ClosedLoop) {
         for r in 0..3 {
-            self.out[r] = self.rows[r].iter().zip(self.zr.iter().zip(&self.zi)).map(|(w, (a, b))| w.re * a - w.im * b).sum();
+            self.out[r] =
+                self.rows[r].iter().zip(self.zr.iter().zip(&self.zi)).map(|(w, (a, b))| w.re * a - w.im * b).sum();
         }
         self.psi0 = self.psi(cl, self.out[RL]);
     }
@@ -1042,7 +1074,11 @@ impl Modal {
         let kk2 = 2 * self.zr.len();
         let zm = nalgebra::DMatrixView::from_slice(snaps, kk2, snaps.len() / kk2.max(1));
         let (g, rows) = self.vf_points.get_or_init(|| (grid.clone(), self.field_rows(grid)));
-        if g == grid { rows * zm } else { self.field_rows(grid) * zm }
+        if g == grid {
+            rows * zm
+        } else {
+            self.field_rows(grid) * zm
+        }
     }
 
     fn coeffs_index(&mut self, h: f64, tp: f64, sub: usize) -> usize {
@@ -1072,7 +1108,8 @@ impl Modal {
         let mut g1 = Vec::with_capacity(kk);
         let mut y1 = Vec::with_capacity(kk);
         let mut p1: [Vec<C64>; S] = Default::default();
-        let (mut gbu, mut gd1, mut gd2, mut ybu) = (Vec::with_capacity(kk), Vec::with_capacity(kk), Vec::with_capacity(kk), Vec::with_capacity(kk));
+        let (mut gbu, mut gd1, mut gd2, mut ybu) =
+            (Vec::with_capacity(kk), Vec::with_capacity(kk), Vec::with_capacity(kk), Vec::with_capacity(kk));
         let mut pd: [Vec<C64>; S] = Default::default();
         let mut pm: [Vec<C64>; S] = Default::default();
         let mut re = Vec::new();
@@ -1098,7 +1135,8 @@ impl Modal {
             }
         }
         for &c in &NODES[1..] {
-            let pt = if c == 1.0 { self.point(h, tp, c, Some((&p1, &e1, &g1, &y1))) } else { self.point(h, tp, c, None) };
+            let pt =
+                if c == 1.0 { self.point(h, tp, c, Some((&p1, &e1, &g1, &y1))) } else { self.point(h, tp, c, None) };
             let [rr0, rr1, rr2] = pt.rows;
             re.push([rr0, rr1, rr2]);
             sbu.push(pt.inputs[0]);
@@ -1134,7 +1172,8 @@ impl Modal {
             }
         }
         let mut upd = Vec::with_capacity(UPD * 2 * kk);
-        let ins: Vec<&Vec<C64>> = [&gbu, &ybu].into_iter().chain(pd.iter()).chain(pm.iter()).chain([&gd1, &gd2]).collect();
+        let ins: Vec<&Vec<C64>> =
+            [&gbu, &ybu].into_iter().chain(pd.iter()).chain(pm.iter()).chain([&gd1, &gd2]).collect();
         for v in ins {
             upd.extend(v.iter().map(|c| c.re));
             upd.extend(v.iter().map(|c| c.im));
@@ -1176,7 +1215,8 @@ impl Modal {
                 }
             }
         }
-        let quad = std::array::from_fn(|j| (0..S).map(|qq| l[j][qq] * theta.powi(qq as i32 + 1) / (qq + 1) as f64).sum());
+        let quad =
+            std::array::from_fn(|j| (0..S).map(|qq| l[j][qq] * theta.powi(qq as i32 + 1) / (qq + 1) as f64).sum());
         Point { rows, inputs: a, q, qm, ey: (mu * tau).exp(), quad }
     }
 
@@ -1186,7 +1226,15 @@ impl Modal {
     /// outputs at t + m h / sub (m = 1 … sub − 1) are kept for [`Modal::dense_outputs`] (the
     /// collocation polynomials of ψ, μ and k̇ integrated to those points, exactly as to the
     /// stage points).
-    pub fn step(&mut self, cl: &ClosedLoop, inp: &Inputs, h: f64, rtol: f64, atol: f64, sub: usize) -> Result<f64, Refusal> {
+    pub fn step(
+        &mut self,
+        cl: &ClosedLoop,
+        inp: &Inputs,
+        h: f64,
+        rtol: f64,
+        atol: f64,
+        sub: usize,
+    ) -> Result<f64, Refusal> {
         let ci = self.coeffs_index(h, inp.tp, sub);
         let co = &self.cache[ci];
         let kk = self.lam.len();
@@ -1198,7 +1246,12 @@ impl Modal {
         let mut base = [[0.0; 3]; S - 1];
         for (k, bk) in base.iter_mut().enumerate() {
             for r in 0..3 {
-                bk[r] = acc[3 * k + r] + rn * co.sbu[k][r] + inp.tau_d1 * co.sd1[k][r] + inp.tau_d2 * co.sd2[k][r] + self.ya * co.sy[k][r] + co.q[k][r][0] * self.psi0;
+                bk[r] = acc[3 * k + r]
+                    + rn * co.sbu[k][r]
+                    + inp.tau_d1 * co.sd1[k][r]
+                    + inp.tau_d2 * co.sd2[k][r]
+                    + self.ya * co.sy[k][r]
+                    + co.q[k][r][0] * self.psi0;
             }
         }
         // Newton on the unknowns at the S − 1 new Lobatto points: ψ (friction), and for PFC μ
@@ -1263,7 +1316,9 @@ impl Modal {
         for it in 0..20 {
             for k in 0..S - 1 {
                 for r in 0..3 {
-                    outs[k][r] = base[k][r] + (1..S).map(|i| co.q[k][r][i] * psi[i] + co.qm[k][r][i] * mu[i]).sum::<f64>() + co.qm[k][r][0] * self.mu0;
+                    outs[k][r] = base[k][r]
+                        + (1..S).map(|i| co.q[k][r][i] * psi[i] + co.qm[k][r][i] * mu[i]).sum::<f64>()
+                        + co.qm[k][r][0] * self.mu0;
                 }
             }
             let mut res = [0.0; N];
@@ -1333,7 +1388,8 @@ impl Modal {
                         }
                         jm[rowk][i] = -h * sp;
                         jm[rowk][S - 1 + i] = -h * sm;
-                        jm[rowk][2 * (S - 1) + i] = if k == i { 1.0 } else { 0.0 } - h * self.quad[k + 1][i + 1] * dg[i + 1].1;
+                        jm[rowk][2 * (S - 1) + i] =
+                            if k == i { 1.0 } else { 0.0 } - h * self.quad[k + 1][i + 1] * dg[i + 1].1;
                     }
                     jm[rowm][2 * (S - 1) + k] = -dkappa * wv[k + 1];
                 }
@@ -1350,7 +1406,9 @@ impl Modal {
                     mu[i + 1] -= dx[S - 1 + i];
                     kg[i + 1] -= dx[2 * (S - 1) + i];
                     mx = mx.max(dx[S - 1 + i].abs() / tscale).max(dx[2 * (S - 1) + i].abs() / self.kcur.abs().max(1.0));
-                    eff = eff.max(cl.shaft.bu0 * h * dx[S - 1 + i].abs() / sc_0).max(dx[2 * (S - 1) + i].abs() / (rtol * self.kcur.abs()).max(1e-300));
+                    eff = eff
+                        .max(cl.shaft.bu0 * h * dx[S - 1 + i].abs() / sc_0)
+                        .max(dx[2 * (S - 1) + i].abs() / (rtol * self.kcur.abs()).max(1e-300));
                 }
             }
             if !(mx.is_finite() && eff.is_finite()) {
@@ -1366,7 +1424,9 @@ impl Modal {
         }
         for k in 0..S - 1 {
             for r in 0..3 {
-                outs[k][r] = base[k][r] + (1..S).map(|i| co.q[k][r][i] * psi[i] + co.qm[k][r][i] * mu[i]).sum::<f64>() + co.qm[k][r][0] * self.mu0;
+                outs[k][r] = base[k][r]
+                    + (1..S).map(|i| co.q[k][r][i] * psi[i] + co.qm[k][r][i] * mu[i]).sum::<f64>()
+                    + co.qm[k][r][0] * self.mu0;
             }
         }
         // error: the speed change that the leading terms of ψ (at the load) and μ (at the motor)
@@ -1408,7 +1468,11 @@ impl Modal {
                 }
                 // k is non-decreasing (27), the interpolant of k̇ need not be: keep k between the
                 // last sample's and the step end's
-                let k = if pfc { (self.kcur + h * (0..S).map(|j| pt.quad[j] * gdot[j]).sum::<f64>()).clamp(k_prev, k_end) } else { self.kcur };
+                let k = if pfc {
+                    (self.kcur + h * (0..S).map(|j| pt.quad[j] * gdot[j]).sum::<f64>()).clamp(k_prev, k_end)
+                } else {
+                    self.kcur
+                };
                 k_prev = k;
                 self.dense.push(Sample { out, ya: self.ya * pt.ey, k });
             }
@@ -1481,7 +1545,7 @@ dispatch! {
 
 dispatch! {
     /// [`free_rows`] for the NR stage rows: the accumulators, a fixed dozen, stay in registers
-    /// (the general one keeps them in memory; measured: half the time of the stage rows).
+    /// (the general one keeps them in memory, which is slower for these rows).
     fn free_rows_stage / free_rows_stage_avx2(ra: &[f64], rb: &[f64], zr: &[f64], zi: &[f64], out: &mut [f64; NR]) {
         let mut acc = [0.0f64; NR];
         for ((a, b), (zr, zi)) in ra.chunks_exact(NR).zip(rb.chunks_exact(NR)).zip(zr.iter().zip(zi)) {
@@ -1585,7 +1649,6 @@ impl Lu {
     }
 }
 
-
 /// What the driver reports to: the sampler of a run.
 pub trait Output {
     /// The interval of the signal grid \[s\].
@@ -1623,14 +1686,14 @@ pub fn integrate(
     use super::integrate::{node_signal, Attempt, Divergence, LoopSegment, Rodas4, MAX_STEPS};
     use crate::error::Error;
     // Rodas4 (during adaptation) samples by Hermite interpolation: steps of one signal
-    // interval at most, as before the modal steps could span several
+    // interval at most (only modal steps span several)
     let dt = out.signal_dt();
     let mut seg = LoopSegment::new(cl, bound);
     let mut rodas = Rodas4::new(&seg, super::integrate::Tolerances { max_step: tol.max_step.min(dt), ..tol }.into());
     let mut modal: Option<Modal> = None;
     // an adaptive loop (λ-tracking) starts in Rodas4: a step of r at t = 0 makes |e| > λ almost
     // at once (scenario 1: at t = 0.053 s), and a decomposition at t = 0 would serve only until
-    // then (4.5 ms at n = 100 for 0.05 s of modal steps); it hands over to the modal method
+    // then (an O(n²) decomposition for 0.05 s of modal steps); it hands over to the modal method
     // once the gain has held for `hold`, as after any adaptation
     let mut in_modal = !matches!(cl.controller, Controller::Pfc { .. });
     // no modal method before this time: a decomposition failed at a state (a nearly defective
@@ -1640,7 +1703,9 @@ pub fn integrate(
     let mut modal_from = f64::NEG_INFINITY;
     let mut retry_after = 1.0;
     // back from Rodas4 once the gain has held (|e| ≤ λ) this long; doubled when a modal phase
-    // ends soon after (measured: 0.25 s beats 1 s on scenario 1, 50 vs 60 ms)
+    // ends soon after. A shorter hold goes back to the cheap modal steps sooner, at the risk
+    // of a decomposition that the next adaptation makes useless; measured by
+    // `pfclab bench --sim scenarios/scenario1-tracking.toml`
     let mut hold = 0.25;
     let mut rodas_since = 0.0;
     let mut modal_since = 0.0;
@@ -1693,11 +1758,14 @@ pub fn integrate(
                 if stale {
                     need_decomp = false;
                     let decomp_before = std::mem::replace(&mut last_decomp, t);
-                let t_dec = std::time::Instant::now();
+                    let t_dec = std::time::Instant::now();
                     let made = Modal::new(cl, &inp, x, basis_tolerance(tol.rtol));
                     decomps += 1;
                     if std::env::var_os("PFCLAB_DEBUG_MODAL").is_some() {
-                        eprintln!("modal: decomposition at t = {t:.4} took {:.2} ms", t_dec.elapsed().as_secs_f64() * 1e3);
+                        eprintln!(
+                            "modal: decomposition at t = {t:.4} took {:.2} ms",
+                            t_dec.elapsed().as_secs_f64() * 1e3
+                        );
                     }
                     let for_settled = std::mem::take(&mut settling);
                     match made {
@@ -1722,7 +1790,10 @@ pub fn integrate(
                                 Err(e) => {
                                     modal_from = if e.permanent { f64::INFINITY } else { t + retry_after };
                                     if std::env::var_os("PFCLAB_DEBUG_MODAL").is_some() {
-                                        eprintln!("modal: no decomposition at t = {t}: {}; Rodas4 until t = {modal_from}", e.reason);
+                                        eprintln!(
+                                            "modal: no decomposition at t = {t}: {}; Rodas4 until t = {modal_from}",
+                                            e.reason
+                                        );
                                     }
                                     retry_after *= 2.0;
                                     None
@@ -1779,7 +1850,10 @@ pub fn integrate(
                         if let Some((i, v)) = diverged {
                             m.write_state(cl, &inp, x);
                             out.flush(m);
-                            return Ok((finish(&rodas, msteps, mrejected, decomps), Some(Divergence { signal: node_signal(i, cl.shaft.n), t: t_end, value: v })));
+                            return Ok((
+                                finish(&rodas, msteps, mrejected, decomps),
+                                Some(Divergence { signal: node_signal(i, cl.shaft.n), t: t_end, value: v }),
+                            ));
                         }
                         for (w0, wl, o) in m.dense_outputs(&inp) {
                             out.dense(w0, wl, &o, &inp);
@@ -1790,7 +1864,16 @@ pub fn integrate(
                         if m.kcur != k_seen {
                             (k_seen, k_moved_at, steps_since_move, settle_refused) = (m.kcur, t, 0, false);
                         }
-                        if !settle_refused && settled_pays(m.drift(m.kcur), t - k_moved_at, t - last_decomp, steps_since_move, t_final - t, m.dim) {
+                        if !settle_refused
+                            && settled_pays(
+                                m.drift(m.kcur),
+                                t - k_moved_at,
+                                t - last_decomp,
+                                steps_since_move,
+                                t_final - t,
+                                m.dim,
+                            )
+                        {
                             if std::env::var_os("PFCLAB_DEBUG_MODAL").is_some() {
                                 eprintln!("modal: the gain has held since t = {k_moved_at:.4}, κ {:.3} from the decomposition's: a new one at t = {t:.4}", m.drift(m.kcur));
                             }
@@ -1802,14 +1885,20 @@ pub fn integrate(
                             return Err(Error::Cancelled);
                         }
                         if msteps + rodas.stats.steps > MAX_STEPS {
-                            return Err(Error::Simulation { t, reason: "more than 2e7 steps; tolerances too tight?".into() });
+                            return Err(Error::Simulation {
+                                t,
+                                reason: "more than 2e7 steps; tolerances too tight?".into(),
+                            });
                         }
                     }
                     Err(Refusal::Shorter(hn)) => {
                         mrejected += 1;
                         h = ladder(hn, hmax);
                         if h < 1e-12 * (1.0 + t) {
-                            return Err(Error::Simulation { t, reason: format!("modal step size underflow (h = {h:.3e} s) at the friction term") });
+                            return Err(Error::Simulation {
+                                t,
+                                reason: format!("modal step size underflow (h = {h:.3e} s) at the friction term"),
+                            });
                         }
                     }
                     Err(Refusal::Adapting) => {
@@ -1851,7 +1940,10 @@ pub fn integrate(
                             return Err(Error::Cancelled);
                         }
                         if msteps + rodas.stats.steps > MAX_STEPS {
-                            return Err(Error::Simulation { t, reason: "more than 2e7 steps; tolerances too tight?".into() });
+                            return Err(Error::Simulation {
+                                t,
+                                reason: "more than 2e7 steps; tolerances too tight?".into(),
+                            });
                         }
                         // back to the modal method once the gain has stopped (|e| ≤ λ) for `hold`
                         if t >= modal_from && t - rodas_since >= hold && t < t_seg_end {
@@ -1972,7 +2064,11 @@ mod tests {
         let mut sc = Scenario::from_file(&path).unwrap();
         sc.plant.n = 20;
         let ctrl = crate::sim::controller_for(&sc).unwrap();
-        let cl = ClosedLoop::new(crate::model::shaft::Shaft::new(&sc.plant), crate::model::friction::Friction::from(&sc.friction), ctrl);
+        let cl = ClosedLoop::new(
+            crate::model::shaft::Shaft::new(&sc.plant),
+            crate::model::friction::Friction::from(&sc.friction),
+            ctrl,
+        );
         let mut x = cl.initial_state(1.0);
         x[cl.gain_index().unwrap()] = 8000.0;
         let inp = crate::sim::signals::Signals::new(&sc, sc.sim.t_end).at(0.0);
@@ -2025,7 +2121,10 @@ mod tests {
             let w = eigvec(&lower, &diag, &upper, *lam, norm).expect("the scalar one");
             // parallel: |vᴴw| = |v| |w|
             let vw = v.iter().zip(&w).fold(C64::new(0.0, 0.0), |a, (x, y)| a + x.conj() * y).norm();
-            let (nv, nw) = (v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt(), w.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt());
+            let (nv, nw) = (
+                v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt(),
+                w.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt(),
+            );
             assert!((vw / (nv * nw) - 1.0).abs() < 1e-9, "λ = {lam}: cos = {}", vw / (nv * nw));
         }
     }

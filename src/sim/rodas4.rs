@@ -226,7 +226,10 @@ impl Rodas4 {
             }
         }
         if self.stats.steps > self.opts.max_steps {
-            return Err(Error::Simulation { t, reason: format!("more than {:e} steps; tolerances too tight?", self.opts.max_steps as f64) });
+            return Err(Error::Simulation {
+                t,
+                reason: format!("more than {:e} steps; tolerances too tight?", self.opts.max_steps as f64),
+            });
         }
         Ok(())
     }
@@ -236,7 +239,15 @@ impl Rodas4 {
     /// accepted step as (t0, x0, f0, t1, x1, f1); `cancel`, if given, is asked every
     /// `cancel_every` accepted steps and stops the run with [`Error::Cancelled`]. Returns the
     /// divergence that stopped the run early, if any.
-    pub fn run<P, F>(&mut self, p: &mut P, t: &mut f64, t_end: f64, x: &mut [f64], mut on_step: F, cancel: Option<&dyn Fn() -> bool>) -> Result<Option<Divergence>>
+    pub fn run<P, F>(
+        &mut self,
+        p: &mut P,
+        t: &mut f64,
+        t_end: f64,
+        x: &mut [f64],
+        mut on_step: F,
+        cancel: Option<&dyn Fn() -> bool>,
+    ) -> Result<Option<Divergence>>
     where
         P: OdeProblem,
         F: FnMut(f64, &[f64], &[f64], f64, &[f64], &[f64]),
@@ -254,7 +265,14 @@ impl Rodas4 {
 
     /// One step attempt from `t` towards `t_end` (never past it). On acceptance `on_step`
     /// sees the step as (t0, x0, f0, t1, x1, f1), and `t`, `x` move on.
-    pub fn attempt<P, F>(&mut self, p: &mut P, t: &mut f64, t_end: f64, x: &mut [f64], mut on_step: F) -> Result<Attempt>
+    pub fn attempt<P, F>(
+        &mut self,
+        p: &mut P,
+        t: &mut f64,
+        t_end: f64,
+        x: &mut [f64],
+        mut on_step: F,
+    ) -> Result<Attempt>
     where
         P: OdeProblem,
         F: FnMut(f64, &[f64], &[f64], f64, &[f64], &[f64]),

@@ -121,6 +121,12 @@ impl Signals {
                 }
             }
         }
-        Inputs { r: self.r(t + 1e-12 * (1.0 + t)), tp: piecewise(&self.tp, t + 1e-12 * (1.0 + t)), noise, tau_d1: d1, tau_d2: d2 }
+        Inputs {
+            r: self.r(t + 1e-12 * (1.0 + t)),
+            tp: piecewise(&self.tp, t + 1e-12 * (1.0 + t)),
+            noise,
+            tau_d1: d1,
+            tau_d2: d2,
+        }
     }
 }

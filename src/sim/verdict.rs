@@ -82,7 +82,14 @@ impl Verdict {
     }
 
     /// All verdicts, in the order of the maps' colour scale (best first).
-    pub const ALL: [Verdict; 6] = [Verdict::Stable, Verdict::NotAdapted, Verdict::Spillover, Verdict::Unstable, Verdict::LimitCycle, Verdict::Diverged];
+    pub const ALL: [Verdict; 6] = [
+        Verdict::Stable,
+        Verdict::NotAdapted,
+        Verdict::Spillover,
+        Verdict::Unstable,
+        Verdict::LimitCycle,
+        Verdict::Diverged,
+    ];
 }
 
 impl std::fmt::Display for Verdict {
@@ -184,7 +191,9 @@ fn closed_loop_eigs(cl: &ClosedLoop, speed: f64, k_final: f64) -> crate::Result<
     let slope = cl.friction.slope(speed);
     let plant = cl.shaft.velocity_realization(slope);
     let (eig, gain, band) = match &cl.controller {
-        Controller::Pfc { f, sign, band, .. } => (analysis::pfc_closed_loop_poles(&plant, f, *sign, k_final)?, k_final, Some(*band)),
+        Controller::Pfc { f, sign, band, .. } => {
+            (analysis::pfc_closed_loop_poles(&plant, f, *sign, k_final)?, k_final, Some(*band))
+        }
         Controller::Pi { kp, ti } => (analysis::pi_closed_loop(&plant, *kp, *ti).eigenvalues()?, *kp, None),
         Controller::None => (plant.poles()?, 0.0, None),
     };
@@ -194,7 +203,13 @@ fn closed_loop_eigs(cl: &ClosedLoop, speed: f64, k_final: f64) -> crate::Result<
 /// The full-order loop at the end state; the loop at the ends of the speed range (and at the
 /// steepest slope in between) only if `check_range` (a resolved ripple that does not decay,
 /// the only case in which they can change the verdict).
-fn linear_end_state(cl: &ClosedLoop, speed: f64, speed_range: [f64; 2], k_final: f64, check_range: bool) -> crate::Result<FullOrder> {
+fn linear_end_state(
+    cl: &ClosedLoop,
+    speed: f64,
+    speed_range: [f64; 2],
+    k_final: f64,
+    check_range: bool,
+) -> crate::Result<FullOrder> {
     let (eig, gain, design_band, slope) = closed_loop_eigs(cl, speed, k_final)?;
     let plant = cl.shaft.velocity_realization(slope);
     let stable_at = |w: f64| -> crate::Result<(f64, f64, bool)> {
@@ -211,7 +226,8 @@ fn linear_end_state(cl: &ClosedLoop, speed: f64, speed_range: [f64; 2], k_final:
             best
         }
     });
-    let range_checks = if check_range && hi > lo { vec![stable_at(lo)?, stable_at(steepest.0)?, stable_at(hi)?] } else { vec![] };
+    let range_checks =
+        if check_range && hi > lo { vec![stable_at(lo)?, stable_at(steepest.0)?, stable_at(hi)?] } else { vec![] };
     let mut upper: Vec<C64> = eig.iter().copied().filter(|z| z.im >= 0.0).collect();
     upper.sort_by(|a, b| b.re.total_cmp(&a.re));
     let unstable_modes = upper.iter().filter(|z| z.re >= 0.0).count();
@@ -275,12 +291,22 @@ pub fn assess(sc: &Scenario, cl: &ClosedLoop, trace: &Trace, divergence: Option<
     let dominant = (0..ripples.len()).max_by(|&a, &b| ripples[a].amplitude.total_cmp(&ripples[b].amplitude));
     let k_final = trace.k.last().copied().unwrap_or(0.0);
     let lambda_tracking = match cl.controller {
-        Controller::Pfc { lambda, .. } => Some(LambdaTracking { held_from: metrics::adapted_time(&trace.t, &trace.e, lambda), k_final, lambda }),
+        Controller::Pfc { lambda, .. } => {
+            Some(LambdaTracking { held_from: metrics::adapted_time(&trace.t, &trace.e, lambda), k_final, lambda })
+        }
         _ => None,
     };
     if let Some(d) = divergence {
         let text = format!("diverged: {} = {} at t = {:.2} s", d.signal, fmt_g(d.value, 3), d.t);
-        return Stability { verdict: Verdict::Diverged, lambda_tracking, full_order: None, ripples, dominant, mode_ripple: None, text };
+        return Stability {
+            verdict: Verdict::Diverged,
+            lambda_tracking,
+            full_order: None,
+            ripples,
+            dominant,
+            mode_ripple: None,
+            text,
+        };
     }
     let i0 = trace.t.iter().position(|&t| t >= from).unwrap_or(0);
     let tail = &trace.omega_l[i0.min(trace.omega_l.len())..];
@@ -303,14 +329,23 @@ pub fn assess(sc: &Scenario, cl: &ClosedLoop, trace: &Trace, divergence: Option<
                 Some(r) if r.growing() => Verdict::Unstable,
                 _ => Verdict::Stable,
             };
-            return Stability { verdict, lambda_tracking, full_order: None, ripples, dominant, mode_ripple: None, text };
+            return Stability {
+                verdict,
+                lambda_tracking,
+                full_order: None,
+                ripples,
+                dominant,
+                mode_ripple: None,
+                text,
+            };
         }
     };
     // the simulated envelope at the fastest predicted unstable mode
     let mode_ripple = match full_order.fastest() {
         Some([sg, w]) if sg >= 0.0 && w > 0.0 => {
             let band = Some([0.98 * w, 1.02 * w]);
-            let [a, b] = Signal::SPEEDS.map(|sig| metrics::ripple_near(sig.name(), &trace.t, sig.of(trace), from, band));
+            let [a, b] =
+                Signal::SPEEDS.map(|sig| metrics::ripple_near(sig.name(), &trace.t, sig.of(trace), from, band));
             match (a, b) {
                 (Some(a), Some(b)) => Some(if b.amplitude > a.amplitude { b } else { a }),
                 (a, b) => a.or(b),
@@ -338,7 +373,8 @@ pub fn assess(sc: &Scenario, cl: &ClosedLoop, trace: &Trace, divergence: Option<
     } else {
         Verdict::Stable
     };
-    let text = describe(verdict, lambda_tracking.as_ref(), &full_order, rip, rip.is_some_and(&resolved), mode_ripple.as_ref());
+    let text =
+        describe(verdict, lambda_tracking.as_ref(), &full_order, rip, rip.is_some_and(&resolved), mode_ripple.as_ref());
     Stability { verdict, lambda_tracking, full_order: Some(full_order), ripples, dominant, mode_ripple, text }
 }
 
@@ -354,9 +390,22 @@ fn growth_text(r: &Ripple) -> String {
     }
 }
 
-fn describe(v: Verdict, lt: Option<&LambdaTracking>, fo: &FullOrder, rip: Option<&Ripple>, resolved: bool, mode: Option<&Ripple>) -> String {
+fn describe(
+    v: Verdict,
+    lt: Option<&LambdaTracking>,
+    fo: &FullOrder,
+    rip: Option<&Ripple>,
+    resolved: bool,
+    mode: Option<&Ripple>,
+) -> String {
     let at = format!("at φ̇_L = {:.3} rad/s (slope of (4) {:+.2} N m s)", fo.speed, fo.slope);
-    let gain = if lt.is_some() { format!("k = {}", fmt_g(fo.gain, 4)) } else if fo.gain > 0.0 { format!("k_P = {}", fmt_g(fo.gain, 4)) } else { "no control".into() };
+    let gain = if lt.is_some() {
+        format!("k = {}", fmt_g(fo.gain, 4))
+    } else if fo.gain > 0.0 {
+        format!("k_P = {}", fmt_g(fo.gain, 4))
+    } else {
+        "no control".into()
+    };
     let fastest = fo.fastest().map_or(String::new(), |[s, w]| format!("σ = {s:+.4} 1/s at ω = {w:.2} rad/s"));
     let kstar = match (fo.k_star, fo.margin) {
         (Some(ks), Some(m)) => format!("; it needs k > k*_full = {} (margin k/k* = {:.3})", fmt_g(ks, 4), m),
@@ -373,7 +422,13 @@ fn describe(v: Verdict, lt: Option<&LambdaTracking>, fo: &FullOrder, rip: Option
         _ => "; no resolved ripple in the last third of the run".into(),
     };
     let mode = match mode {
-        Some(m) => format!("; at the fastest mode the simulated {} envelope is ±{} rad/s at {:.2} rad/s, {}", signal_label(&m.signal), fmt_g(m.amplitude, 3), m.freq, growth_text(m)),
+        Some(m) => format!(
+            "; at the fastest mode the simulated {} envelope is ±{} rad/s at {:.2} rad/s, {}",
+            signal_label(&m.signal),
+            fmt_g(m.amplitude, 3),
+            m.freq,
+            growth_text(m)
+        ),
         None => String::new(),
     };
     let held = match lt {

@@ -313,7 +313,11 @@ mod tests {
     use nalgebra::{DMatrix, DVector};
 
     fn parts(tri: Tridiag, m: usize, seed: u64) -> JacParts {
-        let r = |i: u64| ((seed.wrapping_mul(6364136223846793005).wrapping_add(i * 1442695040888963407) >> 33) as f64 / 2f64.powi(31)) - 0.5;
+        let r = |i: u64| {
+            ((seed.wrapping_mul(6364136223846793005).wrapping_add(i * 1442695040888963407) >> 33) as f64
+                / 2f64.powi(31))
+                - 0.5
+        };
         JacParts {
             u_c: (0..m).map(|i| r(i as u64 + 1)).collect(),
             g_w0: (0..m).map(|i| r(i as u64 + 50)).collect(),

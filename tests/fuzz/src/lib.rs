@@ -26,9 +26,9 @@ pub fn atlas_spec(data: &[u8]) {
 }
 
 /// A per-process scratch file, on tmpfs (/dev/shm) when there is one: on an ext4 disk,
-/// rewriting the parts costs ≈ 0.6 ms per input (ext4 flushes a truncated and rewritten file
-/// on close) and a successful merge's `fsync` (`fsio::write_atomic`) 0.65 ms, which capped
-/// this target at ≈ 1 300 exec/s; on tmpfs both cost microseconds.
+/// rewriting the parts (ext4 flushes a truncated and rewritten file on close) and a
+/// successful merge's `fsync` (`fsio::write_atomic`) cost a fraction of a millisecond each,
+/// which would bound this target's executions per second; on tmpfs both cost microseconds.
 fn scratch(name: &str) -> PathBuf {
     let shm = std::path::Path::new("/dev/shm");
     let base = if shm.is_dir() { shm.to_path_buf() } else { std::env::temp_dir() };

@@ -73,7 +73,12 @@ pub fn analysis_bench(ns: &[usize], reps: usize) -> Result<String> {
 }
 
 /// Times scenario 1 (60 s simulated) for each n: wall time, steps, rhs evaluations.
-pub fn sim_bench(scenario: &std::path::Path, ns: &[usize], reps: usize, ov: &crate::runner::Overrides) -> Result<String> {
+pub fn sim_bench(
+    scenario: &std::path::Path,
+    ns: &[usize],
+    reps: usize,
+    ov: &crate::runner::Overrides,
+) -> Result<String> {
     let mut s = String::new();
     let mut base = crate::scenario::bundled::resolve(scenario)?.0;
     ov.apply(&mut base);
@@ -82,7 +87,10 @@ pub fn sim_bench(scenario: &std::path::Path, ns: &[usize], reps: usize, ov: &cra
         "simulation of '{}' ({} s simulated, rtol {:e}, atol {:e}), median of {reps} runs",
         base.name, base.sim.t_end, base.sim.rtol, base.sim.atol
     );
-    let _ = writeln!(s, "(design = linearization, modal reduction, PFC design and ASPR check; sim = integration and output sampling)");
+    let _ = writeln!(
+        s,
+        "(design = linearization, modal reduction, PFC design and ASPR check; sim = integration and output sampling)"
+    );
     let _ = writeln!(
         s,
         "{:>6} {:>10} {:>10} {:>10} {:>8} {:>10} {:>10}",
@@ -160,7 +168,17 @@ pub fn methods_bench(scenario: &std::path::Path, ns: &[usize], reps: usize, t_en
         let _ = writeln!(
             s,
             "{:>5} {:>7} {:>7.0e} {:>9} {:>8} {:>9} {:>8} {:>7} {:>10.1} {:>10} {:>10}",
-            n, "rodas4", 1e-10, reference.stats.steps, reference.stats.rejected, reference.stats.rhs_evals, 0, 0, reference.wall_ms, "ref", "ref"
+            n,
+            "rodas4",
+            1e-10,
+            reference.stats.steps,
+            reference.stats.rejected,
+            reference.stats.rhs_evals,
+            0,
+            0,
+            reference.wall_ms,
+            "ref",
+            "ref"
         );
         for method in [Method::Rodas4, Method::Modal] {
             for rtol in [1e-3, 1e-4, 1e-6, 1e-8] {
@@ -211,10 +229,16 @@ pub fn export_model(scenario: &std::path::Path, n: usize, t_end: Option<f64>) ->
     }
     sc.validate()?;
     if sc.noise.variance > 0.0 || !sc.disturbances.is_empty() || !sc.cases.is_empty() {
-        return Err(crate::error::Error::Other("bench --export: only scenarios without noise, disturbances and cases".into()));
+        return Err(crate::error::Error::Other(
+            "bench --export: only scenarios without noise, disturbances and cases".into(),
+        ));
     }
     let ctrl = crate::sim::controller_for(&sc)?;
-    let cl = ClosedLoop::new(crate::model::shaft::Shaft::new(&sc.plant), crate::model::friction::Friction::from(&sc.friction), ctrl);
+    let cl = ClosedLoop::new(
+        crate::model::shaft::Shaft::new(&sc.plant),
+        crate::model::friction::Friction::from(&sc.friction),
+        ctrl,
+    );
     let x0 = cl.initial_state(sc.sim.initial_speed);
     let f = &cl.friction;
     let controller = match &cl.controller {
@@ -245,3 +269,5 @@ pub fn export_model(scenario: &std::path::Path, n: usize, t_end: Option<f64>) ->
     });
     Ok(serde_json::to_string(&v).unwrap_or_default())
 }
+
+pub mod report;

@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# Makes every picture that README.md and the guide (docs/src) show, from the commands that
+# produce them, so that no picture can go stale:
+#
+#   assets/regenerate.sh [OUT_DIR] [PFCLAB]
+#
+# OUT_DIR defaults to assets/ (the pictures are replaced in place); PFCLAB to
+# target/release/pfclab. Run it from the repository root after `cargo build --release`.
+# Needs: xvfb-run and Mesa (the app on a virtual display), `rerun` 0.36.3 on PATH
+# (pip install rerun-sdk==0.36.3) with a Vulkan driver (Mesa's lavapipe: mesa-vulkan-drivers)
+# for the viewer's screenshots, and ImageMagick's `convert` for the one composed picture.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+OUT="${1:-assets}"
+PFCLAB="${2:-target/release/pfclab}"
+mkdir -p "$OUT" out
+WORK="$(mktemp -d)"
+trap 'rm -rf "$WORK"' EXIT
+export RERUN_ANALYTICS=0
+
+# the virtual display is the app's window size (1600 × 1000), so the screenshot is the window
+app() { xvfb-run -a -s "-screen 0 1600x1000x24" "$PFCLAB" gui "$@"; }
+# the Rerun viewer on a recording, its window saved once the recording is loaded
+viewer() { WGPU_BACKEND=vulkan xvfb-run -a -s "-screen 0 1600x1000x24" rerun "$1" --screenshot-to "$2"; shrink "$2" 1100; }
+# pictures are stored at the width a page shows them, to keep the repository small
+shrink() { convert "$1" -resize "$2"x "$1"; }
+
+echo "figures (pfclab figures)"
+"$PFCLAB" figures paper scenario1-long --out "$WORK/figs" > /dev/null
+cp "$WORK/figs/fig04-paper-pi-root-locus.png" "$OUT/fig04-pi-root-locus.png"
+cp "$WORK/figs/fig11-scenario1-long-transients.png" "$OUT/fig11-scenario1-long.png"
+
+echo "the app (pfclab gui --screenshot)"
+app scenario1-tracking --screenshot "$OUT/gui.png"
+shrink "$OUT/gui.png" 1200
+app scenario1-long --screenshot "$OUT/gui-spillover.png"
+shrink "$OUT/gui-spillover.png" 1200
+for n in 1 2 3 4 5 6 7; do
+  app --lesson "$n" --present --screenshot "$OUT/lesson-$n.png"
+  shrink "$OUT/lesson-$n.png" 1200
+done
+
+echo "recordings in the Rerun viewer"
+"$PFCLAB" run scenario1-tracking --no-timing --save "$WORK/run.rrd" > /dev/null
+viewer "$WORK/run.rrd" "$OUT/rerun-run.png"
+"$PFCLAB" analyze paper --no-timing --save "$WORK/analysis.rrd" > /dev/null
+viewer "$WORK/analysis.rrd" "$OUT/rerun-analysis.png"
+"$PFCLAB" run scenario3-robustness --no-timing --save "$WORK/scenario3.rrd" > /dev/null
+viewer "$WORK/scenario3.rrd" "$OUT/rerun-scenario3.png"
+PFCLAB_RERUN_AT_END=1 "$PFCLAB" run scenario1-long --no-timing --save "$WORK/spillover.rrd" > /dev/null
+viewer "$WORK/spillover.rrd" "$OUT/rerun-spillover.png"
+# the stick–slip cycle of PI with k_P = 2·10⁵: the state at 36 s beside the state at 40.5 s
+for t in 36 40.5; do
+  PFCLAB_RERUN_AT_END=1 "$PFCLAB" run pi-kp2e5 --no-timing --t-end "$t" --save "$WORK/stick-$t.rrd" > /dev/null
+  viewer "$WORK/stick-$t.rrd" "$WORK/stick-$t.png"
+done
+convert "$WORK/stick-36.png" "$WORK/stick-40.5.png" +append "$OUT/rerun-stick-slip.png"
+
+echo "the atlas in the Rerun viewer"
+"$PFCLAB" atlas scenario1-tracking --grid tau_st=0.2:3:15 --grid J2=0.2:3:29 --rtol 1e-4 --atol 1e-5 \
+  --quiet --out "$WORK/atlas.jsonl" --save "$WORK/atlas.rrd" > /dev/null
+viewer "$WORK/atlas.rrd" "$OUT/atlas.png"
+
+# every picture is a complete PNG
+for f in "$OUT"/*.png; do
+  head -c 8 "$f" | od -An -tx1 | grep -q "89 50 4e 47 0d 0a 1a 0a" || { echo "not a PNG: $f" >&2; exit 1; }
+done
+echo "pictures in $OUT: $(ls "$OUT"/*.png | wc -l)"
