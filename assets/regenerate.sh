@@ -27,7 +27,7 @@ shrink() { convert "$1" -resize "$2"x "$1"; }
 
 echo "figures (pfclab figures)"
 "$PFCLAB" figures paper scenario1-long --out "$WORK/figs" > /dev/null
-cp "$WORK/figs/fig04-paper-pi-root-locus.png" "$OUT/fig04-pi-root-locus.png"
+cp "$WORK/figs/fig04-pi-root-locus.png" "$OUT/fig04-pi-root-locus.png"
 cp "$WORK/figs/fig11-scenario1-long-transients.png" "$OUT/fig11-scenario1-long.png"
 
 echo "the app (pfclab gui --screenshot)"

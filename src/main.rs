@@ -86,7 +86,9 @@ enum Cmd {
         #[command(flatten)]
         ov: OverrideArgs,
     },
-    /// Measure the analysis time for several n.
+    /// Benchmarks: the analysis at several n (default), a simulation (--sim), the
+    /// integration methods (--methods), the app (--gui), or the whole suite as a report
+    /// (--report).
     Bench {
         /// Grid sizes.
         #[arg(long, value_delimiter = ',', default_value = "50,100,200,400")]

@@ -44,3 +44,19 @@ fn figures_are_written_with_the_library_numbers() {
     assert!(fig4.contains("116 … 1.34e3") && fig4.contains("[paper: 90 … 1500]"), "{fig4}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Fig. 16 counts the stable cases from the verdicts themselves: the gain-floor remedy
+/// (`robust-full-order`, fifteen cases, each `stable` by its own verdict) is drawn as
+/// fifteen of fifteen stable, and the paper's design (scenario 3) as none of nine.
+#[test]
+fn the_cases_figure_counts_stable_verdicts() {
+    for (name, want) in
+        [("robust-full-order", "15 of 15 cases stable"), ("scenario3-robustness", "0 of 9 cases stable")]
+    {
+        let sc = bundled::resolve(Path::new(name)).unwrap().0;
+        let runs = pfclab::sim::run_scenario(&sc).unwrap();
+        let figs = figures::run_figures(&sc, &runs).unwrap();
+        let fig16 = figs.iter().find(|f| f.file.starts_with("fig16")).expect("Fig. 16");
+        assert!(fig16.caption.contains(want), "{name}: {}", fig16.caption);
+    }
+}

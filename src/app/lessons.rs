@@ -118,7 +118,7 @@ pub const LESSONS: [Lesson; 7] = [
         title: "1. The friction curve (4) and its negative slope",
         text: &[
             "The load feels the friction torque τ_fr(ω_L) of (4): Coulomb τ_co, viscous τ_vi, the Stribeck peak τ_st decaying with b_sb.",
-            "Where the curve falls (the red band), more speed means less friction. The paper's Fig. 2 puts that band at 0.1 … 4 rad/s; (4) with Table 1's values falls over a narrower band, which the measures give.",
+            "Where the curve falls (the red band), more speed means less friction. The paper's Fig. 2 puts that band at 0.1 … 4 rad/s; (4) with Table 1's values falls over a narrower band, which the friction view shades and `pfclab analyze` prints.",
             "Linearized there, (10)–(11) get a negative slope k_fr: friction feeds energy into the load instead of damping it.",
             "The paper designs at k_fr = −75 N m s (Table 1), the steepest part of the Stribeck branch.",
         ],

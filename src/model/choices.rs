@@ -122,7 +122,10 @@
 //!   through repeatedly;
 //! - ξ = 10⁸ in (27) makes k(t) rise by thousands within milliseconds whenever |e| > λ.
 //!
-//! An explicit integrator would have to step at the pace of the fastest of these. pfclab
-//! uses a linearly implicit method whose linear solves exploit the structure of the Jacobian
-//! (tridiagonal shaft plus a low-rank controller coupling, O(n) per solve); see
-//! [`crate::sim::integrate`].
+//! An explicit integrator would have to step at the pace of the fastest of these. pfclab's
+//! default (`sim.method = "modal"`, [`crate::sim::modal`]) integrates the closed loop's modes
+//! exactly and collocates only the friction, gain-mismatch and gain terms, so the fast and the
+//! lightly damped modes cost nothing; Rodas4 ([`crate::sim::integrate`]), a linearly implicit
+//! method whose solves exploit the structure of the Jacobian (tridiagonal shaft plus a
+//! low-rank controller coupling, O(n) per solve), runs while the gain adapts fast and serves as
+//! the reference method.

@@ -36,10 +36,12 @@
 //! those points exactly as to the stage points (dense output, O(n) per sample, no extra
 //! friction evaluation). The field frames are kept as modal coordinates and made in batches by
 //! one matrix product each. The step coefficients (O(n) complex numbers per step length) are
-//! reused from a small cache. While the gain adapts (|e| > λ at a stage point) the loop is not linear in
-//! the above sense and the driver hands over to Rodas4 ([`super::integrate::Rodas4`]); it
-//! comes back once |e| ≤ λ again, with a new decomposition if k moved. An adaptive loop starts
-//! in Rodas4 (a step of r at t = 0 moves the gain almost at once). Once the gain has held far
+//! reused from a small cache. The gain k is one of the collocated unknowns, so a modal step
+//! follows λ-tracking too; the basis stays that of the decomposition while κ(k) is within
+//! [`DRIFT_LIMIT`] of it. An adaptive loop starts in Rodas4 ([`super::integrate::Rodas4`]: a
+//! step of r at t = 0 moves the gain almost at once) and hands over to the modal method once
+//! |e| ≤ λ has held for a short time; Rodas4 takes over again when the gain moves beyond
+//! [`DRIFT_LIMIT`] soon after a decomposition, or when a decomposition is refused. Once the gain has held far
 //! from the decomposition's ([`SETTLE_DRIFT`]) and the rest of the run is long enough to pay
 //! for it ([`settle_cost`]), a decomposition at the settled gain takes over: the mismatch μ is
 //! then zero and the steps are set by the friction term alone.

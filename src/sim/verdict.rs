@@ -8,7 +8,8 @@
 //!    of (4) there, which is not the design slope), closed with the final controller (for
 //!    PFC: u = sign·k_final·e on P + F, the F of the design, the full-order model, not the
 //!    reduced one). Its eigenvalues come from the tridiagonal closed loop
-//!    ([`crate::analysis::pfc_closed_loop`], O(n²)); the stable gain intervals, k*_full and the
+//!    ([`crate::analysis::pfc_closed_loop`]; O(n) by the transfer form, O(n²) where the QL
+//!    is needed); the stable gain intervals, k*_full and the
 //!    margin k_final / k*_full from the frequency response ([`crate::linear::nyquist`], O(n)
 //!    per frequency). Stable means every closed-loop eigenvalue has Re < 0.
 //! 3. **The simulated residual oscillation** ([`super::metrics::ripple`]) of φ̇₀ and φ̇_L over
