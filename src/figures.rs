@@ -162,7 +162,7 @@ pub fn fig2(sc: &Scenario) -> Result<Figure> {
     Ok(Figure {
         file: "fig02-friction-and-poles-zeros-over-kfr".into(),
         caption: format!(
-            "Fig. 2 of the paper. Left: friction curve (4), negative slope (shaded) for φ̇_L in {negtxt} rad/s [paper: ≈ 0.1 … 4]. Right: low-frequency poles and zeros of (10)–(11) over k_fr. pfclab: the zero pair enters the RHP for k_fr < {}, the real pole for k_fr < {} N m s [paper: −5, −15].",
+            "Fig. 2 of the paper. Left: friction curve (4), negative slope (shaded) for φ̇_L in {negtxt} rad/s [paper: negative slope up to 5 rad/s, unstable operating points ≈ 0.1 … 4 rad/s]. Right: low-frequency poles and zeros of (10)–(11) over k_fr. pfclab: the zero pair enters the RHP for k_fr < {}, the real pole for k_fr < {} N m s [paper: −5, −15].",
             opt(sw.zero_crossing_kfr),
             opt(sw.real_pole_crossing_kfr)
         ),

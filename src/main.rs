@@ -183,8 +183,8 @@ enum Cmd {
         #[arg(long, value_enum, default_value_t = Antialias::Auto)]
         antialias: Antialias,
         /// Wait until every view is computed, save the window (1600 × 1000) as this PNG and
-        /// quit: pictures for slides, the docs and CI (`xvfb-run -a pfclab gui … --screenshot
-        /// F.png` without a display).
+        /// quit: pictures for slides, the docs and CI (without a display: `xvfb-run -a -s
+        /// "-screen 0 1600x1000x24" pfclab gui … --screenshot F.png`).
         #[arg(long, value_name = "FILE.png")]
         screenshot: Option<PathBuf>,
     },
@@ -354,7 +354,7 @@ fn run(cli: Cli) -> Result<()> {
         };
         println!(
             "\n{why}: run headless with `pfclab analyze [SCENARIO]` or `pfclab run SCENARIO`, or open the app \
-             on a virtual display with `xvfb-run -a pfclab gui [SCENARIO]` (default features)."
+             on a virtual display with `xvfb-run -a -s \"-screen 0 1600x1000x24\" pfclab gui [SCENARIO]` (default features)."
         );
         return Ok(());
     };
@@ -488,7 +488,7 @@ fn run(cli: Cli) -> Result<()> {
                 pfclab::report::write_csv(&path, &runs)?;
             }
             if all && !json {
-                print!("{}", pfclab::report::summary_text(&runs));
+                print!("{}", pfclab::report::summary_text(&runs, !no_timing));
             }
             Ok(())
         }
@@ -588,11 +588,19 @@ fn record_cmd(
 }
 
 fn main() -> ExitCode {
+    // `pfclab … | head`: a closed pipe ends the process quietly, as for other Unix tools,
+    // instead of a panic in the next `println!`
+    #[cfg(unix)]
+    // SAFETY: restores the default action of one signal before any thread is started
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            // some causes (TOML's parse errors) end in a newline of their own
+            eprintln!("error: {}", e.to_string().trim_end());
             ExitCode::FAILURE
         }
     }
@@ -699,15 +707,7 @@ fn atlas_outputs(
     rec: &SinkArgs,
 ) -> Result<()> {
     let v = pfclab::atlas::View::parse(a, view.view.as_deref(), view.view_as.as_deref(), view.bins)?;
-    #[cfg(feature = "rerun")]
-    if let Some(s) = sink_of(rec)? {
-        pfclab::record::atlas::record_atlas(&s, a, &v)?;
-        if let pfclab::record::Sink::Save(p) = &s {
-            eprintln!("recording written to {}", p.display());
-        }
-    }
-    #[cfg(not(feature = "rerun"))]
-    no_rerun(rec)?;
+    // the atlas and the CSV first: a recording that cannot be made must not cost the result
     if let Some(p) = out {
         pfclab::atlas::write(p, a)?;
         eprintln!("atlas written to {}", p.display());
@@ -715,7 +715,33 @@ fn atlas_outputs(
     if let Some(p) = csv {
         pfclab::fsio::write_atomic(p, pfclab::atlas::csv(a).as_bytes(), "the atlas CSV file")?;
     }
+    #[cfg(feature = "rerun")]
+    if let Some(s) = sink_of(rec)? {
+        pfclab::record::atlas::record_atlas(&s, a, &v)?;
+        if let pfclab::record::Sink::Save(p) = &s {
+            eprintln!("recording written to {}", p.display());
+        }
+    }
     print!("{}", pfclab::atlas::summary_with_view(a, &v));
+    Ok(())
+}
+
+/// The output options of an atlas, checked before any point is computed: a build without
+/// Rerun refuses `--save`/`--spawn`/`--connect`, two sinks at once are refused, and every
+/// output file must go into an existing folder.
+fn atlas_preflight(out: Option<&std::path::Path>, csv: Option<&std::path::Path>, rec: &SinkArgs) -> Result<()> {
+    #[cfg(feature = "rerun")]
+    sink_of(rec)?;
+    #[cfg(not(feature = "rerun"))]
+    no_rerun(rec)?;
+    for (what, p) in [("the atlas file", out), ("the atlas CSV file", csv), ("the recording", rec.save.as_deref())] {
+        let Some(p) = p else { continue };
+        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+        if !dir.is_dir() {
+            let why = format!("the folder {} does not exist (checked before computing)", dir.display());
+            return Err(pfclab::fsio::write_error(what, p, why));
+        }
+    }
     Ok(())
 }
 
@@ -723,6 +749,7 @@ fn atlas_cmd(a: AtlasCmd) -> Result<()> {
     use pfclab::atlas;
     use std::io::IsTerminal as _;
     if let Some(AtlasSub::Merge { parts, out, csv, view, rec }) = a.sub {
+        atlas_preflight(Some(&out), csv.as_deref(), &rec)?;
         let merged = atlas::merge_files(&parts, &out)?;
         eprintln!("atlas written to {}", out.display());
         return atlas_outputs(&merged, None, csv.as_deref(), &view, &rec);
@@ -773,6 +800,7 @@ fn atlas_cmd(a: AtlasCmd) -> Result<()> {
         Some(p) => atlas::read_ld_file(p)?,
         None => vec![],
     };
+    atlas_preflight(out.as_deref(), a.csv.as_deref(), &a.rec)?;
     let spec = atlas::AtlasSpec { sampling, axes, shard, compare, jobs: a.jobs };
     let total = atlas::check_design(&spec.sampling, &spec.axes)?;
     let owned = shard.map_or(total, |s| (0..total).filter(|&i| s.owns(i)).count());
@@ -787,7 +815,8 @@ fn atlas_cmd(a: AtlasCmd) -> Result<()> {
     let wall = t.elapsed().as_secs_f64();
     let npts: usize = at.designs.iter().map(|d| d.points.len()).sum();
     atlas_outputs(&at, out.as_deref(), a.csv.as_deref(), &a.view, &a.rec)?;
-    let threads = a.jobs.unwrap_or_else(pfclab::cli::threads);
+    // the size of the pool the points ran on (`--jobs`, else RAYON_NUM_THREADS, else one per core)
+    let threads = a.jobs.unwrap_or_else(rayon::current_num_threads);
     println!(
         "{npts} points in {wall:.1} s on {threads} threads ({:.1} ms per point per thread)",
         wall * 1e3 * threads as f64 / npts.max(1) as f64

@@ -491,19 +491,22 @@ pub fn write_csv(path: &Path, runs: &[(Scenario, Vec<CaseResult>)]) -> Result<()
     crate::fsio::write_atomic(path, csv(runs).as_bytes(), "the CSV file")
 }
 
-/// The summary table of `pfclab run --all`.
-pub fn summary_text(runs: &[(Scenario, Vec<CaseResult>)]) -> String {
+/// The summary table of `pfclab run --all`; `timing`: with the `wall ms` column (without it,
+/// `--no-timing`, the same inputs give the same text).
+pub fn summary_text(runs: &[(Scenario, Vec<CaseResult>)], timing: bool) -> String {
     let mut s = String::new();
+    let wall_head = if timing { format!(" {:>9}", "wall ms") } else { String::new() };
     let _ = writeln!(
         s,
-        "{:<24} {:<20} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8} {:>9}  verdict",
-        "scenario", "case", "φ̇0 rise", "φ̇0 set", "φ̇0 os%", "φ̇L os%", "k_final", "steps", "wall ms"
+        "{:<24} {:<20} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8}{wall_head}  verdict",
+        "scenario", "case", "φ̇0 rise", "φ̇0 set", "φ̇0 os%", "φ̇L os%", "k_final", "steps"
     );
     for (sc, cases) in runs {
         for c in cases {
+            let wall = if timing { format!(" {:>9.1}", c.wall_ms) } else { String::new() };
             let _ = writeln!(
                 s,
-                "{:<24} {:<20} {:>9} {:>9} {:>9.2} {:>9.2} {:>10} {:>8} {:>9.1}  {}",
+                "{:<24} {:<20} {:>9} {:>9} {:>9.2} {:>9.2} {:>10} {:>8}{wall}  {}",
                 sc.name,
                 c.name,
                 secs(c.omega0.t_rise),
@@ -512,7 +515,6 @@ pub fn summary_text(runs: &[(Scenario, Vec<CaseResult>)]) -> String {
                 c.omega_l.overshoot_pct,
                 fmt_g(c.k_final, 4),
                 c.stats.steps,
-                c.wall_ms,
                 c.stability.verdict.word()
             );
         }
@@ -535,9 +537,10 @@ pub fn strip_timing(v: &mut Value) {
 }
 
 /// Removes the lines of a text report that hold wall times.
+/// The blank line that set the timing lines apart goes with them.
 pub fn drop_timing_lines(text: &str) -> String {
-    text.lines()
-        .filter(|l| !(l.starts_with("timing:") || l.starts_with("integration:")))
-        .map(|l| format!("{l}\n"))
-        .collect()
+    let kept: Vec<&str> =
+        text.lines().filter(|l| !(l.starts_with("timing:") || l.starts_with("integration:"))).collect();
+    let end = kept.iter().rposition(|l| !l.trim().is_empty()).map_or(0, |i| i + 1);
+    kept[..end].iter().map(|l| format!("{l}\n")).collect()
 }

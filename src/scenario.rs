@@ -433,7 +433,7 @@ pub struct Scenario {
 }
 
 /// What the validator accepts, so that every accepted scenario finishes in bounded time and
-/// memory (README "Limits"). The costs are estimates for one core of the benchmark machine
+/// memory (docs/src/limits.md). The costs are estimates for one core of the benchmark machine
 /// (the stage times of `pfclab bench`); an input above a limit is refused up front with an
 /// error naming the key and the estimate.
 pub mod limits {
@@ -884,7 +884,7 @@ impl Scenario {
         Ok(())
     }
 
-    /// Estimated wall time of `pfclab analyze` for this scenario (README "Limits"): the
+    /// Estimated wall time of `pfclab analyze` for this scenario (docs/src/limits.md): the
     /// full-order root locus solves a dense eigenvalue problem of size m = 2n + 1 + deg F per
     /// scanned gain (and the bisections, ≈ 25 per stability change, three changes assumed),
     /// the PI locus a tridiagonal one, the sweep a pole and a zero problem per slope.

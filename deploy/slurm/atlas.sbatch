@@ -13,10 +13,13 @@
 # N = SLURM_ARRAY_TASK_COUNT: `pfclab atlas --shard auto`; the array must be contiguous, e.g.
 # 1-64 or 0-63). Afterwards, e.g. in a job submitted with --dependency=afterany:<jobid>:
 #
-#   pfclab atlas merge OUTDIR/part-*.jsonl --out atlas.jsonl --csv atlas.csv --save atlas.rrd
+#   pfclab atlas merge OUTDIR/part-*.jsonl --out atlas.jsonl --csv atlas.csv
+#
+# (--save ATLAS.rrd needs the default build with Rerun; on a batch build make the recording
+# later from the merged file: pfclab atlas merge atlas.jsonl --out view.jsonl --save atlas.rrd.)
 #
 # The merge names the shards that are missing (a failed, timed-out or cancelled task leaves
-# no part: parts are written to PART.part and renamed when complete). Re-run shards 3 and 7
+# no part: a part is written under a temporary name and renamed when complete). Re-run shards 3 and 7
 # of 64 alone with the same arguments, the shard count given explicitly:
 #
 #   sbatch --array=3,7 --export=ALL,PFCLAB_SHARDS=64 deploy/slurm/atlas.sbatch SCENARIO OUTDIR ATLAS-ARGS...

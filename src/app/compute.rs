@@ -592,7 +592,7 @@ pub fn slow_view(
     cancelled: &dyn Fn() -> bool,
     emit: &mut dyn FnMut(&SlowView),
 ) -> Result<()> {
-    // the same time budget as `pfclab analyze` (README "Limits")
+    // the same time budget as `pfclab analyze` (docs/src/limits.md)
     sc.check_analysis_budget()?;
     let t0 = Instant::now();
     let mut v = SlowView::default();

@@ -624,7 +624,7 @@ pub use crate::cli::display_available;
 /// How to run without a display.
 pub const HEADLESS_HINT: &str = "no display found (DISPLAY and WAYLAND_DISPLAY are unset). Without a display use the \
 headless commands (`pfclab analyze SCENARIO`, `pfclab run SCENARIO`), or run the app on a virtual display: \
-`xvfb-run -a pfclab gui SCENARIO`";
+`xvfb-run -a -s \"-screen 0 1600x1000x24\" pfclab gui SCENARIO` (the window is 1600 × 1000)";
 
 /// Opens the window (glow renderer, so it also runs on software OpenGL).
 pub fn run(path: Option<&Path>) -> Result<()> {

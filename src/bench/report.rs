@@ -62,6 +62,13 @@ const ROWS: &[Row] = &[
         points: None,
     },
     Row {
+        title: "Recordings of every bundled scenario",
+        what: "`pfclab record --all`: the analysis and the run of each scenario, written as Rerun recordings and read back",
+        env: &[],
+        args: &["record", "--all", "--out", "out/bench-recordings"],
+        points: None,
+    },
+    Row {
         title: "Atlas pilot for sizing a study",
         what: "64 Sobol points over five plant parameters of scenario 1 at the scenario's tolerances, one worker: the CPU time per point is what sizes a Slurm array",
         env: ONE_CORE,
