@@ -6,7 +6,7 @@
 #
 # OUT_DIR defaults to assets/ (the pictures are replaced in place); PFCLAB to
 # target/release/pfclab. Run it from the repository root after `cargo build --release`.
-# Needs: xvfb-run and Mesa (the app on a virtual display), `rerun` 0.36.3 on PATH
+# Needs: xvfb-run, xdotool and Mesa (the app on a virtual display), `rerun` 0.36.3 on PATH
 # (pip install rerun-sdk==0.36.3) with a Vulkan driver (Mesa's lavapipe: mesa-vulkan-drivers)
 # for the viewer's screenshots, and ImageMagick's `convert` for the one composed picture.
 set -euo pipefail
@@ -20,13 +20,24 @@ export RERUN_ANALYTICS=0
 
 # the virtual display is the app's window size (1600 × 1000), so the screenshot is the window
 app() { xvfb-run -a -s "-screen 0 1600x1000x24" "$PFCLAB" gui "$@"; }
-# the Rerun viewer on a recording, its window saved once the recording is loaded
-viewer() { WGPU_BACKEND=vulkan xvfb-run -a -s "-screen 0 1600x1000x24" rerun "$1" --screenshot-to "$2"; shrink "$2" 1100; }
+# the Rerun viewer on a recording, its window saved once the recording is loaded. Once the
+# window is up the pointer is moved to its edge (xdotool), so that no view shows a hover
+# tooltip; RUST_LOG=error keeps the viewer's notices (software renderer, container) out of
+# the picture. The viewer may exit non-zero after it has saved the picture; the picture is
+# what counts.
+viewer() {
+  rm -f "$2"
+  RUST_LOG=error WGPU_BACKEND=vulkan xvfb-run -a -s "-screen 0 1600x1000x24" \
+    bash -c '(sleep 3; xdotool mousemove 1599 560) & exec rerun "$1" --screenshot-to "$2"' viewer "$1" "$2" \
+    > "$WORK/viewer.log" 2>&1 || true
+  test -s "$2" || { tail -20 "$WORK/viewer.log" >&2; echo "the Rerun viewer made no picture of $1" >&2; exit 1; }
+  shrink "$2" 1100
+}
 # pictures are stored at the width a page shows them, to keep the repository small
 shrink() { convert "$1" -resize "$2"x "$1"; }
 
 echo "figures (pfclab figures)"
-"$PFCLAB" figures paper scenario1-long --out "$WORK/figs" > /dev/null
+"$PFCLAB" figures paper scenario1-long --out "$WORK/figs" > /dev/null 2>&1
 cp "$WORK/figs/fig04-pi-root-locus.png" "$OUT/fig04-pi-root-locus.png"
 cp "$WORK/figs/fig11-scenario1-long-transients.png" "$OUT/fig11-scenario1-long.png"
 
@@ -41,17 +52,19 @@ for n in 1 2 3 4 5 6 7; do
 done
 
 echo "recordings in the Rerun viewer"
+# PFCLAB_RERUN_AT_END=1: the recording opens at its last time, the state a picture should show
+export PFCLAB_RERUN_AT_END=1
 "$PFCLAB" run scenario1-tracking --no-timing --save "$WORK/run.rrd" > /dev/null
 viewer "$WORK/run.rrd" "$OUT/rerun-run.png"
 "$PFCLAB" analyze paper --no-timing --save "$WORK/analysis.rrd" > /dev/null
 viewer "$WORK/analysis.rrd" "$OUT/rerun-analysis.png"
 "$PFCLAB" run scenario3-robustness --no-timing --save "$WORK/scenario3.rrd" > /dev/null
 viewer "$WORK/scenario3.rrd" "$OUT/rerun-scenario3.png"
-PFCLAB_RERUN_AT_END=1 "$PFCLAB" run scenario1-long --no-timing --save "$WORK/spillover.rrd" > /dev/null
+"$PFCLAB" run scenario1-long --no-timing --save "$WORK/spillover.rrd" > /dev/null
 viewer "$WORK/spillover.rrd" "$OUT/rerun-spillover.png"
 # the stick–slip cycle of PI with k_P = 2·10⁵: the state at 36 s beside the state at 40.5 s
 for t in 36 40.5; do
-  PFCLAB_RERUN_AT_END=1 "$PFCLAB" run pi-kp2e5 --no-timing --t-end "$t" --save "$WORK/stick-$t.rrd" > /dev/null
+  "$PFCLAB" run pi-kp2e5 --no-timing --t-end "$t" --save "$WORK/stick-$t.rrd" > /dev/null
   viewer "$WORK/stick-$t.rrd" "$WORK/stick-$t.png"
 done
 convert "$WORK/stick-36.png" "$WORK/stick-40.5.png" +append "$OUT/rerun-stick-slip.png"
