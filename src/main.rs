@@ -587,14 +587,29 @@ fn record_cmd(
     ))
 }
 
+/// `pfclab … | head`: once the reader of stdout has gone, the next `println!` panics with
+/// "failed printing to stdout: Broken pipe". That one panic ends the process quietly with the
+/// status a shell gives a process killed by SIGPIPE (128 + 13), as for other Unix tools;
+/// every other panic is reported as usual. (SIGPIPE itself stays ignored, as Rust sets it:
+/// the Rerun connection needs write errors on its sockets, not the signal.)
+fn quiet_on_closed_stdout() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        default(info);
+    }));
+}
+
 fn main() -> ExitCode {
-    // `pfclab … | head`: a closed pipe ends the process quietly, as for other Unix tools,
-    // instead of a panic in the next `println!`
-    #[cfg(unix)]
-    // SAFETY: restores the default action of one signal before any thread is started
-    unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
-    }
+    quiet_on_closed_stdout();
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
