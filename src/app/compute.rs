@@ -393,7 +393,7 @@ pub fn verdict_view(c: &CaseResult) -> VerdictView {
 fn thin(v: &[f64], stride: usize) -> Vec<f64> {
     let mut out: Vec<f64> = v.iter().step_by(stride).copied().collect();
     if let Some(&l) = v.last() {
-        if (v.len() - 1) % stride != 0 {
+        if !(v.len() - 1).is_multiple_of(stride) {
             out.push(l);
         }
     }

@@ -177,7 +177,7 @@ impl OdeProblem for LoopSegment<'_> {
         let cl = self.cl;
         let np = cl.np();
         if i < np {
-            if i % 2 == 0 {
+            if i.is_multiple_of(2) {
                 format!("ω_{} (shaft node {})", i / 2, i / 2)
             } else {
                 format!("θ_{} (twist of interval {})", i / 2, i / 2)

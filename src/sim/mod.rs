@@ -433,7 +433,7 @@ impl modal::Output for Sampler<'_> {
             if tq > tb + 1e-9 * self.fdt || tq > self.t_end + 1e-9 {
                 break;
             }
-            if self.next_field % self.field_every == 0 {
+            if self.next_field.is_multiple_of(self.field_every) {
                 self.hermite_into(true, tq, ta, xa, fa, tb, xb, fb);
                 self.tr.field_t.push(tq);
                 self.tr.field.push(self.grid.sample(|i| self.buf[Shaft::idx_omega(i)]));
@@ -451,7 +451,7 @@ impl modal::Output for Sampler<'_> {
         }
         let tq = self.t_field();
         if (tq - t).abs() <= 1e-9 * self.fdt && tq <= self.t_end + 1e-9 {
-            if self.next_field % self.field_every == 0 {
+            if self.next_field.is_multiple_of(self.field_every) {
                 self.pending.push(self.tr.field.len());
                 m.snapshot_into(&mut self.snaps);
                 self.tr.field_t.push(tq);

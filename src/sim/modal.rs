@@ -1938,7 +1938,7 @@ pub fn integrate(
                         return Ok((finish(&rodas, msteps, mrejected, decomps), Some(d)));
                     }
                     Attempt::Accepted => {
-                        if rodas.stats.steps % 64 == 0 && cancel() {
+                        if rodas.stats.steps.is_multiple_of(64) && cancel() {
                             return Err(Error::Cancelled);
                         }
                         if msteps + rodas.stats.steps > MAX_STEPS {

@@ -221,7 +221,7 @@ impl Rodas4 {
     /// `cancel_every` steps) and the step limit.
     pub fn after_accept(&self, t: f64, cancel: Option<&dyn Fn() -> bool>) -> Result<()> {
         if let Some(cancel) = cancel {
-            if self.stats.steps % self.opts.cancel_every.max(1) == 0 && cancel() {
+            if self.stats.steps.is_multiple_of(self.opts.cancel_every.max(1)) && cancel() {
                 return Err(Error::Cancelled);
             }
         }

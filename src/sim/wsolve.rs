@@ -109,7 +109,7 @@ impl WSolver {
             self.wd[0] -= pv;
         }
         self.pivoted = None;
-        if np % 2 == 0 || !self.reduce_and_factor() {
+        if np.is_multiple_of(2) || !self.reduce_and_factor() {
             match TriLu::factor(self.wl.clone(), self.wd.clone(), self.wu.clone()) {
                 Ok(lu) => self.pivoted = Some(lu),
                 Err(_) => return false,
