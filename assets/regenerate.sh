@@ -34,10 +34,10 @@ viewer() {
   shrink "$2" 1100
 }
 # pictures are stored at the width a page shows them, to keep the repository small
-shrink() { convert "$1" -resize "$2"x "$1"; }
+shrink() { convert "$1" -resize "$2"x "$1.tmp.png" && mv "$1.tmp.png" "$1"; }
 
 echo "figures (pfclab figures)"
-"$PFCLAB" figures paper scenario1-long --out "$WORK/figs" > /dev/null 2>&1
+"$PFCLAB" figures paper scenario1-long --out "$WORK/figs" > /dev/null
 cp "$WORK/figs/fig04-pi-root-locus.png" "$OUT/fig04-pi-root-locus.png"
 cp "$WORK/figs/fig11-scenario1-long-transients.png" "$OUT/fig11-scenario1-long.png"
 

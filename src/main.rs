@@ -721,8 +721,8 @@ fn atlas_outputs(
     view: &ViewArgs,
     rec: &SinkArgs,
 ) -> Result<()> {
-    let v = pfclab::atlas::View::parse(a, view.view.as_deref(), view.view_as.as_deref(), view.bins)?;
-    // the atlas and the CSV first: a recording that cannot be made must not cost the result
+    // the atlas and the CSV first: a view or a recording that cannot be made must not cost the
+    // result (`pfclab atlas merge FILE --out … --view …` shows it again)
     if let Some(p) = out {
         pfclab::atlas::write(p, a)?;
         eprintln!("atlas written to {}", p.display());
@@ -730,6 +730,7 @@ fn atlas_outputs(
     if let Some(p) = csv {
         pfclab::fsio::write_atomic(p, pfclab::atlas::csv(a).as_bytes(), "the atlas CSV file")?;
     }
+    let v = pfclab::atlas::View::parse(a, view.view.as_deref(), view.view_as.as_deref(), view.bins)?;
     #[cfg(feature = "rerun")]
     if let Some(s) = sink_of(rec)? {
         pfclab::record::atlas::record_atlas(&s, a, &v)?;

@@ -141,12 +141,24 @@ fn check(h: &Harness<'static, App>, n: usize, part: usize) {
     assert_eq!(shown_views(h), in_order(l.views), "lesson {n} shows its views");
     assert!(has_label(h, l.title), "the title is shown");
     assert!(!label_containing(h, "Try this: ").is_empty());
-    // the verdict line: every case, as the measures have it
-    let v = label_containing(h, "verdict: ");
+    // the verdict line: every case, as the measures have it (the sentence for one case, the
+    // word of each for several)
     let cases = app.shown_measures().expect("measures");
     let texts: Vec<&str> = cases.iter().map(|c| c.verdict.as_ref().map_or("(pending)", |v| v.text.as_str())).collect();
-    for (c, t) in cases.iter().zip(&texts) {
-        assert!(v.contains(&format!("{}: {t}", c.name)), "{v}");
+    if cases.len() == 1 {
+        let v = label_containing(h, "verdict: ");
+        assert!(v.contains(&format!("{}: {}", cases[0].name, texts[0])), "{v}");
+    } else {
+        // (the status bar's "verdicts: idle" is another label that contains the word)
+        let v = h
+            .query_all_by(|n| n.role() == egui::Role::Label && n.value().is_some_and(|v| v.starts_with("verdicts: ")))
+            .next()
+            .and_then(|n| n.accesskit_node().value())
+            .unwrap_or_default();
+        for c in cases.iter() {
+            let word = c.verdict.as_ref().map_or("(pending)", |v| v.word);
+            assert!(v.contains(&format!("{}: {word}", c.name)), "{v}");
+        }
     }
     let want = expected_verdict(n, part);
     assert!(texts.iter().all(|t| t.starts_with(want)), "lesson {n}.{part}: verdicts {texts:?}, expected {want:?}");

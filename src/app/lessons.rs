@@ -118,7 +118,7 @@ pub const LESSONS: [Lesson; 7] = [
         title: "1. The friction curve (4) and its negative slope",
         text: &[
             "The load feels the friction torque τ_fr(ω_L) of (4): Coulomb τ_co, viscous τ_vi, the Stribeck peak τ_st decaying with b_sb.",
-            "Where the curve falls (the red band), more speed means less friction. The paper gives a negative slope up to 5 rad/s and unstable operating points at 0.1 … 4 rad/s (Fig. 2, red); (4) with Table 1's values falls over a narrower band, which the friction view shades and `pfclab analyze` prints.",
+            "Where the curve falls (the red band), more speed means less friction. The paper gives a negative slope up to 5 rad/s and unstable operating points at 0.1 … 4 rad/s (Fig. 2, red); (4) with Table 1's values falls over a narrower band, which the friction view shades and pfclab analyze prints.",
             "Linearized there, (10)–(11) get a negative slope k_fr: friction feeds energy into the load instead of damping it.",
             "The paper designs at k_fr = −75 N m s (Table 1), the steepest part of the Stribeck branch.",
         ],
@@ -187,7 +187,7 @@ pub const LESSONS: [Lesson; 7] = [
             "Fig. 16, Tables 2–3 (60 s): all look stable; rise, settling and overshoot change a little. P~_r stays ASPR over the box.",
             "pfclab's verdict for every case is \"spillover\": the full-order loop at each adapted gain has unstable shaft modes (lesson 7).",
         ],
-        try_this: "Read every case's verdict and Table 2 beside it. Then raise τ_st far outside the box (τ_st = 1500) and watch when the design stops working. (Moving J₂ here redesigns F for the new plant; the nominal design on other plants is `pfclab atlas` or the robust-full-order scenario.)",
+        try_this: "Read every case's verdict and Table 2 beside it. Then raise τ_st far outside the box (τ_st = 1500) and watch when the design stops working. (Moving J₂ here redesigns F for the new plant; the nominal design on other plants is what pfclab atlas and the robust-full-order scenario show.)",
         parts: &[part("scenario 3, 9 cases (Figs. 15, 16)", Source::Bundled("scenario3-robustness"))],
         views: &[View::Time, View::Measures, View::PoleZero],
         present_views: &[View::Time, View::Measures],
@@ -349,6 +349,15 @@ impl App {
             .unwrap_or_default()
     }
 
+    /// The verdict word of each case of the shown simulation ("name: word"), `computing…` while
+    /// a verdict is pending.
+    pub fn verdict_words(&self) -> Vec<String> {
+        let word = |c: &super::CaseView| c.verdict.as_ref().map_or("computing…", |v| v.word).to_string();
+        self.shown_measures()
+            .map(|cs| cs.iter().map(|c| format!("{}: {}", c.name, word(c))).collect())
+            .unwrap_or_default()
+    }
+
     /// The lesson panel (top of the window): picker, text, "try this", parts, buttons.
     pub(super) fn lesson_panel(&mut self, ui: &mut Ui) {
         let mut action: Option<Box<dyn FnOnce(&mut App)>> = None;
@@ -420,12 +429,17 @@ impl App {
                     ui.separator();
                 }
                 let v = self.verdict_lines();
-                let text = if v.is_empty() {
-                    "verdict: simulating…".to_string()
+                if v.is_empty() {
+                    ui.label(RichText::new("verdict: simulating…").strong());
+                } else if v.len() == 1 {
+                    ui.label(RichText::new(format!("verdict: {}", v[0])).strong());
                 } else {
-                    format!("verdict: {}", v.join(" | "))
-                };
-                ui.label(RichText::new(text).strong());
+                    // several cases: one word each, so that the lesson's views keep their room
+                    // (the sentences are on hover and in the measures)
+                    let words = self.verdict_words();
+                    ui.label(RichText::new(format!("verdicts: {}", words.join(" | "))).strong())
+                        .on_hover_text(v.join("\n"));
+                }
             });
         }
         if let Some(f) = action {

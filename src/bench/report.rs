@@ -201,14 +201,26 @@ fn shown(row: &Row) -> String {
 /// is either the complete new report or the old one). `only`: run just the rows whose title
 /// contains this text (case-insensitive). Progress goes to stderr.
 pub fn write_report(exe: &Path, path: &Path, only: Option<&str>) -> Result<()> {
-    let rows: Vec<&Row> =
-        ROWS.iter().filter(|r| only.is_none_or(|o| r.title.to_lowercase().contains(&o.to_lowercase()))).collect();
+    // the app's row needs the `gui` feature; a build without it leaves the row out
+    let rows: Vec<&Row> = ROWS
+        .iter()
+        .filter(|r| cfg!(feature = "gui") || !r.args.contains(&"--gui"))
+        .filter(|r| only.is_none_or(|o| r.title.to_lowercase().contains(&o.to_lowercase())))
+        .collect();
     if rows.is_empty() {
         let titles: Vec<&str> = ROWS.iter().map(|r| r.title).collect();
         return Err(Error::Other(format!(
             "bench --report --only: no row matches; the rows are: {}",
             titles.join("; ")
         )));
+    }
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    if !dir.is_dir() {
+        let why = format!(
+            "the folder {} does not exist (run from the repository root, or give --report FILE.md)",
+            dir.display()
+        );
+        return Err(crate::fsio::write_error("the benchmark report", path, why));
     }
     std::fs::create_dir_all("out").map_err(|e| crate::fsio::write_error("folder", Path::new("out"), e))?;
     let mut md = String::new();
@@ -235,6 +247,8 @@ pub fn write_report(exe: &Path, path: &Path, only: Option<&str>) -> Result<()> {
         let t = Instant::now();
         let mut cmd = Command::new(exe);
         cmd.args(row.args);
+        // a row runs with exactly the environment it shows
+        cmd.env_remove("RAYON_NUM_THREADS");
         for (k, v) in row.env {
             cmd.env(k, v);
         }
