@@ -214,6 +214,7 @@ enum Antialias {
 }
 
 impl Antialias {
+    #[cfg_attr(not(feature = "gui"), allow(dead_code))]
     fn forced(self) -> Option<bool> {
         match self {
             Antialias::Auto => None,
@@ -738,6 +739,8 @@ fn atlas_outputs(
             eprintln!("recording written to {}", p.display());
         }
     }
+    #[cfg(not(feature = "rerun"))]
+    let _ = rec; // refused before computing by `atlas_preflight` if any sink was given
     print!("{}", pfclab::atlas::summary_with_view(a, &v));
     Ok(())
 }
