@@ -31,11 +31,6 @@ pub fn display_available() -> bool {
     ["DISPLAY", "WAYLAND_DISPLAY"].iter().any(|v| std::env::var_os(v).is_some_and(|x| !x.is_empty()))
 }
 
-/// The number of threads the machine offers (rayon's default).
-pub fn threads() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get())
-}
-
 /// Progress of a long run on stderr: points done, rate, time left (at most twice a second).
 pub struct Progress {
     total: usize,

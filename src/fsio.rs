@@ -38,6 +38,17 @@ pub fn write_atomic(path: &Path, bytes: &[u8], what: &str) -> Result<()> {
     })
 }
 
+/// Refuses to write `what` to `path` when its folder does not exist ("the folder … does not
+/// exist", then `hint` if it is not empty), before any work that would be lost at the write.
+pub fn require_folder(what: &str, path: &Path, hint: &str) -> Result<()> {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    if dir.is_dir() {
+        return Ok(());
+    }
+    let sep = if hint.is_empty() { "" } else { " " };
+    Err(write_error(what, path, format!("the folder {} does not exist{sep}{hint}", dir.display())))
+}
+
 /// Moves a finished temporary file onto `path`, or removes it and reports `what`.
 pub fn commit(tmp: &Path, path: &Path, what: &str) -> Result<()> {
     std::fs::rename(tmp, path).map_err(|e| {

@@ -754,11 +754,8 @@ fn atlas_preflight(out: Option<&std::path::Path>, csv: Option<&std::path::Path>,
     #[cfg(not(feature = "rerun"))]
     no_rerun(rec)?;
     for (what, p) in [("the atlas file", out), ("the atlas CSV file", csv), ("the recording", rec.save.as_deref())] {
-        let Some(p) = p else { continue };
-        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
-        if !dir.is_dir() {
-            let why = format!("the folder {} does not exist (checked before computing)", dir.display());
-            return Err(pfclab::fsio::write_error(what, p, why));
+        if let Some(p) = p {
+            pfclab::fsio::require_folder(what, p, "(checked before computing)")?;
         }
     }
     Ok(())

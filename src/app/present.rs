@@ -106,29 +106,40 @@ pub struct Shots {
     /// Shots taken so far.
     pub count: usize,
     /// Result of the last one, filled in by the screenshot callback.
-    pub last: Arc<Mutex<Option<std::result::Result<PathBuf, String>>>>,
+    pub last: ShotResult,
 }
 
-/// Writes an egui screenshot as PNG.
-/// The picture is written beside `path` first and renamed into place, so `path` is either the
-/// complete PNG or untouched.
+/// Writes an egui screenshot as PNG, atomically ([`crate::fsio::write_atomic`]): `path` is
+/// either the complete picture or untouched.
 pub fn save_png(img: &egui::ColorImage, path: &std::path::Path) -> std::result::Result<(), String> {
     let [w, h] = img.size;
     let bytes: Vec<u8> = img.pixels.iter().flat_map(|c| c.to_array()).collect();
-    let part = crate::fsio::temp_path(path);
-    image::save_buffer_with_format(
-        &part,
+    let mut png = Vec::new();
+    image::ImageEncoder::write_image(
+        image::codecs::png::PngEncoder::new(&mut png),
         &bytes,
         w as u32,
         h as u32,
         image::ExtendedColorType::Rgba8,
-        image::ImageFormat::Png,
     )
-    .and_then(|()| std::fs::rename(&part, path).map_err(image::ImageError::IoError))
-    .map_err(|e| {
-        let _ = std::fs::remove_file(&part);
-        format!("{}: {e}", path.display())
-    })
+    .map_err(|e| format!("{}: {e}", path.display()))?;
+    crate::fsio::write_atomic(path, &png, "the screenshot").map_err(|e| e.to_string())
+}
+
+/// The outcome of a screenshot, filled in by its callback.
+pub type ShotResult = Arc<Mutex<Option<std::result::Result<PathBuf, String>>>>;
+
+/// Asks the window for a screenshot; the callback writes `path`, puts the outcome in `result`
+/// and asks for a frame to show it.
+fn request_png(ctx: &egui::Context, path: PathBuf, result: ShotResult) {
+    let c = ctx.clone();
+    ctx.request_screenshot(move |img| {
+        let r = save_png(&img, &path).map(|()| path);
+        if let Ok(mut l) = result.lock() {
+            *l = Some(r);
+        }
+        c.request_repaint();
+    });
 }
 
 /// `pfclab gui --screenshot PNG`: wait until every worker has answered the latest request,
@@ -145,7 +156,7 @@ pub struct ExitShot {
     /// When waiting began.
     started: std::time::Instant,
     /// The outcome, read by [`super::run_with`] after the window closed.
-    pub result: Arc<Mutex<Option<std::result::Result<PathBuf, String>>>>,
+    pub result: ShotResult,
 }
 
 impl ExitShot {
@@ -190,14 +201,7 @@ impl App {
             shot.settled_frames = if ready { shot.settled_frames + 1 } else { 0 };
             if shot.settled_frames > ExitShot::SETTLE_FRAMES {
                 shot.requested = true;
-                let (path, result, c) = (shot.path.clone(), shot.result.clone(), ctx.clone());
-                ctx.request_screenshot(move |img| {
-                    let r = save_png(&img, &path).map(|()| path);
-                    if let Ok(mut l) = result.lock() {
-                        *l = Some(r);
-                    }
-                    c.request_repaint();
-                });
+                request_png(ctx, shot.path.clone(), shot.result.clone());
             }
         }
         ctx.request_repaint_after(std::time::Duration::from_millis(50));
@@ -229,15 +233,7 @@ impl App {
         self.shots.count += 1;
         let name = if self.params.sc.name.is_empty() { "pfclab".to_string() } else { self.params.sc.name.clone() };
         let path = self.shots.dir.join(format!("pfclab-{name}-{}.png", self.shots.count));
-        let last = self.shots.last.clone();
-        let c = ctx.clone();
-        ctx.request_screenshot(move |img| {
-            let r = save_png(&img, &path).map(|()| path);
-            if let Ok(mut l) = last.lock() {
-                *l = Some(r);
-            }
-            c.request_repaint();
-        });
+        request_png(ctx, path, self.shots.last.clone());
     }
 
     /// The status of the last screenshot, for the lesson bar.

@@ -214,14 +214,11 @@ pub fn write_report(exe: &Path, path: &Path, only: Option<&str>) -> Result<()> {
             titles.join("; ")
         )));
     }
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    if !dir.is_dir() {
-        let why = format!(
-            "the folder {} does not exist (run from the repository root, or give --report FILE.md)",
-            dir.display()
-        );
-        return Err(crate::fsio::write_error("the benchmark report", path, why));
-    }
+    crate::fsio::require_folder(
+        "the benchmark report",
+        path,
+        "(run from the repository root, or give --report FILE.md)",
+    )?;
     std::fs::create_dir_all("out").map_err(|e| crate::fsio::write_error("folder", Path::new("out"), e))?;
     let mut md = String::new();
     let _ = writeln!(md, "# pfclab benchmark report\n");

@@ -150,15 +150,7 @@ pub fn open(sink: &Sink, name: &str, blueprint: Option<Blueprint>) -> Result<Rec
     }
     let rec = match sink {
         Sink::Save(path) => {
-            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                if !dir.is_dir() {
-                    return Err(crate::fsio::write_error(
-                        "recording",
-                        path,
-                        format!("the folder {} does not exist", dir.display()),
-                    ));
-                }
-            }
+            crate::fsio::require_folder("recording", path, "")?;
             let tmp = crate::fsio::temp_path(path);
             let rec = b
                 .save(&tmp)
