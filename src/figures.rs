@@ -383,7 +383,7 @@ pub fn run_figures(sc: &Scenario, runs: &[CaseResult]) -> Result<Vec<Figure>> {
             format!("Scenario '{}' (cf. Fig. {n} of the paper)", sc.name)
         }
     };
-    let verdict = crate::report::verdict(c);
+    let verdict = &c.stability.text;
     let mut out = Vec::new();
     let stem = |n: u32, what: &str| format!("fig{n:02}-{}-{what}", sc.name);
     match sc.controller.kind {
@@ -419,7 +419,7 @@ pub fn run_figures(sc: &Scenario, runs: &[CaseResult]) -> Result<Vec<Figure>> {
                 };
                 series.push(s(&name, color, mark, tr(r, &r.trace.omega0)));
             }
-            let stable = runs.iter().filter(|r| r.stability.verdict == crate::sim::verdict::Verdict::Stable).count();
+            let stable = runs.iter().filter(|r| r.is_stable()).count();
             out.push(Figure {
                 file: stem(16, "cases"),
                 caption: format!(
@@ -440,7 +440,7 @@ pub fn run_figures(sc: &Scenario, runs: &[CaseResult]) -> Result<Vec<Figure>> {
                 vec![(0.5, 0.5), (1.5, 0.5), (1.5, 1.5), (0.5, 1.5), (0.5, 0.5)],
             )];
             for (i, p) in pts.iter().enumerate() {
-                let ok = runs.get(i).is_some_and(|r| r.stability.verdict == crate::sim::verdict::Verdict::Stable);
+                let ok = runs.get(i).is_some_and(|r| r.is_stable());
                 let name = match (i, ok) {
                     (0, _) => "case 1 (nominal)",
                     (_, true)
@@ -449,13 +449,13 @@ pub fn run_figures(sc: &Scenario, runs: &[CaseResult]) -> Result<Vec<Figure>> {
                             .take(i)
                             .enumerate()
                             .skip(1)
-                            .all(|(j, _)| runs.get(j).is_some_and(|r| crate::report::verdict(r) != "stable")) =>
+                            .all(|(j, _)| runs.get(j).is_some_and(|r| !r.is_stable())) =>
                     {
                         "stable"
                     }
                     (_, false)
                         if pts.iter().take(i).enumerate().skip(1).all(|(j, _)| {
-                            runs.get(j).is_some_and(|r| r.stability.verdict == crate::sim::verdict::Verdict::Stable)
+                            runs.get(j).is_some_and(|r| r.is_stable())
                         }) =>
                     {
                         "not stable"

@@ -346,12 +346,6 @@ fn secs(x: Option<f64>) -> String {
     x.map_or("—".into(), |v| format!("{v:.2}"))
 }
 
-/// The verdict of a case in one line: the verdict word and its evidence
-/// ([`crate::sim::verdict`]).
-pub fn verdict(case: &CaseResult) -> String {
-    case.stability.text.clone()
-}
-
 /// The step measures of the motor and load speeds ([`Signal::SPEEDS`]).
 fn speed_metrics(case: &CaseResult, s: Signal) -> &StepMetrics {
     if s == Signal::OmegaL {
@@ -409,7 +403,7 @@ pub fn run_text(sc: &Scenario, cases: &[CaseResult]) -> String {
     let _ =
         writeln!(s, "verdicts (full-order loop linearized at the end state; ripple over the last third of the run):");
     for case in cases {
-        let _ = writeln!(s, "  {}: {}", case.name, verdict(case));
+        let _ = writeln!(s, "  {}: {}", case.name, case.stability.text);
     }
     if run != PaperRun::None {
         let _ = writeln!(
@@ -435,9 +429,9 @@ pub fn run_json(sc: &Scenario, cases: &[CaseResult]) -> Value {
         .map(|case| {
             json!({
                 "name": case.name,
-                "stable": case.stable,
+                "stable": case.is_stable(),
                 "verdict": case.stability.verdict.word(),
-                "verdict_text": verdict(case),
+                "verdict_text": case.stability.text,
                 "lambda_tracking": case.stability.lambda_tracking,
                 "full_order": case.stability.full_order,
                 "ripple": case.stability.ripple(),

@@ -41,6 +41,3 @@ pub fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>> {
     v.sort();
     Ok(v)
 }
-
-/// The verdict of a case in one line (kept here for the app; [`crate::report::verdict`]).
-pub use crate::report::verdict;

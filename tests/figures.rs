@@ -45,18 +45,28 @@ fn figures_are_written_with_the_library_numbers() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
-/// Fig. 16 counts the stable cases from the verdicts themselves: the gain-floor remedy
+/// Figs. 15 and 16 count the stable cases from the verdicts themselves: the gain-floor remedy
 /// (`robust-full-order`, fifteen cases, each `stable` by its own verdict) is drawn as
-/// fifteen of fifteen stable, and the paper's design (scenario 3) as none of nine.
+/// fifteen of fifteen stable, with one "stable" legend entry among the variations of Fig. 15,
+/// and the paper's design (scenario 3) as none of nine, with a "not stable" entry.
 #[test]
-fn the_cases_figure_counts_stable_verdicts() {
-    for (name, want) in
-        [("robust-full-order", "15 of 15 cases stable"), ("scenario3-robustness", "0 of 9 cases stable")]
-    {
+fn the_cases_figures_count_stable_verdicts() {
+    for (name, want, legend, absent) in [
+        ("robust-full-order", "15 of 15 cases stable", "stable", "not stable"),
+        ("scenario3-robustness", "0 of 9 cases stable", "not stable", "stable"),
+    ] {
         let sc = bundled::resolve(Path::new(name)).unwrap().0;
         let runs = pfclab::sim::run_scenario(&sc).unwrap();
+        let stable = runs.iter().filter(|r| r.stability.verdict == pfclab::sim::verdict::Verdict::Stable).count();
         let figs = figures::run_figures(&sc, &runs).unwrap();
         let fig16 = figs.iter().find(|f| f.file.starts_with("fig16")).expect("Fig. 16");
         assert!(fig16.caption.contains(want), "{name}: {}", fig16.caption);
+        assert!(want.starts_with(&format!("{stable} of")), "{name}: {stable} stable verdicts, caption says {want}");
+        let fig15 = figs.iter().find(|f| f.file.starts_with("fig15")).expect("Fig. 15");
+        let names: Vec<&str> = fig15.panels[0].series.iter().map(|s| s.name.as_str()).collect();
+        // one legend entry per kind of case, however many cases share it
+        assert_eq!(names.iter().filter(|&&n| n == legend).count(), 1, "{name}: Fig. 15 legend {names:?}");
+        assert!(!names.contains(&absent), "{name}: Fig. 15 legend {names:?}");
+        assert!(fig15.caption.contains(&format!("({stable} of {} stable)", runs.len())), "{}", fig15.caption);
     }
 }

@@ -12,6 +12,7 @@ use crate::model::friction::Friction;
 use crate::scenario::{ControllerKind, Linearize, Scenario};
 use crate::sim::closed_loop::Controller;
 use crate::sim::metrics::StepMetrics;
+use crate::sim::verdict::Verdict;
 use crate::sim::{self, CaseResult};
 use std::time::Instant;
 
@@ -127,9 +128,8 @@ pub struct CaseView {
 /// The end-state verdict of a case ([`sim::verdict::assess`]) as the app shows it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VerdictView {
-    pub stable: bool,
-    /// The verdict word ([`sim::verdict::Verdict`]) and its sentence.
-    pub word: &'static str,
+    /// The verdict and its sentence (the evidence, as `pfclab run` prints it).
+    pub verdict: Verdict,
     pub text: String,
     /// Full-order loop at the end state: k*_full there and k_final / k*_full (PFC).
     pub k_star_end: Option<f64>,
@@ -335,9 +335,6 @@ pub fn analysis_view_of(sc: &Scenario, core: &Core, plan: SimPlan, t0: Instant) 
     })
 }
 
-/// The verdict text of a case (as `pfclab run` prints it).
-pub use crate::runner::verdict;
-
 /// A finished case as the app shows it once its verdict is in.
 pub fn case_view(c: &CaseResult) -> CaseView {
     CaseView {
@@ -371,9 +368,8 @@ fn pending_case_view(r: &sim::Run) -> CaseView {
 pub fn verdict_view(c: &CaseResult) -> VerdictView {
     let fo = c.stability.full_order.as_ref();
     VerdictView {
-        stable: c.stable,
-        word: c.stability.verdict.word(),
-        text: verdict(c),
+        verdict: c.stability.verdict,
+        text: c.stability.text.clone(),
         k_star_end: fo.and_then(|f| f.k_star),
         margin: fo.and_then(|f| f.margin),
         unstable_modes: fo.map_or(0, |f| f.unstable_modes),

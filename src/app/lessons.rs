@@ -352,7 +352,7 @@ impl App {
     /// The verdict word of each case of the shown simulation ("name: word"), `computing…` while
     /// a verdict is pending.
     pub fn verdict_words(&self) -> Vec<String> {
-        let word = |c: &super::CaseView| c.verdict.as_ref().map_or("computing…", |v| v.word).to_string();
+        let word = |c: &super::CaseView| c.verdict.as_ref().map_or("computing…", |v| v.verdict.word()).to_string();
         self.shown_measures()
             .map(|cs| cs.iter().map(|c| format!("{}: {}", c.name, word(c))).collect())
             .unwrap_or_default()

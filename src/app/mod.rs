@@ -19,6 +19,7 @@ pub mod worker;
 use crate::error::{Error, Result};
 use crate::scenario::bundled::{self, Entry, Origin};
 use crate::scenario::Scenario;
+use crate::sim::verdict::Verdict;
 use compute::{AnalysisView, CaseView, SimView, SlowView, Tol};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -452,7 +453,7 @@ impl App {
         }
         if let Some(s) = r.sim.value() {
             for c in &s.cases {
-                if let Some(v) = c.verdict.as_ref().filter(|v| v.text.starts_with("DIVERGED")) {
+                if let Some(v) = c.verdict.as_ref().filter(|v| v.verdict == Verdict::Diverged) {
                     m.push(format!("simulation of {}: {}", c.name, v.text));
                 }
             }

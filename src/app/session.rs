@@ -51,7 +51,7 @@ impl Step {
                     ("k_final", Some(c.k_final)),
                     ("t_adapted", c.t_adapted),
                 ],
-                c.verdict.as_ref().map(|v| v.text.clone()),
+                c.verdict.as_ref().map(|v| (v.verdict, v.text.clone())),
             ),
             None => (vec![], None),
         };

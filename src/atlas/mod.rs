@@ -33,7 +33,7 @@ pub use spec::{
 };
 pub use summary::{
     csv, marginal, stability_map, stability_map_view, summary_text, summary_with_view, verdict_of, verdict_words,
-    view_grid, Marginal, MarginalBin, View, ViewGrid, ViewMode, DEFAULT_BINS, NOT_SIMULATED, STABLE,
+    view_grid, Marginal, MarginalBin, Outcome, View, ViewGrid, ViewMode, DEFAULT_BINS, NOT_SIMULATED,
 };
 
 use crate::error::{invalid, Error, Result};

@@ -3,38 +3,67 @@
 //! other parameters), a character map of a chosen pair of axes (a slice or a marginal) and
 //! the worst points; and the CSV.
 //!
-//! Verdicts are words ([`super::SimVerdict::verdict`], [`NOT_SIMULATED`] for a point that
-//! could not run); the summary collects them from the data and knows only [`STABLE`] by name.
+//! A point's outcome is its [`Verdict`] ([`super::SimVerdict::verdict`]), or
+//! [`Outcome::NotSimulated`] for a point that could not run; the tables show the outcomes
+//! that occur, most frequent first.
 
 use super::{Atlas, Axis, DesignAtlas, Point, Sampling};
 use crate::error::{invalid, Result};
 use crate::linear::poly::fmt_g;
-use std::collections::BTreeMap;
+use crate::sim::verdict::Verdict;
+use std::collections::HashMap;
 use std::fmt::Write as _;
 
-/// The verdict of a point that works as intended.
-pub const STABLE: &str = "stable";
-
-/// The verdict of a point whose simulation could not run.
-pub const NOT_SIMULATED: &str = "not-simulated";
-
-/// The verdict word of a point.
-pub fn verdict_of(p: &Point) -> &str {
-    p.sim.as_ref().map_or(NOT_SIMULATED, |s| s.verdict.as_str())
+/// What an atlas point came to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Outcome {
+    /// The simulation ran and this is its verdict.
+    Verdict(Verdict),
+    /// The simulation could not run (see [`Point::sim_error`]).
+    NotSimulated,
 }
 
-/// The verdict words of these points, most frequent first (ties by name).
-pub fn verdict_words<'a>(points: impl IntoIterator<Item = &'a Point>) -> Vec<String> {
-    let mut n: BTreeMap<&str, usize> = BTreeMap::new();
+impl Outcome {
+    /// The word in the tables, maps and CSV (`not-simulated` for [`Outcome::NotSimulated`]).
+    pub fn word(self) -> &'static str {
+        match self {
+            Outcome::Verdict(v) => v.word(),
+            Outcome::NotSimulated => NOT_SIMULATED,
+        }
+    }
+
+    /// The point is simulated and stable.
+    pub fn is_stable(self) -> bool {
+        self == Outcome::Verdict(Verdict::Stable)
+    }
+}
+
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.word())
+    }
+}
+
+/// The word of [`Outcome::NotSimulated`].
+pub const NOT_SIMULATED: &str = "not-simulated";
+
+/// The outcome of a point.
+pub fn verdict_of(p: &Point) -> Outcome {
+    p.sim.as_ref().map_or(Outcome::NotSimulated, |s| Outcome::Verdict(s.verdict))
+}
+
+/// The outcomes of these points, most frequent first (ties by word).
+pub fn verdict_words<'a>(points: impl IntoIterator<Item = &'a Point>) -> Vec<Outcome> {
+    let mut n: HashMap<Outcome, usize> = HashMap::new();
     for p in points {
         *n.entry(verdict_of(p)).or_default() += 1;
     }
-    let mut v: Vec<(&str, usize)> = n.into_iter().collect();
-    v.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
-    v.into_iter().map(|(w, _)| w.to_string()).collect()
+    let mut v: Vec<(Outcome, usize)> = n.into_iter().collect();
+    v.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.word().cmp(b.0.word())));
+    v.into_iter().map(|(w, _)| w).collect()
 }
 
-fn all_words(a: &Atlas) -> Vec<String> {
+fn all_words(a: &Atlas) -> Vec<Outcome> {
     verdict_words(a.designs.iter().flat_map(|d| d.points.iter()))
 }
 
@@ -300,7 +329,7 @@ impl MarginalBin {
 pub struct Marginal {
     /// The axis (index into [`Atlas::axes`]).
     pub axis: usize,
-    pub words: Vec<String>,
+    pub words: Vec<Outcome>,
     pub bins: Vec<MarginalBin>,
 }
 
@@ -308,7 +337,7 @@ pub struct Marginal {
 /// of `count` values is cut into min(count, bins) groups of consecutive values (one value
 /// each when count ≤ bins), a sampled range into `bins` equal bins. Verdict columns: `words`
 /// (e.g. [`verdict_words`] of the atlas).
-pub fn marginal(a: &Atlas, d: &DesignAtlas, axis: usize, bins: usize, words: &[String]) -> Marginal {
+pub fn marginal(a: &Atlas, d: &DesignAtlas, axis: usize, bins: usize, words: &[Outcome]) -> Marginal {
     let bins = bins.max(1);
     let Some(ax) = a.axes.get(axis) else {
         return Marginal { axis, words: words.to_vec(), bins: vec![] };
@@ -336,7 +365,7 @@ pub fn marginal(a: &Atlas, d: &DesignAtlas, axis: usize, bins: usize, words: &[S
     for p in &d.points {
         if let Some(b) = bin(p).and_then(|b| out.get_mut(b)) {
             b.points += 1;
-            if let Some(k) = words.iter().position(|w| w == verdict_of(p)) {
+            if let Some(k) = words.iter().position(|&w| w == verdict_of(p)) {
                 b.counts[k] += 1;
             }
         }
@@ -410,14 +439,14 @@ omega0_t_rise,omega0_t_settle,omega0_overshoot_pct,omegaL_t_rise,omegaL_t_settle
 }
 
 /// How bad a point is, for the worst-point lists: not simulated, then unbounded, then any
-/// other verdict than [`STABLE`], then by the margin k_final/k*_full and the overshoot.
+/// other verdict than stable, then by the margin k_final/k*_full and the overshoot.
 fn severity(p: &Point) -> (u8, f64, f64) {
     match &p.sim {
         None => (3, 0.0, 0.0),
         Some(v) => {
             let class = if !v.bounded {
                 2
-            } else if v.verdict != STABLE {
+            } else if !v.verdict.is_stable() {
                 1
             } else {
                 0
@@ -470,15 +499,15 @@ pub fn summary_with_view(a: &Atlas, view: &View) -> String {
     let words = all_words(a);
     let _ = write!(s, "verdicts [% of the points]:\n{:<18} {:>7}", "design", "points");
     for w in &words {
-        let _ = write!(s, " {:>w$}", w, w = w.len().max(7));
+        let _ = write!(s, " {:>w$}", w, w = w.word().len().max(7));
     }
     s.push('\n');
     for d in &a.designs {
         let _ = write!(s, "{:<18} {:>7}", d.name.chars().take(18).collect::<String>(), d.points.len());
         let np = d.points.len().max(1) as f64;
         for w in &words {
-            let c = d.points.iter().filter(|p| verdict_of(p) == w).count();
-            let _ = write!(s, " {:>w$.1}", 100.0 * c as f64 / np, w = w.len().max(7));
+            let c = d.points.iter().filter(|p| verdict_of(p) == *w).count();
+            let _ = write!(s, " {:>w$.1}", 100.0 * c as f64 / np, w = w.word().len().max(7));
         }
         s.push('\n');
     }
@@ -567,14 +596,14 @@ fn range_text(lo: f64, hi: f64) -> String {
 }
 
 /// The marginal tables of design `d`, one per axis.
-fn marginal_text(a: &Atlas, d: &DesignAtlas, bins: usize, words: &[String]) -> String {
+fn marginal_text(a: &Atlas, d: &DesignAtlas, bins: usize, words: &[Outcome]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "marginal verdict shares [%] ({}), along each parameter over all others:", d.name);
     for k in 0..a.axes.len() {
         let m = marginal(a, d, k, bins, words);
         let _ = write!(s, "  {:<22} {:>7}", a.axes[k].name, "points");
         for w in words {
-            let _ = write!(s, " {:>w$}", w, w = w.len().max(7));
+            let _ = write!(s, " {:>w$}", w, w = w.word().len().max(7));
         }
         s.push('\n');
         for b in &m.bins {
@@ -585,7 +614,7 @@ fn marginal_text(a: &Atlas, d: &DesignAtlas, bins: usize, words: &[String]) -> S
                     s,
                     " {:>w$}",
                     if x.is_finite() { format!("{x:.1}") } else { "-".into() },
-                    w = word.len().max(7)
+                    w = word.word().len().max(7)
                 );
             }
             s.push('\n');
@@ -596,15 +625,17 @@ fn marginal_text(a: &Atlas, d: &DesignAtlas, bins: usize, words: &[String]) -> S
 
 /// The characters of the slice map: `.` stable, `X` diverged, `!` not
 /// simulated, any other verdict the first free letter of its word (upper case).
-fn legend(words: &[String]) -> Vec<(String, char)> {
-    let mut out: Vec<(String, char)> = Vec::new();
-    let fixed = [(STABLE, '.'), ("oscillating", '~'), ("diverged", 'X'), (NOT_SIMULATED, '!')];
-    let mut taken: Vec<char> = vec!['*', ' ', '.', '~', 'X', '!'];
-    for w in words {
+fn legend(words: &[Outcome]) -> Vec<(Outcome, char)> {
+    let mut out: Vec<(Outcome, char)> = Vec::new();
+    let fixed =
+        [(Outcome::Verdict(Verdict::Stable), '.'), (Outcome::Verdict(Verdict::Diverged), 'X'), (Outcome::NotSimulated, '!')];
+    let mut taken: Vec<char> = vec!['*', ' ', '.', 'X', '!'];
+    for &w in words {
         let c = match fixed.iter().find(|f| f.0 == w) {
             Some(f) => f.1,
             None => {
                 let c = w
+                    .word()
                     .chars()
                     .filter(|c| c.is_alphanumeric())
                     .map(|c| c.to_ascii_uppercase())
@@ -615,7 +646,7 @@ fn legend(words: &[String]) -> Vec<(String, char)> {
                 c
             }
         };
-        out.push((w.clone(), c));
+        out.push((w, c));
     }
     out
 }
@@ -634,7 +665,7 @@ pub fn stability_map_view(a: &Atlas, d: &DesignAtlas, view: &View) -> String {
     let g = view_grid(a, d, view);
     let words = all_words(a);
     let leg = legend(&words);
-    let ch = |w: &str| leg.iter().find(|l| l.0 == w).map_or('?', |l| l.1);
+    let ch = |w: Outcome| leg.iter().find(|l| l.0 == w).map_or('?', |l| l.1);
     let mut s = String::new();
     let Some(ra) = a.axes.get(view.rows) else { return s };
     let ca = view.cols.and_then(|k| a.axes.get(k));
@@ -665,14 +696,14 @@ pub fn stability_map_view(a: &Atlas, d: &DesignAtlas, view: &View) -> String {
                 match (g.mode, pts.as_slice()) {
                     (_, []) => ' ',
                     (ViewMode::Slice, [p, ..]) => {
-                        if verdict_of(p) == STABLE && p.linear.rhp_zeros.is_some_and(|z| z > 0) {
+                        if verdict_of(p).is_stable() && p.linear.rhp_zeros.is_some_and(|z| z > 0) {
                             '*'
                         } else {
                             ch(verdict_of(p))
                         }
                     }
                     (ViewMode::Marginal, ps) => {
-                        let st = ps.iter().filter(|p| verdict_of(p) == STABLE).count();
+                        let st = ps.iter().filter(|p| verdict_of(p).is_stable()).count();
                         if st == ps.len() {
                             '.'
                         } else {

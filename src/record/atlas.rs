@@ -13,10 +13,9 @@
 use super::style::{ui, viridis};
 use super::{layout, rerr, slug, Recorder};
 use crate::atlas::{
-    summary_with_view, verdict_of, view_grid, Atlas, DesignAtlas, Point, View, ViewGrid, ViewMode, PAPER_CASES, STABLE,
+    summary_with_view, verdict_of, view_grid, Atlas, DesignAtlas, Point, View, ViewGrid, ViewMode, PAPER_CASES,
 };
 use crate::error::Result;
-use crate::sim::verdict::Verdict;
 use rerun::blueprint::{Blueprint, ContainerLike, Grid, Horizontal, Spatial2DView, TextDocumentView};
 use rerun::{Image, Points2D, TextDocument};
 use std::fmt::Write as _;
@@ -32,11 +31,11 @@ type Measure = (&'static str, &'static str, fn(&Point) -> Option<f64>);
 /// The measures shown as maps: entity name, title, value (a marginal cell shows the mean
 /// over its points that have a value).
 const MEASURES: [Measure; 10] = [
-    ("verdict", "share of stable points (a slice: 1 stable, 0 any other verdict)", |p| Some(if verdict_of(p) == STABLE { 1.0 } else { 0.0 })),
+    ("verdict", "share of stable points (a slice: 1 stable, 0 any other verdict)", |p| Some(if verdict_of(p).is_stable() { 1.0 } else { 0.0 })),
     (
         "verdict_word",
         "verdict word, 0 stable · 1 not-adapted · 2 spillover · 3 unstable · 4 limit-cycle · 5 diverged (a marginal: the mean)",
-        |p| Verdict::ALL.iter().position(|v| v.word() == verdict_of(p)).map(|i| i as f64),
+        |p| p.sim.as_ref().map(|s| s.verdict.index() as f64),
     ),
     ("margin", "margin k_final / k*_full", |p| p.sim.as_ref().and_then(|s| s.margin)),
     ("omegaL_overshoot", "overshoot of φ̇L [%]", |p| p.sim.as_ref().filter(|s| s.bounded).map(|s| s.omegal_overshoot_pct)),

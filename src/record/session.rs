@@ -5,7 +5,8 @@
 //! Every item is logged at its iteration:
 //! - `params/<name>`: Scalars of the edited parameters (k_fr, J2, tau_st, …, lambda, k0, kp);
 //! - `measures/<name>`: Scalars of the first case's measures (t_rise, t_settle, overshoot,
-//!   k_final, t_adapted) and `measures/verdict` (text);
+//!   k_final, t_adapted), `measures/verdict` (the sentence) and `measures/verdict_index`
+//!   (0 stable · 1 not-adapted · 2 spillover · 3 unstable · 4 limit-cycle · 5 diverged);
 //! - `analysis/pz/{plant,reduced,pfc,p_tilde}/{poles,zeros}`: Points2D (|s| < 30);
 //! - `response/{r,omega_0,omega_L}`: BarCharts over t of the first case (the
 //!   [`Signal::name`]s);
@@ -25,6 +26,7 @@ use super::{open, Recorder, Sink};
 use crate::error::Result;
 use crate::linear::tridiag::C64;
 use crate::signal::Signal;
+use crate::sim::verdict::Verdict;
 use rerun::{BarChart, Color, RecordingStream, Scalars, TextDocument};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -66,8 +68,8 @@ pub struct SessionStep {
     pub params: Vec<(&'static str, f64)>,
     /// Measures of the first case (name, value if there is one).
     pub measures: Vec<(&'static str, Option<f64>)>,
-    /// The first case's verdict.
-    pub verdict: Option<String>,
+    /// The first case's verdict and its sentence.
+    pub verdict: Option<(Verdict, String)>,
     /// Pole/zero sets under `analysis/pz/` (styled by [`PzSet`]).
     pub pz: Vec<(PzSet, Vec<C64>)>,
     /// Responses of the first case on the output grid.
@@ -93,8 +95,9 @@ pub fn log_step(rec: &RecordingStream, i: usize, s: &SessionStep) -> Result<()> 
             rec.log(format!("measures/{k}"), &Scalars::single(v)).map_err(r)?;
         }
     }
-    if let Some(v) = &s.verdict {
-        rec.log("measures/verdict", &TextDocument::new(v.clone())).map_err(r)?;
+    if let Some((v, text)) = &s.verdict {
+        rec.log("measures/verdict", &TextDocument::new(text.clone())).map_err(r)?;
+        rec.log("measures/verdict_index", &Scalars::single(v.index() as f64)).map_err(r)?;
     }
     for (set, p) in &s.pz {
         pz_points(rec, *set, p, SESSION_PZ_CUTOFF, false).map_err(r)?;

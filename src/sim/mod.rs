@@ -20,7 +20,7 @@ use integrate::{hermite, Divergence, Stats, Tolerances};
 use metrics::{Oscillation, StepMetrics};
 use signals::Signals;
 use std::time::Instant;
-use verdict::{Stability, Verdict};
+use verdict::Stability;
 
 /// Sampled signals of one run (uniform output grid; values from the integrator's cubic
 /// Hermite interpolant between accepted steps).
@@ -89,10 +89,15 @@ pub struct CaseResult {
     /// The time after which |e| ≤ λ (PFC only).
     pub t_adapted: Option<f64>,
     pub k_final: f64,
-    /// The verdict `stable` ([`verdict::assess`]).
-    pub stable: bool,
     /// The verdict and its evidence: λ-tracking, the full-order loop at the end state, the ripple.
     pub stability: Stability,
+}
+
+impl CaseResult {
+    /// The verdict is [`verdict::Verdict::Stable`].
+    pub fn is_stable(&self) -> bool {
+        self.stability.verdict.is_stable()
+    }
 }
 
 /// The controller of a scenario: for PFC the design is made on `design` (the nominal
@@ -580,10 +585,9 @@ fn evaluate(
     let oscillations = stability
         .ripples
         .iter()
-        .filter(|r| !r.decaying() && stability.verdict != Verdict::Stable)
+        .filter(|r| !r.decaying() && !stability.verdict.is_stable())
         .map(|r| Oscillation { signal: r.signal.clone(), amplitude: r.amplitude, from: r.window[0] })
         .collect();
-    let stable = stability.verdict == Verdict::Stable;
     CaseResult {
         name: name.into(),
         trace,
@@ -595,7 +599,6 @@ fn evaluate(
         omega_l,
         t_adapted,
         k_final,
-        stable,
         stability,
     }
 }

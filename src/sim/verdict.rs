@@ -51,8 +51,10 @@ use crate::scenario::Scenario;
 use crate::signal::Signal;
 use serde::Serialize;
 
-/// The verdict word of a case.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+/// The verdict of a case: what the physics says about the end state of a run. Its evidence
+/// travels beside it in [`Stability`]; reports, JSON files and maps show it by its
+/// [`word`](Verdict::word) (serde reads and writes the same words).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Verdict {
     /// The full-order loop at the end state is stable (and λ-tracking reached its band).
@@ -82,6 +84,22 @@ impl Verdict {
         }
     }
 
+    /// The loop works as intended.
+    pub fn is_stable(self) -> bool {
+        self == Verdict::Stable
+    }
+
+    /// The verdict of a word ([`Verdict::word`]), None for any other text.
+    pub fn from_word(word: &str) -> Option<Verdict> {
+        Verdict::ALL.into_iter().find(|v| v.word() == word)
+    }
+
+    /// The verdict's place in [`Verdict::ALL`] (0 stable … 5 diverged), the value the maps and
+    /// recordings plot.
+    pub fn index(self) -> usize {
+        Verdict::ALL.iter().position(|&v| v == self).unwrap_or(Verdict::ALL.len())
+    }
+
     /// All verdicts, in the order of the maps' colour scale (best first).
     pub const ALL: [Verdict; 6] = [
         Verdict::Stable,
@@ -95,7 +113,7 @@ impl Verdict {
 
 impl std::fmt::Display for Verdict {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.word())
+        f.pad(self.word())
     }
 }
 
@@ -468,16 +486,16 @@ fn describe(
 /// the field names are the keys of the atlas files, kept as they are).
 #[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct SimVerdict {
-    /// The verdict word of the run ([`crate::sim::verdict::Verdict`]: stable, not-adapted,
-    /// spillover, unstable, limit-cycle, diverged). The summary's shares, marginal tables and
-    /// maps collect the words from the data.
-    pub verdict: String,
+    /// The verdict of the run, written as its word (stable, not-adapted, spillover,
+    /// unstable, limit-cycle, diverged).
+    pub verdict: Verdict,
     /// Stability margin k_final / k*_full of the full-order loop at the run's end state
     /// (`null`: no k*_full; > 1: the adapted gain is beyond the full-order loop's threshold).
     pub margin: Option<f64>,
     /// The run stayed within the divergence bound.
     pub bounded: bool,
-    /// The verdict is `stable`.
+    /// The verdict is `stable` (kept as a column of the atlas files; always equal to
+    /// `verdict.is_stable()`).
     pub stable: bool,
     /// Where it diverged or what oscillates.
     pub note: Option<String>,
@@ -498,14 +516,13 @@ pub struct SimVerdict {
 /// verdict word of [`crate::sim::verdict`] and the margin k_final / k*_full of the
 /// full-order loop at the run's end state (the atlas falls back to the design point's k*).
 pub fn sim_verdict(r: &super::CaseResult) -> SimVerdict {
-    let note = (!r.stable).then(|| r.stability.text.clone());
-    let verdict = r.stability.verdict.word();
+    let note = (!r.is_stable()).then(|| r.stability.text.clone());
     SimVerdict {
-        verdict: verdict.to_string(),
+        verdict: r.stability.verdict,
         // k_final / k*_full of the full-order loop at the run's end state
         margin: r.stability.full_order.as_ref().and_then(|f| f.margin),
         bounded: r.divergence.is_none(),
-        stable: r.stable,
+        stable: r.is_stable(),
         note,
         omega0_t_rise: r.omega0.t_rise,
         omega0_t_settle: r.omega0.t_settle,
