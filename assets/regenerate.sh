@@ -52,19 +52,18 @@ for n in 1 2 3 4 5 6 7; do
 done
 
 echo "recordings in the Rerun viewer"
-# PFCLAB_RERUN_AT_END=1: the recording opens at its last time, the state a picture should show
-export PFCLAB_RERUN_AT_END=1
-"$PFCLAB" run scenario1-tracking --no-timing --save "$WORK/run.rrd" > /dev/null
+# --open-at-end: the recording opens at its last time, the state a picture should show
+"$PFCLAB" run scenario1-tracking --no-timing --save "$WORK/run.rrd" --open-at-end > /dev/null
 viewer "$WORK/run.rrd" "$OUT/rerun-run.png"
-"$PFCLAB" analyze paper --no-timing --save "$WORK/analysis.rrd" > /dev/null
+"$PFCLAB" analyze paper --no-timing --save "$WORK/analysis.rrd" --open-at-end > /dev/null
 viewer "$WORK/analysis.rrd" "$OUT/rerun-analysis.png"
-"$PFCLAB" run scenario3-robustness --no-timing --save "$WORK/scenario3.rrd" > /dev/null
+"$PFCLAB" run scenario3-robustness --no-timing --save "$WORK/scenario3.rrd" --open-at-end > /dev/null
 viewer "$WORK/scenario3.rrd" "$OUT/rerun-scenario3.png"
-"$PFCLAB" run scenario1-long --no-timing --save "$WORK/spillover.rrd" > /dev/null
+"$PFCLAB" run scenario1-long --no-timing --save "$WORK/spillover.rrd" --open-at-end > /dev/null
 viewer "$WORK/spillover.rrd" "$OUT/rerun-spillover.png"
 # the stick–slip cycle of PI with k_P = 2·10⁵: the state at 36 s beside the state at 40.5 s
 for t in 36 40.5; do
-  "$PFCLAB" run pi-kp2e5 --no-timing --t-end "$t" --save "$WORK/stick-$t.rrd" > /dev/null
+  "$PFCLAB" run pi-kp2e5 --no-timing --t-end "$t" --save "$WORK/stick-$t.rrd" --open-at-end > /dev/null
   viewer "$WORK/stick-$t.rrd" "$WORK/stick-$t.png"
 done
 convert "$WORK/stick-36.png" "$WORK/stick-40.5.png" +append "$OUT/rerun-stick-slip.png"

@@ -44,6 +44,8 @@ pub fn design_slope(sc: &Scenario) -> Slope {
 pub struct Design {
     pub pfc: Pfc,
     pub aspr_reduced: AsprCheck,
+    /// L_d(s) of (20), from the scenario's factors, highest power first.
+    pub ld: Vec<f64>,
 }
 
 /// What must be recomputed on every parameter change (the fast part: the eigenvalues O(n) by
@@ -101,7 +103,7 @@ pub fn core(sc: &Scenario) -> Result<Core> {
     };
     let design = designed.and_then(|p| {
         let aspr_reduced = pfc::aspr_reduced(&reduced.num, &reduced.den, &p)?;
-        Ok(Design { pfc: p, aspr_reduced })
+        Ok(Design { pfc: p, aspr_reduced, ld: ld.clone() })
     });
     Ok(Core {
         slope,
@@ -501,12 +503,38 @@ pub fn bode_full_reduced(core: &Core, omega: &[f64]) -> Result<Bodes> {
 #[derive(Debug, Clone)]
 pub struct Analysis {
     pub core: Core,
+    /// The root loci of Figs. 4 and 9 (an error if an eigenvalue problem failed).
+    pub loci: Result<Loci>,
     pub aspr_full: Option<std::result::Result<AsprCheck, Error>>,
     pub thresholds: Thresholds,
     pub sweep: Sweep,
     pub bode: Bodes,
     pub friction_negative_slope: Vec<(f64, f64)>,
+    /// The friction curve (4), (φ̇_L, τ_fr) at 250 speeds over (0, max(5, 2·operating
+    /// speed)] rad/s (Fig. 2 left).
+    pub friction_curve: Vec<[f64; 2]>,
     pub wall_ms_aspr_full: f64,
+}
+
+/// The root loci of an analysis, on the gain ranges of `[analysis]`.
+#[derive(Debug, Clone)]
+pub struct Loci {
+    /// PI (16) on the full model over k_P (Fig. 4), 6 gains per decade of `kp_range`.
+    pub pi: Locus,
+    /// u = ∓k e on the reduced P̃_r over k (Fig. 9), 8 gains per decade of `k_range`; None
+    /// without a design.
+    pub p_tilde_reduced: Option<Locus>,
+}
+
+/// The root loci of [`Loci`] for the scenario's gain ranges.
+pub fn loci(sc: &Scenario, core: &Core) -> Result<Loci> {
+    let ap = &sc.analysis;
+    let pi = rlocus_pi(&core.plant, sc.controller.ti, &log_gains(ap.kp_range[0], ap.kp_range[1], 6))?;
+    let p_tilde_reduced = match &core.design {
+        Ok(d) => Some(rlocus_pfc_reduced(core, d, &log_gains(ap.k_range[0], ap.k_range[1], 8))?),
+        Err(_) => None,
+    };
+    Ok(Loci { pi, p_tilde_reduced })
 }
 
 /// Runs the whole analysis; a scenario whose dense stages would exceed the time budget is
@@ -520,6 +548,25 @@ pub fn analyze(sc: &Scenario) -> Result<Analysis> {
     let thresholds = thresholds(sc, &core)?;
     let sweep = sweep(sc)?;
     let bode = bode_full_reduced(&core, &freq::log_grid(1e-2, 1e3, 600))?;
-    let friction_negative_slope = Friction::from(&sc.friction).negative_slope_intervals(20.0);
-    Ok(Analysis { core, aspr_full, thresholds, sweep, bode, friction_negative_slope, wall_ms_aspr_full })
+    let friction = Friction::from(&sc.friction);
+    let friction_negative_slope = friction.negative_slope_intervals(20.0);
+    let w_max = 5.0_f64.max(2.0 * sc.design.operating_speed);
+    let friction_curve = (0..250)
+        .map(|i| {
+            let w = w_max * (i as f64 + 0.5) / 250.0;
+            [w, friction.torque(w)]
+        })
+        .collect();
+    let loci = loci(sc, &core);
+    Ok(Analysis {
+        core,
+        loci,
+        aspr_full,
+        thresholds,
+        sweep,
+        bode,
+        friction_negative_slope,
+        friction_curve,
+        wall_ms_aspr_full,
+    })
 }

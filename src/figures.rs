@@ -305,8 +305,8 @@ fn tr(c: &CaseResult, v: &[f64]) -> Vec<(f64, f64)> {
 fn speeds(c: &CaseResult, with_ytilde: bool, title: &str) -> Panel {
     let mut series = vec![
         s("r", GRAY, Mark::Dashed(2), tr(c, &c.trace.r)),
-        s(Signal::Omega0.description(), BLUE, Mark::Line(2), tr(c, Signal::Omega0.of(&c.trace))),
-        s(Signal::OmegaL.description(), GREEN, Mark::Dashed(2), tr(c, Signal::OmegaL.of(&c.trace))),
+        s(Signal::Omega0.description(), BLUE, Mark::Line(2), tr(c, c.trace.signal(Signal::Omega0))),
+        s(Signal::OmegaL.description(), GREEN, Mark::Dashed(2), tr(c, c.trace.signal(Signal::OmegaL))),
     ];
     if with_ytilde {
         series.push(s("ỹ = φ̇₀ + y_F", RED, Mark::Line(1), tr(c, &c.trace.ytilde)));
@@ -454,9 +454,12 @@ pub fn run_figures(sc: &Scenario, runs: &[CaseResult]) -> Result<Vec<Figure>> {
                         "stable"
                     }
                     (_, false)
-                        if pts.iter().take(i).enumerate().skip(1).all(|(j, _)| {
-                            runs.get(j).is_some_and(|r| r.is_stable())
-                        }) =>
+                        if pts
+                            .iter()
+                            .take(i)
+                            .enumerate()
+                            .skip(1)
+                            .all(|(j, _)| runs.get(j).is_some_and(|r| r.is_stable())) =>
                     {
                         "not stable"
                     }

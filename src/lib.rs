@@ -1,6 +1,7 @@
 //! pfclab: the paper "PFC-Based Control of Friction-Induced Instabilities in Drive Systems"
 //! as software. Pure numerics (model, linear, design, sim) take plain structs and return
-//! plain structs; front doors (CLI, GUI, tests) call the same pipeline.
+//! plain structs; front doors (the `pfclab` binary's command line, the app, tests) call the
+//! same pipeline.
 // Deliberate idioms that clippy's defaults flag:
 // - `!(x > 0.0)` and the like are NaN-aware on purpose: a NaN takes the failing branch
 //   (`x <= 0.0` would let it through), so the comparison stays as written;
@@ -11,8 +12,6 @@ pub mod analysis;
 #[cfg(feature = "gui")]
 pub mod app;
 pub mod atlas;
-pub mod bench;
-pub mod cli;
 pub mod converge;
 pub mod design;
 pub mod error;
@@ -24,7 +23,6 @@ pub mod paper;
 #[cfg(feature = "rerun")]
 pub mod record;
 pub mod report;
-pub mod runner;
 pub mod scenario;
 pub mod signal;
 pub mod sim;

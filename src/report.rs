@@ -440,7 +440,7 @@ pub fn run_json(sc: &Scenario, cases: &[CaseResult]) -> Value {
                 "k_final": case.k_final,
                 "t_adapted": case.t_adapted,
                 "metrics": per_speed(&|s| json!(speed_metrics(case, s))),
-                "final": per_speed(&|s| json!(s.of(&case.trace).last())),
+                "final": per_speed(&|s| json!(case.trace.signal(s).last())),
                 "divergence": case.divergence.as_ref().map(|d| json!({"signal": d.signal, "t": d.t, "value": d.value})),
                 "oscillations": case.oscillations,
                 "steps": case.stats.steps,
@@ -467,7 +467,7 @@ pub fn csv(runs: &[(Scenario, Vec<CaseResult>)]) -> String {
             let name = if runs.len() > 1 { format!("{}/{}", sc.name, c.name) } else { c.name.clone() };
             let name = name.replace(',', ";");
             let tr = &c.trace;
-            let columns = Signal::TRACE.map(|sig| sig.of(tr));
+            let columns = Signal::TRACE.map(|sig| tr.signal(sig));
             for (i, t) in tr.t.iter().enumerate() {
                 let _ = write!(s, "{name},{t}");
                 for col in &columns {

@@ -1,4 +1,4 @@
-//! One name per signal: the sampled signals of a run ([`Trace`]) with the name, label and
+//! One name per signal: the sampled signals of a run ([`crate::sim::Trace`]) with the name, label and
 //! unit every output takes from here: the CSV header and the JSON keys of `pfclab run`
 //! ([`Signal::key`]), the Rerun entities `cases/<case>/signals/<name>` and the oscillation,
 //! ripple and divergence reports ([`Signal::name`]), the legend and title texts
@@ -9,8 +9,6 @@
 //! the motor and load speeds φ̇₀ = φ̇(0, t) and φ̇_L = φ̇(L, t) of (1)-(3), the augmented
 //! output ỹ = y + F u (25)-(26), the error e = y_r − ỹ, the control u and the adaptive gain
 //! k(t) of λ-tracking (27).
-
-use crate::sim::Trace;
 
 /// A sampled signal of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -89,20 +87,6 @@ impl Signal {
     pub fn from_name(s: &str) -> Option<Signal> {
         Signal::TRACE.into_iter().find(|x| x.name() == s || x.key() == s)
     }
-
-    /// The samples of this signal in a trace (on the trace's `t`).
-    pub fn of(self, tr: &Trace) -> &[f64] {
-        match self {
-            Signal::R => &tr.r,
-            Signal::Yr => &tr.yr,
-            Signal::Omega0 => &tr.omega0,
-            Signal::OmegaL => &tr.omega_l,
-            Signal::Ytilde => &tr.ytilde,
-            Signal::E => &tr.e,
-            Signal::U => &tr.u,
-            Signal::K => &tr.k,
-        }
-    }
 }
 
 impl std::fmt::Display for Signal {
@@ -129,18 +113,6 @@ mod tests {
             assert_eq!(Signal::from_name(s.key()), Some(s));
         }
         assert_eq!(Signal::from_name("omega_l"), None);
-        // each signal reads its own column of a trace
-        let mut tr = Trace::default();
-        for (i, v) in
-            [&mut tr.r, &mut tr.yr, &mut tr.omega0, &mut tr.omega_l, &mut tr.ytilde, &mut tr.e, &mut tr.u, &mut tr.k]
-                .into_iter()
-                .enumerate()
-        {
-            v.push(i as f64);
-        }
-        for (i, s) in Signal::TRACE.into_iter().enumerate() {
-            assert_eq!(s.of(&tr), &[i as f64]);
-        }
         // the keys of the existing CSV header and JSON
         assert_eq!(Signal::TRACE.map(Signal::key).join(","), "r,yr,omega0,omegaL,ytilde,e,u,k");
         // units: the speeds, r and e in rad/s, u a torque, k = |u/e| (like k0 and k_P)

@@ -2,6 +2,7 @@
 
 use pfclab::atlas::{self, AtlasSpec, Axis, Sampling, Shard};
 use pfclab::scenario::Scenario;
+use pfclab::sim::verdict::Verdict;
 use std::process::Command;
 
 fn pfclab(args: &[&str]) -> std::process::Output {
@@ -36,10 +37,10 @@ fn atlas_3x3_reproduces_scenario3_cases() {
         let p = pts.iter().find(|p| p.factors == f).unwrap_or_else(|| panic!("no grid point for {f:?}"));
         let s = p.sim.as_ref().unwrap();
         assert_eq!(s.bounded, r.divergence.is_none(), "{}", r.name);
-        assert_eq!(s.stable, r.stable, "{}", r.name);
-        assert_eq!(s.verdict, r.stability.verdict.word(), "{}", r.name);
+        assert_eq!(s.stable, r.is_stable(), "{}", r.name);
+        assert_eq!(s.verdict, r.stability.verdict, "{}", r.name);
         // the paper's box: every case is spillover (the full-order loop at the adapted gain)
-        assert_eq!(s.verdict, "spillover", "{}", r.name);
+        assert_eq!(s.verdict.word(), "spillover", "{}", r.name);
         // the margin is the run's own, at its end state; the design point's k* agrees to 0.5 %
         // (k*_full hardly depends on the friction slope: it is set by the highest shaft modes)
         let fo = r.stability.full_order.as_ref().unwrap();
@@ -638,7 +639,7 @@ fn synthetic_point(index: usize, grid: Vec<usize>, factors: Vec<f64>, verdict: O
             error: None,
         },
         sim: verdict.map(|v| atlas::SimVerdict {
-            verdict: v.into(),
+            verdict: Verdict::from_word(v).expect("a verdict word"),
             margin: None,
             bounded: v != "diverged",
             stable: v == "stable",
@@ -658,7 +659,7 @@ fn synthetic_point(index: usize, grid: Vec<usize>, factors: Vec<f64>, verdict: O
 }
 
 /// The marginal tables and the views of a tiny 5 × 2 grid hold the shares counted by hand,
-/// with verdict words (including one the summary has never heard of) taken from the data.
+/// with the verdicts that occur in the data as columns, most frequent first.
 #[test]
 fn marginal_tables_and_views_count_the_points() {
     let sc = Scenario::paper();
@@ -684,7 +685,10 @@ fn marginal_tables_and_views_count_the_points() {
         designs: vec![atlas::DesignAtlas { name: "scenario".into(), ld_factors: vec![], points }],
     };
     let words = atlas::verdict_words(&a.designs[0].points);
-    assert_eq!(words, vec!["stable", "diverged", "limit-cycle", "not-simulated"]);
+    assert_eq!(
+        words.iter().map(|w| w.word()).collect::<Vec<_>>(),
+        ["stable", "diverged", "limit-cycle", "not-simulated"]
+    );
     let d = &a.designs[0];
     // along tau_st with 2 bins: grid values {0,1,2} (×0.5 … ×1) and {3,4} (×1.25 … ×1.5)
     let m = atlas::marginal(&a, d, 0, 2, &words);

@@ -173,12 +173,12 @@ fn exported_toml_reproduces_the_shown_measures_with_pfclab_run() {
     close(&c["k_final"], Some(shown[0].k_final), "k_final");
     close(&c["t_adapted"], shown[0].t_adapted, "t_adapted");
     let verdict = shown[0].verdict.as_ref().expect("the verdict is in once the worker is idle");
-    assert_eq!(c["verdict"].as_str(), Some(verdict.word));
+    assert_eq!(c["verdict"].as_str(), Some(verdict.verdict.word()));
     assert_eq!(c["verdict_text"].as_str(), Some(verdict.text.as_str()));
     assert_eq!(c["steps"].as_u64(), Some(shown[0].steps as u64));
     // and the measures panel shows the verdict word, nothing pending
     assert!(
-        !label_containing(&h, &format!("{}: {}", shown[0].name, verdict.word.to_uppercase())).is_empty(),
+        !label_containing(&h, &format!("{}: {}", shown[0].name, verdict.verdict.word().to_uppercase())).is_empty(),
         "the verdict word is shown"
     );
     assert!(label_containing(&h, "verdict: computing").is_empty());

@@ -156,7 +156,7 @@ fn check(h: &Harness<'static, App>, n: usize, part: usize) {
             .and_then(|n| n.accesskit_node().value())
             .unwrap_or_default();
         for c in cases.iter() {
-            let word = c.verdict.as_ref().map_or("(pending)", |v| v.word);
+            let word = c.verdict.as_ref().map_or("(pending)", |v| v.verdict.word());
             assert!(v.contains(&format!("{}: {word}", c.name)), "{v}");
         }
     }
@@ -270,5 +270,5 @@ fn presenter_mode_zooms_raises_contrast_and_shows_the_lessons_few_views() {
     h.state_mut().close_lesson();
     h.state_mut().request_present(true);
     h.run_ok();
-    assert_eq!(shown_views(&h), in_order(&pfclab::app::present::DEFAULT_VIEWS));
+    assert_eq!(shown_views(&h), in_order(&pfclab::app::lessons::DEFAULT_VIEWS));
 }

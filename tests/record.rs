@@ -3,7 +3,7 @@
 //! signals and field frames; the heat map stores f32).
 #![cfg(feature = "rerun")]
 
-use pfclab::record::{self, Rrd, Sink};
+use pfclab::record::{self, Playback, Rrd, Sink};
 use pfclab::scenario::Scenario;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -49,7 +49,8 @@ fn run_recording_holds_the_simulated_signals_and_field() {
     let cases = pfclab::sim::run_scenario(&sc).unwrap();
     let tr = &cases[0].trace;
     let path = tmp("run.rrd");
-    record::record_run(&Sink::Save(path.clone()), &sc, &cases).unwrap();
+    record::record_run(&Sink::Save(path.clone()), Playback::FromStart, &sc, &cases, &pfclab::analysis::core(&sc))
+        .unwrap();
     let r = Rrd::open(&path).unwrap();
 
     // one case, the same shape as several: cases/<the scenario's name>/…
@@ -246,7 +247,8 @@ fn stick_slip_is_visible_on_the_3d_shaft() {
     let cases = pfclab::sim::run_scenario(&sc).unwrap();
     let tr = &cases[0].trace;
     let path = tmp("stick-slip.rrd");
-    record::record_run(&Sink::Save(path.clone()), &sc, &cases).unwrap();
+    record::record_run(&Sink::Save(path.clone()), Playback::FromStart, &sc, &cases, &pfclab::analysis::core(&sc))
+        .unwrap();
     let r = Rrd::open(&path).unwrap();
     let f = shaft_in_3d(&r, &sc, tr, "cases/pi-kp2e5/", 21);
     // over the last 10 s the load end's drawn twist swings by more than 20°, and its colour
@@ -271,7 +273,7 @@ fn analysis_recording_has_the_sweep_on_the_kfr_timeline() {
     sc.analysis.sweep_points = 41;
     let a = pfclab::analysis::analyze(&sc).unwrap();
     let path = tmp("analysis.rrd");
-    record::record_analysis(&Sink::Save(path.clone()), &sc, &a).unwrap();
+    record::record_analysis(&Sink::Save(path.clone()), Playback::FromStart, &sc, &a).unwrap();
     let r = Rrd::open(&path).unwrap();
     assert!(r.has_blueprint());
     assert!(r.timelines().contains("k_fr"));
@@ -346,7 +348,8 @@ fn every_case_of_scenario3_has_its_own_path() {
     let cases = pfclab::sim::run_scenario(&sc).unwrap();
     assert_eq!(cases.len(), 9);
     let path = tmp("cases.rrd");
-    record::record_run(&Sink::Save(path.clone()), &sc, &cases).unwrap();
+    record::record_run(&Sink::Save(path.clone()), Playback::FromStart, &sc, &cases, &pfclab::analysis::core(&sc))
+        .unwrap();
     let r = Rrd::open(&path).unwrap();
     // the same shape as one case: cases/<the slug of the case's name>/…
     let slugs = [
@@ -446,7 +449,8 @@ fn the_same_scenario_gives_the_same_logged_values() {
     for k in 0..2 {
         let cases = pfclab::sim::run_scenario(&sc).unwrap();
         let p = tmp(&format!("same{k}.rrd"));
-        record::record_run(&Sink::Save(p.clone()), &sc, &cases).unwrap();
+        record::record_run(&Sink::Save(p.clone()), Playback::FromStart, &sc, &cases, &pfclab::analysis::core(&sc))
+            .unwrap();
         files.push(Rrd::open(&p).unwrap());
     }
     let (a, b) = (&files[0], &files[1]);

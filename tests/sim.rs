@@ -148,7 +148,7 @@ fn pi_high_gain_holds_motor_while_load_limit_cycles() {
     assert!((lo0 - 2.0).abs() < 0.02 && (hi0 - 2.0).abs() < 0.02, "φ̇0 in [{lo0}, {hi0}]");
     let (lol, hil) = tail(&c.trace.omega_l);
     assert!(0.5 * (hil - lol) > 1.0, "φ̇L amplitude {}", 0.5 * (hil - lol));
-    assert!(!c.stable && c.oscillations.iter().any(|o| o.signal == "omega_L"));
+    assert!(!c.is_stable() && c.oscillations.iter().any(|o| o.signal == "omega_L"));
 }
 
 #[test]
@@ -195,7 +195,7 @@ fn divergence_is_reported_not_a_nan_row() {
     assert_eq!(d.signal, "omega_0");
     assert!(d.t > 0.15 && d.t < 0.3, "{d:?}");
     assert!(d.value.abs() > 100.0);
-    assert!(!c.stable);
+    assert!(!c.is_stable());
     for v in c.trace.omega0.iter().chain(&c.trace.omega_l).chain(&c.trace.u) {
         assert!(v.is_finite());
     }

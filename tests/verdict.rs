@@ -79,7 +79,7 @@ fn spillover_ripple_grows_like_a_predicted_mode() {
     let c = run1(&sc);
     let st = &c.stability;
     assert_eq!(st.verdict, Verdict::Spillover, "{}", st.text);
-    assert!(!c.stable);
+    assert!(!c.is_stable());
     let lt = st.lambda_tracking.as_ref().unwrap();
     assert!(lt.held_from.unwrap() < 10.0, "{:?}", lt.held_from);
     let fo = st.full_order.as_ref().unwrap();
@@ -114,7 +114,7 @@ fn gain_floor_above_k_star_is_stable() {
     let c = run1(&sc);
     let st = &c.stability;
     assert_eq!(st.verdict, Verdict::Stable, "{}", st.text);
-    assert!(c.stable);
+    assert!(c.is_stable());
     let fo = st.full_order.as_ref().unwrap();
     assert!(fo.stable && fo.unstable_modes == 0);
     assert!((fo.margin.unwrap() - 1.2).abs() < 0.01, "margin {:?}", fo.margin);

@@ -12,6 +12,9 @@ use crate::scenario::{ControllerKind, Linearize, Scenario};
 use egui::{Key, RichText, Ui};
 use std::path::{Path, PathBuf};
 
+/// The views of presenter mode when no lesson is open.
+pub const DEFAULT_VIEWS: [View; 3] = [View::Time, View::PoleZero, View::Measures];
+
 /// One of the app's views, as a lesson names it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum View {
@@ -309,7 +312,7 @@ impl App {
         match (self.tour.lesson(), self.present) {
             (Some(l), true) => Some(l.present_views),
             (Some(l), false) if self.tour.lesson_views => Some(l.views),
-            (None, true) => Some(&super::present::DEFAULT_VIEWS),
+            (None, true) => Some(&DEFAULT_VIEWS),
             _ => None,
         }
     }

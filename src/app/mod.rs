@@ -197,8 +197,6 @@ pub struct App {
     results: Results,
     jobs: Jobs,
     latency: Latency,
-    /// Log each latency to stderr (env `PFCLAB_LOG_LATENCY=1`).
-    log_latency: bool,
     /// Where "Export" writes.
     pub export_path: String,
     export_msg: Option<std::result::Result<String, String>>,
@@ -266,7 +264,6 @@ impl App {
                 fresh: Vec::new(),
             },
             latency: Latency::default(),
-            log_latency: std::env::var("PFCLAB_LOG_LATENCY").is_ok_and(|v| v == "1"),
             export_path: format!("{}-snapshot.toml", if stem.is_empty() { "pfclab" } else { &stem }),
             export_msg: None,
             load_msg: None,
@@ -563,9 +560,7 @@ impl App {
                 Fresh::Verdict => (&mut self.latency.verdict_ms, "verdict"),
             };
             *field = Some(ms);
-            if self.log_latency {
-                eprintln!("pfclab gui: request {id}: change to {what} drawn in {ms:.1} ms");
-            }
+            tracing::info!(target: "pfclab::latency", request = id, view = what, ms, "change drawn");
         }
         if !self.is_idle() {
             // keep the status line moving while the workers run
@@ -620,39 +615,44 @@ impl eframe::App for App {
     }
 }
 
-pub use crate::cli::display_available;
-
 /// How to run without a display.
 pub const HEADLESS_HINT: &str = "no display found (DISPLAY and WAYLAND_DISPLAY are unset). Without a display use the \
 headless commands (`pfclab analyze SCENARIO`, `pfclab run SCENARIO`), or run the app on a virtual display: \
 `xvfb-run -a -s \"-screen 0 1600x1000x24\" pfclab gui SCENARIO` (the window is 1600 × 1000)";
 
-/// Opens the window (glow renderer, so it also runs on software OpenGL).
-pub fn run(path: Option<&Path>) -> Result<()> {
-    run_with(path, None, false, None, None)
+/// How the window opens ([`run`]).
+#[derive(Debug, Clone, Default)]
+pub struct Options {
+    /// Open lesson N (1-based, see [`lessons::LESSONS`]); it replaces the scenario.
+    pub lesson: Option<usize>,
+    /// Presenter mode: larger text, fewer and larger views, high contrast.
+    pub present: bool,
+    /// Anti-aliased lines and shapes on or off; `None`: on unless the window's OpenGL is a
+    /// software renderer ([`present::Paint`]).
+    pub antialias: Option<bool>,
+    /// Once every view of the scenario is computed (the slow worker's thresholds included),
+    /// save the window as this PNG and close it ([`present::ExitShot`]).
+    pub screenshot: Option<PathBuf>,
 }
 
-/// Opens the window on lesson `lesson` (1-based, see [`lessons::LESSONS`]; it replaces the
-/// scenario) and in presenter mode if `present`.
-/// `antialias`: anti-aliased lines and shapes on or off; `None`: on unless the window's
-/// OpenGL is a software renderer ([`present::Paint`]).
-/// `screenshot`: once every view of the scenario is computed (the slow worker's thresholds
-/// included), save the window as this PNG and close it ([`present::ExitShot`]).
-pub fn run_with(
-    path: Option<&Path>,
-    lesson: Option<usize>,
-    present: bool,
-    antialias: Option<bool>,
-    screenshot: Option<&Path>,
-) -> Result<()> {
-    if let Some(n) = lesson {
-        if n == 0 || n > lessons::LESSONS.len() {
-            return Err(Error::Other(format!("--lesson {n}: there are lessons 1 … {}", lessons::LESSONS.len())));
+impl Options {
+    /// A lesson number that names no lesson is an error.
+    pub fn validate(&self) -> Result<()> {
+        match self.lesson {
+            Some(n) if n == 0 || n > lessons::LESSONS.len() => {
+                Err(Error::Other(format!("--lesson {n}: there are lessons 1 … {}", lessons::LESSONS.len())))
+            }
+            _ => Ok(()),
         }
     }
-    if !display_available() {
-        return Err(Error::Other(HEADLESS_HINT.into()));
-    }
+}
+
+/// Opens the window on the scenario at `path` (a bundled name or a file; default
+/// scenario1-tracking), with the glow renderer so that it also runs on software OpenGL. The
+/// caller checks that a display is there ([`HEADLESS_HINT`] says what to do otherwise).
+pub fn run(path: Option<&Path>, opts: Options) -> Result<()> {
+    opts.validate()?;
+    let Options { lesson, present, antialias, screenshot } = opts;
     let mut app = App::open(path)?;
     if let Some(n) = lesson {
         app.open_lesson(n)?;

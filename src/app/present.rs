@@ -13,9 +13,6 @@ use std::sync::{Arc, Mutex};
 /// Zoom factor of presenter mode (1.0 = normal).
 pub const PRESENT_ZOOM: f32 = 1.6;
 
-/// The views of presenter mode when no lesson is open.
-pub const DEFAULT_VIEWS: [View; 3] = [View::Time, View::PoleZero, View::Measures];
-
 /// The high-contrast visuals of presenter mode.
 pub fn present_visuals() -> Visuals {
     let mut v = Visuals::dark();

@@ -600,7 +600,8 @@ fn measures(
                 ui.label(RichText::new(text).small().strong().italics().color(col));
                 continue;
             };
-            let col = if v.verdict.is_stable() { Color32::from_rgb(120, 220, 120) } else { Color32::from_rgb(255, 120, 120) };
+            let col =
+                if v.verdict.is_stable() { Color32::from_rgb(120, 220, 120) } else { Color32::from_rgb(255, 120, 120) };
             let margin = match (v.margin, v.k_star_end) {
                 (Some(m), Some(ks)) => format!(", k/k*_full = {m:.3} (k*_full = {})", fmt_g(ks, 3)),
                 _ => String::new(),

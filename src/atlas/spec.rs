@@ -398,15 +398,6 @@ impl Shard {
         Shard::parse(&format!("{}/{count}", id - min + 1))
     }
 
-    /// `K/N`, or `auto` from the Slurm environment of this process.
-    pub fn parse_arg(s: &str) -> Result<Shard> {
-        if s.trim() == "auto" {
-            Shard::from_slurm(|v| std::env::var(v).ok())
-        } else {
-            Shard::parse(s)
-        }
-    }
-
     /// Whether grid point `index` belongs to this shard (round robin: neighbouring points,
     /// which cost about the same, go to different shards).
     pub fn owns(&self, index: usize) -> bool {

@@ -627,8 +627,11 @@ fn marginal_text(a: &Atlas, d: &DesignAtlas, bins: usize, words: &[Outcome]) -> 
 /// simulated, any other verdict the first free letter of its word (upper case).
 fn legend(words: &[Outcome]) -> Vec<(Outcome, char)> {
     let mut out: Vec<(Outcome, char)> = Vec::new();
-    let fixed =
-        [(Outcome::Verdict(Verdict::Stable), '.'), (Outcome::Verdict(Verdict::Diverged), 'X'), (Outcome::NotSimulated, '!')];
+    let fixed = [
+        (Outcome::Verdict(Verdict::Stable), '.'),
+        (Outcome::Verdict(Verdict::Diverged), 'X'),
+        (Outcome::NotSimulated, '!'),
+    ];
     let mut taken: Vec<char> = vec!['*', ' ', '.', 'X', '!'];
     for &w in words {
         let c = match fixed.iter().find(|f| f.0 == w) {

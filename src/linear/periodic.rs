@@ -22,9 +22,30 @@
 //!
 //! The result is only returned when it is complete: N roots, each a converged Newton iterate,
 //! pairwise apart. Since D has exactly N roots, that set is the spectrum. Otherwise `None`, and
-//! the caller uses the QL of [`Tridiag::eigenvalues`].
+//! [`Tridiag::eigenvalues`] (defined here) takes the QL instead.
 
-use super::tridiag::{csqrt, Tridiag, C64};
+use super::tridiag::{csqrt, sort_spectrum, Tridiag, C64};
+use crate::error::Result;
+
+impl Tridiag {
+    /// All eigenvalues. A matrix with a long 2-periodic middle (the shaft's interior rows)
+    /// gets them in O(1) work each from its transfer matrices
+    /// ([`eigenvalues`], which returns them only when it has found all);
+    /// otherwise, or if that fails, O(n²): complex-symmetric implicit QL on the similar complex
+    /// symmetric tridiagonal matrix (off-diagonals √(lower·upper)), square-root-free
+    /// (Pal–Walker–Kahan) or, if that meets a near-isotropic rotation, with rotations;
+    /// falls back to a dense Schur decomposition if QL breaks down. Conjugate pairs are
+    /// returned exactly conjugate. [`Tridiag::eigenvalues_ql`] skips the transfer form (the
+    /// reference the tests compare it with).
+    pub fn eigenvalues(&self) -> Result<Vec<C64>> {
+        if let Some(mut v) = eigenvalues(self) {
+            // exact pairs already (no pairing search): only the order of `conjugate_pairs`
+            sort_spectrum(&mut v);
+            return Ok(v);
+        }
+        self.eigenvalues_ql()
+    }
+}
 
 /// The periodic section: rows a … a + 2p − 1 follow rows a (ω type) and a + 1 (θ type).
 #[derive(Debug, Clone, Copy)]
@@ -430,14 +451,13 @@ fn eigenvalues_unit(t: &Tridiag) -> Option<Vec<C64>> {
     }
     // a complex root closer to its own conjugate than `apart` would be two roots not shown apart
     if count(&roots) != n || roots.iter().any(|z| z.im != 0.0 && 2.0 * z.im.abs() <= apart) {
-        if std::env::var_os("PFCLAB_DEBUG_EIG").is_some() {
-            eprintln!(
-                "periodic eigenvalues: {} of {n} roots found (head {}, {} periods); QL instead",
-                count(&roots),
-                sec.a,
-                sec.p
-            );
-        }
+        tracing::debug!(
+            found = count(&roots),
+            of = n,
+            head = sec.a,
+            periods = sec.p,
+            "transfer form incomplete; QL instead"
+        );
         return None;
     }
     let mut out = Vec::with_capacity(n);

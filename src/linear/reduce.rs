@@ -3,7 +3,17 @@
 use super::poly;
 use super::tridiag::C64;
 use crate::error::{invalid, Result};
-use crate::scenario::ModeSelection;
+use serde::{Deserialize, Serialize};
+
+/// How modal truncation picks the kept modes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModeSelection {
+    /// Largest modal dominance |r_i| / |Re λ_i| (peak of the modal term on the jω axis).
+    Dominance,
+    /// Smallest |λ_i| (lowest frequency), the paper's argument for Fig. 8.
+    Lowest,
+}
 
 /// The residue of P(s) = K Π(s − z_j) / Π(s − p_k) at each (simple) pole, computed as
 /// K Π_j (p_i − z_j) / Π_{k≠i} (p_i − p_k): numerator and denominator are multiplied out
@@ -184,8 +194,8 @@ pub fn modal_truncation(poles: &[C64], residues: &[C64], order: usize, sel: Mode
 #[cfg(test)]
 mod residue_tests {
     use super::*;
+    use crate::model::params::PlantParams;
     use crate::model::shaft::Shaft;
-    use crate::scenario::PlantParams;
 
     /// Σ r_i / (s − p_i) must be P(s) itself (the continued fraction, no roots involved), at
     /// n = 400 where the products run far outside f64's range, and at n = 50.

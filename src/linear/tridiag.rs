@@ -1,6 +1,6 @@
 //! Tridiagonal matrices: the shaft's operators are kept tridiagonal throughout, so that solves
-//! cost O(n) and eigenvalues O(n²) by the QL, O(n) where the middle rows repeat
-//! ([`super::periodic`]).
+//! cost O(n) and eigenvalues O(n²) by the QL here, O(n) where the middle rows repeat
+//! ([`super::periodic`], which also holds [`Tridiag::eigenvalues`], the choice between the two).
 //!
 //! In the velocity realization (see [`crate::model::shaft`]) the states are interleaved as
 //! ω₀, θ₀, ω₁, θ₁, …, θ_{n−1}, ω_n; with that ordering the whole state matrix is tridiagonal.
@@ -70,28 +70,8 @@ impl Tridiag {
         Ok(x)
     }
 
-    /// All eigenvalues. A matrix with a long 2-periodic middle (the shaft's interior rows)
-    /// gets them in O(1) work each from its transfer matrices
-    /// ([`super::periodic::eigenvalues`], which returns them only when it has found all);
-    /// otherwise, or if that fails, O(n²): complex-symmetric implicit QL on the similar complex
-    /// symmetric tridiagonal matrix (off-diagonals √(lower·upper)), square-root-free
-    /// (Pal–Walker–Kahan) or, if that meets a near-isotropic rotation, with rotations;
-    /// falls back to a dense Schur decomposition if QL breaks down. Conjugate pairs are
-    /// returned exactly conjugate. `PFCLAB_EIGENVALUES=ql` in the environment skips the
-    /// transfer form (to compare the two, as in `pfclab bench`).
-    pub fn eigenvalues(&self) -> Result<Vec<C64>> {
-        static QL_ONLY: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-        if !*QL_ONLY.get_or_init(|| std::env::var("PFCLAB_EIGENVALUES").is_ok_and(|v| v == "ql")) {
-            if let Some(mut v) = super::periodic::eigenvalues(self) {
-                // exact pairs already (no pairing search): only the order of `conjugate_pairs`
-                sort_spectrum(&mut v);
-                return Ok(v);
-            }
-        }
-        self.eigenvalues_ql()
-    }
-
-    /// All eigenvalues by the QL of [`Tridiag::eigenvalues`] (its fallback, and its reference in tests).
+    /// All eigenvalues by the QL (the fallback of [`Tridiag::eigenvalues`], which is in
+    /// [`super::periodic`], and its reference in tests).
     pub fn eigenvalues_ql(&self) -> Result<Vec<C64>> {
         let v = match cs_pwk_eigenvalues(self).or_else(|| cs_ql_eigenvalues(self)) {
             Some(v) => v,
@@ -452,7 +432,7 @@ pub fn conjugate_pairs(mut v: Vec<C64>) -> Vec<C64> {
 }
 
 /// The order of a returned spectrum: by real part, then imaginary part.
-fn sort_spectrum(v: &mut [C64]) {
+pub(super) fn sort_spectrum(v: &mut [C64]) {
     v.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
 }
 

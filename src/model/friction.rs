@@ -1,6 +1,6 @@
 //! The friction load (4) with the Stribeck effect.
 
-use crate::scenario::FrictionParams;
+use super::params::FrictionParams;
 
 /// Friction curve (4): τ_fr(φ̇_L) = τ_co tanh(k φ̇_L) + τ_vi φ̇_L +
 /// (τ_st − τ_co) exp(−|φ̇_L / b_sb|) tanh(k φ̇_L), with k = `tanh_steepness`

@@ -3,4 +3,5 @@
 //! where the paper is ambiguous or silent, are in [`choices`].
 pub mod choices;
 pub mod friction;
+pub mod params;
 pub mod shaft;

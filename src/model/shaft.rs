@@ -11,10 +11,10 @@
 //!   by the QL otherwise). Simulation uses it too: error
 //!   control then acts on the twist (what the torque depends on), not on φ, which grows.
 
+use super::params::{MotorDamping, PlantParams};
 use crate::error::Result;
 use crate::linear::statespace::StateSpace;
 use crate::linear::tridiag::{Tridiag, C64};
-use crate::scenario::{MotorDamping, PlantParams};
 use nalgebra::{DMatrix, DVector};
 
 /// The discretized shaft: grid, coefficients of (7).

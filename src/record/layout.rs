@@ -140,7 +140,7 @@ fn analysis_layout() -> ContainerLike {
 
 /// The blueprint of a recording of `kind`, with the blueprint path of the 3D shaft view (if
 /// the layout has one); `cases`: the prefixes `cases/<case>/` of the run's cases.
-pub fn blueprint(kind: Kind, sc: &Scenario, cases: &[String]) -> (Blueprint, Option<EntityPath>) {
+pub fn blueprint(kind: Kind, sc: &Scenario, cases: &[String], playback: Playback) -> (Blueprint, Option<EntityPath>) {
     let (root, timeline, eye): (ContainerLike, &str, Option<EntityPath>) = match kind {
         Kind::Run => {
             let (run, eye) = run_layout(sc, cases);
@@ -152,16 +152,26 @@ pub fn blueprint(kind: Kind, sc: &Scenario, cases: &[String]) -> (Blueprint, Opt
             (Tabs::new([run, analysis_layout()]).into(), SIM_TIME, Some(eye))
         }
     };
-    let bp = frame(root, Some(timeline));
+    let bp = frame(root, Some((timeline, playback)));
     (bp, eye.filter(|e| !e.is_root()))
 }
 
+/// Where the viewer starts on the timeline of a recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Playback {
+    /// Playing from the start.
+    #[default]
+    FromStart,
+    /// At the last time, following the data: a picture of the end state (record with
+    /// `--t-end T` for the state at T).
+    AtEnd,
+}
+
 /// A blueprint of `root` alone: no automatic views, the side and time panels collapsed (the
-/// time panel on `timeline`, if one is given; see [`time_panel`]).
-pub fn frame(root: impl Into<ContainerLike>, timeline: Option<&str>) -> Blueprint {
-    let at_end = std::env::var("PFCLAB_RERUN_AT_END").is_ok_and(|v| v == "1");
+/// time panel on `timeline`, if one is given, starting as `playback` says; see [`time_panel`]).
+pub fn frame(root: impl Into<ContainerLike>, timeline: Option<(&str, Playback)>) -> Blueprint {
     let time = match timeline {
-        Some(t) => time_panel(t, at_end),
+        Some((t, playback)) => time_panel(t, playback),
         None => TimePanel::new().with_state(PanelState::Collapsed),
     };
     Blueprint::new(root)
@@ -172,12 +182,11 @@ pub fn frame(root: impl Into<ContainerLike>, timeline: Option<&str>) -> Blueprin
         .with_time_panel(time)
 }
 
-/// The time panel: collapsed, on `timeline`; with `at_end` (environment variable
-/// `PFCLAB_RERUN_AT_END=1`, for screenshots of a state: record with `--t-end T`) the viewer
-/// opens following the data, at its last time, instead of playing from the start.
-pub fn time_panel(timeline: &str, at_end: bool) -> TimePanel {
+/// The time panel: collapsed, on `timeline`; with [`Playback::AtEnd`] the viewer opens
+/// following the data, at its last time, instead of playing from the start.
+pub fn time_panel(timeline: &str, playback: Playback) -> TimePanel {
     let p = TimePanel::new().with_state(PanelState::Collapsed).with_timeline(timeline);
-    if at_end {
+    if playback == Playback::AtEnd {
         p.with_play_state(rerun::blueprint::components::PlayState::Following)
     } else {
         p
@@ -190,8 +199,14 @@ pub fn time_panel(timeline: &str, at_end: bool) -> TimePanel {
 /// memory first and the two view properties are logged into the same blueprint store, at
 /// `<view path>/EyeControls3D` and `<view path>/LineGrid3D` as the builder logs the
 /// properties it has, before the activation command.
-pub fn send(rec: &RecordingStream, kind: Kind, sc: &Scenario, cases: &[String]) -> RecordingStreamResult<()> {
-    let (bp, eye) = blueprint(kind, sc, cases);
+pub fn send(
+    rec: &RecordingStream,
+    kind: Kind,
+    sc: &Scenario,
+    cases: &[String],
+    playback: Playback,
+) -> RecordingStreamResult<()> {
+    let (bp, eye) = blueprint(kind, sc, cases, playback);
     let activation = BlueprintActivation { make_active: true, make_default: true };
     let Some(eye) = eye else { return bp.send(rec, activation) };
     let app = rec.store_info().map(|i| i.application_id().clone()).unwrap_or_else(|| "pfclab".into());

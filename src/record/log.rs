@@ -4,13 +4,11 @@
 
 use super::style::{points, ramp, signal_color, tensor1, ui, PzSet, BLUE, CASE_PALETTE, GRAY, RED};
 use super::{case_prefixes, kfr_scale, kfr_tick, nominal_case, KFR, SIM_TIME};
-use crate::analysis::{self, Analysis, Core};
+use crate::analysis::{Analysis, Core};
 use crate::design::pfc::AsprCheck;
-use crate::linear::freq::log_gains;
 use crate::linear::poly::{self, fmt_g};
 use crate::linear::tf::Locus;
 use crate::linear::tridiag::C64;
-use crate::model::friction::Friction;
 use crate::scenario::Scenario;
 use crate::signal::Signal;
 use crate::sim::CaseResult;
@@ -60,7 +58,7 @@ pub fn run(rec: &RecordingStream, sc: &Scenario, cases: &[CaseResult]) -> R<()> 
         let nominal = n <= 1 || i == nom;
         let tr = &c.trace;
         for sig in Signal::TRACE {
-            let (t, v) = finite_rows(&tr.t, sig.of(tr));
+            let (t, v) = finite_rows(&tr.t, tr.signal(sig));
             let (name, color) = (format!("{} [{}]", sig.description(), sig.unit()), signal_color(sig));
             let (name, color, width) = if n <= 1 {
                 (name, color, 1.5)
@@ -319,15 +317,10 @@ fn bars(rec: &RecordingStream, path: &str, x: &[f64], y: &[f64], color: [u8; 4])
 }
 
 /// Friction curve (4) over φ̇_L in (0, w_max], the negative-slope region in red (Fig. 2 left).
-fn friction(rec: &RecordingStream, sc: &Scenario, a: &Analysis) -> R<()> {
-    let f = Friction::from(&sc.friction);
-    let w_max = 5.0_f64.max(2.0 * sc.design.operating_speed);
-    let m = 250;
+fn friction(rec: &RecordingStream, a: &Analysis) -> R<()> {
     let neg = |w: f64| a.friction_negative_slope.iter().any(|iv| w >= iv.0 && w <= iv.1);
     let (mut wp, mut tp, mut wn, mut tn) = (vec![], vec![], vec![], vec![]);
-    for i in 0..m {
-        let w = w_max * (i as f64 + 0.5) / m as f64;
-        let t = f.torque(w);
+    for &[w, t] in &a.friction_curve {
         if neg(w) {
             wn.push(w);
             tn.push(t);
@@ -336,7 +329,8 @@ fn friction(rec: &RecordingStream, sc: &Scenario, a: &Analysis) -> R<()> {
             tp.push(t);
         }
     }
-    let w = (w_max / m as f64) as f32;
+    // bar width: the sample spacing
+    let w = a.friction_curve.get(1).zip(a.friction_curve.first()).map_or(0.02, |(b, a)| (b[0] - a[0]) as f32);
     for (path, x, y, c) in [
         ("analysis/friction/torque", wp, tp, [31u8, 119, 180, 255]),
         ("analysis/friction/negative_slope", wn, tn, [220, 30, 30, 255]),
@@ -378,31 +372,27 @@ fn locus(rec: &RecordingStream, path: &str, locus: &Locus) -> R<()> {
 
 /// Root loci: PI (16) on the full model over k_P (Fig. 4) and u = ∓k e on the reduced P̃
 /// over k (Fig. 9); color from dark (low gain) to yellow (high gain).
-fn loci(rec: &RecordingStream, sc: &Scenario, a: &Analysis) -> crate::Result<()> {
-    let ap = &sc.analysis;
-    let kp = log_gains(ap.kp_range[0], ap.kp_range[1], 6);
-    let pi = analysis::rlocus_pi(&a.core.plant, sc.controller.ti, &kp)?;
+fn loci(rec: &RecordingStream, a: &Analysis) -> crate::Result<()> {
+    let loci = a.loci.as_ref().map_err(Clone::clone)?;
     let e = |e: rerun::RecordingStreamError| crate::Error::Other(e.to_string());
-    locus(rec, "analysis/locus/pi/poles", &pi).map_err(e)?;
+    locus(rec, "analysis/locus/pi/poles", &loci.pi).map_err(e)?;
     axes(rec, "analysis/locus/pi/axes", LOCUS_CUTOFF).map_err(e)?;
-    if let Ok(d) = &a.core.design {
-        let k = log_gains(ap.k_range[0], ap.k_range[1], 8);
-        let pt = analysis::rlocus_pfc_reduced(&a.core, d, &k)?;
-        locus(rec, "analysis/locus/p_tilde/poles", &pt).map_err(e)?;
+    if let Some(pt) = &loci.p_tilde_reduced {
+        locus(rec, "analysis/locus/p_tilde/poles", pt).map_err(e)?;
         axes(rec, "analysis/locus/p_tilde/axes", LOCUS_CUTOFF).map_err(e)?;
     }
     Ok(())
 }
 
 /// Everything of an analysis.
-pub fn analysis(rec: &RecordingStream, sc: &Scenario, a: &Analysis) -> crate::Result<()> {
+pub fn analysis(rec: &RecordingStream, a: &Analysis) -> crate::Result<()> {
     let e = |e: rerun::RecordingStreamError| crate::Error::Other(e.to_string());
     let full = a.aspr_full.as_ref().and_then(|r| r.as_ref().ok());
     pole_zero_map(rec, &a.core, full).map_err(e)?;
     sweep(rec, a).map_err(e)?;
-    friction(rec, sc, a).map_err(e)?;
+    friction(rec, a).map_err(e)?;
     bode(rec, a).map_err(e)?;
-    loci(rec, sc, a)
+    loci(rec, a)
 }
 
 /// The report: one static markdown TextDocument.
@@ -426,15 +416,14 @@ pub fn analysis_markdown(sc: &Scenario, a: &Analysis) -> String {
 }
 
 /// The design in a few lines: F(s) and L_d (or why there is none).
-fn design_markdown(sc: &Scenario, core: &crate::Result<Core>) -> String {
-    let ld = crate::design::pfc::ld_from_factors(&sc.design.ld_factors);
+fn design_markdown(core: &crate::Result<Core>) -> String {
     match core {
         Ok(core) => match &core.design {
             Ok(d) => format!(
                 "- F(s) = ({}) / ({})\n- L_d(s) = {}\n- P~ = P_r + F: hf gain {}, ASPR {}, law u = {}k(t) e(t)\n",
                 poly::format(&d.pfc.num),
                 poly::format(&d.pfc.den),
-                poly::format(&ld),
+                poly::format(&d.ld),
                 fmt_g(d.aspr_reduced.hf_gain, 4),
                 d.aspr_reduced.aspr,
                 if d.aspr_reduced.feedback_sign() < 0.0 { "−" } else { "+" }
@@ -454,7 +443,7 @@ pub fn run_markdown(sc: &Scenario, cases: &[CaseResult], core: &crate::Result<Co
         sc.description,
         crate::report::run_text(sc, cases),
         sc.controller.kind,
-        design_markdown(sc, core)
+        design_markdown(core)
     );
     if let Some(a) = a {
         s.push_str(&format!("\n## Analysis\n\n```text\n{}```\n", crate::report::analysis_text(sc, a)));

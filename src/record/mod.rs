@@ -53,6 +53,7 @@ use rerun::blueprint::Blueprint;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+pub use layout::Playback;
 pub use read::Rrd;
 pub(crate) use style::rerr;
 
@@ -193,8 +194,8 @@ impl Recorder {
     }
 
     /// Logs an analysis (`Kind::Analysis` layout unless more follows).
-    pub fn analysis(&self, sc: &Scenario, a: &Analysis) -> Result<()> {
-        log::analysis(&self.rec, sc, a).map_err(|e| rerr("logging the analysis", e))
+    pub fn analysis(&self, a: &Analysis) -> Result<()> {
+        log::analysis(&self.rec, a).map_err(|e| rerr("logging the analysis", e))
     }
 
     /// Logs the pole–zero map of the design alone (cheap; for run recordings).
@@ -214,8 +215,8 @@ impl Recorder {
 
     /// Sends the default layout for what was logged (with the 3D view's camera, `layout::send`);
     /// `cases`: the run's cases, whose paths the run views show (none for an analysis).
-    pub fn blueprint(&self, kind: Kind, sc: &Scenario, cases: &[CaseResult]) -> Result<()> {
-        layout::send(&self.rec, kind, sc, &case_prefixes(cases)).map_err(|e| rerr("sending the blueprint", e))
+    pub fn blueprint(&self, kind: Kind, sc: &Scenario, cases: &[CaseResult], playback: Playback) -> Result<()> {
+        layout::send(&self.rec, kind, sc, &case_prefixes(cases), playback).map_err(|e| rerr("sending the blueprint", e))
     }
 
     /// Flushes everything to the sink; for a file, writes its footer.
@@ -248,33 +249,38 @@ impl Recorder {
 }
 
 /// Records an analysis: pole–zero map, sweep, friction, Bode, root loci, report, layout.
-pub fn record_analysis(sink: &Sink, sc: &Scenario, a: &Analysis) -> Result<()> {
+pub fn record_analysis(sink: &Sink, playback: Playback, sc: &Scenario, a: &Analysis) -> Result<()> {
     let r = open(sink, &format!("{} (analysis)", sc.name), None)?;
-    r.blueprint(Kind::Analysis, sc, &[])?;
-    r.analysis(sc, a)?;
+    r.blueprint(Kind::Analysis, sc, &[], playback)?;
+    r.analysis(a)?;
     r.report(&log::analysis_markdown(sc, a))?;
     r.finish()
 }
 
-/// Records a run: signals and field of every case, the design's pole–zero map, report, layout.
-pub fn record_run(sink: &Sink, sc: &Scenario, cases: &[CaseResult]) -> Result<()> {
+/// Records a run: signals and field of every case, the design's pole–zero map (from `core`,
+/// the scenario's [`crate::analysis::core`]; its error goes into the report), report, layout.
+pub fn record_run(
+    sink: &Sink,
+    playback: Playback,
+    sc: &Scenario,
+    cases: &[CaseResult],
+    core: &Result<crate::analysis::Core>,
+) -> Result<()> {
     let r = open(sink, &format!("{} (run)", sc.name), None)?;
-    r.blueprint(Kind::Run, sc, cases)?;
-    // one core analysis (~10 ms at n = 100) for the pole-zero map and the report's design
-    let core = crate::analysis::core(sc);
-    if let Ok(c) = &core {
+    r.blueprint(Kind::Run, sc, cases, playback)?;
+    if let Ok(c) = core {
         r.design(c)?;
     }
     r.run(sc, cases)?;
-    r.report(&log::run_markdown(sc, cases, &core, None))?;
+    r.report(&log::run_markdown(sc, cases, core, None))?;
     r.finish()
 }
 
 /// Records analysis and run of one scenario into one recording (the CI snapshot).
-pub fn record_full(sink: &Sink, sc: &Scenario, a: &Analysis, cases: &[CaseResult]) -> Result<()> {
+pub fn record_full(sink: &Sink, playback: Playback, sc: &Scenario, a: &Analysis, cases: &[CaseResult]) -> Result<()> {
     let r = open(sink, &sc.name, None)?;
-    r.blueprint(Kind::Full, sc, cases)?;
-    r.analysis(sc, a)?;
+    r.blueprint(Kind::Full, sc, cases, playback)?;
+    r.analysis(a)?;
     r.run(sc, cases)?;
     r.report(&log::run_markdown(sc, cases, &Ok(a.core.clone()), Some(a)))?;
     r.finish()

@@ -15,7 +15,7 @@ use crate::model::friction::Friction;
 use crate::model::shaft::Shaft;
 use nalgebra::DMatrix;
 
-pub use super::wsolve::WSolver;
+pub use super::wsolve::{JacParts, WSolver};
 
 /// The controller of a run.
 #[derive(Debug, Clone)]
@@ -54,19 +54,6 @@ pub struct LoopOutputs {
     pub yr: f64,
     /// Adaptive gain k [N m s/rad] (k_P for PI).
     pub k: f64,
-}
-
-/// Jacobian pieces: plant block tridiagonal, controller coupled through ω₀ and u only.
-#[derive(Debug, Clone)]
-pub struct JacParts {
-    /// ∂ẋ_plant/∂x_plant, including the friction slope at ω_n and b₀ ∂u/∂ω₀ at (0, 0).
-    pub tri: Tridiag,
-    /// ∂u/∂c (controller states); enters row ω₀ times b₀.
-    pub u_c: Vec<f64>,
-    /// ∂ċ/∂ω₀.
-    pub g_w0: Vec<f64>,
-    /// ∂ċ/∂c.
-    pub g_c: DMatrix<f64>,
 }
 
 /// The closed loop.

@@ -15,6 +15,7 @@ use crate::error::{Error, Result};
 use crate::model::friction::Friction;
 use crate::model::shaft::Shaft;
 use crate::scenario::{limits, ControllerKind, Scenario};
+use crate::signal::Signal;
 use closed_loop::{ClosedLoop, Controller};
 use integrate::{hermite, Divergence, Stats, Tolerances};
 use metrics::{Oscillation, StepMetrics};
@@ -40,6 +41,22 @@ pub struct Trace {
     /// φ̇(z_i, t) at min(n + 1, `sim.field_nodes`) points evenly spaced from z = 0 to z = L
     /// ([`FieldGrid`]; every node up to n = 100 by default), one vector per snapshot.
     pub field: Vec<Vec<f64>>,
+}
+
+impl Trace {
+    /// The samples of signal `s` (on [`Trace::t`]).
+    pub fn signal(&self, s: Signal) -> &[f64] {
+        match s {
+            Signal::R => &self.r,
+            Signal::Yr => &self.yr,
+            Signal::Omega0 => &self.omega0,
+            Signal::OmegaL => &self.omega_l,
+            Signal::Ytilde => &self.ytilde,
+            Signal::E => &self.e,
+            Signal::U => &self.u,
+            Signal::K => &self.k,
+        }
+    }
 }
 
 /// How many samples to make room for: `want` within `cap`, none if `want` is not finite.
@@ -653,4 +670,24 @@ fn for_cases<T: Send>(
             f(&sc.with_case(c), ctrl.clone(), &name)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Signal, Trace};
+
+    #[test]
+    fn each_signal_reads_its_own_column_of_a_trace() {
+        let mut tr = Trace::default();
+        for (i, v) in
+            [&mut tr.r, &mut tr.yr, &mut tr.omega0, &mut tr.omega_l, &mut tr.ytilde, &mut tr.e, &mut tr.u, &mut tr.k]
+                .into_iter()
+                .enumerate()
+        {
+            v.push(i as f64);
+        }
+        for (i, s) in Signal::TRACE.into_iter().enumerate() {
+            assert_eq!(tr.signal(s), &[i as f64]);
+        }
+    }
 }

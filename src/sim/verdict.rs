@@ -302,7 +302,7 @@ pub fn assess(sc: &Scenario, cl: &ClosedLoop, trace: &Trace, divergence: Option<
     let mut ripples = Vec::new();
     if divergence.is_none() {
         for sig in Signal::SPEEDS {
-            if let Some(r) = metrics::ripple(sig.name(), &trace.t, sig.of(trace), from) {
+            if let Some(r) = metrics::ripple(sig.name(), &trace.t, trace.signal(sig), from) {
                 ripples.push(r);
             }
         }
@@ -334,7 +334,7 @@ pub fn assess(sc: &Scenario, cl: &ClosedLoop, trace: &Trace, divergence: Option<
     let range = if range[0] <= range[1] { range } else { [speed, speed] };
     // resolution of the simulated signals: ten times the integrator's tolerance there
     let resolved = |r: &Ripple| {
-        let level = Signal::from_name(&r.signal).unwrap_or(Signal::OmegaL).of(trace).last().copied().unwrap_or(0.0);
+        let level = trace.signal(Signal::from_name(&r.signal).unwrap_or(Signal::OmegaL)).last().copied().unwrap_or(0.0);
         r.amplitude > 10.0 * (sc.sim.atol + sc.sim.rtol * level.abs())
     };
     let rip = dominant.map(|i| &ripples[i]);
@@ -364,7 +364,7 @@ pub fn assess(sc: &Scenario, cl: &ClosedLoop, trace: &Trace, divergence: Option<
         Some([sg, w]) if sg >= 0.0 && w > 0.0 => {
             let band = Some([0.98 * w, 1.02 * w]);
             let [a, b] =
-                Signal::SPEEDS.map(|sig| metrics::ripple_near(sig.name(), &trace.t, sig.of(trace), from, band));
+                Signal::SPEEDS.map(|sig| metrics::ripple_near(sig.name(), &trace.t, trace.signal(sig), from, band));
             match (a, b) {
                 (Some(a), Some(b)) => Some(if b.amplitude > a.amplitude { b } else { a }),
                 (a, b) => a.or(b),

@@ -20,8 +20,21 @@
 //! positive-feedback controller. A pivot smaller than 1e-10 of its row falls back to the
 //! partially pivoted LU of the whole plant block ([`TriLu`]), so nothing is assumed.
 
-use super::closed_loop::JacParts;
-use crate::linear::tridiag::TriLu;
+use crate::linear::tridiag::{TriLu, Tridiag};
+use nalgebra::DMatrix;
+
+/// Jacobian pieces: plant block tridiagonal, controller coupled through ω₀ and u only.
+#[derive(Debug, Clone)]
+pub struct JacParts {
+    /// ∂ẋ_plant/∂x_plant, including the friction slope at ω_n and b₀ ∂u/∂ω₀ at (0, 0).
+    pub tri: Tridiag,
+    /// ∂u/∂c (controller states); enters row ω₀ times b₀.
+    pub u_c: Vec<f64>,
+    /// ∂ċ/∂ω₀.
+    pub g_w0: Vec<f64>,
+    /// ∂ċ/∂c.
+    pub g_c: DMatrix<f64>,
+}
 
 /// Reusable solver for W = I − g J.
 #[derive(Debug, Clone)]
@@ -309,8 +322,7 @@ impl SmallLu {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::linear::tridiag::Tridiag;
-    use nalgebra::{DMatrix, DVector};
+    use nalgebra::DVector;
 
     fn parts(tri: Tridiag, m: usize, seed: u64) -> JacParts {
         let r = |i: u64| {

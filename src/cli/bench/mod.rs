@@ -1,10 +1,110 @@
-//! The `pfclab bench` measurements (wall time, median of repetitions; one thread).
+//! `pfclab bench`: the measurements (wall time, median of repetitions; one thread), and the
+//! whole suite as a report ([`report`]).
 
-use crate::analysis;
-use crate::error::Result;
-use crate::scenario::Scenario;
+use super::common::{Antialias, Overrides};
+use pfclab::analysis;
+use pfclab::error::{Error, Result};
+use pfclab::scenario::Scenario;
 use std::fmt::Write;
+use std::path::PathBuf;
 use std::time::Instant;
+
+/// The arguments of `pfclab bench`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Grid sizes.
+    #[arg(long, value_delimiter = ',', default_value = "50,100,200,400")]
+    n: Vec<usize>,
+    /// Repetitions per size (the median is reported).
+    #[arg(long, default_value_t = 15)]
+    reps: usize,
+    /// Time this scenario's simulation instead of the analysis.
+    #[arg(long)]
+    sim: Option<PathBuf>,
+    /// Relative tolerance of the simulation (default: the scenario's).
+    #[arg(long)]
+    rtol: Option<f64>,
+    /// Absolute tolerance of the simulation [rad/s] (default: the scenario's).
+    #[arg(long)]
+    atol: Option<f64>,
+    /// Time the app instead: k_fr slider change → updated plots (headless, live tolerances,
+    /// which --rtol/--atol set), on this scenario (name or file; default scenario1-tracking);
+    /// --reps = slider moves.
+    #[arg(long, num_args = 0..=1, default_missing_value = "scenario1-tracking")]
+    gui: Option<PathBuf>,
+    /// With --gui: anti-aliased lines and shapes on (as on a GPU, the default; auto is on
+    /// too, as there is no window) or off (as `pfclab gui` draws on a software OpenGL);
+    /// the tris column counts what that gives.
+    #[arg(long, value_enum, default_value_t = Antialias::On)]
+    antialias: Antialias,
+    /// Compare the integration methods (modal, rodas4) on this scenario against a tight
+    /// Rodas4 reference: steps, evaluations, wall time and the largest error of φ̇₀, φ̇_L.
+    #[arg(long, num_args = 0..=1, default_missing_value = "scenario1-tracking")]
+    methods: Option<PathBuf>,
+    /// Simulated time for --methods and --export [s] (default: the scenario's).
+    #[arg(long)]
+    t_end: Option<f64>,
+    /// Print this scenario's closed loop (at the first --n) as JSON for an outside solver
+    /// (bench/scipy/reference.py).
+    #[arg(long)]
+    export: Option<PathBuf>,
+    /// Run the benchmark suite (analysis, simulation, methods, app, atlas pilot and 41 × 41
+    /// atlas) and write it as Markdown with the date, commit, machine and each row's
+    /// command (default bench/REPORT.md; run from the repository root).
+    #[arg(long, value_name = "FILE.md", num_args = 0..=1, default_missing_value = "bench/REPORT.md")]
+    report: Option<PathBuf>,
+    /// With --report: only the rows whose title contains this text.
+    #[arg(long, requires = "report")]
+    only: Option<String>,
+}
+
+/// Runs the benchmark asked for and prints it (or writes the report).
+pub fn run(a: Args) -> Result<()> {
+    let reps = a.reps.max(1);
+    if let Some(p) = a.report {
+        let exe = std::env::current_exe()
+            .map_err(|e| Error::Other(format!("bench --report: cannot find this binary: {e}")))?;
+        report::write_report(&exe, &p, a.only.as_deref())?;
+        println!("wrote {}", p.display());
+    } else if let Some(p) = a.export {
+        println!("{}", export_model(&p, a.n.first().copied().unwrap_or(100), a.t_end)?);
+    } else if let Some(p) = a.methods {
+        print!("{}", methods_bench(&p, &a.n, reps, a.t_end)?);
+    } else if let Some(p) = a.gui {
+        print!("{}", gui_bench(&p, &a.n, reps, a.rtol, a.atol, a.antialias)?);
+    } else if let Some(p) = a.sim {
+        print!("{}", sim_bench(&p, &a.n, reps, &Overrides::tolerances(a.rtol, a.atol))?);
+    } else {
+        print!("{}", analysis_bench(&a.n, reps)?);
+    }
+    Ok(())
+}
+
+/// The app's latency benchmark ([`pfclab::app::bench::gui_latency`]).
+#[cfg(feature = "gui")]
+fn gui_bench(
+    path: &std::path::Path,
+    n: &[usize],
+    reps: usize,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+    antialias: Antialias,
+) -> Result<String> {
+    pfclab::app::bench::gui_latency(path, n, reps, rtol, atol, antialias.forced().unwrap_or(true))
+}
+
+/// A build without the app cannot time it.
+#[cfg(not(feature = "gui"))]
+fn gui_bench(
+    _: &std::path::Path,
+    _: &[usize],
+    _: usize,
+    _: Option<f64>,
+    _: Option<f64>,
+    _: Antialias,
+) -> Result<String> {
+    Err(Error::Other("bench --gui needs the `gui` feature".into()))
+}
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -77,10 +177,10 @@ pub fn sim_bench(
     scenario: &std::path::Path,
     ns: &[usize],
     reps: usize,
-    ov: &crate::runner::Overrides,
+    ov: &super::common::Overrides,
 ) -> Result<String> {
     let mut s = String::new();
-    let mut base = crate::scenario::bundled::resolve(scenario)?.0;
+    let mut base = pfclab::scenario::bundled::resolve(scenario)?.0;
     ov.apply(&mut base);
     let _ = writeln!(
         s,
@@ -104,7 +204,7 @@ pub fn sim_bench(
         let mut last = None;
         for _ in 0..reps {
             let t = Instant::now();
-            let r = crate::sim::run_scenario(&sc)?;
+            let r = pfclab::sim::run_scenario(&sc)?;
             walls.push(t.elapsed().as_secs_f64() * 1e3);
             sims.push(r.iter().map(|c| c.wall_ms).sum::<f64>());
             last = Some(r);
@@ -129,7 +229,7 @@ pub fn sim_bench(
 }
 
 /// One run's accuracy against a reference run on the same output grid.
-fn max_errors(r: &crate::sim::CaseResult, reference: &crate::sim::CaseResult) -> (f64, f64) {
+fn max_errors(r: &pfclab::sim::CaseResult, reference: &pfclab::sim::CaseResult) -> (f64, f64) {
     let m = r.trace.t.len().min(reference.trace.t.len());
     let e = |a: &[f64], b: &[f64]| a[..m].iter().zip(&b[..m]).fold(0.0f64, |acc, (x, y)| acc.max((x - y).abs()));
     (e(&r.trace.omega0, &reference.trace.omega0), e(&r.trace.omega_l, &reference.trace.omega_l))
@@ -139,9 +239,9 @@ fn max_errors(r: &crate::sim::CaseResult, reference: &crate::sim::CaseResult) ->
 /// modal steps and decompositions, wall time (median of `reps`) and the largest error of φ̇₀
 /// and φ̇_L over the whole run against a tight Rodas4 reference (rtol 1e-10, atol 1e-11).
 pub fn methods_bench(scenario: &std::path::Path, ns: &[usize], reps: usize, t_end: Option<f64>) -> Result<String> {
-    use crate::scenario::Method;
+    use pfclab::scenario::Method;
     let mut s = String::new();
-    let mut base = crate::scenario::bundled::resolve(scenario)?.0;
+    let mut base = pfclab::scenario::bundled::resolve(scenario)?.0;
     if let Some(t) = t_end {
         base.sim.t_end = t;
     }
@@ -159,12 +259,12 @@ pub fn methods_bench(scenario: &std::path::Path, ns: &[usize], reps: usize, t_en
         let mut sc = base.clone();
         sc.plant.n = n;
         sc.validate()?;
-        let ctrl = crate::sim::controller_for(&sc)?;
+        let ctrl = pfclab::sim::controller_for(&sc)?;
         let mut rsc = sc.clone();
         rsc.sim.method = Method::Rodas4;
         rsc.sim.rtol = 1e-10;
         rsc.sim.atol = 1e-11;
-        let reference = crate::sim::simulate(&rsc, ctrl.clone(), "reference")?;
+        let reference = pfclab::sim::simulate(&rsc, ctrl.clone(), "reference")?;
         let _ = writeln!(
             s,
             "{:>5} {:>7} {:>7.0e} {:>9} {:>8} {:>9} {:>8} {:>7} {:>10.1} {:>10} {:>10}",
@@ -189,7 +289,7 @@ pub fn methods_bench(scenario: &std::path::Path, ns: &[usize], reps: usize, t_en
                 let mut walls = Vec::new();
                 let mut last = None;
                 for _ in 0..reps {
-                    let r = crate::sim::simulate(&c, ctrl.clone(), "bench")?;
+                    let r = pfclab::sim::simulate(&c, ctrl.clone(), "bench")?;
                     walls.push(r.wall_ms);
                     last = Some(r);
                 }
@@ -221,22 +321,22 @@ pub fn methods_bench(scenario: &std::path::Path, ns: &[usize], reps: usize, t_en
 /// the friction (4), the controller (F in its state space, sign, λ, ξ, k0; or PI), the
 /// initial state and the reference. Only scenarios without noise and disturbances.
 pub fn export_model(scenario: &std::path::Path, n: usize, t_end: Option<f64>) -> Result<String> {
-    use crate::sim::closed_loop::{ClosedLoop, Controller};
-    let mut sc = crate::scenario::bundled::resolve(scenario)?.0;
+    use pfclab::sim::closed_loop::{ClosedLoop, Controller};
+    let mut sc = pfclab::scenario::bundled::resolve(scenario)?.0;
     sc.plant.n = n;
     if let Some(t) = t_end {
         sc.sim.t_end = t;
     }
     sc.validate()?;
     if sc.noise.variance > 0.0 || !sc.disturbances.is_empty() || !sc.cases.is_empty() {
-        return Err(crate::error::Error::Other(
+        return Err(pfclab::Error::Other(
             "bench --export: only scenarios without noise, disturbances and cases".into(),
         ));
     }
-    let ctrl = crate::sim::controller_for(&sc)?;
+    let ctrl = pfclab::sim::controller_for(&sc)?;
     let cl = ClosedLoop::new(
-        crate::model::shaft::Shaft::new(&sc.plant),
-        crate::model::friction::Friction::from(&sc.friction),
+        pfclab::model::shaft::Shaft::new(&sc.plant),
+        pfclab::model::friction::Friction::from(&sc.friction),
         ctrl,
     );
     let x0 = cl.initial_state(sc.sim.initial_speed);

@@ -1,0 +1,75 @@
+//! `pfclab analyze`: the linear analysis of one scenario, as a report, as JSON, or as a
+//! recording.
+
+use super::common::{self, SinkArgs};
+use pfclab::scenario::Linearize;
+use pfclab::{report, Error, Result};
+use std::path::PathBuf;
+
+/// The arguments of `pfclab analyze`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scenario: a bundled name (`pfclab scenarios`) or a TOML file; default: the
+    /// built-in nominal design of the paper (the `paper` scenario).
+    scenario: Option<PathBuf>,
+    /// Override the linearization slope k_fr [N m s].
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "speed")]
+    kfr: Option<f64>,
+    /// Linearize at the slope of (4) at this load speed [rad/s] instead.
+    #[arg(long)]
+    speed: Option<f64>,
+    /// Override the number of grid intervals n.
+    #[arg(long)]
+    n: Option<usize>,
+    /// Print one JSON object instead of the report.
+    #[arg(long)]
+    json: bool,
+    /// Leave the wall times out (JSON `timing_ms`, the `timing:` line), so that the same
+    /// inputs give byte-identical output.
+    #[arg(long)]
+    no_timing: bool,
+    #[command(flatten)]
+    rec: SinkArgs,
+}
+
+/// Analyzes, prints, records. A failed PFC design is reported with what did work, and is
+/// still a failure.
+pub fn run(a: Args) -> Result<()> {
+    #[cfg(feature = "rerun")]
+    let sink = a.rec.sink()?;
+    #[cfg(not(feature = "rerun"))]
+    a.rec.refuse()?;
+    let mut sc = common::load(&a.scenario)?;
+    if let Some(k) = a.kfr {
+        sc.design.design_slope = k;
+        sc.design.linearize = Linearize::DesignSlope;
+    }
+    if let Some(w) = a.speed {
+        sc.design.operating_speed = w;
+        sc.design.linearize = Linearize::OperatingSpeed;
+    }
+    if let Some(n) = a.n {
+        sc.plant.n = n;
+    }
+    sc.validate()?;
+    let an = pfclab::analysis::analyze(&sc)?;
+    if a.json {
+        let mut v = report::analysis_json(&sc, &an);
+        if a.no_timing {
+            report::strip_timing(&mut v);
+        }
+        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+    } else {
+        let text = report::analysis_text(&sc, &an);
+        print!("{}", if a.no_timing { report::drop_timing_lines(&text) } else { text });
+    }
+    #[cfg(feature = "rerun")]
+    if let Some(s) = sink {
+        pfclab::record::record_analysis(&s, a.rec.playback(), &sc, &an)?;
+        common::written(&s);
+    }
+    if let Err(e) = &an.core.design {
+        return Err(Error::Other(format!("the PFC design failed: {e}")));
+    }
+    Ok(())
+}
