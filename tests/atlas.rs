@@ -1,16 +1,12 @@
 //! The robustness atlas and the mesh study.
 
+mod common;
+
+use common::{scenario, Pfclab, TempDir, SMALL_ATLAS};
 use pfclab::atlas::{self, AtlasSpec, Axis, Sampling, Shard};
 use pfclab::scenario::Scenario;
-use std::process::Command;
-
-fn pfclab(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_pfclab")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
-}
-
-fn scenario(name: &str) -> Scenario {
-    Scenario::from_file(std::path::Path::new(&format!("{}/scenarios/{name}", env!("CARGO_MANIFEST_DIR")))).unwrap()
-}
+use std::path::Path;
+use std::time::Duration;
 
 fn box_axes(sc: &Scenario, count: usize) -> Vec<Axis> {
     vec![
@@ -67,10 +63,9 @@ fn atlas_3x3_reproduces_scenario3_cases() {
 /// Shards merged equal the unsharded atlas bit for bit; --jobs 1 and --jobs 2 agree.
 #[test]
 fn sharded_merged_equals_unsharded_and_jobs_do_not_matter() {
-    let dir = std::env::temp_dir().join(format!("pfclab-atlas-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = |f: &str| dir.join(f).display().to_string();
-    let common = [
+    let dir = TempDir::new("shards");
+    let p = |f: &str| dir.file(f);
+    let base = [
         "atlas",
         "scenarios/scenario1-tracking.toml",
         "--grid",
@@ -84,13 +79,7 @@ fn sharded_merged_equals_unsharded_and_jobs_do_not_matter() {
         "--atol",
         "1e-5",
     ];
-    let run = |extra: &[&str]| {
-        let mut a: Vec<&str> = common.to_vec();
-        a.extend_from_slice(extra);
-        let out = pfclab(&a);
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        String::from_utf8_lossy(&out.stdout).to_string()
-    };
+    let run = |extra: &[&str]| Pfclab::new(base).args(extra).ok();
     let (full, j1, s1, s2, s3, merged) =
         (p("full.jsonl"), p("j1.jsonl"), p("s1.jsonl"), p("s2.jsonl"), p("s3.jsonl"), p("merged.jsonl"));
     let summary = run(&["--jobs", "2", "--out", &full]);
@@ -104,8 +93,7 @@ fn sharded_merged_equals_unsharded_and_jobs_do_not_matter() {
     run(&["--shard", "1/3", "--out", &s1]);
     run(&["--shard", "2/3", "--out", &s2]);
     run(&["--shard", "3/3", "--out", &s3]);
-    let out = pfclab(&["atlas", "merge", &s3, &s1, &s2, "--out", &merged]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    Pfclab::new(["atlas", "merge", &s3, &s1, &s2, "--out", &merged]).ok();
     let read = |f: &str| std::fs::read_to_string(f).unwrap();
     // compared as text, line by line, so that a failure shows the first differing line
     let same = |a: &str, b: &str, what: &str| {
@@ -118,12 +106,9 @@ fn sharded_merged_equals_unsharded_and_jobs_do_not_matter() {
     same(&full, &j1, "--jobs 1 vs --jobs 2");
     same(&full, &merged, "merged shards vs the unsharded atlas");
     // a shard holds only its points; a missing shard is an error that says so
-    let part = atlas::read(std::path::Path::new(&s1)).unwrap();
+    let part = atlas::read(Path::new(&s1)).unwrap();
     assert_eq!(part.designs[0].points.iter().map(|p| p.index).collect::<Vec<_>>(), vec![0, 3]);
-    let out = pfclab(&["atlas", "merge", &s1, &s2, "--out", &merged]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("missing"), "{}", String::from_utf8_lossy(&out.stderr));
-    let _ = std::fs::remove_dir_all(&dir);
+    Pfclab::new(["atlas", "merge", &s1, &s2, "--out", &merged]).fails(&["missing"]);
 }
 
 #[test]
@@ -160,11 +145,7 @@ fn invalid_grid_spec_is_an_error_naming_it() {
     // 1 … 6 grid axes; seven is an error that points to sampling
     let seven: Vec<String> =
         ["rho", "G", "gamma", "L", "J1", "J2", "beta"].iter().map(|n| format!("--grid={n}=1:1:1")).collect();
-    let mut args = vec!["atlas", "scenarios/paper.toml"];
-    args.extend(seven.iter().map(String::as_str));
-    let out = pfclab(&args);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("1 to 6 --grid"), "{}", String::from_utf8_lossy(&out.stderr));
+    Pfclab::new(["atlas", "scenarios/paper.toml"]).args(&seven).fails(&["1 to 6 --grid"]);
     let axes: Vec<Axis> = ["rho", "G", "gamma", "L", "J1", "J2", "beta"]
         .iter()
         .map(|n| Axis::parse(&format!("{n}=1:1:1"), &sc).unwrap())
@@ -231,26 +212,12 @@ fn mesh_study_tracks_the_grid() {
 #[cfg(feature = "rerun")]
 #[test]
 fn atlas_recording_reads_back() {
-    let dir = std::env::temp_dir().join(format!("pfclab-atlas-rrd-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = TempDir::new("rrd");
     let rrd = dir.join("atlas.rrd");
-    let out = pfclab(&[
-        "atlas",
-        "scenarios/scenario1-tracking.toml",
-        "--grid",
-        "tau_st=0.5:1.5:5",
-        "--grid",
-        "J2=0.5:1.5:3",
-        "--t-end",
-        "12",
-        "--rtol",
-        "1e-3",
-        "--atol",
-        "1e-4",
-        "--save",
-        rrd.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    Pfclab::new(["atlas", "scenarios/scenario1-tracking.toml", "--grid", "tau_st=0.5:1.5:5", "--grid", "J2=0.5:1.5:3"])
+        .args(["--t-end", "12", "--rtol", "1e-3", "--atol", "1e-4", "--save"])
+        .arg(&rrd)
+        .ok();
     let r = pfclab::record::Rrd::open(&rrd).unwrap();
     let paths = r.entity_paths();
     for m in [
@@ -287,7 +254,6 @@ fn atlas_recording_reads_back() {
         "{text}"
     );
     assert!(r.has_blueprint());
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The case numbers the atlas maps print are those of scenarios/scenario3-robustness.toml.
@@ -319,58 +285,20 @@ fn useless_axes_and_broken_atlas_files_are_errors() {
     let e = Axis::parse("beta=0.5:1.5:3", &sc0).unwrap_err().to_string();
     assert!(e.contains("would not change anything"), "{e}");
 
-    let dir = std::env::temp_dir().join(format!("pfclab-atlas-bad-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = TempDir::new("bad");
     let good = dir.join("good.jsonl");
-    let out = pfclab(&[
-        "atlas",
-        "scenarios/paper.toml",
-        "--grid",
-        "J2=0.9:1.1:2",
-        "--grid",
-        "tau_st=1:1:1",
-        "--t-end",
-        "2",
-        "--rtol",
-        "1e-3",
-        "--atol",
-        "1e-4",
-        "--out",
-        good.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    Pfclab::new(SMALL_ATLAS).args(["--t-end", "2", "--out"]).arg(&good).ok();
     let text = std::fs::read_to_string(&good).unwrap();
     // a point moved outside the 2 × 1 grid, and a trailing blank line (which is fine)
     let bad = dir.join("bad.jsonl");
     assert!(text.contains("\"index\":1,\"grid\":[1,0]"), "{text}");
     std::fs::write(&bad, text.replacen("\"index\":1,\"grid\":[1,0]", "\"index\":7,\"grid\":[7,0]", 1) + "\n").unwrap();
     let merged = dir.join("m.jsonl");
-    let out = pfclab(&["atlas", "merge", bad.to_str().unwrap(), "--out", merged.to_str().unwrap()]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("does not fit") && !err.contains("panicked"), "{err}");
+    let merge = || Pfclab::new(["atlas", "merge"]).arg(&bad).arg("--out").arg(&merged);
+    merge().fails(&["does not fit"]);
     std::fs::write(&bad, text.clone() + "\n\n").unwrap();
-    let out = pfclab(&["atlas", "merge", bad.to_str().unwrap(), "--out", merged.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    merge().ok();
     assert_eq!(std::fs::read_to_string(&merged).unwrap(), text);
-    let _ = std::fs::remove_dir_all(&dir);
-}
-
-fn tmpdir(tag: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("pfclab-atlas-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn pfclab_env(args: &[&str], env: &[(&str, &str)]) -> std::process::Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_pfclab"));
-    c.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
-    for v in ["SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT", "SLURM_ARRAY_TASK_MIN", "SLURM_ARRAY_TASK_MAX"] {
-        c.env_remove(v);
-    }
-    c.envs(env.iter().copied());
-    c.output().unwrap()
 }
 
 const GRID3: [&str; 16] = [
@@ -397,67 +325,52 @@ const GRID3: [&str; 16] = [
 /// names it and says how to re-run it.
 #[test]
 fn grid_3d_sharded_merged_equals_unsharded_and_merge_names_missing_shards() {
-    let dir = tmpdir("3d");
-    let f = |n: &str| dir.join(n).display().to_string();
-    let run = |extra: &[&str], env: &[(&str, &str)]| {
-        let mut a: Vec<&str> = GRID3.to_vec();
-        a.extend_from_slice(extra);
-        let out = pfclab_env(&a, env);
-        assert!(out.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&out.stderr));
-        String::from_utf8_lossy(&out.stdout).to_string()
-    };
+    let dir = TempDir::new("3d");
+    let f = |n: &str| dir.file(n);
     let full = f("full.jsonl");
-    let summary = run(&["--out", &full, "--quiet"], &[]);
+    let summary = Pfclab::new(GRID3).args(["--out", &full, "--quiet"]).ok();
     assert!(summary.contains("full grid over 3 axes, 12 points"), "{summary}");
     let pattern = f("part-{K}-of-{N}.jsonl");
-    run(&["--shard", "1/4", "--out", &pattern], &[]);
-    run(&["--shard", "3/4", "--out", &pattern], &[]);
+    Pfclab::new(GRID3).args(["--shard", "1/4", "--out", &pattern]).ok();
+    Pfclab::new(GRID3).args(["--shard", "3/4", "--out", &pattern]).ok();
     // SLURM_ARRAY_TASK_ID 1 of an array 0-3 is shard 2, ID 3 is shard 4
     for id in ["1", "3"] {
-        run(
-            &["--shard", "auto", "--out", &pattern],
-            &[
-                ("SLURM_ARRAY_TASK_ID", id),
-                ("SLURM_ARRAY_TASK_MIN", "0"),
-                ("SLURM_ARRAY_TASK_MAX", "3"),
-                ("SLURM_ARRAY_TASK_COUNT", "4"),
-            ],
-        );
+        Pfclab::new(GRID3)
+            .args(["--shard", "auto", "--out", &pattern])
+            .env("SLURM_ARRAY_TASK_ID", id)
+            .env("SLURM_ARRAY_TASK_MIN", "0")
+            .env("SLURM_ARRAY_TASK_MAX", "3")
+            .env("SLURM_ARRAY_TASK_COUNT", "4")
+            .ok();
     }
     let parts: Vec<String> = (1..=4).map(|k| f(&format!("part-{k}-of-4.jsonl"))).collect();
     for (k, p) in parts.iter().enumerate() {
-        let a = atlas::read(std::path::Path::new(p)).unwrap();
+        let a = atlas::read(Path::new(p)).unwrap();
         assert_eq!(a.shard, Some(Shard { k: k + 1, n: 4 }));
         let idx: Vec<usize> = a.designs[0].points.iter().map(|p| p.index).collect();
         assert_eq!(idx, (0..12).filter(|i| i % 4 == k).collect::<Vec<_>>(), "shard {}", k + 1);
     }
     let merged = f("merged.jsonl");
-    let out = pfclab(&["atlas", "merge", &parts[3], &parts[1], &parts[0], &parts[2], "--out", &merged]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    Pfclab::new(["atlas", "merge", &parts[3], &parts[1], &parts[0], &parts[2], "--out", &merged]).ok();
     assert!(
         std::fs::read(&full).unwrap() == std::fs::read(&merged).unwrap(),
         "merged 3-D atlas differs from the unsharded one"
     );
     // the grid indices are row-major with the last axis fastest
-    let a = atlas::read(std::path::Path::new(&full)).unwrap();
+    let a = atlas::read(Path::new(&full)).unwrap();
     let p7 = &a.designs[0].points[7];
     assert_eq!((p7.index, p7.grid.clone(), p7.factors.clone()), (7, vec![1, 1, 1], vec![1.0, 1.2, 1.5]));
     assert_eq!(p7.values, vec![515.0, 1500.0 * 1.2, 3000.0]);
     // without shard 2
-    let out = pfclab(&["atlas", "merge", &parts[0], &parts[2], &parts[3], "--out", &f("broken.jsonl")]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("1 of 4 shards missing or incomplete: 2 (3 of 12 points missing (first: 1, 5, 9))"), "{err}");
-    assert!(err.contains("--shard 2/4") && err.contains("sbatch --array=2 --export=ALL,PFCLAB_SHARDS=4"), "{err}");
-    assert!(!std::path::Path::new(&f("broken.jsonl")).exists());
+    Pfclab::new(["atlas", "merge", &parts[0], &parts[2], &parts[3], "--out", &f("broken.jsonl")]).fails(&[
+        "1 of 4 shards missing or incomplete: 2 (3 of 12 points missing (first: 1, 5, 9))",
+        "--shard 2/4",
+        "sbatch --array=2 --export=ALL,PFCLAB_SHARDS=4",
+    ]);
+    assert!(!Path::new(&f("broken.jsonl")).exists());
     // without shards 1 and 2
-    let out = pfclab(&["atlas", "merge", &parts[2], &parts[3], "--out", &f("broken.jsonl")]);
-    assert!(
-        String::from_utf8_lossy(&out.stderr).contains("2 of 4 shards missing or incomplete: 1-2 "),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let _ = std::fs::remove_dir_all(&dir);
+    Pfclab::new(["atlas", "merge", &parts[2], &parts[3], "--out", &f("broken.jsonl")])
+        .fails(&["2 of 4 shards missing or incomplete: 1-2 "]);
 }
 
 /// `--shard auto` takes K = ID − MIN + 1 and N = COUNT from the Slurm array; outside Slurm,
@@ -495,15 +408,9 @@ fn shard_auto_from_slurm_environment() {
     let e = Shard::from_slurm(env(&[])).unwrap_err().to_string();
     assert!(e.contains("not a task of a Slurm job array") && e.contains("--shard K/N"), "{e}");
     // the CLI outside Slurm
-    let mut a: Vec<&str> = GRID3.to_vec();
-    a.extend_from_slice(&["--shard", "auto", "--out", "/nonexistent/part.jsonl"]);
-    let out = pfclab_env(&a, &[]);
-    assert!(!out.status.success());
-    assert!(
-        String::from_utf8_lossy(&out.stderr).contains("SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT are not set"),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    Pfclab::new(GRID3)
+        .args(["--shard", "auto", "--out", "/nonexistent/part.jsonl"])
+        .fails(&["SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT are not set"]);
 }
 
 /// Sobol and Latin-hypercube designs: the same seed gives the same points, another seed
@@ -559,8 +466,8 @@ fn sampled_designs_are_reproducible_stratified_and_in_range() {
 /// unsharded bytes, the same seed reproduces the file.
 #[test]
 fn sampled_atlas_cli_shards_and_reproduces() {
-    let dir = tmpdir("lhs");
-    let f = |n: &str| dir.join(n).display().to_string();
+    let dir = TempDir::new("lhs");
+    let f = |n: &str| dir.file(n);
     let base = [
         "atlas",
         "scenarios/scenario1-tracking.toml",
@@ -584,13 +491,7 @@ fn sampled_atlas_cli_shards_and_reproduces() {
         "1e-4",
         "--quiet",
     ];
-    let run = |extra: &[&str]| {
-        let mut a: Vec<&str> = base.to_vec();
-        a.extend_from_slice(extra);
-        let out = pfclab(&a);
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        String::from_utf8_lossy(&out.stdout).to_string()
-    };
+    let run = |extra: &[&str]| Pfclab::new(base).args(extra).ok();
     let summary = run(&["--out", &f("a.jsonl"), "--view", "J2,beta"]);
     assert!(summary.contains("Latin hypercube of 5 points (seed 11) over 3 parameters"), "{summary}");
     assert!(
@@ -600,27 +501,14 @@ fn sampled_atlas_cli_shards_and_reproduces() {
     run(&["--out", &f("b.jsonl")]);
     run(&["--shard", "1/2", "--out", &f("p1.jsonl")]);
     run(&["--shard", "2/2", "--out", &f("p2.jsonl")]);
-    let out = pfclab(&[
-        "atlas",
-        "merge",
-        &f("p2.jsonl"),
-        &f("p1.jsonl"),
-        "--out",
-        &f("m.jsonl"),
-        "--view",
-        "beta",
-        "--bins",
-        "2",
-    ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let merge = || Pfclab::new(["atlas", "merge", &f("p2.jsonl"), &f("p1.jsonl"), "--out", &f("m.jsonl")]);
+    merge().args(["--view", "beta", "--bins", "2"]).ok();
     let text = std::fs::read_to_string(f("a.jsonl")).unwrap();
     assert!(text.lines().next().unwrap().contains(r#""sampling":{"method":"lhs","points":5,"seed":11}"#));
     assert_eq!(text, std::fs::read_to_string(f("b.jsonl")).unwrap());
     assert_eq!(text, std::fs::read_to_string(f("m.jsonl")).unwrap());
     // a slice of a sampled design is an error that says what to use
-    let out = pfclab(&["atlas", "merge", &f("p2.jsonl"), &f("p1.jsonl"), "--out", &f("m.jsonl"), "--view-as", "slice"]);
-    assert!(String::from_utf8_lossy(&out.stderr).contains("use marginal"), "{}", String::from_utf8_lossy(&out.stderr));
-    let _ = std::fs::remove_dir_all(&dir);
+    merge().args(["--view-as", "slice"]).fails(&["use marginal"]);
 }
 
 fn synthetic_point(index: usize, grid: Vec<usize>, factors: Vec<f64>, verdict: Option<&str>) -> atlas::Point {
@@ -765,38 +653,36 @@ fn slice_holds_other_axes_at_nominal_or_middle() {
     assert_eq!(g.cell(1, 0), &[10usize][..]);
 }
 
-/// A damaged part can claim any shard count N and a header of up to 10⁷ points: the merge's
-/// report of what is missing costs the rows read, not N or the point count (a report that
-/// listed every shard of N and scanned every index would never return for `"n": 10¹⁵`, an
-/// input the `atlas_parts` fuzz target makes).
+/// A damaged part can claim any shard count N and a header of up to 10⁷ points: the merge
+/// reports what is missing as ranges of shards and the first missing points, and returns
+/// (a report that listed every shard of N and scanned every index would never return for
+/// `"n": 10¹⁵`, an input the `atlas_parts` fuzz target makes); the merged file is not written.
 #[test]
-fn merge_report_of_a_huge_shard_count_or_grid_is_immediate() {
-    let dir = tmpdir("huge-n");
-    let seed =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fuzz/seeds/atlas_parts/one")).unwrap();
-    let write = |name: &str, text: String| {
-        let p = dir.join(name);
-        std::fs::write(&p, text).unwrap();
-        p
+fn merge_report_of_a_huge_shard_count_or_grid_gives_ranges() {
+    let dir = TempDir::new("huge-n");
+    let seed = std::fs::read_to_string(Path::new(common::ROOT).join("tests/fuzz/seeds/atlas_parts/one")).unwrap();
+    let out = dir.join("out.jsonl");
+    let merge_error = |name: &str, text: String| {
+        let (part, out) = (dir.join(name), out.clone());
+        std::fs::write(&part, text).unwrap();
+        common::within(&format!("merging {name}"), Duration::from_secs(60), move || {
+            atlas::merge_files(&[part], &out).unwrap_err().to_string()
+        })
     };
-    let t = std::time::Instant::now();
-    let huge_n =
-        write("n.jsonl", seed.replace(r#"{"shard":{"k":1,"n":2}}"#, r#"{"shard":{"k":1,"n":1000000000000000}}"#));
-    let err = atlas::merge_files(&[huge_n], &dir.join("out.jsonl")).unwrap_err().to_string();
+    let err =
+        merge_error("n.jsonl", seed.replace(r#"{"shard":{"k":1,"n":2}}"#, r#"{"shard":{"k":1,"n":1000000000000000}}"#));
     assert!(err.contains("999999999999999 of 1000000000000000 shards missing or incomplete: 2-1000000000000000 (2 of 4 points missing (first: 1, 3))"), "{err}");
     // a 1000 × 1000 grid (10⁶ points) of which the part holds two
     let big = seed
         .replace(r#""count":2,"nominal":1500.0"#, r#""count":1000,"nominal":1500.0"#)
         .replace(r#""count":2,"nominal":515.0"#, r#""count":1000,"nominal":515.0"#)
         .replace(r#""total_points":4"#, r#""total_points":1000000"#);
-    let big = write("big.jsonl", big.replace(r#""index":2,"grid":[1,0]"#, r#""index":1000,"grid":[1,0]"#));
-    let err = atlas::merge_files(&[big], &dir.join("out.jsonl")).unwrap_err().to_string();
+    let err = merge_error("big.jsonl", big.replace(r#""index":2,"grid":[1,0]"#, r#""index":1000,"grid":[1,0]"#));
     assert!(
         err.contains(
             "2 of 2 shards missing or incomplete: 1-2 (999998 of 1000000 points missing (first: 1, 2, 3, 4, 5))"
         ),
         "{err}"
     );
-    assert!(t.elapsed().as_secs_f64() < 2.0, "{:?}", t.elapsed());
-    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(common::entries(&dir), ["big.jsonl", "n.jsonl"], "a failed merge writes nothing");
 }

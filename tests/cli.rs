@@ -1,16 +1,11 @@
 //! The CLI as a user runs it.
 
-use std::process::Command;
+mod common;
 
-fn pfclab(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_pfclab")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
-}
-
+use common::{repo_scenarios, Pfclab, TempDir};
 #[test]
 fn analyze_json_has_every_key() {
-    let out = pfclab(&["analyze", "scenarios/paper.toml", "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = Pfclab::new(["analyze", "scenarios/paper.toml", "--json"]).json();
     for k in ["n", "kfr", "relative_degree", "poles", "zeros", "zero_crossing_kfr", "real_pole_crossing_kfr"] {
         assert!(!v[k].is_null(), "missing {k}");
     }
@@ -42,9 +37,7 @@ fn analyze_json_has_every_key() {
 
 #[test]
 fn analyze_text_shows_paper_table_and_overrides_work() {
-    let out = pfclab(&["analyze", "scenarios/paper.toml", "--kfr", "-50", "--n", "40"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let s = String::from_utf8_lossy(&out.stdout);
+    let s = Pfclab::new(["analyze", "scenarios/paper.toml", "--kfr", "-50", "--n", "40"]).ok();
     assert!(s.contains("paper vs pfclab"), "{s}");
     assert!(s.contains("k_fr = -50"), "{s}");
     assert!(s.contains("n = 40"), "{s}");
@@ -52,43 +45,22 @@ fn analyze_text_shows_paper_table_and_overrides_work() {
 
 #[test]
 fn bad_input_is_a_clear_error_not_a_panic() {
-    let dir = std::env::temp_dir().join(format!("pfclab-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = TempDir::new("bad");
     let f = dir.join("bad.toml");
-    std::fs::write(&f, "[plant]\nJ2 = 0\n").unwrap();
-    let out = pfclab(&["analyze", f.to_str().unwrap()]);
-    assert!(!out.status.success());
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(e.contains("plant.J2") && !e.contains("panicked"), "{e}");
-    std::fs::write(&f, "[design]\nbogus = 1\n").unwrap();
-    let out = pfclab(&["analyze", f.to_str().unwrap()]);
-    assert!(!out.status.success());
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(e.contains("bogus"), "{e}");
-    let out = pfclab(&["analyze", "--n", "1"]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("plant.n"));
-    let out = pfclab(&["analyze", "does-not-exist.toml"]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("does-not-exist.toml"));
+    for (text, says) in [("[plant]\nJ2 = 0\n", "plant.J2"), ("[design]\nbogus = 1\n", "bogus")] {
+        std::fs::write(&f, text).unwrap();
+        Pfclab::new(["analyze"]).arg(&f).fails(&[says]);
+    }
+    Pfclab::new(["analyze", "--n", "1"]).fails(&["plant.n"]);
+    Pfclab::new(["analyze", "does-not-exist.toml"]).fails(&["does-not-exist.toml"]);
 }
 
 #[test]
 fn run_json_and_csv() {
-    let dir = std::env::temp_dir().join(format!("pfclab-run-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = TempDir::new("run");
     let csv = dir.join("s1.csv");
-    let out = pfclab(&[
-        "run",
-        "scenarios/scenario1-tracking.toml",
-        "--json",
-        "--t-end",
-        "40",
-        "--csv",
-        csv.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v =
+        Pfclab::new(["run", "scenarios/scenario1-tracking.toml", "--json", "--t-end", "40", "--csv"]).arg(&csv).json();
     assert_eq!(v["scenario"], "scenario1-tracking");
     let c = &v["cases"][0];
     for k in ["name", "stable", "k_final", "t_adapted", "metrics", "final"] {
@@ -108,9 +80,7 @@ fn run_json_and_csv() {
 fn run_all_prints_the_summary() {
     // the scenarios' own t_end: a shorter one would put scenario1-disturbance's pulses
     // (60 s, 90 s) after the end of the run, which is an error
-    let out = pfclab(&["run", "--all"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let s = String::from_utf8_lossy(&out.stdout);
+    let s = Pfclab::new(["run", "--all"]).ok();
     for name in [
         "pi-kp405",
         "pi-kp2e5",
@@ -124,29 +94,9 @@ fn run_all_prints_the_summary() {
     }
 }
 
-/// The binary run from a fresh folder outside the repository (no `scenarios/` there).
-fn outside(tag: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("pfclab-outside-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn pfclab_in(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_pfclab")).args(args).current_dir(dir).output().unwrap()
-}
-
-/// The repository's scenario files: (stem, text), sorted.
-fn repo_scenarios() -> Vec<(String, String)> {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
-    let mut v: Vec<(String, String)> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .map(|p| (p.file_stem().unwrap().to_string_lossy().into_owned(), std::fs::read_to_string(&p).unwrap()))
-        .collect();
-    v.sort();
-    v
+/// `pfclab ARGS` run from `dir`, a fresh folder outside the repository (no `scenarios/` there).
+fn pfclab_in(dir: &TempDir, args: &[&str]) -> Pfclab {
+    Pfclab::new(args).dir(dir)
 }
 
 fn description(text: &str) -> String {
@@ -156,10 +106,8 @@ fn description(text: &str) -> String {
 
 #[test]
 fn scenarios_lists_and_shows_the_bundled_files_from_anywhere() {
-    let d = outside("list");
-    let out = pfclab_in(&d, &["scenarios"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let s = String::from_utf8_lossy(&out.stdout);
+    let d = TempDir::new("list");
+    let s = pfclab_in(&d, &["scenarios"]).ok();
     let files = repo_scenarios();
     assert!(files.len() >= 8);
     // one line per file of the folder: its name and its description, nothing marked local
@@ -173,57 +121,43 @@ fn scenarios_lists_and_shows_the_bundled_files_from_anywhere() {
     }
     // show prints the file byte for byte, with or without .toml
     for (name, text) in &files {
-        let out = pfclab_in(&d, &["scenarios", "show", name]);
-        assert!(out.status.success());
-        assert_eq!(String::from_utf8_lossy(&out.stdout), *text, "{name}");
+        assert_eq!(pfclab_in(&d, &["scenarios", "show", name]).ok(), *text, "{name}");
     }
-    let out = pfclab_in(&d, &["scenarios", "show", "pi-kp405.toml"]);
-    assert_eq!(String::from_utf8_lossy(&out.stdout), files.iter().find(|f| f.0 == "pi-kp405").unwrap().1);
-    std::fs::remove_dir_all(&d).unwrap();
+    let shown = pfclab_in(&d, &["scenarios", "show", "pi-kp405.toml"]).ok();
+    assert_eq!(shown, files.iter().find(|f| f.0 == "pi-kp405").unwrap().1);
 }
 
 #[test]
 fn a_bundled_name_runs_like_the_file() {
-    let d = outside("run");
+    let d = TempDir::new("run-outside");
     let opts = ["--json", "--t-end", "35", "--n", "20", "--rtol", "1e-4", "--atol", "1e-5"];
-    let by_name = pfclab_in(&d, &[&["run", "scenario1-tracking"][..], &opts].concat());
-    assert!(by_name.status.success(), "{}", String::from_utf8_lossy(&by_name.stderr));
-    let file = format!("{}/scenarios/scenario1-tracking.toml", env!("CARGO_MANIFEST_DIR"));
-    let by_path = pfclab_in(&d, &[&["run", file.as_str()][..], &opts].concat());
-    assert!(by_path.status.success());
-    let (a, b): (serde_json::Value, serde_json::Value) =
-        (serde_json::from_slice(&by_name.stdout).unwrap(), serde_json::from_slice(&by_path.stdout).unwrap());
+    let a = pfclab_in(&d, &["run", "scenario1-tracking"]).args(opts).json();
+    let b = Pfclab::new(["run"]).arg(common::scenario_path("scenario1-tracking.toml")).args(opts).dir(&d).json();
     assert_eq!(a["scenario"], "scenario1-tracking");
     // the same scenario, so the same deterministic run: the adapted gain agrees to the bit
     let k = a["cases"][0]["k_final"].as_f64().unwrap();
     assert!(k > 1e3, "k_final = {k}");
     assert_eq!(k, b["cases"][0]["k_final"].as_f64().unwrap());
     assert_eq!(a["steps"], b["steps"]);
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]
 fn an_unknown_scenario_name_lists_the_bundled_ones() {
-    let d = outside("unknown");
+    let d = TempDir::new("unknown");
+    let names: Vec<String> = repo_scenarios().into_iter().map(|f| f.0).collect();
+    let says: Vec<&str> = std::iter::once("scenario9-nonsense").chain(names.iter().map(String::as_str)).collect();
     for cmd in [
         &["run", "scenario9-nonsense"][..],
         &["analyze", "scenario9-nonsense"],
         &["scenarios", "show", "scenario9-nonsense"],
     ] {
-        let out = pfclab_in(&d, cmd);
-        assert!(!out.status.success(), "{cmd:?}");
-        let e = String::from_utf8_lossy(&out.stderr);
-        assert!(e.contains("scenario9-nonsense") && !e.contains("panicked"), "{e}");
-        for (name, _) in repo_scenarios() {
-            assert!(e.contains(&name), "{name} not listed: {e}");
-        }
+        pfclab_in(&d, cmd).fails(&says);
     }
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]
 fn a_local_scenarios_folder_joins_and_overrides_the_bundled_set() {
-    let d = outside("local");
+    let d = TempDir::new("local");
     std::fs::create_dir_all(d.join("scenarios")).unwrap();
     std::fs::write(
         d.join("scenarios/pi-kp405.toml"),
@@ -232,39 +166,33 @@ fn a_local_scenarios_folder_joins_and_overrides_the_bundled_set() {
     .unwrap();
     std::fs::write(d.join("scenarios/zz-mine.toml"), "description = \"my own\"\n[controller]\ntype = \"none\"\n")
         .unwrap();
-    let s = String::from_utf8_lossy(&pfclab_in(&d, &["scenarios"]).stdout).into_owned();
+    let s = pfclab_in(&d, &["scenarios"]).ok();
     let line = |n: &str| s.lines().find(|l| l.starts_with(n)).unwrap_or_else(|| panic!("{n} missing: {s}")).to_string();
     assert!(line("pi-kp405").contains("my PI copy") && line("pi-kp405").contains("overrides the bundled one"), "{s}");
     assert!(line("zz-mine").contains("my own") && line("zz-mine").contains("local file"), "{s}");
     assert!(!line("pi-kp2e5").contains("local"), "{s}");
     assert_eq!(s.lines().take_while(|l| !l.is_empty()).count(), repo_scenarios().len() + 1);
-    // the name now means the local file: k_P = 300
-    let out = pfclab_in(&d, &["run", "pi-kp405", "--json", "--t-end", "2", "--n", "10"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // in this folder the name means the local file: k_P = 300
+    let v = pfclab_in(&d, &["run", "pi-kp405", "--json", "--t-end", "2", "--n", "10"]).json();
     assert_eq!(v["cases"][0]["k_final"].as_f64(), Some(300.0));
     // --all: every bundled scenario once (the local copy in place of the bundled one) plus the new one
     // (t_end past every scenario's last disturbance and measurement start: shorter is an error)
     let out =
-        pfclab_in(&d, &["run", "--all", "--json", "--t-end", "100", "--n", "10", "--rtol", "1e-3", "--atol", "1e-4"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let names: Vec<String> = serde_json::Deserializer::from_slice(&out.stdout)
+        pfclab_in(&d, &["run", "--all", "--json", "--t-end", "100", "--n", "10", "--rtol", "1e-3", "--atol", "1e-4"])
+            .ok();
+    let names: Vec<String> = serde_json::Deserializer::from_str(&out)
         .into_iter::<serde_json::Value>()
         .map(|v| v.unwrap()["scenario"].as_str().unwrap().to_string())
         .collect();
     assert_eq!(names.len(), repo_scenarios().len() + 1, "{names:?}");
     assert!(names.contains(&"zz-mine".to_string()) && names.iter().filter(|n| *n == "pi-kp405").count() == 1);
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]
 fn table2_brackets_only_for_scenario3() {
-    let d = outside("table2");
-    let opts = ["--t-end", "35", "--n", "20", "--rtol", "1e-4", "--atol", "1e-5"];
+    let d = TempDir::new("table2");
     let run = |name: &str| {
-        let out = pfclab_in(&d, &[&["run", name][..], &opts].concat());
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        String::from_utf8_lossy(&out.stdout).into_owned()
+        pfclab_in(&d, &["run", name, "--t-end", "35", "--n", "20", "--rtol", "1e-4", "--atol", "1e-5"]).ok()
     };
     let s3 = run("scenario3-robustness");
     let case =
@@ -283,5 +211,4 @@ fn table2_brackets_only_for_scenario3() {
         !case(&sd, "derived-damping").contains('[') && !sd.contains("paper §5.1") && !sd.contains("Table 2"),
         "{sd}"
     );
-    std::fs::remove_dir_all(&d).unwrap();
 }

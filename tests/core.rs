@@ -1,5 +1,7 @@
 //! Tests of the numerical core: each asserts numbers that change if the math breaks.
 
+mod common;
+
 use nalgebra::DMatrix;
 use pfclab::analysis;
 use pfclab::design::pfc;
@@ -238,8 +240,7 @@ fn bad_scenarios_name_the_key() {
 
 #[test]
 fn paper_scenario_file_is_the_default() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/paper.toml");
-    let sc = Scenario::from_file(std::path::Path::new(path)).unwrap();
+    let sc = common::scenario("paper.toml");
     let d = Scenario::paper();
     assert_eq!(sc.plant, d.plant);
     assert_eq!(sc.friction, d.friction);

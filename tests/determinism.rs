@@ -2,51 +2,29 @@
 //! `--no-timing`, which leaves the wall times out) and CSV, and .rrd files with the same
 //! decoded content apart from ids and wall-clock times.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn pfclab(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pfclab")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pfclab-det-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
-}
-
-fn ok(o: &Output) -> &[u8] {
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    &o.stdout
+use common::{succeeded, Pfclab, TempDir};
+/// The standard output, byte for byte, of `pfclab` run as `p` says (which must succeed).
+fn stdout_bytes(p: Pfclab) -> Vec<u8> {
+    let out = p.run();
+    succeeded(&out);
+    out.stdout
 }
 
 #[test]
 fn run_json_and_csv_are_byte_identical() {
     // scenario 2: noise (seeded) and the full controller, both cases of nondeterminism if any
-    let (c1, c2) = (tmp("a.csv"), tmp("b.csv"));
-    let args = |c: &PathBuf| {
-        vec![
-            "run".to_string(),
-            "scenarios/scenario2-noise.toml".into(),
-            "--json".into(),
-            "--no-timing".into(),
-            "--t-end".into(),
-            "8".into(),
-            "--n".into(),
-            "30".into(),
-            "--csv".into(),
-            c.display().to_string(),
-        ]
+    let dir = TempDir::new("run");
+    let (c1, c2) = (dir.join("a.csv"), dir.join("b.csv"));
+    let run = |csv| {
+        let args = ["run", "scenarios/scenario2-noise.toml", "--json", "--no-timing", "--t-end", "8", "--n", "30"];
+        stdout_bytes(Pfclab::new(args).arg("--csv").arg(csv))
     };
-    let a1: Vec<String> = args(&c1);
-    let a2: Vec<String> = args(&c2);
-    let o1 = pfclab(&a1.iter().map(String::as_str).collect::<Vec<_>>());
-    let o2 = pfclab(&a2.iter().map(String::as_str).collect::<Vec<_>>());
-    let (j1, j2) = (ok(&o1), ok(&o2));
+    let (j1, j2) = (run(&c1), run(&c2));
     assert_eq!(j1, j2, "JSON differs between two runs");
-    let text = String::from_utf8_lossy(j1);
-    assert!(!text.contains("wall_ms"), "--no-timing leaves wall times out");
-    let v: serde_json::Value = serde_json::from_slice(j1).unwrap();
+    assert!(!String::from_utf8_lossy(&j1).contains("wall_ms"), "--no-timing leaves wall times out");
+    let v: serde_json::Value = serde_json::from_slice(&j1).unwrap();
     assert!(v["cases"][0]["k_final"].as_f64().unwrap() > 1.0, "{v}");
     let (b1, b2) = (std::fs::read(&c1).unwrap(), std::fs::read(&c2).unwrap());
     assert!(b1.len() > 10_000);
@@ -56,32 +34,22 @@ fn run_json_and_csv_are_byte_identical() {
 #[test]
 fn analyze_json_is_byte_identical() {
     let args = ["analyze", "scenarios/paper.toml", "--json", "--no-timing", "--n", "20"];
-    let (o1, o2) = (pfclab(&args), pfclab(&args));
-    assert_eq!(ok(&o1), ok(&o2), "analyze JSON differs between two runs");
-    let v: serde_json::Value = serde_json::from_slice(&o1.stdout).unwrap();
+    let (o1, o2) = (stdout_bytes(Pfclab::new(args)), stdout_bytes(Pfclab::new(args)));
+    assert_eq!(o1, o2, "analyze JSON differs between two runs");
+    let v: serde_json::Value = serde_json::from_slice(&o1).unwrap();
     assert!(v.get("timing_ms").is_none());
     // without --no-timing the timings are there
-    let o3 = pfclab(&["analyze", "scenarios/paper.toml", "--json", "--n", "20"]);
-    let v3: serde_json::Value = serde_json::from_slice(ok(&o3)).unwrap();
+    let v3 = Pfclab::new(["analyze", "scenarios/paper.toml", "--json", "--n", "20"]).json();
     assert!(v3["timing_ms"]["core"].is_f64());
 }
 
 #[cfg(feature = "rerun")]
 #[test]
 fn recordings_have_the_same_content() {
-    let (r1, r2) = (tmp("a.rrd"), tmp("b.rrd"));
+    let dir = TempDir::new("rrd");
+    let (r1, r2) = (dir.join("a.rrd"), dir.join("b.rrd"));
     for r in [&r1, &r2] {
-        let o = pfclab(&[
-            "run",
-            "scenarios/scenario2-noise.toml",
-            "--t-end",
-            "3",
-            "--n",
-            "12",
-            "--save",
-            r.to_str().unwrap(),
-        ]);
-        ok(&o);
+        Pfclab::new(["run", "scenarios/scenario2-noise.toml", "--t-end", "3", "--n", "12", "--save"]).arg(r).ok();
     }
     let (a, b) = (pfclab::record::Rrd::open(&r1).unwrap(), pfclab::record::Rrd::open(&r2).unwrap());
     let (ca, cb) = (a.content(), b.content());

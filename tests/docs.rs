@@ -11,12 +11,14 @@
 //! The other commands the docs show (`cargo build`, `cargo test`, `sbatch`, `xvfb-run … pfclab
 //! gui … --screenshot`) are run by `.ci/run` itself.
 
+mod common;
+
+use common::Pfclab;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    PathBuf::from(common::ROOT)
 }
 
 /// README.md and every page of the guide.
@@ -145,7 +147,7 @@ fn the_sh_blocks_name_real_commands_and_options() {
         for (line, args) in sh_commands(&read(&p)) {
             // `--help` after the arguments: clap parses everything before it (an unknown option
             // or a bad value is an error) and then prints the help instead of running
-            let out = Command::new(env!("CARGO_BIN_EXE_pfclab")).args(&args).arg("--help").output().expect("pfclab");
+            let out = Pfclab::new(&args).arg("--help").run();
             assert!(
                 out.status.success(),
                 "{}:{line}: `pfclab {}` is not a valid command: {}",
@@ -346,7 +348,7 @@ fn docs_help_and_comments_speak_of_the_product_only() {
     let subcommands = ["analyze", "run", "record", "bench", "atlas", "converge", "figures", "gui", "scenarios"];
     for sub in std::iter::once("").chain(subcommands) {
         let args: Vec<&str> = if sub.is_empty() { vec!["--help"] } else { vec![sub, "--help"] };
-        let out = Command::new(env!("CARGO_BIN_EXE_pfclab")).args(&args).output().expect("pfclab --help");
+        let out = Pfclab::new(&args).run();
         assert!(out.status.success(), "pfclab {} failed", args.join(" "));
         for h in diary_hits(&String::from_utf8_lossy(&out.stdout).to_lowercase()) {
             bad.push(format!("pfclab {}: {h}", args.join(" ")));

@@ -2,143 +2,75 @@
 //! operation and the path and leaves no file that looks complete; a viewer that goes away
 //! is reported.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn pfclab(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pfclab")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
-}
-
-fn failed_with(o: &Output, needles: &[&str]) -> String {
-    let e = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(!o.status.success(), "should fail: {e}");
-    assert!(!e.contains("panicked"), "{e}");
-    for n in needles {
-        assert!(e.contains(n), "'{n}' missing in: {e}");
-    }
-    e
-}
-
-fn entries(d: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(d)
-        .unwrap()
-        .filter_map(|e| e.ok())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
-
+use common::{files_below, Pfclab, TempDir, SHORT_RUN, SMALL_ATLAS};
 #[test]
 fn write_into_a_missing_folder_names_operation_and_path() {
-    let out = pfclab(&[
-        "run",
-        "scenarios/scenario1-tracking.toml",
-        "--t-end",
-        "0.5",
-        "--n",
-        "10",
-        "--csv",
-        "/nonexistent-pfclab/s1.csv",
-    ]);
-    failed_with(&out, &["cannot write the CSV file /nonexistent-pfclab/s1.csv"]);
-    let out = pfclab(&[
-        "atlas",
-        "scenarios/paper.toml",
-        "--grid",
-        "J2=0.9:1.1:2",
-        "--grid",
-        "tau_st=1:1:1",
-        "--t-end",
-        "0.5",
-        "--n",
-        "6",
-        "--rtol",
-        "1e-3",
-        "--atol",
-        "1e-4",
-        "--out",
-        "/nonexistent-pfclab/a.jsonl",
-    ]);
-    failed_with(&out, &["cannot write the atlas file /nonexistent-pfclab/a.jsonl"]);
+    Pfclab::new(SHORT_RUN)
+        .args(["--csv", "/nonexistent-pfclab/s1.csv"])
+        .fails(&["cannot write the CSV file /nonexistent-pfclab/s1.csv"]);
+    Pfclab::new(SMALL_ATLAS)
+        .args(["--t-end", "0.5", "--n", "6", "--out", "/nonexistent-pfclab/a.jsonl"])
+        .fails(&["cannot write the atlas file /nonexistent-pfclab/a.jsonl"]);
 }
 
-/// A 1 MB tmpfs (needs root to mount; skipped with a message otherwise): the recording,
-/// the CSV and the atlas do not fit, each write fails with the words of the operation and
-/// leaves nothing behind.
+/// An output whose write is made to fail: the command, its output option and the path given
+/// to it (in the case's folder), the start of the path the error names, the words before that
+/// path, and the reason the error gives, if it is the operating system's.
+struct Write<'a> {
+    what: &'a str,
+    command: &'a [&'a str],
+    option: &'a str,
+    given: &'a str,
+    names: &'a str,
+    says: &'a str,
+    reason: Option<&'a str>,
+}
+
+/// Each output of pfclab written by a process whose files may not grow past one block of
+/// `ulimit -f` (512 bytes; 1024 where `sh` is bash), with SIGXFSZ ignored: the write that
+/// crosses the limit fails with EFBIG, as a write to a full disk fails with ENOSPC. Every
+/// output here is larger than 1024 bytes. The command fails without a panic, names the
+/// operation and the file, and leaves neither the file nor its temporary `.NAME.tmp-PID`.
 #[test]
-fn full_disk_leaves_no_partial_file() {
-    let dir = std::env::temp_dir().join(format!("pfclab-full-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let mounted = Command::new("mount")
-        .args(["-t", "tmpfs", "-o", "size=1m", "tmpfs"])
-        .arg(&dir)
-        .status()
-        .is_ok_and(|s| s.success());
-    if !mounted {
-        eprintln!("skipped: cannot mount a tmpfs at {} (not root?)", dir.display());
-        return;
+#[cfg_attr(not(unix), ignore = "needs a POSIX sh for ulimit -f")]
+fn a_write_that_cannot_complete_leaves_no_partial_file() {
+    let atlas: Vec<&str> = SMALL_ATLAS.iter().copied().chain(["--t-end", "0.5", "--n", "6"]).collect();
+    let record = ["record", "pi-kp405", "--t-end", "2", "--n", "10", "--no-analysis"];
+    let efbig = Some("File too large");
+    let file =
+        |what, command, option, given, says| Write { what, command, option, given, names: given, says, reason: efbig };
+    let mut cases = vec![
+        file("run-csv", &SHORT_RUN[..], "--csv", "s1.csv", "cannot write the CSV file"),
+        file("atlas-out", &atlas, "--out", "a.jsonl", "cannot write the atlas file"),
+        file("atlas-csv", &atlas, "--csv", "a.csv", "cannot write the atlas CSV file"),
+        Write {
+            names: "fig/fig02-",
+            ..file("figures", &["figures", "paper"], "--out", "fig", "cannot write the figure")
+        },
+    ];
+    if cfg!(feature = "rerun") {
+        // the reason of a failed recording is the one Rerun's file writer gives
+        cases.extend([
+            Write { reason: None, ..file("run-save", &SHORT_RUN, "--save", "s1.rrd", "cannot write recording") },
+            Write { reason: None, ..file("atlas-save", &atlas, "--save", "a.rrd", "cannot write recording") },
+            Write {
+                names: "rec/pi-kp405.rrd",
+                reason: None,
+                ..file("record", &record, "--out", "rec", "cannot write recording")
+            },
+        ]);
     }
-    let d = |f: &str| -> PathBuf { dir.join(f) };
-    let res = std::panic::catch_unwind(|| {
-        #[cfg(feature = "rerun")]
-        {
-            let rrd = d("s3.rrd");
-            let out = pfclab(&[
-                "run",
-                "scenarios/scenario3-robustness.toml",
-                "--t-end",
-                "20",
-                "--save",
-                rrd.to_str().unwrap(),
-            ]);
-            let e = failed_with(&out, &["cannot write recording", rrd.to_str().unwrap()]);
-            assert!(!e.contains("cannot read"), "{e}");
-            assert_eq!(entries(&dir), Vec::<String>::new(), "a failed recording leaves nothing");
-        }
-        let csv = d("s3.csv");
-        let out = pfclab(&[
-            "run",
-            "scenarios/scenario3-robustness.toml",
-            "--t-end",
-            "20",
-            "--rtol",
-            "1e-3",
-            "--atol",
-            "1e-4",
-            "--csv",
-            csv.to_str().unwrap(),
-        ]);
-        failed_with(&out, &["cannot write the CSV file", csv.to_str().unwrap(), "No space left on device"]);
-        assert_eq!(entries(&dir), Vec::<String>::new(), "a failed CSV leaves nothing");
-        // fill the disk, then even a small atlas does not fit
-        let _ = std::fs::write(d("filler"), vec![0u8; 2 << 20]);
-        let out_p = d("a.jsonl");
-        let out = pfclab(&[
-            "atlas",
-            "scenarios/paper.toml",
-            "--grid",
-            "J2=0.9:1.1:2",
-            "--grid",
-            "tau_st=1:1:1",
-            "--t-end",
-            "0.5",
-            "--n",
-            "6",
-            "--rtol",
-            "1e-3",
-            "--atol",
-            "1e-4",
-            "--out",
-            out_p.to_str().unwrap(),
-        ]);
-        failed_with(&out, &["cannot write the atlas file", out_p.to_str().unwrap()]);
-        assert_eq!(entries(&dir), vec!["filler".to_string()], "a failed atlas leaves nothing");
-    });
-    let _ = Command::new("umount").arg(&dir).status();
-    let _ = std::fs::remove_dir(&dir);
-    if let Err(e) = res {
-        std::panic::resume_unwind(e);
+    for c in cases {
+        let dir = TempDir::new(c.what);
+        let e = Pfclab::new(c.command)
+            .arg(c.option)
+            .arg(dir.join(c.given))
+            .file_size_limit(1)
+            .fails(&[&format!("{} {}", c.says, dir.file(c.names)), c.reason.unwrap_or("")]);
+        assert!(!e.contains("cannot read"), "{}: {e}", c.what);
+        assert_eq!(files_below(&dir), Vec::<String>::new(), "{}: a failed write leaves nothing", c.what);
     }
 }
 
@@ -155,6 +87,5 @@ fn viewer_that_goes_away_is_reported() {
         }
     });
     let url = format!("--connect=rerun+http://127.0.0.1:{port}/proxy");
-    let out = pfclab(&["analyze", "--n", "10", &url]);
-    failed_with(&out, &["the Rerun viewer did not take the data"]);
+    Pfclab::new(["analyze", "--n", "10", &url]).fails(&["the Rerun viewer did not take the data"]);
 }

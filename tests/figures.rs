@@ -1,6 +1,9 @@
 //! `pfclab figures`: the files are written, are real pictures, and the captions
 //! carry pfclab's numbers beside the paper's.
 
+mod common;
+
+use common::TempDir;
 use pfclab::figures;
 use pfclab::scenario::bundled;
 use std::path::Path;
@@ -9,8 +12,8 @@ use std::path::Path;
 fn figures_are_written_with_the_library_numbers() {
     let paper = bundled::resolve(Path::new("paper")).unwrap().0;
     let pi = bundled::resolve(Path::new("pi-kp405")).unwrap().0;
-    let out = std::env::temp_dir().join(format!("pfclab-figures-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
+    let dir = TempDir::new("write-all");
+    let out = dir.join("figures");
     let files = figures::write_all(&[(paper, "paper".into()), (pi, "pi-kp405".into())], &out).unwrap();
     // the analysis figures (2, 4, 8, 9) of the first scenario, the PI run (Fig. 5) of the second
     for stem in ["fig02", "fig04", "fig08", "fig09", "fig05"] {
@@ -42,7 +45,6 @@ fn figures_are_written_with_the_library_numbers() {
     let md = std::fs::read_to_string(out.join("figures.md")).unwrap();
     let fig4 = md.lines().find(|l| l.contains("Fig. 4 of the paper")).expect("Fig. 4 caption");
     assert!(fig4.contains("116 … 1.34e3") && fig4.contains("[paper: 90 … 1500]"), "{fig4}");
-    let _ = std::fs::remove_dir_all(&out);
 }
 
 /// Fig. 16 counts the stable cases from the verdicts themselves: the gain-floor remedy

@@ -2,6 +2,8 @@
 //! functions the cargo-fuzz targets call (`tests/fuzz/src/lib.rs`), on the stable toolchain:
 //! every input must return (an error is fine; a panic fails the test).
 
+mod common;
+
 #[path = "fuzz/src/lib.rs"]
 #[allow(dead_code)]
 mod targets;
@@ -9,7 +11,7 @@ mod targets;
 use std::path::Path;
 
 fn replay(target: &str, f: fn(&[u8])) {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz/corpus").join(target);
+    let dir = Path::new(common::ROOT).join("tests/fuzz/corpus").join(target);
     let mut files: Vec<_> = std::fs::read_dir(&dir)
         .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
         .filter_map(|e| e.ok())
@@ -25,22 +27,21 @@ fn replay(target: &str, f: fn(&[u8])) {
     eprintln!("{target}: {} inputs replayed", files.len());
 }
 
-#[test]
-fn scenario_corpus() {
-    replay("scenario", targets::scenario);
+/// One test per fuzz target: `test name: target`, replaying `tests/fuzz/corpus/<target>/`.
+macro_rules! corpus_tests {
+    ($($test:ident: $target:ident),* $(,)?) => {
+        $(
+            #[test]
+            fn $test() {
+                replay(stringify!($target), targets::$target);
+            }
+        )*
+    };
 }
 
-#[test]
-fn atlas_spec_corpus() {
-    replay("atlas_spec", targets::atlas_spec);
-}
-
-#[test]
-fn atlas_parts_corpus() {
-    replay("atlas_parts", targets::atlas_parts);
-}
-
-#[test]
-fn analyze_corpus() {
-    replay("analyze", targets::analyze);
+corpus_tests! {
+    scenario_corpus: scenario,
+    atlas_spec_corpus: atlas_spec,
+    atlas_parts_corpus: atlas_parts,
+    analyze_corpus: analyze,
 }

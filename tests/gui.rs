@@ -3,7 +3,11 @@
 //! tree by their labels and moved like a user (or a screen reader) would; the worker threads
 //! run for real. The scenarios are made small (n, t_end) where the assertion allows.
 
-use egui_kittest::kittest::{NodeT, Queryable};
+mod common;
+
+use common::gui::{harness_of, label_containing, label_where, live_app, set_slider, settle_until};
+use common::{wait_until, Pfclab, TempDir};
+use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use pfclab::app::compute::Tol;
 use pfclab::app::{App, TolMode};
@@ -11,46 +15,31 @@ use pfclab::scenario::Scenario;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+/// The bound on every wait for the app's workers.
+const WAIT: Duration = Duration::from_secs(60);
+
 fn scenario1(n: usize, t_end: f64) -> Scenario {
-    let mut sc = Scenario::from_file(Path::new("scenarios/scenario1-tracking.toml")).expect("scenario 1");
+    let mut sc = common::scenario("scenario1-tracking.toml");
     sc.plant.n = n;
     sc.sim.t_end = t_end;
     sc
 }
 
-fn harness(sc: Scenario) -> Harness<'static, App> {
-    let mut app = App::new(sc, None, Path::new("scenarios"));
-    app.params.tol_mode = TolMode::Live;
-    let mut h = Harness::builder().with_size([1600.0, 1000.0]).build_ui_state(|ui, app: &mut App| app.ui_root(ui), app);
+/// A harness of `app`, stepped until its first result is in.
+fn settled(app: App) -> Harness<'static, App> {
+    let mut h = harness_of(app);
     settle(&mut h);
     h
 }
 
-/// Steps the UI until the fast worker has answered the latest request (at most 60 s).
+/// A harness of the app on `sc` at the live tolerances, its first result in.
+fn harness(sc: Scenario) -> Harness<'static, App> {
+    settled(live_app(sc))
+}
+
+/// Steps the UI until the fast worker has answered the latest request.
 fn settle(h: &mut Harness<'static, App>) {
-    let t = Instant::now();
-    loop {
-        h.step();
-        if h.state().fast_idle() {
-            break;
-        }
-        assert!(t.elapsed() < Duration::from_secs(60), "no result within 60 s");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    h.run_ok();
-}
-
-/// The text of the first label (egui puts a label's text into the accesskit value) that
-/// contains `part`; empty if there is none.
-fn label_containing(h: &Harness<'static, App>, part: &str) -> String {
-    h.query_all_by(|n| n.role() == egui::Role::Label && n.value().is_some_and(|v| v.contains(part)))
-        .next()
-        .and_then(|n| n.accesskit_node().value())
-        .unwrap_or_default()
-}
-
-fn set_slider(h: &Harness<'static, App>, label: &str, v: f64) {
-    h.get_by_role_and_label(egui::Role::Slider, label).set_value_accesskit(v);
+    settle_until(h, WAIT, App::fast_idle);
 }
 
 #[test]
@@ -134,7 +123,8 @@ fn exported_toml_reproduces_the_shown_measures_with_pfclab_run() {
     assert_eq!(shown.len(), 1);
     assert!(shown[0].k_final > 1e3 && shown[0].omega0.t_rise.is_some(), "a non-trivial run: {:?}", shown[0]);
     assert_eq!(h.state().shown_sim().expect("sim").1.scenario.controller.k0, 10.0);
-    let path = std::env::temp_dir().join(format!("pfclab-gui-export-{}.toml", std::process::id()));
+    let dir = TempDir::new("export");
+    let path = dir.join("export.toml");
     h.state_mut().export_path = path.display().to_string();
     h.get_by_label("Export scenario TOML").click();
     h.run_ok();
@@ -153,13 +143,7 @@ fn exported_toml_reproduces_the_shown_measures_with_pfclab_run() {
     // `pfclab run --json` on the file: the same measures. serde_json's default float parser
     // is not correctly rounded (it can be off by one ulp), so the JSON numbers are compared
     // to 1e-14 relative; the exact comparison is the one above.
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_pfclab"))
-        .args(["run", "--json"])
-        .arg(&path)
-        .output()
-        .expect("pfclab run");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let v = Pfclab::new(["run", "--json"]).arg(&path).json();
     let c = &v["cases"][0];
     let close = |x: &serde_json::Value, want: Option<f64>, what: &str| match (x.as_f64(), want) {
         (Some(a), Some(b)) => assert!((a - b).abs() <= 1e-14 * b.abs().max(1e-300), "{what}: {a} vs {b}"),
@@ -182,7 +166,6 @@ fn exported_toml_reproduces_the_shown_measures_with_pfclab_run() {
         "the verdict word is shown"
     );
     assert!(label_containing(&h, "verdict: computing").is_empty());
-    let _ = std::fs::remove_file(&path);
 }
 
 #[test]
@@ -193,7 +176,7 @@ fn the_time_responses_come_before_their_verdicts() {
     w.submit(Request { id: 1, scenario: sc.clone(), tol: Tol::Accurate, submitted: Instant::now() });
     let mut sim = None;
     let shown = loop {
-        match w.rx.recv_timeout(Duration::from_secs(60)).expect("a message within 60 s") {
+        match w.rx.recv_timeout(WAIT).expect("a message of the workers") {
             Msg::Sim { id: 1, result, .. } => {
                 let s = result.expect("the simulation");
                 assert!(
@@ -226,9 +209,10 @@ fn save_session_writes_each_recompute_as_a_design_iteration() {
         set_slider(&h, "k0", k0);
         settle(&mut h);
     }
-    // the first run and the two slider moves: three steps of the session
+    // the first run and the two slider moves: three design iterations recorded
     assert_eq!(h.state().session.steps.len(), 3);
-    let path = std::env::temp_dir().join(format!("pfclab-gui-session-{}.rrd", std::process::id()));
+    let dir = TempDir::new("design-iterations");
+    let path = dir.join("iterations.rrd");
     h.state_mut().rrd_path = path.display().to_string();
     h.get_by_label("Rerun").click(); // open the collapsed group
     h.run_ok();
@@ -239,15 +223,10 @@ fn save_session_writes_each_recompute_as_a_design_iteration() {
     assert_eq!(h.state().rerun_target, pfclab::app::session::Target::Connect(String::new()));
     assert!(!h.state().session.streaming());
     h.get_by_label("Save session to .rrd").click();
-    let t = Instant::now();
-    loop {
+    wait_until("the save of the .rrd", WAIT, || {
         h.step();
-        if h.state_mut().save_finished() {
-            break;
-        }
-        assert!(t.elapsed() < Duration::from_secs(60), "the save did not finish");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+        h.state_mut().save_finished()
+    });
     let msg = h.state().rerun_message().cloned();
     assert!(matches!(&msg, Some(Ok(m)) if m.starts_with("saved the session (3 steps")), "{msg:?}");
     let r = pfclab::record::Rrd::open(&path).expect("a readable .rrd");
@@ -258,15 +237,13 @@ fn save_session_writes_each_recompute_as_a_design_iteration() {
     let logged: Vec<f64> = r.scalars("measures/k_final", "design_iteration").into_iter().map(|x| x.1).collect();
     assert_eq!(logged, kf);
     assert_eq!(r.positions("analysis/pz/plant/poles", Some("design_iteration")).len(), 3);
-    let _ = std::fs::remove_file(&path);
 }
 
 #[test]
 fn dragging_uses_live_tolerances_and_release_the_accurate_ones() {
-    let mut app = App::new(scenario1(40, 5.0), None, Path::new("scenarios"));
+    let mut app = live_app(scenario1(40, 5.0));
     app.params.tol_mode = TolMode::FastPreview;
-    let mut h = Harness::builder().with_size([1600.0, 1000.0]).build_ui_state(|ui, app: &mut App| app.ui_root(ui), app);
-    settle(&mut h);
+    let mut h = settled(app);
     assert_eq!(h.state().shown_sim().expect("sim").1.tol, Tol::Accurate, "the first run is accurate");
     let rail = h.get_by_role_and_label(egui::Role::Slider, "k_fr").rect();
     let at = |f: f32| egui::pos2(rail.left() + f * rail.width(), rail.center().y);
@@ -296,8 +273,7 @@ fn dragging_uses_live_tolerances_and_release_the_accurate_ones() {
 fn dragging_uses_the_scenarios_tolerances_by_default_and_release_sends_nothing_more() {
     let app = App::new(scenario1(40, 5.0), None, Path::new("scenarios"));
     assert_eq!(app.params.tol_mode, TolMode::Accurate, "accurate while dragging is the default");
-    let mut h = Harness::builder().with_size([1600.0, 1000.0]).build_ui_state(|ui, app: &mut App| app.ui_root(ui), app);
-    settle(&mut h);
+    let mut h = settled(app);
     let rail = h.get_by_role_and_label(egui::Role::Slider, "k_fr").rect();
     let at = |f: f32| egui::pos2(rail.left() + f * rail.width(), rail.center().y);
     h.hover_at(at(0.3));
@@ -332,14 +308,9 @@ fn the_app_opens_a_name_and_offers_the_catalogue() {
     let app = App::open(Some(Path::new("pi-kp2e5"))).expect("open by name");
     assert_eq!(app.params.sc.controller.kp, 2e5);
     assert_eq!(app.params.source, Some(Origin::File(Path::new("scenarios/pi-kp2e5.toml").to_path_buf())));
-    let files = std::fs::read_dir("scenarios")
-        .unwrap()
-        .filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "toml"))
-        .count();
-    assert_eq!(app.params.scenario_choices.len(), files);
+    assert_eq!(app.params.scenario_choices.len(), common::repo_scenarios().len());
     assert!(app.params.scenario_choices.iter().all(|e| e.overrides_bundled));
-    let empty = std::env::temp_dir().join(format!("pfclab-gui-empty-{}", std::process::id()));
-    std::fs::create_dir_all(&empty).unwrap();
+    let empty = TempDir::new("empty");
     let app2 = App::new(Scenario::paper(), Some(Origin::Bundled("paper")), &empty);
     assert_eq!(app2.params.scenario_choices.len(), bundled::bundled_names().len());
     assert!(app2
@@ -349,7 +320,6 @@ fn the_app_opens_a_name_and_offers_the_catalogue() {
         .all(|e| matches!(e.origin, Origin::Bundled(_)) && !e.description.is_empty()));
     let e = App::open(Some(Path::new("no-such-scenario"))).err().expect("unknown name").to_string();
     assert!(e.contains("scenario1-tracking"), "{e}");
-    std::fs::remove_dir_all(&empty).unwrap();
 }
 
 /// One frame of `app` on a plain context (as `pfclab bench --gui` runs it): the shapes it
@@ -378,15 +348,15 @@ fn frame_shapes(ctx: &egui::Context, app: &mut App) -> (Vec<egui::Shape>, usize)
 /// tessellator and leaves well under half the triangles.
 #[test]
 fn plot_lines_are_paths_and_antialiasing_off_cuts_the_triangles() {
-    let mut app = App::new(scenario1(60, 20.0), None, Path::new("scenarios"));
-    app.params.tol_mode = TolMode::Live;
+    let mut app = live_app(scenario1(60, 20.0));
     let ctx = egui::Context::default();
-    let t = Instant::now();
-    while !(app.is_idle() && app.shown_sim().is_some()) {
-        frame_shapes(&ctx, &mut app);
-        assert!(t.elapsed() < Duration::from_secs(60), "no result within 60 s");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait_until("the first run", WAIT, || {
+        let done = app.is_idle() && app.shown_sim().is_some();
+        if !done {
+            frame_shapes(&ctx, &mut app);
+        }
+        done
+    });
     let (shapes, tris_aa) = frame_shapes(&ctx, &mut app);
     let bands = shapes.iter().filter(|s| matches!(s, egui::Shape::Band(_))).count();
     let long_paths = shapes.iter().filter(|s| matches!(s, egui::Shape::Path(p) if p.points.len() > 300)).count();
@@ -460,10 +430,7 @@ fn presenter_mode_puts_the_time_responses_across_the_width() {
     h.run_ok();
     settle(&mut h);
     let rect = |part: &str| {
-        h.query_all_by(|n| n.role() == egui::Role::Label && n.value().is_some_and(|v| v.starts_with(part)))
-            .next()
-            .map(|n| n.rect())
-            .unwrap_or_else(|| panic!("no label {part}"))
+        label_where(&h, |v| v.starts_with(part)).map(|n| n.rect()).unwrap_or_else(|| panic!("no label {part}"))
     };
     let (time, pz, measures) = (rect("Time responses"), rect("Pole–zero map"), rect("Measures"));
     assert!(pz.top() > time.bottom() + 100.0, "the pole–zero map below the time responses: {time:?}, {pz:?}");

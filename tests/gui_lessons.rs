@@ -4,13 +4,15 @@
 //! checkbox. Every step is checked for the scenario it loads, the controller and key
 //! parameters it sets, the views it shows and the verdict the lesson bar shows.
 
-use egui_kittest::kittest::{NodeT, Queryable};
+mod common;
+
+use common::gui::{harness_of, has_label, label_containing, label_text, live_app, set_slider, settle_until};
+use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use pfclab::app::lessons::{View, LESSONS};
-use pfclab::app::{App, TolMode};
+use pfclab::app::App;
 use pfclab::scenario::{ControllerKind, Scenario};
-use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// The verdict each lesson part shows, by the start of the text after "name: " (one entry
 /// per case; easy to update when the verdict words change).
@@ -35,37 +37,17 @@ fn harness() -> Harness<'static, App> {
     let mut sc = Scenario::paper();
     sc.plant.n = 20;
     sc.sim.t_end = 1.0;
-    let mut app = App::new(sc, None, Path::new("scenarios"));
-    app.params.tol_mode = TolMode::Live;
-    let mut h = Harness::builder().with_size([1600.0, 1000.0]).build_ui_state(|ui, app: &mut App| app.ui_root(ui), app);
+    let mut h = harness_of(live_app(sc));
     settle(&mut h);
     h
 }
 
-/// Steps the UI until the fast worker has answered the latest request (at most 300 s: the
-/// long and the nine-case scenarios).
+/// Steps the UI until the fast worker has answered the latest request and its run is shown
+/// (at most 300 s: the long and the nine-case scenarios).
 fn settle(h: &mut Harness<'static, App>) {
-    let t = Instant::now();
-    loop {
-        h.step();
-        if h.state().fast_idle() && h.state().shown_sim().is_some_and(|s| s.0 == h.state().last_request()) {
-            break;
-        }
-        assert!(t.elapsed() < Duration::from_secs(300), "no result within 300 s");
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    h.run_ok();
-}
-
-fn label_containing(h: &Harness<'static, App>, part: &str) -> String {
-    h.query_all_by(|n| n.role() == egui::Role::Label && n.value().is_some_and(|v| v.contains(part)))
-        .next()
-        .and_then(|n| n.accesskit_node().value())
-        .unwrap_or_default()
-}
-
-fn has_label(h: &Harness<'static, App>, text: &str) -> bool {
-    h.query_all_by(|n| n.role() == egui::Role::Label && n.value().is_some_and(|v| v == text)).next().is_some()
+    settle_until(h, Duration::from_secs(300), |app| {
+        app.fast_idle() && app.shown_sim().is_some_and(|s| s.0 == app.last_request())
+    });
 }
 
 /// The view titles drawn in the central panel.
@@ -150,11 +132,7 @@ fn check(h: &Harness<'static, App>, n: usize, part: usize) {
         assert!(v.contains(&format!("{}: {}", cases[0].name, texts[0])), "{v}");
     } else {
         // (the status bar's "verdicts: idle" is another label that contains the word)
-        let v = h
-            .query_all_by(|n| n.role() == egui::Role::Label && n.value().is_some_and(|v| v.starts_with("verdicts: ")))
-            .next()
-            .and_then(|n| n.accesskit_node().value())
-            .unwrap_or_default();
+        let v = label_text(h, |v| v.starts_with("verdicts: "));
         for c in cases.iter() {
             let word = c.verdict.as_ref().map_or("(pending)", |v| v.word);
             assert!(v.contains(&format!("{}: {word}", c.name)), "{v}");
@@ -164,40 +142,49 @@ fn check(h: &Harness<'static, App>, n: usize, part: usize) {
     assert!(texts.iter().all(|t| t.starts_with(want)), "lesson {n}.{part}: verdicts {texts:?}, expected {want:?}");
 }
 
+/// What the lecturer does: press a key or click the button of that label.
+#[derive(Clone, Copy)]
+enum Do {
+    Key(egui::Key),
+    Click(&'static str),
+}
+
+/// Each step in turn: the lecturer's action, then the check of the lesson (1-based) and part
+/// it leads to, once the run is in.
+fn walk(h: &mut Harness<'static, App>, steps: &[(Do, usize, usize)]) {
+    for &(action, n, part) in steps {
+        match action {
+            Do::Key(k) => h.key_press(k),
+            Do::Click(label) => h.get_by_label(label).click(),
+        }
+        settle(h);
+        check(h, n, part);
+    }
+}
+
 #[test]
 fn lessons_1_to_4_by_buttons_keys_and_parts() {
     let mut h = harness();
     assert_eq!(h.state().tour.current, None);
     assert_eq!(shown_views(&h), View::ALL, "without a lesson: the full workbench");
-    h.get_by_label("next >").click();
-    settle(&mut h);
-    check(&h, 1, 0);
+    walk(&mut h, &[(Do::Click("next >"), 1, 0)]);
     // a slider move, then R: the lesson's values again
-    h.get_by_role_and_label(egui::Role::Slider, "k_fr").set_value_accesskit(10.0);
+    set_slider(&h, "k_fr", 10.0);
     settle(&mut h);
     assert_eq!(h.state().params.sc.design.design_slope, 10.0);
-    h.key_press(egui::Key::R);
-    settle(&mut h);
-    check(&h, 1, 0);
-    h.key_press(egui::Key::PageDown);
-    settle(&mut h);
-    check(&h, 2, 0);
-    h.key_press(egui::Key::ArrowRight);
-    settle(&mut h);
-    check(&h, 3, 0);
-    // the second part of lesson 3: the limit cycle of k_P = 2e5
-    h.get_by_label("k_P = 2e5 (Fig. 6)").click();
-    settle(&mut h);
-    check(&h, 3, 1);
-    h.get_by_label("reset lesson").click();
-    settle(&mut h);
-    check(&h, 3, 1);
-    h.get_by_label("next >").click();
-    settle(&mut h);
-    check(&h, 4, 0);
-    h.key_press(egui::Key::PageUp);
-    settle(&mut h);
-    check(&h, 3, 0);
+    walk(
+        &mut h,
+        &[
+            (Do::Key(egui::Key::R), 1, 0),
+            (Do::Key(egui::Key::PageDown), 2, 0),
+            (Do::Key(egui::Key::ArrowRight), 3, 0),
+            // the second part of lesson 3: the limit cycle of k_P = 2e5
+            (Do::Click("k_P = 2e5 (Fig. 6)"), 3, 1),
+            (Do::Click("reset lesson"), 3, 1),
+            (Do::Click("next >"), 4, 0),
+            (Do::Key(egui::Key::PageUp), 3, 0),
+        ],
+    );
     // "only the lesson's views" off: the full workbench with the lesson bar
     h.get_by_label("only the lesson's views").click();
     h.run_ok();
@@ -210,19 +197,16 @@ fn lessons_1_to_4_by_buttons_keys_and_parts() {
 #[test]
 fn lessons_5_to_7_and_the_lesson_picker() {
     let mut h = harness();
-    h.get_by_label("5").click();
-    settle(&mut h);
-    check(&h, 5, 0);
-    h.key_press(egui::Key::PageDown);
-    settle(&mut h);
-    check(&h, 6, 0);
-    h.key_press(egui::Key::PageDown);
-    settle(&mut h);
-    check(&h, 7, 0);
-    // the remedy: the same loop with the gain floor, every case stable
-    h.get_by_label("remedy: gain floor 1.2 k*_full").click();
-    settle(&mut h);
-    check(&h, 7, 1);
+    walk(
+        &mut h,
+        &[
+            (Do::Click("5"), 5, 0),
+            (Do::Key(egui::Key::PageDown), 6, 0),
+            (Do::Key(egui::Key::PageDown), 7, 0),
+            // the remedy: the same loop with the gain floor, every case stable
+            (Do::Click("remedy: gain floor 1.2 k*_full"), 7, 1),
+        ],
+    );
     // at the last lesson "next" stays
     h.key_press(egui::Key::PageDown);
     h.run_ok();
@@ -259,7 +243,7 @@ fn presenter_mode_zooms_raises_contrast_and_shows_the_lessons_few_views() {
     assert_eq!(v.override_text_color, Some(egui::Color32::WHITE));
     assert_eq!(shown_views(&h), in_order(LESSONS[4].present_views), "fewer views");
     assert!(LESSONS[4].present_views.len() < LESSONS[4].views.len());
-    // F5 toggles back: zoom and visuals as before
+    // F5 toggles back: the zoom and the visuals of the workbench
     h.key_press(egui::Key::F5);
     h.run_ok();
     assert!(!h.state().present);

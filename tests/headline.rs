@@ -2,18 +2,10 @@
 //! here. Each tolerance says why it is what it is. The runs are deterministic (same inputs,
 //! same bits), so the tolerances only absorb the README's rounding, not noise.
 
-use pfclab::scenario::Scenario;
-use pfclab::sim::{self, CaseResult};
-use std::path::Path;
-use std::process::Command;
+mod common;
 
-fn scenario(name: &str) -> Scenario {
-    Scenario::from_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name)).unwrap()
-}
-
-fn run1(sc: &Scenario) -> CaseResult {
-    sim::run_scenario(sc).unwrap().remove(0)
-}
+use common::{run1, scenario, Pfclab};
+use pfclab::sim::CaseResult;
 
 fn close(what: &str, got: f64, want: f64, tol: f64) {
     assert!((got - want).abs() <= tol, "{what}: {got} vs README {want} (± {tol})");
@@ -33,13 +25,7 @@ fn quad(p: &serde_json::Value) -> (f64, f64) {
 /// README's "paper vs pfclab" table, from the CLI as a user gets them.
 #[test]
 fn analyze_reports_the_readme_numbers() {
-    let out = Command::new(env!("CARGO_BIN_EXE_pfclab"))
-        .args(["analyze", "scenarios/paper.toml", "--json", "--no-timing"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = Pfclab::new(["analyze", "scenarios/paper.toml", "--json", "--no-timing"]).json();
     // crossings: bisected to 1e-7 relative; the README prints 4 digits, so half a unit of
     // the last printed digit (5e-5) is the tolerance
     close("zero pair crossing", f(&v["zero_crossing_kfr"]), -0.2526, 5e-5);

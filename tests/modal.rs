@@ -1,6 +1,9 @@
 //! Tests of the modal (exponential) integrator against known solutions and against a tight
 //! Rodas4 reference.
 
+mod common;
+
+use common::scenario;
 use nalgebra::{DMatrix, DVector};
 use pfclab::model::friction::Friction;
 use pfclab::model::shaft::Shaft;
@@ -8,11 +11,6 @@ use pfclab::scenario::{Method, Scenario};
 use pfclab::sim::closed_loop::{ClosedLoop, Controller};
 use pfclab::sim::signals::Inputs;
 use pfclab::sim::{self, CaseResult};
-use std::path::Path;
-
-fn scenario(name: &str) -> Scenario {
-    Scenario::from_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name)).unwrap()
-}
 
 /// The same scenario and controller by Rodas4 at a tight tolerance (atol = rtol / 10).
 fn rodas4_reference(sc: &Scenario, ctrl: Controller, rtol: f64) -> CaseResult {
@@ -23,10 +21,41 @@ fn rodas4_reference(sc: &Scenario, ctrl: Controller, rtol: f64) -> CaseResult {
     sim::simulate(&tight, ctrl, "reference").unwrap()
 }
 
+/// `sc` by its own method with its controller, and the Rodas4 reference at `rtol`.
+fn run_and_reference(sc: &Scenario, rtol: f64) -> (CaseResult, CaseResult) {
+    let ctrl = sim::controller_for(sc).unwrap();
+    let run = sim::simulate(sc, ctrl.clone(), "modal").unwrap();
+    (run, rodas4_reference(sc, ctrl, rtol))
+}
+
+/// `sc` changed by `edit`, with the controller of `sc`.
+fn variant(sc: &Scenario, name: &str, edit: impl FnOnce(&mut Scenario)) -> CaseResult {
+    let mut c = sc.clone();
+    edit(&mut c);
+    sim::simulate(&c, sim::controller_for(sc).unwrap(), name).unwrap()
+}
+
+/// The largest difference of two signals sample by sample.
+fn max_diff(x: &[f64], y: &[f64]) -> f64 {
+    x.iter().zip(y).fold(0.0f64, |m, (p, q)| m.max((p - q).abs()))
+}
+
+/// The largest differences of φ̇₀ and of φ̇_L between two runs on the same output grid.
 fn max_err(a: &CaseResult, b: &CaseResult) -> (f64, f64) {
     assert_eq!(a.trace.t.len(), b.trace.t.len());
-    let e = |x: &[f64], y: &[f64]| x.iter().zip(y).fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
-    (e(&a.trace.omega0, &b.trace.omega0), e(&a.trace.omega_l, &b.trace.omega_l))
+    (max_diff(&a.trace.omega0, &b.trace.omega0), max_diff(&a.trace.omega_l, &b.trace.omega_l))
+}
+
+/// Asserts that φ̇₀ and φ̇_L of `a` stay within `tol` of those of `b` over the whole run.
+fn assert_speeds_within(a: &CaseResult, b: &CaseResult, tol: f64, what: &str) {
+    let (e0, el) = max_err(a, b);
+    assert!(e0 < tol && el < tol, "{what}: max error φ̇₀ {e0:e}, φ̇_L {el:e}");
+}
+
+/// Asserts that `a` ends at the adapted gain of `reference` to 1e-3 relative.
+fn assert_same_gain(a: &CaseResult, reference: &CaseResult) {
+    let (k, kr) = (a.k_final, reference.k_final);
+    assert!((k - kr).abs() < 1e-3 * kr, "{k} vs {kr}");
 }
 
 /// With a linear friction curve (τ_co = τ_st = 0) the loop is linear and the modal method is
@@ -87,32 +116,19 @@ fn linear_loop_is_exact_against_the_matrix_exponential() {
 fn scenario1_modal_matches_tight_rodas4() {
     let sc = scenario("scenario1-tracking.toml");
     assert_eq!(sc.sim.method, Method::Modal);
-    let ctrl = sim::controller_for(&sc).unwrap();
-    let fast = sim::simulate(&sc, ctrl.clone(), "modal").unwrap();
-    let reference = rodas4_reference(&sc, ctrl, 1e-10);
-    let (e0, el) = max_err(&fast, &reference);
-    assert!(e0 < 1e-4 && el < 1e-4, "max error φ̇₀ {e0:e}, φ̇_L {el:e}");
-    assert!(
-        (fast.k_final - reference.k_final).abs() < 1e-3 * reference.k_final,
-        "{} vs {}",
-        fast.k_final,
-        reference.k_final
-    );
+    let (fast, reference) = run_and_reference(&sc, 1e-10);
+    assert_speeds_within(&fast, &reference, 1e-4, "rtol 1e-6");
+    assert_same_gain(&fast, &reference);
     // most of the run is modal, in far fewer steps than Rodas4 takes at the same tolerance
     assert!(fast.stats.modal_steps * 2 > fast.stats.steps, "{:?}", fast.stats);
-    let mut r4 = sc.clone();
-    r4.sim.method = Method::Rodas4;
-    let rodas = sim::simulate(&r4, sim::controller_for(&sc).unwrap(), "rodas4").unwrap();
+    let rodas = variant(&sc, "rodas4", |c| c.sim.method = Method::Rodas4);
     assert!(fast.stats.steps * 2 < rodas.stats.steps, "{:?} vs {:?}", fast.stats, rodas.stats);
     // at rtol 1e-4 most modal steps span several output samples, which come from the step's
     // collocation polynomials: every signal, not only the speeds, stays close
-    let mut loose = sc.clone();
-    loose.sim.rtol = 1e-4;
-    let long = sim::simulate(&loose, sim::controller_for(&sc).unwrap(), "modal 1e-4").unwrap();
+    let long = variant(&sc, "modal 1e-4", |c| c.sim.rtol = 1e-4);
     assert!(long.stats.steps * 2 < long.trace.t.len(), "steps {:?} for {} samples", long.stats, long.trace.t.len());
-    let (e0, el) = max_err(&long, &reference);
-    assert!(e0 < 1e-4 && el < 1e-4, "rtol 1e-4: max error φ̇₀ {e0:e}, φ̇_L {el:e}");
-    let e = |x: &[f64], y: &[f64]| x.iter().zip(y).fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+    assert_speeds_within(&long, &reference, 1e-4, "rtol 1e-4");
+    let e = max_diff;
     let (tr, rf) = (&long.trace, &reference.trace);
     assert!(
         e(&tr.e, &rf.e) < 1e-4 && e(&tr.ytilde, &rf.ytilde) < 1e-4,
@@ -130,21 +146,15 @@ fn scenario1_modal_matches_tight_rodas4() {
     );
     // the app's live tolerances (rtol 1e-3, atol 1e-4: its "fast preview" while dragging)
     // are accurate too by the same measure (measured 2.0e-5 rad/s in φ̇₀)
-    let mut live = sc.clone();
-    (live.sim.rtol, live.sim.atol) = (1e-3, 1e-4);
-    let quick = sim::simulate(&live, sim::controller_for(&sc).unwrap(), "modal live").unwrap();
-    let (e0, el) = max_err(&quick, &reference);
-    assert!(e0 < 1e-4 && el < 1e-4, "live tolerances: max error φ̇₀ {e0:e}, φ̇_L {el:e}");
+    let quick = variant(&sc, "modal live", |c| (c.sim.rtol, c.sim.atol) = (1e-3, 1e-4));
+    assert_speeds_within(&quick, &reference, 1e-4, "live tolerances");
 }
 
 /// Over 400 s the spillover ripple of φ̇₀ grows at the rate a tight Rodas4 run measures
 /// (within 2 %): the exponential method does not damp the slowly growing shaft modes.
 #[test]
 fn long_run_keeps_the_growth_rate() {
-    let sc = scenario("scenario1-long.toml");
-    let ctrl = sim::controller_for(&sc).unwrap();
-    let fast = sim::simulate(&sc, ctrl.clone(), "modal").unwrap();
-    let reference = rodas4_reference(&sc, ctrl, 1e-9);
+    let (fast, reference) = run_and_reference(&scenario("scenario1-long.toml"), 1e-9);
     let g = |r: &CaseResult| {
         let rp = r.stability.ripples.iter().find(|p| p.signal == "omega_0").expect("a φ̇₀ ripple");
         (rp.growth_rate.expect("a growth rate"), rp.freq)
@@ -168,13 +178,10 @@ fn long_run_keeps_the_growth_rate() {
 fn stick_slip_limit_cycle_matches_rodas4() {
     let mut sc = scenario("pi-kp2e5.toml");
     sc.sim.t_end = 20.0;
-    let ctrl = sim::controller_for(&sc).unwrap();
-    let fast = sim::simulate(&sc, ctrl.clone(), "modal").unwrap();
-    let reference = rodas4_reference(&sc, ctrl, 1e-10);
+    let (fast, reference) = run_and_reference(&sc, 1e-10);
     let lmin = reference.trace.omega_l.iter().cloned().fold(f64::INFINITY, f64::min);
     assert!(lmin < 0.05, "the load nearly stops: min φ̇_L = {lmin}");
-    let (e0, el) = max_err(&fast, &reference);
-    assert!(e0 < 1e-3 && el < 1e-3, "max error φ̇₀ {e0:e}, φ̇_L {el:e}");
+    assert_speeds_within(&fast, &reference, 1e-3, "stick-slip");
 }
 
 /// Field frames at a rate that is not a whole number of signal samples (13.3 fps against
@@ -260,18 +267,13 @@ fn tight_runs_keep_their_modal_basis() {
     sc.plant.n = 200;
     sc.sim.t_end = 230.0;
     sc.sim.field_fps = 1.0;
-    let ctrl = sim::controller_for(&sc).unwrap();
-    let loose = sim::simulate(&sc, ctrl.clone(), "rtol 1e-6").unwrap();
-    let mut tight = sc.clone();
-    tight.sim.rtol = 1e-8;
-    tight.sim.atol = 1e-9;
-    let strict = sim::simulate(&tight, ctrl, "rtol 1e-8").unwrap();
+    let loose = variant(&sc, "rtol 1e-6", |_| {});
+    let strict = variant(&sc, "rtol 1e-8", |c| (c.sim.rtol, c.sim.atol) = (1e-8, 1e-9));
     for st in [loose.stats, strict.stats] {
         assert_eq!(st.decompositions, 2, "{st:?}");
         assert!(st.steps - st.modal_steps < 500, "Rodas4 only at the start: {st:?}");
     }
-    let (e0, el) = max_err(&loose, &strict);
-    assert!(e0 < 1e-4 && el < 1e-4, "rtol 1e-6 against 1e-8: φ̇₀ {e0:e}, φ̇_L {el:e}");
+    assert_speeds_within(&loose, &strict, 1e-4, "rtol 1e-6 against 1e-8");
 }
 
 /// Scenario 1's gain adapts from 8 010 (the handover to the modal method, t = 0.30 s) to
@@ -309,12 +311,6 @@ fn a_settled_gain_gets_its_own_decomposition_when_it_pays() {
         (0..m).fold(0.0f64, |w, i| w.max((a.omega0[i] - b.omega0[i]).abs()).max((a.omega_l[i] - b.omega_l[i]).abs()));
     assert!(d < 1e-5, "the two runs over their common 20 s: {d:e}");
     let reference = rodas4_reference(&longer, ctrl, 1e-10);
-    let (e0, el) = max_err(&long, &reference);
-    assert!(e0 < 1e-4 && el < 1e-4, "max error φ̇₀ {e0:e}, φ̇_L {el:e}");
-    assert!(
-        (long.k_final - reference.k_final).abs() < 1e-3 * reference.k_final,
-        "{} vs {}",
-        long.k_final,
-        reference.k_final
-    );
+    assert_speeds_within(&long, &reference, 1e-4, "25 s");
+    assert_same_gain(&long, &reference);
 }

@@ -1,5 +1,7 @@
 //! Property tests (proptest) of invariants a control engineer relies on.
 
+mod common;
+
 use pfclab::analysis;
 use pfclab::design::pfc;
 use pfclab::linear::poly;
@@ -96,10 +98,10 @@ proptest! {
         sc.noise.seed = seed;
         sc.plant.j2 *= j2;
         let Ok(cases) = pfclab::sim::run_scenario(&sc) else { return Ok(()) };
-        let path = std::env::temp_dir().join(format!("pfclab-prop-{}-{seed}.csv", std::process::id()));
+        let dir = common::TempDir::new(&format!("csv-{seed}"));
+        let path = dir.join("run.csv");
         pfclab::report::write_csv(&path, &[(sc, cases)]).unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
-        let _ = std::fs::remove_file(&path);
         prop_assert!(text.lines().count() > 1);
         for line in text.lines().skip(1) {
             for v in line.split(',').skip(1) {

@@ -3,24 +3,30 @@
 //! signals and field frames; the heat map stores f32).
 #![cfg(feature = "rerun")]
 
+mod common;
+
+use common::{Pfclab, TempDir, SHORT_RUN};
 use pfclab::record::{self, Rrd, Sink};
 use pfclab::scenario::Scenario;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use pfclab::sim::CaseResult;
+use std::path::PathBuf;
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pfclab-record-test-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
-}
-
+/// The scenario file `scenarios/FILE` run to `t_end` on a shaft of `n` intervals.
 fn scenario(file: &str, t_end: f64, n: usize) -> Scenario {
-    let mut sc =
-        Scenario::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(file).as_path()).unwrap();
+    let mut sc = common::scenario(file);
     sc.sim.t_end = t_end;
     sc.plant.n = n;
     sc.validate().unwrap();
     sc
+}
+
+/// `sc` run and recorded to `dir/NAME`: its cases, the recording read back, and its path.
+fn run_and_record(sc: &Scenario, dir: &TempDir, name: &str) -> (Vec<CaseResult>, Rrd, PathBuf) {
+    let cases = pfclab::sim::run_scenario(sc).unwrap();
+    let path = dir.join(name);
+    record::record_run(&Sink::Save(path.clone()), sc, &cases).unwrap();
+    let r = Rrd::open(&path).unwrap();
+    (cases, r, path)
 }
 
 fn nanos(t: f64) -> i64 {
@@ -46,11 +52,9 @@ fn assert_one_shape(r: &Rrd) {
 #[test]
 fn run_recording_holds_the_simulated_signals_and_field() {
     let sc = scenario("scenario1-tracking.toml", 12.0, 40);
-    let cases = pfclab::sim::run_scenario(&sc).unwrap();
+    let dir = TempDir::new("run");
+    let (cases, r, path) = run_and_record(&sc, &dir, "run.rrd");
     let tr = &cases[0].trace;
-    let path = tmp("run.rrd");
-    record::record_run(&Sink::Save(path.clone()), &sc, &cases).unwrap();
-    let r = Rrd::open(&path).unwrap();
 
     // one case, the same shape as several: cases/<the scenario's name>/…
     const P: &str = "cases/scenario1-tracking/";
@@ -243,11 +247,9 @@ fn shaft_in_3d(r: &Rrd, sc: &Scenario, tr: &pfclab::sim::Trace, p: &str, n1: usi
 fn stick_slip_is_visible_on_the_3d_shaft() {
     // PI with k_P = 2e5 (Fig. 6): the load sticks and slips while the motor holds r = 2 rad/s
     let sc = scenario("pi-kp2e5.toml", 20.0, 20);
-    let cases = pfclab::sim::run_scenario(&sc).unwrap();
+    let dir = TempDir::new("stick-slip");
+    let (cases, r, _) = run_and_record(&sc, &dir, "stick-slip.rrd");
     let tr = &cases[0].trace;
-    let path = tmp("stick-slip.rrd");
-    record::record_run(&Sink::Save(path.clone()), &sc, &cases).unwrap();
-    let r = Rrd::open(&path).unwrap();
     let f = shaft_in_3d(&r, &sc, tr, "cases/pi-kp2e5/", 21);
     // over the last 10 s the load end's drawn twist swings by more than 20°, and its colour
     // runs from standstill (φ̇_L < 0.5 rad/s) to faster than the motor
@@ -270,7 +272,8 @@ fn analysis_recording_has_the_sweep_on_the_kfr_timeline() {
     sc.plant.n = 30;
     sc.analysis.sweep_points = 41;
     let a = pfclab::analysis::analyze(&sc).unwrap();
-    let path = tmp("analysis.rrd");
+    let dir = TempDir::new("analysis");
+    let path = dir.join("analysis.rrd");
     record::record_analysis(&Sink::Save(path.clone()), &sc, &a).unwrap();
     let r = Rrd::open(&path).unwrap();
     assert!(r.has_blueprint());
@@ -343,11 +346,9 @@ fn analysis_recording_has_the_sweep_on_the_kfr_timeline() {
 #[test]
 fn every_case_of_scenario3_has_its_own_path() {
     let sc = scenario("scenario3-robustness.toml", 2.0, 20);
-    let cases = pfclab::sim::run_scenario(&sc).unwrap();
+    let dir = TempDir::new("cases");
+    let (cases, r, path) = run_and_record(&sc, &dir, "cases.rrd");
     assert_eq!(cases.len(), 9);
-    let path = tmp("cases.rrd");
-    record::record_run(&Sink::Save(path.clone()), &sc, &cases).unwrap();
-    let r = Rrd::open(&path).unwrap();
     // the same shape as one case: cases/<the slug of the case's name>/…
     let slugs = [
         "case_1_nominal",
@@ -410,8 +411,9 @@ fn every_case_of_scenario3_has_its_own_path() {
 #[test]
 fn verify_refuses_per_case_data_at_the_top_and_views_without_data() {
     use rerun::blueprint::{Blueprint, Horizontal, TextDocumentView, TimeSeriesView};
+    let dir = TempDir::new("shape");
     let write = |name: &str, entity: &str, view_of: &str| -> PathBuf {
-        let p = tmp(name);
+        let p = dir.join(name);
         let bp = Blueprint::new(Horizontal::new([
             TextDocumentView::new("report").with_origin("/report").into(),
             TimeSeriesView::new("speeds").with_origin("/").with_contents([format!("+ /{view_of}")]).into(),
@@ -442,14 +444,10 @@ fn verify_refuses_per_case_data_at_the_top_and_views_without_data() {
 #[test]
 fn the_same_scenario_gives_the_same_logged_values() {
     let sc = scenario("scenario2-noise.toml", 3.0, 20);
-    let mut files = Vec::new();
-    for k in 0..2 {
-        let cases = pfclab::sim::run_scenario(&sc).unwrap();
-        let p = tmp(&format!("same{k}.rrd"));
-        record::record_run(&Sink::Save(p.clone()), &sc, &cases).unwrap();
-        files.push(Rrd::open(&p).unwrap());
-    }
-    let (a, b) = (&files[0], &files[1]);
+    let dir = TempDir::new("same");
+    let (_, a, _) = run_and_record(&sc, &dir, "same0.rrd");
+    let (_, b, _) = run_and_record(&sc, &dir, "same1.rrd");
+    let (a, b) = (&a, &b);
     assert_eq!(a.entity_paths(), b.entity_paths());
     assert_eq!(a.rows_per_timeline(), b.rows_per_timeline());
     const P: &str = "cases/scenario2-noise/";
@@ -473,88 +471,43 @@ fn the_same_scenario_gives_the_same_logged_values() {
     assert_eq!(strip(a.text("report")), strip(b.text("report")));
 }
 
-fn pfclab(args: &[&str], path_env: Option<&str>) -> std::process::Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_pfclab"));
-    c.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
-    if let Some(p) = path_env {
-        c.env("PATH", p);
-    }
-    c.output().unwrap()
-}
-
 #[test]
 fn record_cli_writes_one_file_per_scenario_and_verifies_it() {
-    let dir = tmp("cli-out");
-    let d = dir.to_str().unwrap();
-    let out = pfclab(
-        &[
-            "record",
-            "scenarios/scenario1-tracking.toml",
-            "scenarios/pi-kp405.toml",
-            "--out",
-            d,
-            "--t-end",
-            "2",
-            "--n",
-            "20",
-            "--no-analysis",
-        ],
-        None,
-    );
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let dir = TempDir::new("cli-out");
+    let stdout = Pfclab::new(["record", "scenarios/scenario1-tracking.toml", "scenarios/pi-kp405.toml", "--out"])
+        .arg(&dir)
+        .args(["--t-end", "2", "--n", "20", "--no-analysis"])
+        .ok();
     assert_eq!(stdout.lines().filter(|l| l.contains(": ok,")).count(), 2, "{stdout}");
     for name in ["scenario1-tracking", "pi-kp405"] {
         let p = dir.join(format!("{name}.rrd"));
-        let v = pfclab(&["record", "--verify", p.to_str().unwrap()], None);
-        assert!(v.status.success(), "{}", String::from_utf8_lossy(&v.stderr));
+        Pfclab::new(["record", "--verify"]).arg(&p).ok();
         let r = Rrd::open(&p).unwrap();
         assert_eq!(r.scalars(&format!("cases/{name}/signals/omega_0"), "sim_time").len(), 201);
     }
     // a file that is not a recording: a clear error naming it
-    let bogus = tmp("bogus.rrd");
+    let bogus = dir.join("bogus.rrd");
     std::fs::write(&bogus, b"not a recording").unwrap();
-    let v = pfclab(&["record", "--verify", bogus.to_str().unwrap()], None);
-    assert!(!v.status.success());
-    assert!(String::from_utf8_lossy(&v.stderr).contains("bogus.rrd"));
+    Pfclab::new(["record", "--verify"]).arg(&bogus).fails(&["bogus.rrd"]);
 }
 
 #[test]
 fn sink_errors_name_what_is_wrong() {
     // unwritable path
-    let out = pfclab(
-        &[
-            "run",
-            "scenarios/scenario1-tracking.toml",
-            "--t-end",
-            "0.5",
-            "--n",
-            "10",
-            "--save",
-            "/nonexistent-dir/x.rrd",
-        ],
-        None,
-    );
-    assert!(!out.status.success());
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(e.contains("/nonexistent-dir"), "{e}");
+    Pfclab::new(SHORT_RUN).args(["--save", "/nonexistent-dir/x.rrd"]).fails(&["/nonexistent-dir"]);
     // no viewer on PATH
-    let out = pfclab(&["analyze", "--n", "10", "--spawn"], Some("/nonexistent-bin"));
-    assert!(!out.status.success());
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(e.contains("rerun-sdk==0.36.3") && e.contains("cargo install rerun-cli"), "{e}");
+    Pfclab::new(["analyze", "--n", "10", "--spawn"])
+        .env("PATH", "/nonexistent-bin")
+        .fails(&["rerun-sdk==0.36.3", "cargo install rerun-cli"]);
     // no viewer listening (a port nothing serves)
-    let out = pfclab(&["analyze", "--n", "10", "--connect=rerun+http://127.0.0.1:9/proxy"], None);
-    assert!(!out.status.success());
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(e.contains("no Rerun viewer listening at rerun+http://127.0.0.1:9/proxy"), "{e}");
+    Pfclab::new(["analyze", "--n", "10", "--connect=rerun+http://127.0.0.1:9/proxy"])
+        .fails(&["no Rerun viewer listening at rerun+http://127.0.0.1:9/proxy"]);
     // one sink at a time
-    let out = pfclab(&["analyze", "--n", "10", "--spawn", "--save", "/tmp/x.rrd"], None);
-    assert!(!out.status.success());
+    Pfclab::new(["analyze", "--n", "10", "--spawn", "--save", "/tmp/x.rrd"]).fails(&[]);
     // --save writes a readable analysis recording
-    let p = tmp("cli-analysis.rrd");
-    let out = pfclab(&["analyze", "--n", "20", "--save", p.to_str().unwrap()], None);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let dir = TempDir::new("cli-analysis");
+    let p = dir.join("cli-analysis.rrd");
+    Pfclab::new(["analyze", "--n", "20", "--save"]).arg(&p).ok();
     let r = Rrd::open(&p).unwrap();
     assert!(r.has_blueprint());
     assert_eq!(r.rows("analysis/sweep/map/poles", "k_fr"), Scenario::paper().analysis.sweep_points);

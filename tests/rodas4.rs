@@ -8,7 +8,7 @@
 //! 4.7..5.3 for a local error of order 5) fail for the neighbouring orders.
 
 use nalgebra::DMatrix;
-use pfclab::sim::integrate::Tolerances;
+use pfclab::sim::integrate::{Divergence, Tolerances};
 use pfclab::sim::rodas4::{Attempt, OdeProblem, Rodas4, Rodas4Options};
 use pfclab::Error;
 
@@ -337,26 +337,35 @@ fn options_from_tolerances() {
     assert_eq!(Rodas4Options::from(Tolerances { rtol: 1e-6, atol: 1e-7, max_step: 1e-4 }).initial_step, 1e-4);
 }
 
+/// Runs the one-dimensional `p` from x(0) = `x0` to `t_end` with `opts`: the stepper after
+/// the run (its counters and next step) and the outcome of the run.
+fn run_1d(
+    mut p: impl OdeProblem,
+    opts: Rodas4Options,
+    x0: f64,
+    t_end: f64,
+    cancel: Option<&dyn Fn() -> bool>,
+) -> (Rodas4, pfclab::Result<Option<Divergence>>) {
+    let mut r = Rodas4::new(&p, opts);
+    let (mut x, mut t) = (vec![x0], 0.0);
+    let out = r.run(&mut p, &mut t, t_end, &mut x, |_, _, _, _, _, _| {}, cancel);
+    (r, out)
+}
+
 /// The cancel request is asked every `cancel_every` accepted steps, and stops the run.
 #[test]
 fn cancel_interval_and_step_cap() {
-    let mk = || Dense::linear(DMatrix::from_element(1, 1, -1.0));
+    let decay = || Dense::linear(DMatrix::from_element(1, 1, -1.0));
     let asked = std::cell::Cell::new(0usize);
     let cancel = || {
         asked.set(asked.get() + 1);
         asked.get() == 3
     };
-    let mut p = mk();
-    let mut r = Rodas4::new(&p, Rodas4Options { cancel_every: 10, ..fixed(1e-3) });
-    let (mut x, mut t) = (vec![1.0], 0.0);
-    let out = r.run(&mut p, &mut t, 1.0, &mut x, |_, _, _, _, _, _| {}, Some(&cancel));
+    let (r, out) = run_1d(decay(), Rodas4Options { cancel_every: 10, ..fixed(1e-3) }, 1.0, 1.0, Some(&cancel));
     assert!(matches!(out, Err(Error::Cancelled)), "{out:?}");
     assert_eq!((asked.get(), r.stats.steps), (3, 30));
     // the step cap
-    let mut p = mk();
-    let mut r = Rodas4::new(&p, Rodas4Options { max_steps: 100, ..fixed(1e-3) });
-    let (mut x, mut t) = (vec![1.0], 0.0);
-    let out = r.run(&mut p, &mut t, 1.0, &mut x, |_, _, _, _, _, _| {}, None);
+    let (r, out) = run_1d(decay(), Rodas4Options { max_steps: 100, ..fixed(1e-3) }, 1.0, 1.0, None);
     assert!(
         matches!(&out, Err(Error::Simulation { reason, .. }) if reason.starts_with("more than 1e2 steps")),
         "{out:?}"
@@ -380,14 +389,11 @@ fn singular_matrix_underflows() {
         }
         fn solve(&mut self, _: &mut [f64]) {}
     }
-    let mut p = Singular;
     let opts = Rodas4Options {
         initial_step: 1.0,
         ..Rodas4Options::from(Tolerances { rtol: 1e-6, atol: 1e-6, max_step: 1.0 })
     };
-    let mut r = Rodas4::new(&p, opts);
-    let (mut x, mut t) = (vec![0.0], 0.0);
-    let out = r.run(&mut p, &mut t, 10.0, &mut x, |_, _, _, _, _, _| {}, None);
+    let (r, out) = run_1d(Singular, opts, 0.0, 10.0, None);
     assert!(
         matches!(&out, Err(Error::Simulation { reason, .. }) if reason.ends_with("the iteration matrix is singular")),
         "{out:?}"

@@ -1,20 +1,14 @@
 //! Tests of the closed-loop simulation.
 
+mod common;
+
+use common::{run1, scenario};
 use pfclab::model::friction::Friction;
 use pfclab::model::shaft::Shaft;
 use pfclab::scenario::{ControllerKind, Scenario};
+use pfclab::sim;
 use pfclab::sim::closed_loop::{ClosedLoop, Controller, WSolver};
 use pfclab::sim::signals::Inputs;
-use pfclab::sim::{self, CaseResult};
-use std::path::Path;
-
-fn scenario(name: &str) -> Scenario {
-    Scenario::from_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name)).unwrap()
-}
-
-fn run1(sc: &Scenario) -> CaseResult {
-    sim::run_scenario(sc).unwrap().remove(0)
-}
 
 #[test]
 fn structured_jacobian_and_solver_match_dense() {
@@ -206,12 +200,7 @@ fn divergence_is_reported_not_a_nan_row() {
 /// a run whose cancel check never fires is the plain run.
 #[test]
 fn cancelled_run_stops_early() {
-    let sc = pfclab::scenario::Scenario::from_file(std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/scenarios/scenario1-tracking.toml"
-    )))
-    .unwrap();
-    let mut sc = sc;
+    let mut sc = scenario("scenario1-tracking.toml");
     sc.sim.t_end = 20.0;
     sc.sim.rtol = 1e-4;
     sc.sim.atol = 1e-5;

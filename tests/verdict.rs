@@ -1,22 +1,16 @@
 //! Stability verdicts from the physics: the full-order loop at the end state, the
 //! simulated ripple, and the verdict word.
 
+mod common;
+
+use common::{run1, scenario};
 use pfclab::analysis;
 use pfclab::design::pfc;
 use pfclab::linear::statespace::StateSpace;
 use pfclab::linear::tridiag::dense_eigenvalues;
 use pfclab::scenario::{GivenPfc, PlantParams, Scenario};
+use pfclab::sim;
 use pfclab::sim::verdict::Verdict;
-use pfclab::sim::{self, CaseResult};
-use std::path::Path;
-
-fn scenario(name: &str) -> Scenario {
-    Scenario::from_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name)).unwrap()
-}
-
-fn run1(sc: &Scenario) -> CaseResult {
-    sim::run_scenario(sc).unwrap().remove(0)
-}
 
 fn sorted(mut v: Vec<pfclab::linear::tridiag::C64>) -> Vec<pfclab::linear::tridiag::C64> {
     v.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
