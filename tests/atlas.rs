@@ -21,8 +21,7 @@ fn box_axes(sc: &Scenario, count: usize) -> Vec<Axis> {
 fn atlas_3x3_reproduces_scenario3_cases() {
     let mut sc = scenario("scenario3-robustness.toml");
     // coarser tolerances than the file's keep the test short; both sides use them
-    sc.sim.rtol = 1e-4;
-    sc.sim.atol = 1e-5;
+    (sc.sim.rtol, sc.sim.atol) = (1e-4, 1e-5);
     let cases = pfclab::sim::run_scenario(&sc).unwrap();
     let at = atlas::compute(&sc, &AtlasSpec { jobs: Some(2), ..AtlasSpec::grid(box_axes(&sc, 3)) }).unwrap();
     let pts = &at.designs[0].points;
@@ -65,21 +64,9 @@ fn atlas_3x3_reproduces_scenario3_cases() {
 fn sharded_merged_equals_unsharded_and_jobs_do_not_matter() {
     let dir = TempDir::new("shards");
     let p = |f: &str| dir.file(f);
-    let base = [
-        "atlas",
-        "scenarios/scenario1-tracking.toml",
-        "--grid",
-        "tau_st=0.5:1.5:3",
-        "--grid",
-        "J2=0.8:1.2:2",
-        "--t-end",
-        "12",
-        "--rtol",
-        "1e-4",
-        "--atol",
-        "1e-5",
-    ];
-    let run = |extra: &[&str]| Pfclab::new(base).args(extra).ok();
+    let base = "atlas scenarios/scenario1-tracking.toml --grid tau_st=0.5:1.5:3 --grid J2=0.8:1.2:2 --t-end 12 \
+        --rtol 1e-4 --atol 1e-5";
+    let run = |extra: &[&str]| Pfclab::line(base).args(extra).ok();
     let (full, j1, s1, s2, s3, merged) =
         (p("full.jsonl"), p("j1.jsonl"), p("s1.jsonl"), p("s2.jsonl"), p("s3.jsonl"), p("merged.jsonl"));
     let summary = run(&["--jobs", "2", "--out", &full]);
@@ -162,8 +149,7 @@ fn compare_ld_adds_a_design() {
     let sc = Scenario::paper();
     let mut sc = sc;
     sc.sim.t_end = 12.0;
-    sc.sim.rtol = 1e-4;
-    sc.sim.atol = 1e-5;
+    (sc.sim.rtol, sc.sim.atol) = (1e-4, 1e-5);
     let alt = atlas::LdChoice {
         name: "faster".into(),
         factors: vec![
@@ -191,8 +177,7 @@ fn compare_ld_adds_a_design() {
 fn mesh_study_tracks_the_grid() {
     let mut sc = Scenario::paper();
     sc.sim.t_end = 5.0;
-    sc.sim.rtol = 1e-4;
-    sc.sim.atol = 1e-5;
+    (sc.sim.rtol, sc.sim.atol) = (1e-4, 1e-5);
     let rows = pfclab::converge::study(&sc, &[25, 50, 100]).unwrap();
     let p = &sc.plant;
     for r in &rows {
@@ -214,8 +199,8 @@ fn mesh_study_tracks_the_grid() {
 fn atlas_recording_reads_back() {
     let dir = TempDir::new("rrd");
     let rrd = dir.join("atlas.rrd");
-    Pfclab::new(["atlas", "scenarios/scenario1-tracking.toml", "--grid", "tau_st=0.5:1.5:5", "--grid", "J2=0.5:1.5:3"])
-        .args(["--t-end", "12", "--rtol", "1e-3", "--atol", "1e-4", "--save"])
+    Pfclab::line("atlas scenarios/scenario1-tracking.toml --grid tau_st=0.5:1.5:5 --grid J2=0.5:1.5:3 --t-end 12")
+        .words("--rtol 1e-3 --atol 1e-4 --save")
         .arg(&rrd)
         .ok();
     let r = pfclab::record::Rrd::open(&rrd).unwrap();
@@ -287,7 +272,7 @@ fn useless_axes_and_broken_atlas_files_are_errors() {
 
     let dir = TempDir::new("bad");
     let good = dir.join("good.jsonl");
-    Pfclab::new(SMALL_ATLAS).args(["--t-end", "2", "--out"]).arg(&good).ok();
+    Pfclab::line(SMALL_ATLAS).words("--t-end 2 --out").arg(&good).ok();
     let text = std::fs::read_to_string(&good).unwrap();
     // a point moved outside the 2 × 1 grid, and a trailing blank line (which is fine)
     let bad = dir.join("bad.jsonl");
@@ -301,24 +286,8 @@ fn useless_axes_and_broken_atlas_files_are_errors() {
     assert_eq!(std::fs::read_to_string(&merged).unwrap(), text);
 }
 
-const GRID3: [&str; 16] = [
-    "atlas",
-    "scenarios/scenario1-tracking.toml",
-    "--grid",
-    "tau_st=0.5:1.5:3",
-    "--grid",
-    "J2=0.8:1.2:2",
-    "--grid",
-    "beta=0.5:1.5:2",
-    "--n",
-    "30",
-    "--t-end",
-    "4",
-    "--rtol",
-    "1e-3",
-    "--atol",
-    "1e-4",
-];
+const GRID3: &str = "atlas scenarios/scenario1-tracking.toml --grid tau_st=0.5:1.5:3 --grid J2=0.8:1.2:2 \
+    --grid beta=0.5:1.5:2 --n 30 --t-end 4 --rtol 1e-3 --atol 1e-4";
 
 /// A 3-D grid in four shards (two of them from `--shard auto` with a Slurm array 0-3, whose
 /// task IDs start at 0) merges to the unsharded output byte for byte; a merge without shard 2
@@ -328,14 +297,14 @@ fn grid_3d_sharded_merged_equals_unsharded_and_merge_names_missing_shards() {
     let dir = TempDir::new("3d");
     let f = |n: &str| dir.file(n);
     let full = f("full.jsonl");
-    let summary = Pfclab::new(GRID3).args(["--out", &full, "--quiet"]).ok();
+    let summary = Pfclab::line(GRID3).args(["--out", &full, "--quiet"]).ok();
     assert!(summary.contains("full grid over 3 axes, 12 points"), "{summary}");
     let pattern = f("part-{K}-of-{N}.jsonl");
-    Pfclab::new(GRID3).args(["--shard", "1/4", "--out", &pattern]).ok();
-    Pfclab::new(GRID3).args(["--shard", "3/4", "--out", &pattern]).ok();
+    Pfclab::line(GRID3).args(["--shard", "1/4", "--out", &pattern]).ok();
+    Pfclab::line(GRID3).args(["--shard", "3/4", "--out", &pattern]).ok();
     // SLURM_ARRAY_TASK_ID 1 of an array 0-3 is shard 2, ID 3 is shard 4
     for id in ["1", "3"] {
-        Pfclab::new(GRID3)
+        Pfclab::line(GRID3)
             .args(["--shard", "auto", "--out", &pattern])
             .env("SLURM_ARRAY_TASK_ID", id)
             .env("SLURM_ARRAY_TASK_MIN", "0")
@@ -408,7 +377,7 @@ fn shard_auto_from_slurm_environment() {
     let e = Shard::from_slurm(env(&[])).unwrap_err().to_string();
     assert!(e.contains("not a task of a Slurm job array") && e.contains("--shard K/N"), "{e}");
     // the CLI outside Slurm
-    Pfclab::new(GRID3)
+    Pfclab::line(GRID3)
         .args(["--shard", "auto", "--out", "/nonexistent/part.jsonl"])
         .fails(&["SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT are not set"]);
 }
@@ -468,30 +437,9 @@ fn sampled_designs_are_reproducible_stratified_and_in_range() {
 fn sampled_atlas_cli_shards_and_reproduces() {
     let dir = TempDir::new("lhs");
     let f = |n: &str| dir.file(n);
-    let base = [
-        "atlas",
-        "scenarios/scenario1-tracking.toml",
-        "--sample",
-        "lhs:5",
-        "--seed",
-        "11",
-        "--param",
-        "tau_st=0.5:1.5",
-        "--param",
-        "J2=0.8:1.2",
-        "--param",
-        "beta=0.5:1.5",
-        "--n",
-        "30",
-        "--t-end",
-        "4",
-        "--rtol",
-        "1e-3",
-        "--atol",
-        "1e-4",
-        "--quiet",
-    ];
-    let run = |extra: &[&str]| Pfclab::new(base).args(extra).ok();
+    let base = "atlas scenarios/scenario1-tracking.toml --sample lhs:5 --seed 11 --param tau_st=0.5:1.5 \
+        --param J2=0.8:1.2 --param beta=0.5:1.5 --n 30 --t-end 4 --rtol 1e-3 --atol 1e-4 --quiet";
+    let run = |extra: &[&str]| Pfclab::line(base).args(extra).ok();
     let summary = run(&["--out", &f("a.jsonl"), "--view", "J2,beta"]);
     assert!(summary.contains("Latin hypercube of 5 points (seed 11) over 3 parameters"), "{summary}");
     assert!(
@@ -502,13 +450,13 @@ fn sampled_atlas_cli_shards_and_reproduces() {
     run(&["--shard", "1/2", "--out", &f("p1.jsonl")]);
     run(&["--shard", "2/2", "--out", &f("p2.jsonl")]);
     let merge = || Pfclab::new(["atlas", "merge", &f("p2.jsonl"), &f("p1.jsonl"), "--out", &f("m.jsonl")]);
-    merge().args(["--view", "beta", "--bins", "2"]).ok();
+    merge().words("--view beta --bins 2").ok();
     let text = std::fs::read_to_string(f("a.jsonl")).unwrap();
     assert!(text.lines().next().unwrap().contains(r#""sampling":{"method":"lhs","points":5,"seed":11}"#));
     assert_eq!(text, std::fs::read_to_string(f("b.jsonl")).unwrap());
     assert_eq!(text, std::fs::read_to_string(f("m.jsonl")).unwrap());
     // a slice of a sampled design is an error that says what to use
-    merge().args(["--view-as", "slice"]).fails(&["use marginal"]);
+    merge().words("--view-as slice").fails(&["use marginal"]);
 }
 
 fn synthetic_point(index: usize, grid: Vec<usize>, factors: Vec<f64>, verdict: Option<&str>) -> atlas::Point {

@@ -90,7 +90,7 @@ fn every_code_block_has_a_language() {
 fn the_console_blocks_run_and_print_what_they_show() {
     std::fs::create_dir_all(root().join("out")).expect("out/");
     let t = trycmd::TestCases::new();
-    t.register_bin("pfclab", Path::new(env!("CARGO_BIN_EXE_pfclab")));
+    t.register_bin("pfclab", Path::new(common::BIN));
     t.timeout(std::time::Duration::from_secs(300));
     t.env("NO_COLOR", "1");
     for p in pages() {

@@ -7,11 +7,11 @@ mod common;
 use common::{files_below, Pfclab, TempDir, SHORT_RUN, SMALL_ATLAS};
 #[test]
 fn write_into_a_missing_folder_names_operation_and_path() {
-    Pfclab::new(SHORT_RUN)
-        .args(["--csv", "/nonexistent-pfclab/s1.csv"])
+    Pfclab::line(SHORT_RUN)
+        .words("--csv /nonexistent-pfclab/s1.csv")
         .fails(&["cannot write the CSV file /nonexistent-pfclab/s1.csv"]);
-    Pfclab::new(SMALL_ATLAS)
-        .args(["--t-end", "0.5", "--n", "6", "--out", "/nonexistent-pfclab/a.jsonl"])
+    Pfclab::line(SMALL_ATLAS)
+        .words("--t-end 0.5 --n 6 --out /nonexistent-pfclab/a.jsonl")
         .fails(&["cannot write the atlas file /nonexistent-pfclab/a.jsonl"]);
 }
 
@@ -20,7 +20,7 @@ fn write_into_a_missing_folder_names_operation_and_path() {
 /// path, and the reason the error gives, if it is the operating system's.
 struct Write<'a> {
     what: &'a str,
-    command: &'a [&'a str],
+    command: &'a str,
     option: &'a str,
     given: &'a str,
     names: &'a str,
@@ -36,35 +36,32 @@ struct Write<'a> {
 #[test]
 #[cfg_attr(not(unix), ignore = "needs a POSIX sh for ulimit -f")]
 fn a_write_that_cannot_complete_leaves_no_partial_file() {
-    let atlas: Vec<&str> = SMALL_ATLAS.iter().copied().chain(["--t-end", "0.5", "--n", "6"]).collect();
-    let record = ["record", "pi-kp405", "--t-end", "2", "--n", "10", "--no-analysis"];
+    let atlas = format!("{SMALL_ATLAS} --t-end 0.5 --n 6");
+    let record = "record pi-kp405 --t-end 2 --n 10 --no-analysis";
     let efbig = Some("File too large");
     let file =
         |what, command, option, given, says| Write { what, command, option, given, names: given, says, reason: efbig };
     let mut cases = vec![
-        file("run-csv", &SHORT_RUN[..], "--csv", "s1.csv", "cannot write the CSV file"),
+        file("run-csv", SHORT_RUN, "--csv", "s1.csv", "cannot write the CSV file"),
         file("atlas-out", &atlas, "--out", "a.jsonl", "cannot write the atlas file"),
         file("atlas-csv", &atlas, "--csv", "a.csv", "cannot write the atlas CSV file"),
-        Write {
-            names: "fig/fig02-",
-            ..file("figures", &["figures", "paper"], "--out", "fig", "cannot write the figure")
-        },
+        Write { names: "fig/fig02-", ..file("figures", "figures paper", "--out", "fig", "cannot write the figure") },
     ];
     if cfg!(feature = "rerun") {
         // the reason of a failed recording is the one Rerun's file writer gives
         cases.extend([
-            Write { reason: None, ..file("run-save", &SHORT_RUN, "--save", "s1.rrd", "cannot write recording") },
+            Write { reason: None, ..file("run-save", SHORT_RUN, "--save", "s1.rrd", "cannot write recording") },
             Write { reason: None, ..file("atlas-save", &atlas, "--save", "a.rrd", "cannot write recording") },
             Write {
                 names: "rec/pi-kp405.rrd",
                 reason: None,
-                ..file("record", &record, "--out", "rec", "cannot write recording")
+                ..file("record", record, "--out", "rec", "cannot write recording")
             },
         ]);
     }
     for c in cases {
         let dir = TempDir::new(c.what);
-        let e = Pfclab::new(c.command)
+        let e = Pfclab::line(c.command)
             .arg(c.option)
             .arg(dir.join(c.given))
             .file_size_limit(1)

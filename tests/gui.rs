@@ -42,6 +42,22 @@ fn settle(h: &mut Harness<'static, App>) {
     settle_until(h, WAIT, App::fast_idle);
 }
 
+/// Presses the pointer on the k_fr slider's rail at the fraction `path[0]` of its width and
+/// moves it, held, through the other fractions a frame apart; then waits for the run. Where
+/// the pointer is, to release it there.
+fn drag_k_fr(h: &mut Harness<'static, App>, path: &[f32]) -> egui::Pos2 {
+    let rail = h.get_by_role_and_label(egui::Role::Slider, "k_fr").rect();
+    let at = |f: f32| egui::pos2(rail.left() + f * rail.width(), rail.center().y);
+    h.hover_at(at(path[0]));
+    h.drag_at(at(path[0]));
+    for &f in &path[1..] {
+        h.step();
+        h.hover_at(at(f));
+    }
+    settle(h);
+    at(path[path.len() - 1])
+}
+
 #[test]
 fn kfr_slider_moves_the_zero_pair_out_of_the_rhp() {
     let mut h = harness(scenario1(40, 2.0));
@@ -245,15 +261,7 @@ fn dragging_uses_live_tolerances_and_release_the_accurate_ones() {
     app.params.tol_mode = TolMode::FastPreview;
     let mut h = settled(app);
     assert_eq!(h.state().shown_sim().expect("sim").1.tol, Tol::Accurate, "the first run is accurate");
-    let rail = h.get_by_role_and_label(egui::Role::Slider, "k_fr").rect();
-    let at = |f: f32| egui::pos2(rail.left() + f * rail.width(), rail.center().y);
-    h.hover_at(at(0.3));
-    h.drag_at(at(0.3));
-    h.step();
-    h.hover_at(at(0.5));
-    h.step();
-    h.hover_at(at(0.7));
-    settle(&mut h);
+    let end = drag_k_fr(&mut h, &[0.3, 0.5, 0.7]);
     // still held: the shown run has the live tolerances, and the export would say so
     let (_, s) = h.state().shown_sim().expect("sim");
     assert_eq!(s.tol, Tol::Live);
@@ -261,7 +269,7 @@ fn dragging_uses_live_tolerances_and_release_the_accurate_ones() {
     let held = h.state().params.sc.design.design_slope;
     assert!(held > -75.0 && held < 30.0, "the drag moved k_fr: {held}");
     assert_eq!(s.scenario.design.design_slope, held, "the live run is of the value under the pointer");
-    h.drop_at(at(0.7));
+    h.drop_at(end);
     settle(&mut h);
     let (_, s) = h.state().shown_sim().expect("sim");
     assert_eq!(s.tol, Tol::Accurate, "on release the accurate run follows");
@@ -274,13 +282,7 @@ fn dragging_uses_the_scenarios_tolerances_by_default_and_release_sends_nothing_m
     let app = App::new(scenario1(40, 5.0), None, Path::new("scenarios"));
     assert_eq!(app.params.tol_mode, TolMode::Accurate, "accurate while dragging is the default");
     let mut h = settled(app);
-    let rail = h.get_by_role_and_label(egui::Role::Slider, "k_fr").rect();
-    let at = |f: f32| egui::pos2(rail.left() + f * rail.width(), rail.center().y);
-    h.hover_at(at(0.3));
-    h.drag_at(at(0.3));
-    h.step();
-    h.hover_at(at(0.6));
-    settle(&mut h);
+    let end = drag_k_fr(&mut h, &[0.3, 0.6]);
     let (id, s) = h.state().shown_sim().expect("sim");
     assert_eq!(s.tol, Tol::Accurate, "a run during the drag");
     assert_eq!((s.scenario.sim.rtol, s.scenario.sim.atol), (1e-6, 1e-7), "with the scenario's own tolerances");
@@ -289,7 +291,7 @@ fn dragging_uses_the_scenarios_tolerances_by_default_and_release_sends_nothing_m
     assert_eq!(s.scenario.design.design_slope, held);
     let before = h.state().last_request();
     assert_eq!(id, before, "the run of the value under the pointer is shown");
-    h.drop_at(at(0.6));
+    h.drop_at(end);
     settle(&mut h);
     assert_eq!(
         h.state().last_request(),

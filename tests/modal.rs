@@ -16,8 +16,7 @@ use pfclab::sim::{self, CaseResult};
 fn rodas4_reference(sc: &Scenario, ctrl: Controller, rtol: f64) -> CaseResult {
     let mut tight = sc.clone();
     tight.sim.method = Method::Rodas4;
-    tight.sim.rtol = rtol;
-    tight.sim.atol = rtol * 0.1;
+    (tight.sim.rtol, tight.sim.atol) = (rtol, rtol * 0.1);
     sim::simulate(&tight, ctrl, "reference").unwrap()
 }
 
@@ -64,13 +63,9 @@ fn assert_same_gain(a: &CaseResult, reference: &CaseResult) {
 #[test]
 fn linear_loop_is_exact_against_the_matrix_exponential() {
     let mut sc = scenario("pi-kp405.toml");
-    sc.plant.n = 6;
-    sc.friction.tau_co = 0.0;
-    sc.friction.tau_st = 0.0;
-    sc.sim.t_end = 3.0;
-    sc.sim.rtol = 1e-2;
-    sc.sim.atol = 1e-3;
-    sc.sim.initial_speed = 0.5;
+    (sc.friction.tau_co, sc.friction.tau_st) = (0.0, 0.0);
+    (sc.plant.n, sc.sim.t_end, sc.sim.initial_speed) = (6, 3.0, 0.5);
+    (sc.sim.rtol, sc.sim.atol) = (1e-2, 1e-3);
     sc.reference.steps = vec![[0.0, 2.0]];
     sc.validate().unwrap();
     let ctrl = sim::controller_for(&sc).unwrap();
@@ -264,9 +259,7 @@ fn fewer_field_frames_are_the_same_run() {
 #[test]
 fn tight_runs_keep_their_modal_basis() {
     let mut sc = scenario("scenario1-long.toml");
-    sc.plant.n = 200;
-    sc.sim.t_end = 230.0;
-    sc.sim.field_fps = 1.0;
+    (sc.plant.n, sc.sim.t_end, sc.sim.field_fps) = (200, 230.0, 1.0);
     let loose = variant(&sc, "rtol 1e-6", |_| {});
     let strict = variant(&sc, "rtol 1e-8", |c| (c.sim.rtol, c.sim.atol) = (1e-8, 1e-9));
     for st in [loose.stats, strict.stats] {
@@ -288,9 +281,7 @@ fn tight_runs_keep_their_modal_basis() {
 #[test]
 fn a_settled_gain_gets_its_own_decomposition_when_it_pays() {
     let mut sc = scenario("scenario1-long.toml");
-    sc.plant.n = 50;
-    sc.sim.field_fps = 1.0;
-    sc.sim.t_end = 20.0;
+    (sc.plant.n, sc.sim.field_fps, sc.sim.t_end) = (50, 1.0, 20.0);
     let ctrl = sim::controller_for(&sc).unwrap();
     let short = sim::simulate(&sc, ctrl.clone(), "20 s").unwrap();
     assert_eq!(short.stats.decompositions, 1, "{:?}", short.stats);

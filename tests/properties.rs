@@ -88,8 +88,7 @@ proptest! {
         let mut sc = Scenario::paper();
         sc.plant.n = n;
         sc.sim.t_end = t_end;
-        sc.sim.rtol = 1e-3;
-        sc.sim.atol = 1e-4;
+        (sc.sim.rtol, sc.sim.atol) = (1e-3, 1e-4);
         sc.controller.kind = [ControllerKind::Pfc, ControllerKind::Pi, ControllerKind::None][kind as usize];
         sc.controller.kp = kp;
         sc.controller.k0 = k0;

@@ -20,13 +20,15 @@ fn scenario(file: &str, t_end: f64, n: usize) -> Scenario {
     sc
 }
 
-/// `sc` run and recorded to `dir/NAME`: its cases, the recording read back, and its path.
-fn run_and_record(sc: &Scenario, dir: &TempDir, name: &str) -> (Vec<CaseResult>, Rrd, PathBuf) {
+/// `sc` run and recorded to `TAG.rrd` in a scratch folder of that tag: the folder, the cases,
+/// the recording read back, and its path.
+fn run_and_record(sc: &Scenario, tag: &str) -> (TempDir, Vec<CaseResult>, Rrd, PathBuf) {
+    let dir = TempDir::new(tag);
     let cases = pfclab::sim::run_scenario(sc).unwrap();
-    let path = dir.join(name);
+    let path = dir.join(format!("{tag}.rrd"));
     record::record_run(&Sink::Save(path.clone()), sc, &cases).unwrap();
     let r = Rrd::open(&path).unwrap();
-    (cases, r, path)
+    (dir, cases, r, path)
 }
 
 fn nanos(t: f64) -> i64 {
@@ -52,8 +54,7 @@ fn assert_one_shape(r: &Rrd) {
 #[test]
 fn run_recording_holds_the_simulated_signals_and_field() {
     let sc = scenario("scenario1-tracking.toml", 12.0, 40);
-    let dir = TempDir::new("run");
-    let (cases, r, path) = run_and_record(&sc, &dir, "run.rrd");
+    let (_dir, cases, r, path) = run_and_record(&sc, "run");
     let tr = &cases[0].trace;
 
     // one case, the same shape as several: cases/<the scenario's name>/…
@@ -247,8 +248,7 @@ fn shaft_in_3d(r: &Rrd, sc: &Scenario, tr: &pfclab::sim::Trace, p: &str, n1: usi
 fn stick_slip_is_visible_on_the_3d_shaft() {
     // PI with k_P = 2e5 (Fig. 6): the load sticks and slips while the motor holds r = 2 rad/s
     let sc = scenario("pi-kp2e5.toml", 20.0, 20);
-    let dir = TempDir::new("stick-slip");
-    let (cases, r, _) = run_and_record(&sc, &dir, "stick-slip.rrd");
+    let (_dir, cases, r, _) = run_and_record(&sc, "stick-slip");
     let tr = &cases[0].trace;
     let f = shaft_in_3d(&r, &sc, tr, "cases/pi-kp2e5/", 21);
     // over the last 10 s the load end's drawn twist swings by more than 20°, and its colour
@@ -346,8 +346,7 @@ fn analysis_recording_has_the_sweep_on_the_kfr_timeline() {
 #[test]
 fn every_case_of_scenario3_has_its_own_path() {
     let sc = scenario("scenario3-robustness.toml", 2.0, 20);
-    let dir = TempDir::new("cases");
-    let (cases, r, path) = run_and_record(&sc, &dir, "cases.rrd");
+    let (_dir, cases, r, path) = run_and_record(&sc, "cases");
     assert_eq!(cases.len(), 9);
     // the same shape as one case: cases/<the slug of the case's name>/…
     let slugs = [
@@ -444,9 +443,7 @@ fn verify_refuses_per_case_data_at_the_top_and_views_without_data() {
 #[test]
 fn the_same_scenario_gives_the_same_logged_values() {
     let sc = scenario("scenario2-noise.toml", 3.0, 20);
-    let dir = TempDir::new("same");
-    let (_, a, _) = run_and_record(&sc, &dir, "same0.rrd");
-    let (_, b, _) = run_and_record(&sc, &dir, "same1.rrd");
+    let ((_d0, _, a, _), (_d1, _, b, _)) = (run_and_record(&sc, "same0"), run_and_record(&sc, "same1"));
     let (a, b) = (&a, &b);
     assert_eq!(a.entity_paths(), b.entity_paths());
     assert_eq!(a.rows_per_timeline(), b.rows_per_timeline());
@@ -494,7 +491,7 @@ fn record_cli_writes_one_file_per_scenario_and_verifies_it() {
 #[test]
 fn sink_errors_name_what_is_wrong() {
     // unwritable path
-    Pfclab::new(SHORT_RUN).args(["--save", "/nonexistent-dir/x.rrd"]).fails(&["/nonexistent-dir"]);
+    Pfclab::line(SHORT_RUN).words("--save /nonexistent-dir/x.rrd").fails(&["/nonexistent-dir"]);
     // no viewer on PATH
     Pfclab::new(["analyze", "--n", "10", "--spawn"])
         .env("PATH", "/nonexistent-bin")

@@ -61,8 +61,7 @@ fn tightening_tolerances_changes_scenario1_by_less_than_1e4() {
     let sc = scenario("scenario1-tracking.toml");
     let a = run1(&sc);
     let mut tight = sc.clone();
-    tight.sim.rtol = 1e-9;
-    tight.sim.atol = 1e-10;
+    (tight.sim.rtol, tight.sim.atol) = (1e-9, 1e-10);
     let b = run1(&tight);
     assert_eq!(a.trace.t.len(), b.trace.t.len());
     let d0 = a.trace.omega0.iter().zip(&b.trace.omega0).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
@@ -92,16 +91,10 @@ fn scenario1_adapts_tracks_and_k_never_decreases() {
 #[test]
 fn undamped_free_shaft_keeps_its_energy() {
     let mut sc = Scenario::paper();
-    sc.plant.gamma = 0.0;
-    sc.plant.beta = 0.0;
-    sc.friction.tau_co = 0.0;
-    sc.friction.tau_vi = 0.0;
-    sc.friction.tau_st = 0.0;
-    sc.controller.kind = ControllerKind::None;
-    sc.reference.steps = vec![[0.0, 0.0]];
-    sc.sim.t_end = 10.0;
-    sc.sim.rtol = 1e-10;
-    sc.sim.atol = 1e-10;
+    (sc.plant.gamma, sc.plant.beta) = (0.0, 0.0);
+    (sc.friction.tau_co, sc.friction.tau_vi, sc.friction.tau_st) = (0.0, 0.0, 0.0);
+    (sc.controller.kind, sc.reference.steps, sc.sim.t_end) = (ControllerKind::None, vec![[0.0, 0.0]], 10.0);
+    (sc.sim.rtol, sc.sim.atol) = (1e-10, 1e-10);
     let cl = ClosedLoop::new(Shaft::new(&sc.plant), Friction::from(&sc.friction), Controller::None);
     // a smooth initial speed profile (first few modes), shaft untwisted
     let mut x = cl.initial_state(0.0);
@@ -202,8 +195,7 @@ fn divergence_is_reported_not_a_nan_row() {
 fn cancelled_run_stops_early() {
     let mut sc = scenario("scenario1-tracking.toml");
     sc.sim.t_end = 20.0;
-    sc.sim.rtol = 1e-4;
-    sc.sim.atol = 1e-5;
+    (sc.sim.rtol, sc.sim.atol) = (1e-4, 1e-5);
     let ctrl = sim::controller_for(&sc).unwrap();
     let calls = std::cell::Cell::new(0usize);
     let r = sim::simulate_cancellable(&sc, ctrl.clone(), "c", &|| {

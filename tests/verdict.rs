@@ -128,8 +128,7 @@ fn case_2_verdict_does_not_depend_on_the_tolerance() {
     let mut words = vec![];
     for (rtol, atol) in [(1e-6, 1e-7), (1e-4, 1e-5)] {
         let mut s = case.clone();
-        s.sim.rtol = rtol;
-        s.sim.atol = atol;
+        (s.sim.rtol, s.sim.atol) = (rtol, atol);
         let c = sim::simulate(&s, ctrl.clone(), "case 2").unwrap();
         let fo = c.stability.full_order.clone().unwrap();
         words.push((c.stability.verdict, fo.unstable_modes, fo.margin.unwrap()));
@@ -180,9 +179,7 @@ fn robust_full_order_is_stable_in_every_case() {
 #[test]
 fn paper_f24_at_the_papers_gain_is_spillover() {
     let mut sc = scenario("paper-f24.toml");
-    sc.controller.k0 = 2.25e4;
-    sc.controller.xi = 0.0;
-    sc.sim.t_end = 200.0;
+    (sc.controller.k0, sc.controller.xi, sc.sim.t_end) = (2.25e4, 0.0, 200.0);
     let c = run1(&sc);
     let st = &c.stability;
     assert_eq!(st.verdict, Verdict::Spillover, "{}", st.text);

@@ -16,27 +16,20 @@ use std::time::{Duration, Instant};
 /// The repository: where the CLI tests run pfclab, and the parent of `scenarios/`.
 pub const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
+/// The pfclab binary of this build.
+pub const BIN: &str = env!("CARGO_BIN_EXE_pfclab");
+
 /// The variables of a Slurm job array that `--shard auto` reads; cleared for every run, so a
 /// test run inside a Slurm job sees only what the test sets.
 const SLURM: [&str; 4] =
     ["SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT", "SLURM_ARRAY_TASK_MIN", "SLURM_ARRAY_TASK_MAX"];
 
 /// A short run: scenario 1 for half a second on a shaft of ten intervals.
-pub const SHORT_RUN: [&str; 6] = ["run", "scenarios/scenario1-tracking.toml", "--t-end", "0.5", "--n", "10"];
+pub const SHORT_RUN: &str = "run scenarios/scenario1-tracking.toml --t-end 0.5 --n 10";
 
 /// A 2 × 1 atlas of the paper's design at loose tolerances (the caller adds `--t-end`).
-pub const SMALL_ATLAS: [&str; 10] = [
-    "atlas",
-    "scenarios/paper.toml",
-    "--grid",
-    "J2=0.9:1.1:2",
-    "--grid",
-    "tau_st=1:1:1",
-    "--rtol",
-    "1e-3",
-    "--atol",
-    "1e-4",
-];
+pub const SMALL_ATLAS: &str =
+    "atlas scenarios/paper.toml --grid J2=0.9:1.1:2 --grid tau_st=1:1:1 --rtol 1e-3 --atol 1e-4";
 
 /// `pfclab ARGS`, run in the repository unless [`Pfclab::dir`] says otherwise:
 /// `Pfclab::new(["run", "paper"]).env("PATH", "/x").dir(d).run()`.
@@ -50,6 +43,16 @@ pub struct Pfclab {
 impl Pfclab {
     pub fn new<S: AsRef<OsStr>>(args: impl IntoIterator<Item = S>) -> Self {
         Self { args: Vec::new(), dir: PathBuf::from(ROOT), env: Vec::new(), file_blocks: None }.args(args)
+    }
+
+    /// `pfclab` with the words of `line` (split at white space, no quoting) as its arguments.
+    pub fn line(line: &str) -> Self {
+        Self::new(line.split_whitespace())
+    }
+
+    /// The words of `line` (split at white space, no quoting) as more arguments.
+    pub fn words(self, line: &str) -> Self {
+        self.args(line.split_whitespace())
     }
 
     /// More arguments after those given so far.
@@ -83,12 +86,11 @@ impl Pfclab {
     }
 
     pub fn command(&self) -> Command {
-        let bin = env!("CARGO_BIN_EXE_pfclab");
         let mut c = match self.file_blocks {
-            None => Command::new(bin),
+            None => Command::new(BIN),
             Some(n) => {
                 let mut c = Command::new("sh");
-                c.arg("-c").arg(format!("trap '' XFSZ; ulimit -f {n}; exec \"$0\" \"$@\"")).arg(bin);
+                c.arg("-c").arg(format!("trap '' XFSZ; ulimit -f {n}; exec \"$0\" \"$@\"")).arg(BIN);
                 c
             }
         };
