@@ -443,7 +443,8 @@ fn verify_refuses_per_case_data_at_the_top_and_views_without_data() {
 #[test]
 fn the_same_scenario_gives_the_same_logged_values() {
     let sc = scenario("scenario2-noise.toml", 3.0, 20);
-    let ((_d0, _, a, _), (_d1, _, b, _)) = (run_and_record(&sc, "same0"), run_and_record(&sc, "same1"));
+    let (_dir_a, _, a, _) = run_and_record(&sc, "same0");
+    let (_dir_b, _, b, _) = run_and_record(&sc, "same1");
     let (a, b) = (&a, &b);
     assert_eq!(a.entity_paths(), b.entity_paths());
     assert_eq!(a.rows_per_timeline(), b.rows_per_timeline());

@@ -41,6 +41,7 @@ pub struct Pfclab {
 }
 
 impl Pfclab {
+    /// `pfclab` with `args`.
     pub fn new<S: AsRef<OsStr>>(args: impl IntoIterator<Item = S>) -> Self {
         Self { args: Vec::new(), dir: PathBuf::from(ROOT), env: Vec::new(), file_blocks: None }.args(args)
     }
@@ -61,6 +62,7 @@ impl Pfclab {
         self
     }
 
+    /// One more argument (a path, say).
     pub fn arg(self, a: impl AsRef<OsStr>) -> Self {
         self.args([a])
     }
@@ -77,15 +79,16 @@ impl Pfclab {
         self
     }
 
-    /// Runs pfclab under `ulimit -f BLOCKS` of the POSIX `sh` (512-byte blocks; 1024 in
-    /// bash), with SIGXFSZ ignored: a write that would make a file larger fails with EFBIG
-    /// ("File too large"), as on a full disk.
+    /// Runs pfclab under `ulimit -f BLOCKS` of `sh` (512-byte blocks in a POSIX sh such as
+    /// dash, 1024-byte ones in bash), with SIGXFSZ ignored: a write that would make a file
+    /// larger than that fails with EFBIG ("File too large"), as a write to a full disk fails.
     pub fn file_size_limit(mut self, blocks: u32) -> Self {
         self.file_blocks = Some(blocks);
         self
     }
 
-    pub fn command(&self) -> Command {
+    /// The command that runs pfclab as set up (through `sh` for a file-size limit).
+    fn command(&self) -> Command {
         let mut c = match self.file_blocks {
             None => Command::new(BIN),
             Some(n) => {
@@ -102,6 +105,7 @@ impl Pfclab {
         c
     }
 
+    /// Runs pfclab to its end; what it returned and printed.
     pub fn run(self) -> Output {
         self.command().output().unwrap_or_else(|e| panic!("cannot start pfclab: {e}"))
     }
@@ -127,16 +131,11 @@ impl Pfclab {
     }
 }
 
-/// `pfclab ARGS` in the repository.
-pub fn pfclab(args: &[&str]) -> Output {
-    Pfclab::new(args).run()
-}
-
-pub fn stdout(o: &Output) -> String {
+fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
-pub fn stderr(o: &Output) -> String {
+fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
@@ -192,6 +191,7 @@ pub fn repo_scenarios() -> Vec<(String, String)> {
 pub struct TempDir(PathBuf);
 
 impl TempDir {
+    /// The folder for `tag` (unique among the tests of one file), emptied if it was there.
     pub fn new(tag: &str) -> Self {
         let d = std::env::temp_dir().join(format!("pfclab-{}-{tag}-{}", env!("CARGO_CRATE_NAME"), std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
