@@ -1,22 +1,16 @@
 //! Stability verdicts from the physics: the full-order loop at the end state, the
 //! simulated ripple, and the verdict word.
 
+mod common;
+
+use common::{run1, scenario};
 use pfclab::analysis;
 use pfclab::design::pfc;
 use pfclab::linear::statespace::StateSpace;
 use pfclab::linear::tridiag::dense_eigenvalues;
 use pfclab::scenario::{GivenPfc, PlantParams, Scenario};
+use pfclab::sim;
 use pfclab::sim::verdict::Verdict;
-use pfclab::sim::{self, CaseResult};
-use std::path::Path;
-
-fn scenario(name: &str) -> Scenario {
-    Scenario::from_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name)).unwrap()
-}
-
-fn run1(sc: &Scenario) -> CaseResult {
-    sim::run_scenario(sc).unwrap().remove(0)
-}
 
 fn sorted(mut v: Vec<pfclab::linear::tridiag::C64>) -> Vec<pfclab::linear::tridiag::C64> {
     v.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
@@ -134,8 +128,7 @@ fn case_2_verdict_does_not_depend_on_the_tolerance() {
     let mut words = vec![];
     for (rtol, atol) in [(1e-6, 1e-7), (1e-4, 1e-5)] {
         let mut s = case.clone();
-        s.sim.rtol = rtol;
-        s.sim.atol = atol;
+        (s.sim.rtol, s.sim.atol) = (rtol, atol);
         let c = sim::simulate(&s, ctrl.clone(), "case 2").unwrap();
         let fo = c.stability.full_order.clone().unwrap();
         words.push((c.stability.verdict, fo.unstable_modes, fo.margin.unwrap()));
@@ -186,9 +179,7 @@ fn robust_full_order_is_stable_in_every_case() {
 #[test]
 fn paper_f24_at_the_papers_gain_is_spillover() {
     let mut sc = scenario("paper-f24.toml");
-    sc.controller.k0 = 2.25e4;
-    sc.controller.xi = 0.0;
-    sc.sim.t_end = 200.0;
+    (sc.controller.k0, sc.controller.xi, sc.sim.t_end) = (2.25e4, 0.0, 200.0);
     let c = run1(&sc);
     let st = &c.stability;
     assert_eq!(st.verdict, Verdict::Spillover, "{}", st.text);
