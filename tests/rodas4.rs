@@ -8,7 +8,7 @@
 //! 4.7..5.3 for a local error of order 5) fail for the neighbouring orders.
 
 use nalgebra::DMatrix;
-use pfclab::sim::integrate::Tolerances;
+use pfclab::sim::run_types::Tolerances;
 use pfclab::sim::rodas4::{Attempt, OdeProblem, Rodas4, Rodas4Options};
 use pfclab::Error;
 

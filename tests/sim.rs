@@ -122,7 +122,7 @@ fn undamped_free_shaft_keeps_its_energy() {
     // integrate directly and compare energies at the end
     let mut xe = x;
     let sig = pfclab::sim::signals::Signals::new(&sc, sc.sim.t_end);
-    let tol = pfclab::sim::integrate::Tolerances { rtol: 1e-10, atol: 1e-10, max_step: 0.05 };
+    let tol = pfclab::sim::run_types::Tolerances { rtol: 1e-10, atol: 1e-10, max_step: 0.05 };
     pfclab::sim::integrate::integrate(&cl, &sig, &mut xe, &tol.into(), 1e3, &mut |_, _, _, _, _, _, _| {}, None)
         .unwrap();
     let e1 = cl.shaft.energy(&xe);

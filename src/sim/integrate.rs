@@ -18,48 +18,17 @@
 //! noise samples, disturbance edges) and treats the inputs as constant in between.
 
 use super::closed_loop::{ClosedLoop, Controller, JacParts, WSolver};
-pub use super::rodas4::{Attempt, OdeProblem, Rodas4, Rodas4Options, MAX_STEPS};
+use super::rodas4::{OdeProblem, Rodas4, Rodas4Options};
+use super::run_types::{Divergence, Stats};
 use super::signals::{Inputs, Signals};
 use crate::error::Result;
 use crate::model::shaft::Shaft;
-
-/// Integration settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Tolerances {
-    pub rtol: f64,
-    pub atol: f64,
-    pub max_step: f64,
-}
-
-/// Counters of a run.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Stats {
-    pub steps: usize,
-    pub rejected: usize,
-    pub rhs_evals: usize,
-    pub jacobians: usize,
-    /// Of the accepted steps, those of the modal method ([`super::modal`]).
-    pub modal_steps: usize,
-    /// Modal decompositions of the closed loop (one per gain the run settles at).
-    pub decompositions: usize,
-}
-
-/// Why a run stopped early.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Divergence {
-    /// The signal that left the bound, e.g. "omega_L" or "shaft node 37".
-    pub signal: String,
-    /// When \[s\].
-    pub t: f64,
-    /// Its value then.
-    pub value: f64,
-}
 
 /// A callback per accepted step: (t0, x0, f0, t1, x1, f1, inputs of the segment).
 pub type StepFn<'a> = dyn FnMut(f64, &[f64], &[f64], f64, &[f64], &[f64], &Inputs) + 'a;
 
 /// Integrates the loop from `x` at t = 0 to the last breakpoint with Rodas4 and the limits
-/// `opts` (from [`Tolerances`] by `tol.into()`). Returns the counters and, if the state left
+/// `opts` (from [`Tolerances`](super::run_types::Tolerances) by `tol.into()`). Returns the counters and, if the state left
 /// `bound` (|ω_i| > bound or not finite), where it did. `cancel`, if given, is asked every
 /// [`Rodas4Options::cancel_every`] steps and stops the run with
 /// [`Error::Cancelled`](crate::error::Error::Cancelled) when it says so (the app's worker

@@ -38,7 +38,7 @@
 //! one matrix product each. The step coefficients (O(n) complex numbers per step length) are
 //! reused from a small cache. The gain k is one of the collocated unknowns, so a modal step
 //! follows λ-tracking too; the basis stays that of the decomposition while κ(k) is within
-//! [`DRIFT_LIMIT`] of it. An adaptive loop starts in Rodas4 ([`super::integrate::Rodas4`]: a
+//! [`DRIFT_LIMIT`] of it. An adaptive loop starts in Rodas4 ([`super::rodas4::Rodas4`]: a
 //! step of r at t = 0 moves the gain almost at once) and hands over to the modal method once
 //! |e| ≤ λ has held for a short time; Rodas4 takes over again when the gain moves beyond
 //! [`DRIFT_LIMIT`] soon after a decomposition, or when a decomposition is refused. Once the gain has held far
@@ -1680,18 +1680,20 @@ pub fn integrate(
     cl: &ClosedLoop,
     sig: &super::signals::Signals,
     x: &mut [f64],
-    tol: super::integrate::Tolerances,
+    tol: super::run_types::Tolerances,
     bound: f64,
     out: &mut dyn Output,
     cancel: &dyn Fn() -> bool,
-) -> crate::error::Result<(super::integrate::Stats, Option<super::integrate::Divergence>)> {
-    use super::integrate::{node_signal, Attempt, Divergence, LoopSegment, Rodas4, MAX_STEPS};
+) -> crate::error::Result<(super::run_types::Stats, Option<super::run_types::Divergence>)> {
+    use super::integrate::{node_signal, LoopSegment};
+    use super::rodas4::{Attempt, Rodas4, MAX_STEPS};
+    use super::run_types::Divergence;
     use crate::error::Error;
     // Rodas4 (during adaptation) samples by Hermite interpolation: steps of one signal
     // interval at most (only modal steps span several)
     let dt = out.signal_dt();
     let mut seg = LoopSegment::new(cl, bound);
-    let mut rodas = Rodas4::new(&seg, super::integrate::Tolerances { max_step: tol.max_step.min(dt), ..tol }.into());
+    let mut rodas = Rodas4::new(&seg, super::run_types::Tolerances { max_step: tol.max_step.min(dt), ..tol }.into());
     let mut modal: Option<Modal> = None;
     // an adaptive loop (λ-tracking) starts in Rodas4: a step of r at t = 0 makes |e| > λ almost
     // at once (scenario 1: at t = 0.053 s), and a decomposition at t = 0 would serve only until

@@ -20,7 +20,7 @@
 //! [`super::integrate::LoopSegment`]; `tests/rodas4.rs` checks the order on problems with
 //! known solutions.
 
-use super::integrate::{Divergence, Stats, Tolerances};
+use super::run_types::{Divergence, Stats, Tolerances};
 use crate::error::{Error, Result};
 
 /// γ of Rodas4.
