@@ -8,8 +8,8 @@
 //! 4.7..5.3 for a local error of order 5) fail for the neighbouring orders.
 
 use nalgebra::DMatrix;
-use pfclab::sim::run_types::Tolerances;
 use pfclab::sim::rodas4::{Attempt, OdeProblem, Rodas4, Rodas4Options};
+use pfclab::sim::run_types::Tolerances;
 use pfclab::Error;
 
 type Field = Box<dyn Fn(&[f64], &mut [f64])>;
