@@ -269,8 +269,9 @@ fn cs_pwk_eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
                 // γ = c (α − σ) − s γ_old = X/r with X = p (α − σ) − b γ_old, and the next
                 // p = γ²/c = X²/(r p). X and X² are made beside the division, so the sweep's
                 // chain of dependent operations holds one division and three products instead
-                // of two divisions and five (timed on the closed loop of scenario 1 by
-                // `PFCLAB_DEBUG_MODAL=1 pfclab bench --sim`, "eigenvalues")
+                // of two divisions and five (timed on the closed loop of scenario 1: the
+                // `ms_eigenvalues` of the modal decompositions' debug events during
+                // `pfclab bench --sim scenarios/scenario1-long.toml --n 50,100,200`)
                 let rp = r * pp;
                 let rq = rp.norm_sqr();
                 if rq.is_normal() {

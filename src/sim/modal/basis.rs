@@ -286,10 +286,10 @@ impl Modal {
             z_re: vec![],
             z_im: vec![],
             yr_offset: 0.0,
-            psi_now: 0.0,
+            psi_current: 0.0,
             gain: 0.0,
-            mu_now: 0.0,
-            rows_now: [0.0; 3],
+            mu_current: 0.0,
+            rows_current: [0.0; 3],
             coefficient_builds: 0,
             samples: Vec::new(),
             previous_step: None,
@@ -362,16 +362,7 @@ mod tests {
     /// onto them comes back.
     #[test]
     fn the_scaled_left_eigenvectors_are_the_dual_basis() {
-        use crate::scenario::Scenario;
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join("scenario1-tracking.toml");
-        let mut sc = Scenario::from_file(&path).unwrap();
-        sc.plant.n = 20;
-        let ctrl = crate::sim::controller_for(&sc).unwrap();
-        let cl = ClosedLoop::new(
-            crate::model::shaft::Shaft::new(&sc.plant),
-            crate::model::friction::Friction::from(&sc.friction),
-            ctrl,
-        );
+        let (sc, _, cl) = super::super::scenario1_loop(20);
         let mut x = cl.initial_state(1.0);
         x[cl.gain_index().unwrap()] = 8000.0;
         let inp = crate::sim::signals::Signals::new(&sc, sc.sim.t_end).at(0.0);

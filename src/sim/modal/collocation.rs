@@ -16,7 +16,7 @@ use crate::model::friction::Friction;
 use crate::sim::closed_loop::{ClosedLoop, Controller};
 use crate::sim::signals::Inputs;
 
-/// Newton iterations at most before the step is retried at half the length.
+/// Newton iterations at most; without convergence the step is refused with half its length.
 const NEWTON_ITERATIONS: usize = 20;
 /// Newton has converged when its last update is this small against the unknowns' scales
 /// (torques against the friction's, k against itself) ...
@@ -113,14 +113,14 @@ type StageRows = [[f64; OUTPUT_ROWS]; NEW_STAGES];
 /// The output rows at the new stages for the stage values `v`: `base` (everything but the
 /// unknowns) plus their responses.
 #[inline]
-fn stage_outputs(base: &StageRows, c: &StepCoefficients, v: &StageValues, mu_now: f64) -> StageRows {
+fn stage_outputs(base: &StageRows, c: &StepCoefficients, v: &StageValues, mu_current: f64) -> StageRows {
     let mut outs = [[0.0; OUTPUT_ROWS]; NEW_STAGES];
     for k in 0..NEW_STAGES {
         let st = &c.stages[k];
         for r in 0..OUTPUT_ROWS {
             outs[k][r] = base[k][r]
                 + (1..STAGES).map(|i| st.psi[r][i] * v.psi[i] + st.mu[r][i] * v.mu[i]).sum::<f64>()
-                + st.mu[r][0] * mu_now;
+                + st.mu[r][0] * mu_current;
         }
     }
     outs
@@ -155,7 +155,7 @@ impl StageSolve<'_> {
     /// The residuals of the stage equations at `v`, and what the Jacobian needs.
     fn evaluate(&self, v: &StageValues) -> Evaluation {
         let (m, c, law) = (self.modal, self.coeffs, &self.law);
-        let outs = stage_outputs(&self.base, c, v, m.mu_now);
+        let outs = stage_outputs(&self.base, c, v, m.mu_current);
         let mut ev = Evaluation {
             residual: [0.0; NEWTON_UNKNOWNS],
             rate: [self.rate0; STAGES],
@@ -197,14 +197,16 @@ impl StageSolve<'_> {
         jm: &mut [[f64; NEWTON_UNKNOWNS]; NEWTON_UNKNOWNS],
     ) {
         let (m, c, law) = (self.modal, self.coeffs, &self.law);
-        let (psi, mu) =
-            (|k: usize, r: usize, i: usize| c.stages[k].psi[r][i], |k: usize, r: usize, i: usize| c.stages[k].mu[r][i]);
+        // ∂w/∂ψ_i or ∂w/∂μ_i at a stage from the stage's responses to them (w = y_r − ω₀ − c x_F)
+        let dw =
+            |rows: &[[f64; STAGES]; OUTPUT_ROWS], i: usize| -rows[ROW_MOTOR][i] - law.cscale * rows[ROW_CONTROLLER][i];
         *jm = [[0.0; NEWTON_UNKNOWNS]; NEWTON_UNKNOWNS];
         for k in 0..NEW_STAGES {
+            let st = &c.stages[k];
             for i in 0..NEW_STAGES {
-                jm[k][i] = if k == i { 1.0 } else { 0.0 } - ev.psi_slope[k] * psi(k, ROW_LOAD, i + 1);
+                jm[k][i] = if k == i { 1.0 } else { 0.0 } - ev.psi_slope[k] * st.psi[ROW_LOAD][i + 1];
                 if law.pfc {
-                    jm[k][NEW_STAGES + i] = -ev.psi_slope[k] * mu(k, ROW_LOAD, i + 1);
+                    jm[k][NEW_STAGES + i] = -ev.psi_slope[k] * st.mu[ROW_LOAD][i + 1];
                 }
             }
             if !law.pfc {
@@ -214,20 +216,18 @@ impl StageSolve<'_> {
             let den = 1.0 + law.sign * v.gain[k + 1] * law.d;
             let dkappa = law.sign / (den * den);
             for i in 0..NEW_STAGES {
-                let dw_psi = -psi(k, ROW_MOTOR, i + 1) - law.cscale * psi(k, ROW_CONTROLLER, i + 1);
-                let dw_mu = -mu(k, ROW_MOTOR, i + 1) - law.cscale * mu(k, ROW_CONTROLLER, i + 1);
-                jm[rowm][i] = -ev.mismatch[k] * dw_psi;
-                jm[rowm][NEW_STAGES + i] = if k == i { 1.0 } else { 0.0 } - ev.mismatch[k] * dw_mu;
+                jm[rowm][i] = -ev.mismatch[k] * dw(&st.psi, i + 1);
+                jm[rowm][NEW_STAGES + i] = if k == i { 1.0 } else { 0.0 } - ev.mismatch[k] * dw(&st.mu, i + 1);
                 if k_still {
                     continue;
                 }
+                // k_k = k_0 + h Σ_j A[k+1][j] k̇_j(w_j, k_j)
                 let mut sp = 0.0;
                 let mut sm = 0.0;
                 for j in 1..STAGES {
-                    let dwj_psi = -psi(j - 1, ROW_MOTOR, i + 1) - law.cscale * psi(j - 1, ROW_CONTROLLER, i + 1);
-                    let dwj_mu = -mu(j - 1, ROW_MOTOR, i + 1) - law.cscale * mu(j - 1, ROW_CONTROLLER, i + 1);
-                    sp += m.stage_quadrature[k + 1][j] * ev.rate_partials[j].0 * dwj_psi;
-                    sm += m.stage_quadrature[k + 1][j] * ev.rate_partials[j].0 * dwj_mu;
+                    let sj = &c.stages[j - 1];
+                    sp += m.stage_quadrature[k + 1][j] * ev.rate_partials[j].0 * dw(&sj.psi, i + 1);
+                    sm += m.stage_quadrature[k + 1][j] * ev.rate_partials[j].0 * dw(&sj.mu, i + 1);
                 }
                 jm[rowk][i] = -self.h * sp;
                 jm[rowk][NEW_STAGES + i] = -self.h * sm;
@@ -320,7 +320,7 @@ impl Modal {
             yr_offset: self.yr_offset,
         };
         let law = GainLaw::of(&self.controller, cl);
-        let w0 = self.w_now(inp);
+        let w0 = self.w_current(inp);
         let solve = StageSolve {
             modal: self,
             coeffs,
@@ -334,8 +334,8 @@ impl Modal {
             }),
             w0,
             rate0: if law.pfc { law.rate(w0, self.gain).0 } else { 0.0 },
-            scale_load: atol + rtol * self.rows_now[ROW_LOAD].abs(),
-            scale_motor: atol + rtol * self.rows_now[ROW_MOTOR].abs(),
+            scale_load: atol + rtol * self.rows_current[ROW_LOAD].abs(),
+            scale_motor: atol + rtol * self.rows_current[ROW_MOTOR].abs(),
             torque_scale: cl.friction.tau_st.abs() + cl.friction.tau_co.abs() + 1.0,
             b_motor: cl.shaft.bu0,
             rtol,
@@ -344,7 +344,7 @@ impl Modal {
         let Some(rates) = solve.solve(&mut v) else {
             return Err(Refusal::Shorter(0.5 * h));
         };
-        let outs = stage_outputs(&solve.base, coeffs, &v, self.mu_now);
+        let outs = stage_outputs(&solve.base, coeffs, &v, self.mu_current);
         let err = self.error_estimate(cl.shaft.bu0, law.pfc, h, rtol, atol, &v, &rates, &outs);
         if !(err <= 1.0) {
             let f = if err.is_finite() { step_factor(err).clamp(SHRINK_MIN, SHRINK_MAX) } else { SHRINK_MIN };
@@ -367,16 +367,17 @@ impl Modal {
         for (k, bk) in base.iter_mut().enumerate() {
             let st = &c.stages[k];
             for r in 0..OUTPUT_ROWS {
-                bk[r] = st.with_inputs(acc[OUTPUT_ROWS * k + r], r, known) + st.psi[r][0] * self.psi_now;
+                bk[r] = st.with_inputs(acc[OUTPUT_ROWS * k + r], r, known) + st.psi[r][0] * self.psi_current;
             }
         }
         base
     }
 
     /// The first guess of the stage values: the last step's polynomials of ψ and μ,
-    /// extrapolated (up to [`EXTRAPOLATE_MAX`] times its length), else the values now.
+    /// extrapolated (up to [`EXTRAPOLATE_MAX`] times its length), else the current values.
     fn first_guess(&self, h: f64) -> StageValues {
-        let mut v = StageValues { psi: [self.psi_now; STAGES], mu: [self.mu_now; STAGES], gain: [self.gain; STAGES] };
+        let mut v =
+            StageValues { psi: [self.psi_current; STAGES], mu: [self.mu_current; STAGES], gain: [self.gain; STAGES] };
         if let Some((hp, pp, mp)) = self.previous_step {
             if h <= EXTRAPOLATE_MAX * hp {
                 for i in 1..STAGES {
@@ -412,10 +413,10 @@ impl Modal {
         let lead =
             |x: &[f64; STAGES]| -> f64 { (0..STAGES).map(|i| x[i] * self.lagrange[i][STAGES - 1]).sum::<f64>().abs() };
         let end = &outs[NEW_STAGES - 1];
-        let sc = atol + rtol * self.rows_now[ROW_LOAD].abs().max(end[ROW_LOAD].abs());
+        let sc = atol + rtol * self.rows_current[ROW_LOAD].abs().max(end[ROW_LOAD].abs());
         let mut err = self.b_load * h * lead(&v.psi) * self.error_weight / sc;
         if pfc {
-            let sc0 = atol + rtol * self.rows_now[ROW_MOTOR].abs().max(end[ROW_MOTOR].abs());
+            let sc0 = atol + rtol * self.rows_current[ROW_MOTOR].abs().max(end[ROW_MOTOR].abs());
             err = err.max(b_motor * h * lead(&v.mu) * self.error_weight / sc0);
             err = err.max(h * lead(rates) * self.error_weight / (rtol * self.gain.abs()).max(1e-300));
         }
@@ -452,9 +453,9 @@ impl Modal {
             &mut self.z_im[..modes],
         );
         self.yr_offset *= c.stages[NEW_STAGES - 1].yr_decay;
-        self.rows_now = *end;
-        self.psi_now = v.psi[STAGES - 1];
-        self.mu_now = v.mu[STAGES - 1];
+        self.rows_current = *end;
+        self.psi_current = v.psi[STAGES - 1];
+        self.mu_current = v.mu[STAGES - 1];
         self.previous_step = Some((h, v.psi, v.mu));
         if pfc {
             self.gain = v.gain[STAGES - 1].max(self.gain);

@@ -95,7 +95,7 @@ impl Modal {
             self.gain = x[np + nf + 1];
         }
         self.refresh_outputs(cl);
-        self.mu_now = self.mismatch(self.gain) * self.w_now(inp);
+        self.mu_current = self.mismatch(self.gain) * self.w_current(inp);
     }
 
     /// The simulation's state x from the modal one (plant, controller; y_r = r + ya; k as it is).

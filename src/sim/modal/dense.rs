@@ -36,7 +36,7 @@ pub trait Output {
     /// A modal step ended at t: the samples due at t, exactly.
     fn exact(&mut self, t: f64, m: &Modal, inp: &Inputs);
     /// The basis `m` is about to be dropped (a new decomposition, or the run ends): samples
-    /// kept in its modal coordinates (the field) must be made now.
+    /// kept in its modal coordinates (the field) must be made before it goes.
     fn flush(&mut self, m: &Modal);
 }
 
@@ -44,11 +44,11 @@ impl Modal {
     /// The loop outputs at the current time (as [`crate::sim::closed_loop::ClosedLoop::outputs`]
     /// would give them).
     pub fn outputs(&self, inp: &Inputs) -> LoopOutputs {
-        self.outputs_of(&Sample { rows: self.rows_now, yr_offset: self.yr_offset, gain: self.gain }, inp)
+        self.outputs_of(&Sample { rows: self.rows_current, yr_offset: self.yr_offset, gain: self.gain }, inp)
     }
 
     /// The samples inside the last step: ω₀, ω_L and the loop outputs at t₀ + m h / span,
-    /// m = 1 … span − 1 (none if the step was taken with span = 1).
+    /// m = 1 … span − 1 (none for a step of span 1).
     pub fn dense_outputs<'m>(&'m self, inp: &'m Inputs) -> impl Iterator<Item = (f64, f64, LoopOutputs)> + 'm {
         self.samples.iter().map(move |s| (s.rows[ROW_MOTOR], s.rows[ROW_LOAD], self.outputs_of(s, inp)))
     }
@@ -117,9 +117,9 @@ impl Modal {
         }
     }
 
-    /// ω₀ and ω_L now.
+    /// ω₀ and ω_L at the current time.
     pub fn speeds(&self) -> (f64, f64) {
-        (self.rows_now[ROW_MOTOR], self.rows_now[ROW_LOAD])
+        (self.rows_current[ROW_MOTOR], self.rows_current[ROW_LOAD])
     }
 
     /// A bound of max_i |ω_i| over the shaft nodes (O(number of modes)).
@@ -127,7 +127,8 @@ impl Modal {
         self.z_re.iter().zip(&self.z_im).zip(&self.speed_bounds).map(|((a, b), m)| (a.abs() + b.abs()) * m).sum()
     }
 
-    /// The first shaft node whose speed is beyond `bound` (or not finite) now, and that speed:
+    /// The first shaft node whose speed is beyond `bound` (or not finite) at the current time,
+    /// and that speed:
     /// ω₀ and ω_L first, then, if [`Modal::speed_bound`] cannot rule it out, every node (into
     /// `field`, n + 1 values).
     pub(super) fn node_beyond(&self, bound: f64, field: &mut [f64]) -> Option<(usize, f64)> {
@@ -144,7 +145,7 @@ impl Modal {
         }
     }
 
-    /// The node speeds φ̇(z_i) now, into `out` (n + 1 values): Σ_j wt_j Re(v_j,i z_j), from
+    /// The node speeds φ̇(z_i) at the current time, into `out` (n + 1 values): Σ_j wt_j Re(v_j,i z_j), from
     /// the eigenvectors (only the divergence check wants every node; the frames use
     /// [`Modal::fields`]).
     pub fn field(&self, out: &mut [f64]) {
@@ -158,7 +159,7 @@ impl Modal {
         }
     }
 
-    /// Appends the modal state now, [Re z; Im z], to `snaps` (for [`Modal::fields`]).
+    /// Appends the current modal state, [Re z; Im z], to `snaps` (for [`Modal::fields`]).
     pub fn snapshot_into(&self, snaps: &mut Vec<f64>) {
         snaps.extend_from_slice(&self.z_re);
         snaps.extend_from_slice(&self.z_im);

@@ -49,7 +49,8 @@ pub fn integrate(
     out: &mut dyn Output,
     cancel: &dyn Fn() -> bool,
 ) -> Result<(Stats, Option<Divergence>)> {
-    Driver::new(cl, sig, x, tol, basis_tolerance(tol.rtol), bound, out, cancel).run()
+    let setup = RunSetup { cl, sig, tol, basis_tol: basis_tolerance(tol.rtol), bound, cancel };
+    Driver::new(setup, x, out).run()
 }
 
 /// The largest modal step: dt·2^p ≤ max_step (spanning 2^p signal samples, at most
@@ -84,17 +85,25 @@ struct StepSpan {
     intervals: usize,
 }
 
-/// The state of a run between its steps.
-struct Driver<'a> {
+/// What a run is given: the loop, its inputs, the limits and the cancel request.
+#[derive(Clone, Copy)]
+struct RunSetup<'a> {
     cl: &'a ClosedLoop,
     sig: &'a Signals,
-    x: &'a mut [f64],
     tol: Tolerances,
     /// what a decomposition's basis must reproduce a state to ([`basis_tolerance`])
     basis_tol: f64,
+    /// the divergence bound of the node speeds \[rad/s\]
     bound: f64,
-    out: &'a mut dyn Output,
     cancel: &'a dyn Fn() -> bool,
+}
+
+/// The state of a run between its steps.
+struct Driver<'a> {
+    setup: RunSetup<'a>,
+    /// the simulation's state x: Rodas4's, and the modal method's at its handovers and at the end
+    x: &'a mut [f64],
+    out: &'a mut dyn Output,
     seg: LoopSegment<'a>,
     /// Rodas4, which samples by Hermite interpolation: steps of one signal interval at most
     rodas: Rodas4,
@@ -125,37 +134,23 @@ struct Driver<'a> {
     field: Vec<f64>,
     /// a decomposition is due before the next modal step
     need_decomposition: bool,
-    /// when the basis in use was made
+    /// the time of the basis in use
     last_decomposition: f64,
     settle: SettleWatch,
     t_final: f64,
 }
 
 impl<'a> Driver<'a> {
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        cl: &'a ClosedLoop,
-        sig: &'a Signals,
-        x: &'a mut [f64],
-        tol: Tolerances,
-        basis_tol: f64,
-        bound: f64,
-        out: &'a mut dyn Output,
-        cancel: &'a dyn Fn() -> bool,
-    ) -> Self {
+    fn new(setup: RunSetup<'a>, x: &'a mut [f64], out: &'a mut dyn Output) -> Self {
+        let RunSetup { cl, sig, tol, bound, .. } = setup;
         let dt = out.signal_dt();
         let seg = LoopSegment::new(cl, bound);
         let rodas = Rodas4::new(&seg, Tolerances { max_step: tol.max_step.min(dt), ..tol }.into());
         let h_max = largest_modal_step(dt, tol.max_step);
         Driver {
-            cl,
-            sig,
+            setup,
             x,
-            tol,
-            basis_tol,
-            bound,
             out,
-            cancel,
             seg,
             rodas,
             modal: None,
@@ -187,7 +182,7 @@ impl<'a> Driver<'a> {
 
     /// The run over every segment of constant inputs.
     fn run(mut self) -> Result<(Stats, Option<Divergence>)> {
-        let sig = self.sig;
+        let sig = self.setup.sig;
         let mut prev_r = sig.at(0.0).r;
         for &t_seg_end in sig.breakpoints() {
             let inp = sig.at(self.t);
@@ -208,7 +203,7 @@ impl<'a> Driver<'a> {
             }
         }
         if let (true, Some(m)) = (self.in_modal, self.modal.as_ref()) {
-            m.write_state(self.cl, &sig.at(self.t), self.x);
+            m.write_state(self.setup.cl, &sig.at(self.t), self.x);
         }
         if let Some(m) = self.modal.as_ref() {
             self.out.flush(m);
@@ -237,7 +232,7 @@ impl<'a> Driver<'a> {
     /// The cancel request (every [`CANCEL_EVERY`] steps of the kind that counts `steps`) and
     /// the step limit.
     fn check_limits(&self, steps: usize) -> Result<()> {
-        if steps.is_multiple_of(CANCEL_EVERY) && (self.cancel)() {
+        if steps.is_multiple_of(CANCEL_EVERY) && (self.setup.cancel)() {
             return Err(Error::Cancelled);
         }
         if self.modal_steps + self.rodas.stats.steps > MAX_STEPS {
@@ -247,7 +242,7 @@ impl<'a> Driver<'a> {
     }
 
     /// Rodas4 from here on (the state is in x).
-    fn to_rodas(&mut self, inp: &Inputs) {
+    fn switch_to_rodas(&mut self, inp: &Inputs) {
         self.in_modal = false;
         self.rodas_since = self.t;
         self.rodas.begin_segment(self.seg.at(inp), self.x);
@@ -260,10 +255,10 @@ impl<'a> Driver<'a> {
         }
         let span = self.step_span(t_seg_end);
         let Some(m) = self.modal.as_mut() else {
-            self.to_rodas(inp);
+            self.switch_to_rodas(inp);
             return Ok(None);
         };
-        match m.step(self.cl, inp, span.length, self.tol.rtol, self.tol.atol, span.intervals) {
+        match m.step(self.setup.cl, inp, span.length, self.setup.tol.rtol, self.setup.tol.atol, span.intervals) {
             Ok(err) => self.after_modal_step(inp, err, span),
             Err(Refusal::Shorter(hn)) => {
                 self.modal_rejected += 1;
@@ -281,21 +276,21 @@ impl<'a> Driver<'a> {
         }
     }
 
-    /// A decomposition for the current gain; on a refusal the basis in use goes on if it was
-    /// for a settled gain, else Rodas4 until the next try.
+    /// A decomposition for the current gain. If it is refused, the basis in use goes on when
+    /// the new one was meant for a settled gain, else Rodas4 until the next attempt.
     fn decompose(&mut self, inp: &Inputs) {
         self.need_decomposition = false;
         let t = self.t;
         let decomposed_before = std::mem::replace(&mut self.last_decomposition, t);
         let clock = std::time::Instant::now();
-        let made = Modal::new(self.cl, inp, self.x, self.basis_tol);
+        let made = Modal::new(self.setup.cl, inp, self.x, self.setup.basis_tol);
         self.decompositions += 1;
         tracing::debug!(t, ms = clock.elapsed().as_secs_f64() * 1e3, "modal: decomposition");
         let for_settled = std::mem::take(&mut self.settle.due);
         match made {
             Err(e) if for_settled && self.modal.is_some() => {
                 // the basis in use still serves (κ within DRIFT_LIMIT of its own): keep it, and
-                // try no other for this gain (it is as old as it was)
+                // try no other for this gain (its age stays that of the basis in use)
                 self.settle.refused = true;
                 self.last_decomposition = decomposed_before;
                 tracing::debug!(t, reason = %e.reason, "modal: no decomposition for the settled gain; the one in use goes on");
@@ -357,10 +352,10 @@ impl<'a> Driver<'a> {
         let Some(m) = self.modal.as_mut() else { return Ok(None) };
         // the bound is checked before the step's samples are taken: a step that leaves it (or
         // ends in NaN) adds no row to the trace
-        if let Some((i, v)) = m.node_beyond(self.bound, &mut self.field) {
-            m.write_state(self.cl, inp, self.x);
+        if let Some((i, v)) = m.node_beyond(self.setup.bound, &mut self.field) {
+            m.write_state(self.setup.cl, inp, self.x);
             self.out.flush(m);
-            return Ok(Some(Divergence { signal: node_signal(i, self.cl.shaft.n), t: span.end, value: v }));
+            return Ok(Some(Divergence { signal: node_signal(i, self.setup.cl.shaft.n), t: span.end, value: v }));
         }
         for (w0, wl, o) in m.dense_outputs(inp) {
             self.out.dense(w0, wl, &o, inp);
@@ -375,7 +370,7 @@ impl<'a> Driver<'a> {
                 drift = m.drift(k),
                 "modal: the gain has held; a decomposition for it"
             );
-            m.write_state(self.cl, inp, self.x);
+            m.write_state(self.setup.cl, inp, self.x);
             self.need_decomposition = true;
             self.settle.due = true;
         }
@@ -387,7 +382,7 @@ impl<'a> Driver<'a> {
     /// else Rodas4 through the adaptation.
     fn on_adapting(&mut self, inp: &Inputs) {
         if let Some(m) = self.modal.as_ref() {
-            m.write_state(self.cl, inp, self.x);
+            m.write_state(self.setup.cl, inp, self.x);
         }
         tracing::debug!(t = self.t, decomposed_at = self.last_decomposition, "modal: the gain adapts");
         if self.t - self.last_decomposition >= REDECOMPOSE_AGE {
@@ -400,7 +395,7 @@ impl<'a> Driver<'a> {
             self.hold = HOLD_START;
         }
         self.rodas.h = self.rodas.h.min(self.h);
-        self.to_rodas(inp);
+        self.switch_to_rodas(inp);
     }
 
     /// A Rodas4 step attempt, and the handover to the modal method once the gain has held;
@@ -431,8 +426,8 @@ impl<'a> Driver<'a> {
     /// Back to the modal method if the gain has stopped (|e| ≤ λ): with the basis in use while
     /// κ(k) is within [`DRIFT_LIMIT`] of its own, else with a new one.
     fn try_handover(&mut self, inp: &Inputs) {
-        let o = self.cl.outputs(inp, self.x);
-        let adapting = match &self.cl.controller {
+        let o = self.setup.cl.outputs(inp, self.x);
+        let adapting = match &self.setup.cl.controller {
             Controller::Pfc { lambda, .. } => o.e.abs() > *lambda * (1.0 - 1e-9),
             _ => false,
         };
@@ -442,9 +437,9 @@ impl<'a> Driver<'a> {
         self.in_modal = true;
         self.modal_since = self.t;
         self.h = round_down_to_halving(self.rodas.h.max(HANDOVER_STEP_MIN), self.h_max);
-        let k = self.cl.gain_index().map_or(0.0, |i| self.x[i]);
+        let k = self.setup.cl.gain_index().map_or(0.0, |i| self.x[i]);
         match self.modal.as_mut() {
-            Some(m) if m.drift(k) <= DRIFT_LIMIT => m.set_state(self.cl, inp, self.x),
+            Some(m) if m.drift(k) <= DRIFT_LIMIT => m.set_state(self.setup.cl, inp, self.x),
             _ => self.need_decomposition = true,
         }
     }
@@ -453,32 +448,26 @@ impl<'a> Driver<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::friction::Friction;
-    use crate::model::shaft::Shaft;
-    use crate::scenario::{Method, Scenario};
+    use crate::scenario::Method;
     use crate::sim::Sampler;
 
     /// A decomposition the basis check refuses hands the run to Rodas4, and the modal method is
-    /// tried again 1, 2, 4 … s later, not given up: with every basis refused (a basis tolerance
-    /// of 0, which no basis meets) scenario 1 at n = 50 over 20 s is tried at the handover
+    /// attempted again 1, 2, 4 … s later, not given up: with every basis refused (a basis
+    /// tolerance of 0, which no basis meets) scenario 1 at n = 50 over 20 s attempts it at the handover
     /// (t = 0.30 s) and then at ≈ 1.3, 3.3, 7.3 and 15.3 s, and agrees with the Rodas4 run
     /// (whose steps are not cut to the signal grid, so not bit for bit).
     #[test]
-    fn a_refused_basis_is_tried_again_later() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join("scenario1-tracking.toml");
-        let mut sc = Scenario::from_file(&path).unwrap();
-        sc.plant.n = 50;
+    fn a_refused_basis_gets_another_attempt_later() {
+        let (mut sc, ctrl, cl) = super::super::scenario1_loop(50);
         sc.sim.t_end = 20.0;
-        let ctrl = crate::sim::controller_for(&sc).unwrap();
-        let cl = ClosedLoop::new(Shaft::new(&sc.plant), Friction::from(&sc.friction), ctrl.clone());
         let s = &sc.sim;
         let sig = Signals::new(&sc, s.t_end);
         let tol = Tolerances { rtol: s.rtol, atol: s.atol, max_step: s.max_step };
         let mut x = cl.initial_state(s.initial_speed);
         let mut sink = Sampler::new(&cl, s, 1);
         sink.first(&x, &sig.at(0.0));
-        let (stats, divergence) =
-            Driver::new(&cl, &sig, &mut x, tol, 0.0, s.divergence_bound, &mut sink, &|| false).run().unwrap();
+        let setup = RunSetup { cl: &cl, sig: &sig, tol, basis_tol: 0.0, bound: s.divergence_bound, cancel: &|| false };
+        let (stats, divergence) = Driver::new(setup, &mut x, &mut sink).run().unwrap();
         assert!(divergence.is_none());
         assert_eq!((stats.modal_steps, stats.decompositions), (0, 5), "{stats:?}");
         let refused = sink.tr;

@@ -223,13 +223,13 @@ pub struct Modal {
     /// y_r − r at the current time (PFC)
     yr_offset: f64,
     /// ψ at the current time
-    psi_now: f64,
+    psi_current: f64,
     /// the gain at the current time (PFC)
     gain: f64,
     /// μ = (κ(k) − κ_ref)·w at the current time, the part of u that T does not hold
-    mu_now: f64,
+    mu_current: f64,
     /// the output rows (ω₀, ω_L, controller row) at the current time
-    rows_now: [f64; OUTPUT_ROWS],
+    rows_current: [f64; OUTPUT_ROWS],
     /// Coefficient sets (step lengths) built for this decomposition.
     coefficient_builds: usize,
     /// the samples inside the last step (see [`Modal::step`])
@@ -244,7 +244,7 @@ impl Modal {
         self.eigenvalues.len()
     }
 
-    /// The adaptive gain k now (PFC; 0 otherwise).
+    /// The adaptive gain k at the current time (PFC; 0 otherwise).
     pub fn gain(&self) -> f64 {
         self.gain
     }
@@ -262,11 +262,14 @@ impl Modal {
         }
     }
 
-    /// w = y_r − y − c x_F now (PFC): u = κ w (25)-(26).
-    fn w_now(&self, inp: &Inputs) -> f64 {
+    /// w = y_r − y − c x_F at the current time (PFC): u = κ w (25)-(26).
+    fn w_current(&self, inp: &Inputs) -> f64 {
         match self.controller {
             ModalController::Pfc { cscale, .. } => {
-                inp.r + self.yr_offset - self.rows_now[ROW_MOTOR] - inp.noise - cscale * self.rows_now[ROW_CONTROLLER]
+                inp.r + self.yr_offset
+                    - self.rows_current[ROW_MOTOR]
+                    - inp.noise
+                    - cscale * self.rows_current[ROW_CONTROLLER]
             }
             _ => 0.0,
         }
@@ -283,13 +286,13 @@ impl Modal {
     /// The output rows and ψ from the modal coordinates.
     fn refresh_outputs(&mut self, cl: &ClosedLoop) {
         for r in 0..OUTPUT_ROWS {
-            self.rows_now[r] = self.output_rows[r]
+            self.rows_current[r] = self.output_rows[r]
                 .iter()
                 .zip(self.z_re.iter().zip(&self.z_im))
                 .map(|(w, (a, b))| w.re * a - w.im * b)
                 .sum();
         }
-        self.psi_now = self.psi(cl, self.rows_now[ROW_LOAD]);
+        self.psi_current = self.psi(cl, self.rows_current[ROW_LOAD]);
     }
 
     /// ψ(ω) = τ_fr(ω) − s_ref ω: the friction (4) beyond the slope T holds.
@@ -301,6 +304,18 @@ impl Modal {
     pub fn begin_segment(&mut self, old_r: f64, inp: &Inputs) {
         self.yr_offset += old_r - inp.r;
         // w = y_r − y − c x_F moves with the noise sample: so does μ
-        self.mu_now = self.mismatch(self.gain) * self.w_now(inp);
+        self.mu_current = self.mismatch(self.gain) * self.w_current(inp);
     }
+}
+
+/// Scenario 1 (λ-tracking) at n grid intervals: the scenario, its controller and closed loop.
+#[cfg(test)]
+fn scenario1_loop(n: usize) -> (crate::scenario::Scenario, super::closed_loop::Controller, ClosedLoop) {
+    use crate::model::{friction::Friction, shaft::Shaft};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join("scenario1-tracking.toml");
+    let mut sc = crate::scenario::Scenario::from_file(&path).unwrap();
+    sc.plant.n = n;
+    let ctrl = crate::sim::controller_for(&sc).unwrap();
+    let cl = ClosedLoop::new(Shaft::new(&sc.plant), Friction::from(&sc.friction), ctrl.clone());
+    (sc, ctrl, cl)
 }

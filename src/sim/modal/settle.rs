@@ -45,7 +45,7 @@ fn settled_pays(drift: f64, held: f64, age: f64, steps: usize, rest: f64, dim: u
 }
 
 /// The gain as the modal steps leave it: when it last moved, the modal steps taken since, and
-/// whether a decomposition for it is due or was refused.
+/// whether a decomposition for it is due or has been refused.
 #[derive(Debug, Clone)]
 pub(super) struct SettleWatch {
     /// the gain after the last modal step
@@ -56,7 +56,7 @@ pub(super) struct SettleWatch {
     steps_since_move: usize,
     /// a decomposition for the settled gain is due (taken by the next decomposition)
     pub(super) due: bool,
-    /// one was refused: none is tried again until k moves
+    /// a decomposition for this gain has been refused: no other is attempted until k moves
     pub(super) refused: bool,
 }
 
@@ -67,7 +67,7 @@ impl SettleWatch {
 
     /// After a modal step to t with the gain `gain`, κ `drift` from the basis's, the basis
     /// `age` seconds old, `rest` seconds of the run left and `dim` states: whether a
-    /// decomposition at this gain pays now.
+    /// decomposition at this gain pays at t.
     pub(super) fn after_step(&mut self, gain: f64, t: f64, drift: f64, age: f64, rest: f64, dim: usize) -> bool {
         self.steps_since_move += 1;
         if gain != self.gain_seen {
