@@ -593,6 +593,31 @@ fn record_cmd(
 /// status a shell gives a process killed by SIGPIPE (128 + 13), as for other Unix tools;
 /// every other panic is reported as usual. (SIGPIPE itself stays ignored, as Rust sets it:
 /// the Rerun connection needs write errors on its sockets, not the signal.)
+/// The library's `tracing` events on stderr when `RUST_LOG` asks for them (e.g.
+/// `RUST_LOG=pfclab::sim::modal=debug`: the modal integrator's decompositions and handovers);
+/// without `RUST_LOG` no subscriber is installed and the events cost nothing.
+fn log_to_stderr_if_asked() {
+    use std::io::IsTerminal;
+    if std::env::var_os("RUST_LOG").is_none() {
+        return;
+    }
+    let filter = match tracing_subscriber::EnvFilter::try_from_default_env() {
+        Ok(filter) => filter,
+        Err(e) => {
+            eprintln!("warning: RUST_LOG is not a filter ({e}); no diagnostics");
+            return;
+        }
+    };
+    let ansi = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
+    // another subscriber already in place (none is, in this binary) keeps its own
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(ansi)
+        .without_time()
+        .try_init();
+}
+
 fn quiet_on_closed_stdout() {
     let default = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
@@ -611,6 +636,7 @@ fn quiet_on_closed_stdout() {
 
 fn main() -> ExitCode {
     quiet_on_closed_stdout();
+    log_to_stderr_if_asked();
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,

@@ -213,8 +213,8 @@ impl<'a> Driver<'a> {
             rejected = self.modal_rejected,
             rodas_steps = self.rodas.stats.steps,
             decompositions = self.decompositions,
-            coefficient_sets = self.modal.as_ref().map_or(0, |m| m.coefficient_builds()),
-            "modal: run done (coefficient sets of the last basis)"
+            coefficient_sets_last_basis = self.modal.as_ref().map_or(0, |m| m.coefficient_builds()),
+            "run done"
         );
         Ok((self.stats(), None))
     }
@@ -285,7 +285,7 @@ impl<'a> Driver<'a> {
         let clock = std::time::Instant::now();
         let made = Modal::new(self.setup.cl, inp, self.x, self.setup.basis_tol);
         self.decompositions += 1;
-        tracing::debug!(t, ms = clock.elapsed().as_secs_f64() * 1e3, "modal: decomposition");
+        tracing::debug!(t, ms = clock.elapsed().as_secs_f64() * 1e3, "decomposition");
         let for_settled = std::mem::take(&mut self.settle.due);
         match made {
             Err(e) if for_settled && self.modal.is_some() => {
@@ -293,7 +293,11 @@ impl<'a> Driver<'a> {
                 // try no other for this gain (its age stays that of the basis in use)
                 self.settle.refused = true;
                 self.last_decomposition = decomposed_before;
-                tracing::debug!(t, reason = %e.reason, "modal: no decomposition for the settled gain; the one in use goes on");
+                tracing::debug!(
+                    t,
+                    reason = %e.reason,
+                    "no decomposition for the settled gain; the one in use goes on"
+                );
             }
             made => {
                 if let Some(old) = self.modal.as_ref() {
@@ -306,7 +310,8 @@ impl<'a> Driver<'a> {
                     }
                     Err(e) => {
                         self.modal_from = if e.permanent { f64::INFINITY } else { t + self.retry_after };
-                        tracing::debug!(t, reason = %e.reason, rodas_until = self.modal_from, "modal: no decomposition");
+                        let rodas_until = self.modal_from;
+                        tracing::debug!(t, reason = %e.reason, rodas_until, "no decomposition");
                         self.retry_after *= 2.0;
                         None
                     }
@@ -368,7 +373,7 @@ impl<'a> Driver<'a> {
                 t,
                 held_since = self.settle.moved_at,
                 drift = m.drift(k),
-                "modal: the gain has held; a decomposition for it"
+                "the gain has held: a decomposition for it"
             );
             m.write_state(self.setup.cl, inp, self.x);
             self.need_decomposition = true;
@@ -384,7 +389,7 @@ impl<'a> Driver<'a> {
         if let Some(m) = self.modal.as_ref() {
             m.write_state(self.setup.cl, inp, self.x);
         }
-        tracing::debug!(t = self.t, decomposed_at = self.last_decomposition, "modal: the gain adapts");
+        tracing::debug!(t = self.t, decomposed_at = self.last_decomposition, "the gain adapts");
         if self.t - self.last_decomposition >= REDECOMPOSE_AGE {
             self.need_decomposition = true;
             return;

@@ -33,7 +33,9 @@ macro_rules! avx2_dispatch {
 avx2_dispatch! {
     /// acc[q] += Σ_j Re(row_{j,q} z_j) for rows stored mode-major and split (re/im[j·w + q], w =
     /// acc.len()): the free responses at the dense-output samples, one pass over the modes.
-    fn add_free_response / add_free_response_avx2(rows_re: &[f64], rows_im: &[f64], z_re: &[f64], z_im: &[f64], acc: &mut [f64]) {
+    fn add_free_response / add_free_response_avx2(
+        rows_re: &[f64], rows_im: &[f64], z_re: &[f64], z_im: &[f64], acc: &mut [f64]
+    ) {
         let w = acc.len();
         for ((a, b), (zr, zi)) in rows_re.chunks_exact(w).zip(rows_im.chunks_exact(w)).zip(z_re.iter().zip(z_im)) {
             for q in 0..w {
@@ -47,9 +49,12 @@ avx2_dispatch! {
     /// [`add_free_response`] for the [`STAGE_ROWS`] stage rows: the accumulators, a fixed
     /// dozen, stay in registers (the general one keeps them in memory, which is slower for
     /// these rows).
-    fn add_stage_free_response / add_stage_free_response_avx2(rows_re: &[f64], rows_im: &[f64], z_re: &[f64], z_im: &[f64], out: &mut [f64; STAGE_ROWS]) {
+    fn add_stage_free_response / add_stage_free_response_avx2(
+        rows_re: &[f64], rows_im: &[f64], z_re: &[f64], z_im: &[f64], out: &mut [f64; STAGE_ROWS]
+    ) {
         let mut acc = [0.0f64; STAGE_ROWS];
-        for ((a, b), (zr, zi)) in rows_re.chunks_exact(STAGE_ROWS).zip(rows_im.chunks_exact(STAGE_ROWS)).zip(z_re.iter().zip(z_im)) {
+        let rows = rows_re.chunks_exact(STAGE_ROWS).zip(rows_im.chunks_exact(STAGE_ROWS));
+        for ((a, b), (zr, zi)) in rows.zip(z_re.iter().zip(z_im)) {
             for q in 0..STAGE_ROWS {
                 acc[q] += a[q] * zr - b[q] * zi;
             }
@@ -64,7 +69,14 @@ avx2_dispatch! {
     /// z ← e^{λh} z + Σ_q update_q inputs_q over [Re z; Im z] (`update` holds the
     /// [`END_INPUTS`] inputs' rows, each 2·K long, real parts then imaginary): the step-end
     /// update, one pass over the modes.
-    fn advance_modes / advance_modes_avx2(update: &[f64], exp_re: &[f64], exp_im: &[f64], inputs: &[f64; END_INPUTS], z_re: &mut [f64], z_im: &mut [f64]) {
+    fn advance_modes / advance_modes_avx2(
+        update: &[f64],
+        exp_re: &[f64],
+        exp_im: &[f64],
+        inputs: &[f64; END_INPUTS],
+        z_re: &mut [f64],
+        z_im: &mut [f64]
+    ) {
         let modes = z_re.len();
         let rows: [&[f64]; END_INPUTS] = std::array::from_fn(|q| &update[q * 2 * modes..(q + 1) * 2 * modes]);
         let (exp_re, exp_im, z_im) = (&exp_re[..modes], &exp_im[..modes], &mut z_im[..modes]);

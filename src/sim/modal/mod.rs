@@ -16,8 +16,9 @@
 //! driven by r alone and so is known in closed form.
 //!
 //! **In the eigenbasis every mode evolves on its own.** With z = Wᵀ ξ and ξ = V z
-//! (eigenvalues in O(n) by [`Tridiag::eigenvalues`], the transfer form of
-//! [`crate::linear::periodic`]; eigenvectors by inverse iteration, O(n) each) one step of
+//! (eigenvalues in O(n) by
+//! [`Tridiag::eigenvalues`](crate::linear::tridiag::Tridiag::eigenvalues), the transfer form
+//! of [`crate::linear::periodic`]; eigenvectors by inverse iteration, O(n) each) one step of
 //! length h is
 //!
 //! z(t₀ + τ) = e^{λτ} z(t₀) + τ φ₁(λτ) g + ∫₀^τ e^{λ(τ−σ)} (b_u (y_r − r) + β ψ(σ)) dσ,
@@ -96,8 +97,6 @@ pub use settle::{settle_cost, SETTLE_DRIFT, SETTLE_HOLD};
 
 use super::closed_loop::ClosedLoop;
 use super::signals::Inputs;
-#[cfg(doc)]
-use crate::linear::tridiag::Tridiag;
 use crate::linear::tridiag::C64;
 use nalgebra::DMatrix;
 
@@ -164,9 +163,12 @@ enum ModalController {
     },
     /// PI (16).
     Pi {
+        /// k_P
         kp: f64,
+        /// T_I \[s\]
         ti: f64,
     },
+    /// u = 0.
     None,
 }
 
