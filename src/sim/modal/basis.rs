@@ -15,6 +15,7 @@ use crate::sim::signals::Inputs;
 /// Why [`Modal::new`] made no decomposition.
 #[derive(Debug, Clone)]
 pub struct NoBasis {
+    /// What made the decomposition fail.
     pub reason: String,
     /// The loop never has one (a PFC without a tridiagonal form): no point in trying again.
     /// Otherwise the failure belongs to this gain and friction slope (a nearly defective
@@ -67,8 +68,9 @@ struct Balancing {
     scale: Vec<f64>,
     /// D⁻¹
     inv_scale: Vec<f64>,
-    /// the off-diagonals of D⁻¹ T D
+    /// the lower off-diagonal of D⁻¹ T D
     lower: Vec<f64>,
+    /// the upper off-diagonal of D⁻¹ T D
     upper: Vec<f64>,
     /// its row-sum norm (at least 1e-300)
     norm: f64,

@@ -24,7 +24,9 @@ type SetKey = (u64, u64, usize);
 pub(super) struct KnownInputs {
     /// r − noise
     pub(super) reference: f64,
+    /// the disturbance torque at the motor \[N m\]
     pub(super) tau_d1: f64,
+    /// the disturbance torque at the load \[N m\]
     pub(super) tau_d2: f64,
     /// y_r − r at the step's start
     pub(super) yr_offset: f64,
@@ -61,9 +63,10 @@ impl PointResponse {
 /// Output samples inside a step (the signal grid points a long step spans): the response at
 /// θ_m = m / span, m = 1 … span − 1.
 pub(super) struct DenseCoefficients {
-    /// the points' free rows, mode-major and split: rows_re/rows_im[j·3(span−1) + 3(m−1) + r]
-    /// = Re/Im of the row
+    /// the points' free rows, mode-major, real parts: rows_re[j·3(span−1) + 3(m−1) + r] = Re of
+    /// row r at sample m
     pub(super) rows_re: Vec<f64>,
+    /// the imaginary parts, in the same order
     pub(super) rows_im: Vec<f64>,
     /// the points (their free rows moved into `rows_re`/`rows_im`)
     pub(super) points: Vec<PointResponse>,
@@ -71,17 +74,21 @@ pub(super) struct DenseCoefficients {
 
 /// Coefficients of one step length (and T_p, and the number of signal intervals it spans).
 pub(super) struct StepCoefficients {
+    /// the step length, T_p and span these are for
     key: SetKey,
+    /// the samples inside the step
     pub(super) dense: DenseCoefficients,
-    /// e^{λh}, real and imaginary parts
+    /// Re e^{λh}
     pub(super) exp_re: Vec<f64>,
+    /// Im e^{λh}
     pub(super) exp_im: Vec<f64>,
     /// the end state's responses to the step's inputs, one row [Re; Im] (2K) per input in the
     /// order (r − noise), (y_r − r), ψ_0…ψ_{S−1}, μ_0…μ_{S−1}, τ_d1, τ_d2 ([`END_INPUTS`] rows)
     pub(super) end_update: Vec<f64>,
-    /// the stage points' free rows, mode-major and split: rows_re/rows_im[j·STAGE_ROWS + 3k + r]
-    /// = Re/Im of row r at new stage k
+    /// the stage points' free rows, mode-major, real parts: rows_re[j·STAGE_ROWS + 3k + r] =
+    /// Re of row r at new stage k
     pub(super) rows_re: Vec<f64>,
+    /// the imaginary parts, in the same order
     pub(super) rows_im: Vec<f64>,
     /// the new stage points (their free rows moved into `rows_re`/`rows_im`)
     pub(super) stages: Vec<PointResponse>,

@@ -27,8 +27,9 @@ const NEWTON_STEP_TOL: f64 = 1e-13;
 const NEWTON_EFFECT_TOL: f64 = 1e-3;
 /// The safety factor on the step size the error estimate asks for.
 const STEP_SAFETY: f64 = 0.9;
-/// The step size factor after a rejection, at least and at most.
+/// The step size factor after a rejection at least.
 const SHRINK_MIN: f64 = 0.1;
+/// The step size factor after a rejection at most.
 const SHRINK_MAX: f64 = 0.5;
 /// A first guess is extrapolated from the last step's polynomials only up to this many times
 /// its length; beyond, a polynomial extrapolation is worse than a constant.
@@ -43,9 +44,11 @@ pub(super) fn step_factor(err: f64) -> f64 {
 /// The adaptive law (27) as the stage equations need it (PFC; inert otherwise).
 #[derive(Debug, Clone, Copy)]
 struct GainLaw {
+    /// the loop is PFC (else the gain and μ are not unknowns)
     pfc: bool,
     /// c x_F = cscale · (controller row)
     cscale: f64,
+    /// the sign of the control action
     sign: f64,
     /// F's feedthrough
     d: f64,
@@ -86,8 +89,11 @@ impl GainLaw {
 /// ψ, μ and k at the Lobatto points of a step (index 0: the step's start, known).
 #[derive(Debug, Clone, Copy)]
 struct StageValues {
+    /// ψ = τ_fr(ω_L) − s_ref ω_L, the friction (4) beyond the slope T holds
     psi: [f64; STAGES],
+    /// μ = (κ(k) − κ_ref)·w, the part of u that T does not hold
     mu: [f64; STAGES],
+    /// the adaptive gain k (27)
     gain: [f64; STAGES],
 }
 
@@ -128,11 +134,16 @@ fn stage_outputs(base: &StageRows, c: &StepCoefficients, v: &StageValues, mu_cur
 
 /// The stage equations of one step and their Newton iteration.
 struct StageSolve<'a> {
+    /// the decomposition and the state at the step's start
     modal: &'a Modal,
+    /// the coefficients of the step's length
     coeffs: &'a StepCoefficients,
     friction: &'a Friction,
+    /// the adaptive law (27)
     law: GainLaw,
+    /// the step's length \[s\]
     h: f64,
+    /// the measurement noise sample of the segment
     noise: f64,
     /// the stage outputs without the unknowns
     base: StageRows,
@@ -142,9 +153,11 @@ struct StageSolve<'a> {
     w0: f64,
     /// k̇ at the step's start
     rate0: f64,
-    /// the error test's scales of ω_L and ω₀, and the friction's torque scale
+    /// the error test's scale of ω_L at the step's start, atol + rtol |ω_L|
     scale_load: f64,
+    /// the same of ω₀
     scale_motor: f64,
+    /// the scale of a torque update: |τ_st| + |τ_co| + 1 N m
     torque_scale: f64,
     /// b₀: the motor torque's gain on the motor speed
     b_motor: f64,

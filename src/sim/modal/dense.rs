@@ -13,8 +13,11 @@ use nalgebra::DMatrix;
 /// One output sample inside a step: the outputs (ω₀, ω_L, controller row), y_r − r and k.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Sample {
+    /// the output rows (ω₀, ω_L, controller row)
     rows: [f64; OUTPUT_ROWS],
+    /// y_r − r
     yr_offset: f64,
+    /// the adaptive gain k
     gain: f64,
 }
 

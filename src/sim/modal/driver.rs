@@ -30,7 +30,7 @@ const REDECOMPOSE_AGE: f64 = 1.0;
 const RETRY_START: f64 = 1.0;
 /// Accepted steps between two questions to the cancel request.
 const CANCEL_EVERY: usize = 64;
-/// The step a step size grows by at most, after an acceptance.
+/// The factor a modal step grows by at most after an acceptance (to the next halving up).
 const GROW_MAX: f64 = 2.0;
 /// The first modal step after Rodas4 is at least this \[s\] (before the rounding to a halving).
 const HANDOVER_STEP_MIN: f64 = 1e-6;
@@ -80,8 +80,11 @@ fn round_down_to_halving(h: f64, h_max: f64) -> f64 {
 /// The next modal step: its length, its end, and the signal intervals it spans.
 #[derive(Debug, Clone, Copy)]
 struct StepSpan {
+    /// the step's length \[s\]
     length: f64,
+    /// the time it ends at (on a grid point exactly when it lands on one) \[s\]
     end: f64,
+    /// the signal intervals it spans (a power of two; 1 for a step inside one)
     intervals: usize,
 }
 
@@ -104,9 +107,11 @@ struct Driver<'a> {
     /// the simulation's state x: Rodas4's, and the modal method's at its handovers and at the end
     x: &'a mut [f64],
     out: &'a mut dyn Output,
+    /// the loop on the current segment, as Rodas4's problem
     seg: LoopSegment<'a>,
     /// Rodas4, which samples by Hermite interpolation: steps of one signal interval at most
     rodas: Rodas4,
+    /// the decomposition in use, if any
     modal: Option<Modal>,
     /// the run is in the modal method (else in Rodas4)
     in_modal: bool,
@@ -115,18 +120,22 @@ struct Driver<'a> {
     /// try comes after `retry_after` (doubled after each failure); infinite if the loop has
     /// no modal basis at all
     modal_from: f64,
+    /// the wait before the next try after a refused decomposition \[s\]
     retry_after: f64,
     /// back from Rodas4 once the gain has held this long \[s\]
     hold: f64,
-    /// when the Rodas4 and the modal phase began
+    /// when the Rodas4 phase began
     rodas_since: f64,
+    /// when the modal phase began
     modal_since: f64,
     t: f64,
     /// the signal interval
     dt: f64,
-    /// the largest modal step ([`largest_modal_step`]) and the next one
+    /// the largest modal step ([`largest_modal_step`])
     h_max: f64,
+    /// the next modal step's length, a halving of `h_max`
     h: f64,
+    /// the modal steps accepted and rejected, and the decompositions made (refused ones too)
     modal_steps: usize,
     modal_rejected: usize,
     decompositions: usize,
@@ -136,7 +145,9 @@ struct Driver<'a> {
     need_decomposition: bool,
     /// the time of the basis in use
     last_decomposition: f64,
+    /// the gain's history for a decomposition at a settled gain
     settle: SettleWatch,
+    /// the end of the run (the last breakpoint) \[s\]
     t_final: f64,
 }
 

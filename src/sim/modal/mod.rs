@@ -157,8 +157,9 @@ enum ModalController {
         cscale: f64,
         /// the dead zone λ of (27)
         lambda: f64,
-        /// the tridiagonal form's bases: x_F = V_F ξ_F, ξ_F = W_Fᵀ x_F
+        /// V_F of the tridiagonal form: x_F = V_F ξ_F
         vf: DMatrix<f64>,
+        /// W_F of the tridiagonal form: ξ_F = W_Fᵀ x_F
         wf: DMatrix<f64>,
     },
     /// PI (16).
@@ -215,12 +216,14 @@ pub struct Modal {
     lagrange: [[f64; STAGES]; STAGES],
     /// ∫₀¹ |Π_{i<STAGES−1} (x − c_i)| dx: the weight of the leading coefficient in the error
     error_weight: f64,
-    /// coefficient sets of recent step lengths, and the slot the next new one replaces
+    /// coefficient sets of recent step lengths
     coefficients: Vec<coefficients::StepCoefficients>,
+    /// the slot the next new coefficient set replaces once the cache is full
     coefficients_next: usize,
-    /// modal coordinates of the run's state, real and imaginary parts apart (the step's loops
-    /// over the modes are then plain real vector operations)
+    /// modal coordinates of the run's state, real parts (real and imaginary parts apart: the
+    /// step's loops over the modes are then plain real vector operations)
     z_re: Vec<f64>,
+    /// the imaginary parts
     z_im: Vec<f64>,
     /// y_r − r at the current time (PFC)
     yr_offset: f64,
