@@ -521,7 +521,10 @@ fn marginal_tables_and_views_count_the_points() {
         designs: vec![atlas::DesignAtlas { name: "scenario".into(), ld_factors: vec![], points }],
     };
     let words = atlas::verdict_words(&a.designs[0].points);
-    assert_eq!(words.iter().map(|w| w.word()).collect::<Vec<_>>(), ["stable", "diverged", "limit-cycle", "not-simulated"]);
+    assert_eq!(
+        words.iter().map(|w| w.word()).collect::<Vec<_>>(),
+        ["stable", "diverged", "limit-cycle", "not-simulated"]
+    );
     let d = &a.designs[0];
     // along tau_st with 2 bins: grid values {0,1,2} (×0.5 … ×1) and {3,4} (×1.25 … ×1.5)
     let m = atlas::marginal(&a, d, 0, 2, &words);

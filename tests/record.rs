@@ -26,7 +26,8 @@ fn run_and_record(sc: &Scenario, tag: &str) -> (TempDir, Vec<CaseResult>, Rrd, P
     let dir = TempDir::new(tag);
     let cases = pfclab::sim::run_scenario(sc).unwrap();
     let path = dir.join(format!("{tag}.rrd"));
-    record::record_run(&Sink::Save(path.clone()), Playback::FromStart, sc, &cases, &pfclab::analysis::core(sc)).unwrap();
+    record::record_run(&Sink::Save(path.clone()), Playback::FromStart, sc, &cases, &pfclab::analysis::core(sc))
+        .unwrap();
     let r = Rrd::open(&path).unwrap();
     (dir, cases, r, path)
 }

@@ -94,18 +94,33 @@ fn dispatch(cmd: Option<Cmd>) -> Result<()> {
     }
 }
 
-/// The diagnostics of the library (`tracing` events) on stderr: off unless `-v` or RUST_LOG
-/// asks for them. RUST_LOG wins when it is set.
+/// The diagnostics of the library (`tracing` events) on stderr, when `-v` or RUST_LOG asks
+/// for them (RUST_LOG wins when it is set; e.g. `RUST_LOG=pfclab::sim::modal=debug`: the
+/// modal integrator's decompositions and handovers). Otherwise no subscriber is installed and
+/// the events cost nothing.
 fn diagnostics(verbose: u8) {
+    use std::io::IsTerminal as _;
     use tracing_subscriber::EnvFilter;
-    let default = match verbose {
-        0 => "off",
-        1 => "pfclab=info",
-        2 => "pfclab=debug",
-        _ => "pfclab=trace",
+    let filter = match (std::env::var_os("RUST_LOG"), verbose) {
+        (None, 0) => return,
+        (None, 1) => EnvFilter::new("pfclab=info"),
+        (None, 2) => EnvFilter::new("pfclab=debug"),
+        (None, _) => EnvFilter::new("pfclab=trace"),
+        (Some(_), _) => match EnvFilter::try_from_default_env() {
+            Ok(f) => f,
+            Err(e) => {
+                eprintln!("warning: RUST_LOG is not a filter ({e}); no diagnostics");
+                return;
+            }
+        },
     };
-    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(default));
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).without_time().try_init();
+    let ansi = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(ansi)
+        .without_time()
+        .try_init();
 }
 
 /// `pfclab … | head`: once the reader of stdout has gone, the next `println!` panics with
