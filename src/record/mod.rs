@@ -159,10 +159,10 @@ pub fn open(sink: &Sink, name: &str, blueprint: Option<Blueprint>) -> Result<Rec
             return Ok(Recorder { rec, sink: sink.clone(), tmp: Some(tmp) });
         }
         Sink::Spawn => {
-            if which("rerun").is_none() {
-                return Err(Error::Other(format!("--spawn: no `rerun` viewer found in PATH; {INSTALL_HINT}")));
-            }
             b.spawn().map_err(|e| match e {
+                rerun::RecordingStreamError::SpawnViewer(rerun::SpawnError::ExecutableNotFoundInPath { .. }) => {
+                    Error::Other(format!("--spawn: no `rerun` viewer found in PATH; {INSTALL_HINT}"))
+                }
                 rerun::RecordingStreamError::SpawnViewer(e) => {
                     Error::Other(format!("--spawn: cannot start the `rerun` viewer: {e}; {INSTALL_HINT}"))
                 }
@@ -373,15 +373,6 @@ fn listening(addr: &str) -> bool {
     addr.to_socket_addrs()
         .map(|mut it| it.any(|a| std::net::TcpStream::connect_timeout(&a, Duration::from_secs(2)).is_ok()))
         .unwrap_or(false)
-}
-
-fn which(exe: &str) -> Option<PathBuf> {
-    let path = std::env::var_os("PATH")?;
-    std::env::split_paths(&path).map(|d| d.join(exe)).find(|p| is_executable(p))
-}
-
-fn is_executable(p: &Path) -> bool {
-    p.is_file()
 }
 
 #[cfg(test)]

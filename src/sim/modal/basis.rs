@@ -3,7 +3,6 @@
 //! the left ones scaled to the dual basis, the modal inputs and output rows, and the check
 //! that the basis reproduces a state.
 
-use super::coordinates::dot_no_conj;
 use super::inverse_iteration::{inverse_iteration, inverse_iterations_into};
 use super::phi::{lagrange_coefficients, lagrange_integrals, leading_term_weight};
 use super::{Modal, ModalController, NODES, ROW_CONTROLLER, ROW_LOAD, ROW_MOTOR};
@@ -11,6 +10,11 @@ use crate::linear::statespace::StateSpace;
 use crate::linear::tridiag::{Tridiag, C64};
 use crate::sim::closed_loop::{ClosedLoop, Controller};
 use crate::sim::signals::Inputs;
+
+/// Σ_i a_i b_i, without conjugation: the bilinear form wᵀv of a left and a right eigenvector.
+pub(super) fn dot_no_conj(a: &[C64], b: &[C64]) -> C64 {
+    a.iter().zip(b).fold(C64::new(0.0, 0.0), |s, (x, y)| s + x * y)
+}
 
 /// Why [`Modal::new`] made no decomposition.
 #[derive(Debug, Clone)]

@@ -3,16 +3,11 @@
 //! the shaft) and z (modal: z = Wᵀ ξ, ξ = V z, one coordinate per mode, a conjugate pair
 //! once).
 
-use super::basis::LeftBasis;
+use super::basis::{dot_no_conj, LeftBasis};
 use super::{Modal, ModalController};
 use crate::linear::tridiag::C64;
 use crate::sim::closed_loop::ClosedLoop;
 use crate::sim::signals::Inputs;
-
-/// Σ_i a_i b_i, without conjugation: the bilinear form wᵀv of a left and a right eigenvector.
-pub(super) fn dot_no_conj(a: &[C64], b: &[C64]) -> C64 {
-    a.iter().zip(b).fold(C64::new(0.0, 0.0), |s, (x, y)| s + x * y)
-}
 
 impl Modal {
     /// ξ from the simulation's state x.
