@@ -50,7 +50,7 @@ use crate::error::{Error, Result};
 use crate::scenario::Scenario;
 use crate::sim::CaseResult;
 use rerun::blueprint::Blueprint;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Duration;
 
 pub use layout::Playback;

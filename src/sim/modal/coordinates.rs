@@ -3,7 +3,7 @@
 //! the shaft) and z (modal: z = Wᵀ ξ, ξ = V z, one coordinate per mode, a conjugate pair
 //! once).
 
-use super::basis::{dot_no_conj, LeftBasis};
+use super::basis::LeftBasis;
 use super::{Modal, ModalController};
 use crate::linear::tridiag::C64;
 use crate::sim::closed_loop::ClosedLoop;
