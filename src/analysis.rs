@@ -145,7 +145,7 @@ pub fn abscissa(v: &[C64]) -> f64 {
 
 /// Closed-loop state matrix of the PI loop (16) on the full linear model, tridiagonal in the
 /// ordering x_I, ω₀, θ₀, ω₁, …: u = k_P (e + x_I / T_I), ẋ_I = e, e = r − y.
-pub fn pi_closed_loop(plant: &VelocityModel, kp: f64, ti: f64) -> Tridiag {
+pub(crate) fn pi_closed_loop(plant: &VelocityModel, kp: f64, ti: f64) -> Tridiag {
     let a = &plant.a;
     let mut diag = Vec::with_capacity(a.dim() + 1);
     diag.push(0.0);
@@ -195,7 +195,7 @@ pub fn pfc_closed_loop(plant: &VelocityModel, f: &TridiagSiso, sign: f64, k: f64
 /// The eigenvalues of the full-order λ-tracking loop at the gain k ([`pfc_closed_loop`]), for
 /// F given as a state space: O(n) through the tridiagonal form; if F has none (Lanczos
 /// breakdown), the dense closed loop A − sign·k·B C of P + F (O(n³)).
-pub fn pfc_closed_loop_poles(plant: &VelocityModel, f: &StateSpace, sign: f64, k: f64) -> Result<Vec<C64>> {
+pub(crate) fn pfc_closed_loop_poles(plant: &VelocityModel, f: &StateSpace, sign: f64, k: f64) -> Result<Vec<C64>> {
     match f.tridiagonal_form() {
         Ok(tf) => pfc_closed_loop(plant, &tf, sign, k)?.eigenvalues(),
         Err(_) => crate::linear::tridiag::dense_eigenvalues(&plant.to_dense().parallel(f).closed_loop_a(sign * k)),
@@ -203,24 +203,24 @@ pub fn pfc_closed_loop_poles(plant: &VelocityModel, f: &StateSpace, sign: f64, k
 }
 
 /// Closed-loop poles of the PI loop (16) on the full model for each k_P (root locus of Fig. 4).
-pub fn rlocus_pi(plant: &VelocityModel, ti: f64, gains: &[f64]) -> Result<Locus> {
+pub(crate) fn rlocus_pi(plant: &VelocityModel, ti: f64, gains: &[f64]) -> Result<Locus> {
     Locus::new(gains, |k| pi_closed_loop(plant, k, ti).eigenvalues())
 }
 
 /// The reduced augmented plant P̃_r = P_r + F (19) as one transfer function N/Dn.
-pub fn reduced_augmented(core: &Core, d: &Design) -> TransferFunction {
+pub(crate) fn reduced_augmented(core: &Core, d: &Design) -> TransferFunction {
     pfc::augmented(&core.reduced.num, &core.reduced.den, &d.pfc)
 }
 
 /// Closed-loop poles of the reduced P̃ under u = sign·k·e for each gain (Fig. 9): the roots
 /// of Dn + sign·k·N ([`TransferFunction::closed_loop`]).
-pub fn rlocus_pfc_reduced(core: &Core, d: &Design, gains: &[f64]) -> Result<Locus> {
+pub(crate) fn rlocus_pfc_reduced(core: &Core, d: &Design, gains: &[f64]) -> Result<Locus> {
     reduced_augmented(core, d).locus(d.aspr_reduced.feedback_sign(), gains)
 }
 
 /// Stable k intervals of the reduced λ-tracking loop on P̃_r (root-locus scan over
 /// `analysis.k_range`; roots of Dn + sign·k·N).
-pub fn reduced_k_stable(sc: &Scenario, core: &Core, d: &Design) -> Result<Vec<(f64, f64)>> {
+pub(crate) fn reduced_k_stable(sc: &Scenario, core: &Core, d: &Design) -> Result<Vec<(f64, f64)>> {
     let ap = &sc.analysis;
     let sign = d.aspr_reduced.feedback_sign();
     let p_tilde = reduced_augmented(core, d);
@@ -272,7 +272,7 @@ pub fn pi_kp_stable(sc: &Scenario, core: &Core, check: &dyn Fn() -> Result<()>) 
 
 /// Stable k intervals of the full-order plant + F under u = sign·k·e over `analysis.k_range`
 /// (dense eigenvalues per gain); `check` runs before each eigenvalue problem.
-pub fn full_k_stable(
+pub(crate) fn full_k_stable(
     sc: &Scenario,
     core: &Core,
     d: &Design,
@@ -376,7 +376,7 @@ pub fn pfc_margins(
 }
 
 /// [`pfc_margins`] for any F given by its frequency response `f_eval`, poles and zeros.
-pub fn pfc_margins_with(
+pub(crate) fn pfc_margins_with(
     plant: &VelocityModel,
     poles: &[C64],
     zeros: &[C64],
@@ -493,7 +493,7 @@ pub struct Bodes {
 }
 
 /// Bode data of the full and the reduced model on a common grid (Fig. 8).
-pub fn bode_full_reduced(core: &Core, omega: &[f64]) -> Result<Bodes> {
+pub(crate) fn bode_full_reduced(core: &Core, omega: &[f64]) -> Result<Bodes> {
     let full = freq::bode(omega, |s| core.plant.eval(s))?;
     let reduced = freq::bode(omega, |s| Ok(core.reduced.eval(s)))?;
     Ok(Bodes { full, reduced })

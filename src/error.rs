@@ -56,6 +56,6 @@ pub enum Error {
 pub type Result<T> = std::result::Result<T, Error>;
 
 /// Helper: an `Invalid` error for a key with a value and a reason.
-pub fn invalid(key: &str, value: impl std::fmt::Display, reason: &str) -> Error {
+pub(crate) fn invalid(key: &str, value: impl std::fmt::Display, reason: &str) -> Error {
     Error::Invalid { key: key.to_string(), value: value.to_string(), reason: reason.to_string() }
 }

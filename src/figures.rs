@@ -1,7 +1,7 @@
 //! `pfclab figures`: the paper's figures (2, 4, 5, 6, 8, 9, 11–16) redrawn from pfclab's own
 //! results, as SVG and PNG (plotters; the PNG text is drawn with the Ubuntu font that egui
 //! bundles, so no system font is needed; that font has no combining marks, so the PNG backend
-//! draws the dot of φ̇ and the tilde of P̃, ỹ itself, see [`Marks`]). Each figure has axis labels with units, a legend
+//! draws the dot of φ̇ and the tilde of P̃, ỹ itself, see `Marks`). Each figure has axis labels with units, a legend
 //! and a caption that names the paper's figure and gives pfclab's and the paper's key
 //! numbers ([`crate::paper`]). A figure is plain data ([`Figure`]): built by the functions
 //! here, drawn by [`write()`].
@@ -111,7 +111,7 @@ fn opt(x: Option<f64>) -> String {
 
 /// Fig. 2: the friction curve (4) with its negative slope, and the low poles and zeros over
 /// k_fr (the sweep).
-pub fn fig2(sc: &Scenario) -> Result<Figure> {
+pub(crate) fn fig2(sc: &Scenario) -> Result<Figure> {
     let f = Friction::from(&sc.friction);
     let curve: Vec<(f64, f64)> = (0..=600).map(|i| 6.0 * i as f64 / 600.0).map(|w| (w, f.torque(w))).collect();
     let neg = f.negative_slope_intervals(6.0);
@@ -215,7 +215,7 @@ pub fn fig4(sc: &Scenario, core: &Core) -> Result<Figure> {
 }
 
 /// Fig. 8: Bode diagram of the full and the reduced model.
-pub fn fig8(core: &Core) -> Result<Figure> {
+pub(crate) fn fig8(core: &Core) -> Result<Figure> {
     let omega = log_gains(1e-2, 1e3, 60);
     let analysis::Bodes { full, reduced: red } = analysis::bode_full_reduced(core, &omega)?;
     let lx: Vec<f64> = omega.iter().map(|w| w.log10()).collect();
@@ -251,7 +251,7 @@ pub fn fig8(core: &Core) -> Result<Figure> {
 }
 
 /// Fig. 9: root locus of P̃_r = P_r + F under u = sign·k·e.
-pub fn fig9(sc: &Scenario, core: &Core) -> Result<Figure> {
+pub(crate) fn fig9(sc: &Scenario, core: &Core) -> Result<Figure> {
     let d = core.design.as_ref().map_err(|e| Error::Other(format!("Fig. 9 needs the PFC design: {e}")))?;
     let gains = analysis::log_gains(1.0, 1e8, 30);
     let locus = analysis::rlocus_pfc_reduced(core, d, &gains)?;
@@ -357,7 +357,7 @@ fn measures(c: &CaseResult, i: Option<usize>) -> String {
 }
 
 /// The paper's figure a bundled scenario reproduces (None for other scenarios).
-pub fn paper_figure(name: &str) -> Option<u32> {
+pub(crate) fn paper_figure(name: &str) -> Option<u32> {
     match name {
         "pi-kp405" => Some(5),
         "pi-kp2e5" => Some(6),
@@ -558,7 +558,7 @@ fn heat(sc: &Scenario, c: &CaseResult) -> Option<Heat> {
 }
 
 /// The analysis figures (2, 4, 8, 9) of a scenario's design.
-pub fn analysis_figures(sc: &Scenario) -> Result<Vec<Figure>> {
+pub(crate) fn analysis_figures(sc: &Scenario) -> Result<Vec<Figure>> {
     let core = analysis::core(sc)?;
     let mut v = vec![fig2(sc)?, fig4(sc, &core)?, fig8(&core)?];
     v.push(fig9(sc, &core)?);
@@ -632,7 +632,7 @@ const PRECOMPOSED: [(char, char, char); 1] = [('\u{1ef9}', 'y', '\u{2dc}')];
 
 /// `text` without the combining marks of `MARKS` (and with `PRECOMPOSED` letters split), and each mark as (its spacing form, the
 /// index of the character it sits on in the stripped text). A mark at the start is dropped.
-pub fn split_marks(text: &str) -> (String, Vec<(char, usize)>) {
+pub(crate) fn split_marks(text: &str) -> (String, Vec<(char, usize)>) {
     let mut s = String::with_capacity(text.len());
     let mut marks = Vec::new();
     let mut n = 0usize;
@@ -661,7 +661,7 @@ pub fn split_marks(text: &str) -> (String, Vec<(char, usize)>) {
 /// centred over the ink of its base character and just above it (the font rasteriser of plotters places glyphs by advance only, so a
 /// combining glyph would land beside its base even in a font that has it). Everything else
 /// goes to the wrapped backend unchanged.
-pub struct Marks<B>(pub B);
+pub(crate) struct Marks<B>(pub B);
 
 type Ink = Vec<(i32, i32, plotters_backend::BackendColor)>;
 

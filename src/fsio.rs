@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 /// The temporary name used while `path` is written: `.NAME.tmp-PID` in the same folder,
 /// so the final rename does not cross file systems.
-pub fn temp_path(path: &Path) -> PathBuf {
+pub(crate) fn temp_path(path: &Path) -> PathBuf {
     let name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
     path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
 }

@@ -368,12 +368,12 @@ pub mod limits {
     pub const ANALYSIS_BUDGET_S: f64 = 120.0;
     /// Seconds per dense eigenvalue problem of size m, divided by m³ (full-order locus, ASPR):
     /// ≈ 18 ms for m = 211 (n = 100).
-    pub const DENSE_EIG_S_PER_M3: f64 = 1.9e-9;
+    pub(crate) const DENSE_EIG_S_PER_M3: f64 = 1.9e-9;
     /// Seconds per structured pole + zero computation at grid n, divided by n² (sweep):
     /// ≈ 6.8 ms at n = 100.
-    pub const SWEEP_S_PER_N2: f64 = 6.8e-7;
+    pub(crate) const SWEEP_S_PER_N2: f64 = 6.8e-7;
     /// Seconds per tridiagonal PI closed-loop eigenvalue problem, divided by n²: ≈ 3.2 ms at n = 100.
-    pub const PI_S_PER_N2: f64 = 3.2e-7;
+    pub(crate) const PI_S_PER_N2: f64 = 3.2e-7;
 }
 
 /// Estimated wall time of the stages of `pfclab analyze` \[s\] (one core of the benchmark machine);
@@ -397,7 +397,7 @@ impl AnalysisCost {
 
 /// Grid points of a log scan over [lo, hi] with `per_decade` points per decade, computed in
 /// f64 (so 1e-200 … 1e200 does not overflow) as [`crate::linear::locus::stable_intervals`] does.
-pub fn log_scan_points(r: [f64; 2], per_decade: usize) -> f64 {
+pub(crate) fn log_scan_points(r: [f64; 2], per_decade: usize) -> f64 {
     ((r[1].log10() - r[0].log10()) * per_decade as f64).ceil().max(2.0) + 1.0
 }
 

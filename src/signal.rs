@@ -32,7 +32,7 @@ pub enum Signal {
 }
 
 impl Signal {
-    /// The signals of a [`Trace`], in the order of the CSV columns and of the recordings.
+    /// The signals of a [`Trace`](crate::sim::Trace), in the order of the CSV columns and of the recordings.
     pub const TRACE: [Signal; 8] =
         [Signal::R, Signal::Yr, Signal::Omega0, Signal::OmegaL, Signal::Ytilde, Signal::E, Signal::U, Signal::K];
     /// The speeds whose ripple the verdict measures, motor first.

@@ -17,7 +17,7 @@ use crate::sim::{self, CaseResult};
 use std::time::Instant;
 
 /// Poles and zeros farther from the origin than this are left out of the map \[rad/s\].
-pub const MAP_RADIUS: f64 = 30.0;
+pub(crate) const MAP_RADIUS: f64 = 30.0;
 
 /// The linear analysis of one parameter set (the fast part, ≈ 10 ms at n = 100).
 #[derive(Debug, Clone)]
@@ -27,7 +27,7 @@ pub struct AnalysisView {
     pub linearize: Linearize,
     /// Grid intervals n.
     pub n: usize,
-    /// Plant poles and zeros with |s| < [`MAP_RADIUS`].
+    /// Plant poles and zeros with |s| < `MAP_RADIUS`.
     pub poles: Vec<C64>,
     pub zeros: Vec<C64>,
     /// Largest real part of all zeros / poles (not only the shown ones).
@@ -60,18 +60,18 @@ pub struct AnalysisView {
     pub stage_ms: f64,
 }
 
-/// What a simulation takes from the analysis ([`sim_plan`]): made from `analysis::core`
+/// What a simulation takes from the analysis (`sim_plan`): made from `analysis::core`
 /// alone, so the simulation can start before the rest of the [`AnalysisView`].
 #[derive(Debug, Clone)]
 pub struct SimPlan {
-    /// The controller a simulation uses ([`sim::controller_from_core`]), or why there is none.
+    /// The controller a simulation uses (`sim::controller_from_core`), or why there is none.
     pub controller: std::result::Result<Controller, String>,
     /// PFC: the reduced P̃_r = num/den and the gain sign, for the closed-loop poles at a gain.
     ptilde: Option<(Vec<f64>, Vec<f64>, f64)>,
 }
 
 /// The [`SimPlan`] of `sc` from its analysis core.
-pub fn sim_plan(sc: &Scenario, core: &Core) -> SimPlan {
+pub(crate) fn sim_plan(sc: &Scenario, core: &Core) -> SimPlan {
     let ptilde = core.design.as_ref().ok().map(|d| {
         let (num, den) = pfc::augmented_tf(&core.reduced.num, &core.reduced.den, &d.pfc);
         (num, den, d.aspr_reduced.feedback_sign())
@@ -125,7 +125,7 @@ pub struct CaseView {
     pub verdict: Option<VerdictView>,
 }
 
-/// The end-state verdict of a case ([`sim::verdict::assess`]) as the app shows it.
+/// The end-state verdict of a case (`sim::verdict::assess`) as the app shows it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VerdictView {
     /// The verdict and its sentence (the evidence, as `pfclab run` prints it).
@@ -140,13 +140,13 @@ pub struct VerdictView {
     /// Dominant ripple: signal, ω \[rad/s\], amplitude \[rad/s\], growth rate σ \[1/s\].
     pub ripple: Option<(String, f64, f64, Option<f64>)>,
     /// Full-order closed-loop poles at the end state for the map: stable ones with
-    /// |s| < MAP_RADIUS, unstable ones with |s| < [`CL_UNSTABLE_RADIUS`].
+    /// |s| < MAP_RADIUS, unstable ones with |s| < `CL_UNSTABLE_RADIUS`.
     pub cl_poles: Vec<C64>,
 }
 
 /// Unstable closed-loop poles are drawn on the map up to this |s| \[rad/s\] (the spillover
 /// modes of the paper's design lie at 26–66 rad/s).
-pub const CL_UNSTABLE_RADIUS: f64 = 80.0;
+pub(crate) const CL_UNSTABLE_RADIUS: f64 = 80.0;
 
 /// The field φ̇(z, t) as an RGBA image: columns are times, rows the frame's points, evenly
 /// spaced over the shaft (row 0 = load end).
@@ -226,7 +226,7 @@ fn near(v: &[C64]) -> Vec<C64> {
 }
 
 /// The friction curve view of a scenario.
-pub fn friction_view(sc: &Scenario, kfr: f64) -> FrictionView {
+pub(crate) fn friction_view(sc: &Scenario, kfr: f64) -> FrictionView {
     let f = Friction::from(&sc.friction);
     let w_max = 5.0f64.max(sc.design.operating_speed * 1.5);
     let curve = (0..=600)
@@ -264,16 +264,8 @@ pub fn friction_view(sc: &Scenario, kfr: f64) -> FrictionView {
     FrictionView { curve, negative: f.negative_slope_intervals(w_max), op: [w, tau, slope], design_point }
 }
 
-/// The fast stage: `analysis::core`, Bode, reduced root locus, PI poles now, friction.
-pub fn analysis_view(sc: &Scenario) -> Result<(AnalysisView, Core)> {
-    let t0 = Instant::now();
-    let core = analysis::core(sc)?;
-    let plan = sim_plan(sc, &core);
-    Ok((analysis_view_of(sc, &core, plan, t0)?, core))
-}
-
 /// The [`AnalysisView`] of `sc` from its core and plan (`t0`: when the stage began).
-pub fn analysis_view_of(sc: &Scenario, core: &Core, plan: SimPlan, t0: Instant) -> Result<AnalysisView> {
+pub(crate) fn analysis_view_of(sc: &Scenario, core: &Core, plan: SimPlan, t0: Instant) -> Result<AnalysisView> {
     let pfc = match &core.design {
         Ok(d) => Ok(PfcView {
             gain: d.pfc.gain,
@@ -365,7 +357,7 @@ fn pending_case_view(r: &sim::Run) -> CaseView {
 }
 
 /// The verdict of a case as the app shows it.
-pub fn verdict_view(c: &CaseResult) -> VerdictView {
+pub(crate) fn verdict_view(c: &CaseResult) -> VerdictView {
     let fo = c.stability.full_order.as_ref();
     VerdictView {
         verdict: c.stability.verdict,
@@ -397,7 +389,7 @@ fn thin(v: &[f64], stride: usize) -> Vec<f64> {
 }
 
 /// A perceptual colour map (viridis-like), x in [0, 1].
-pub fn colormap(x: f64) -> [u8; 3] {
+pub(crate) fn colormap(x: f64) -> [u8; 3] {
     const C: [[f64; 3]; 6] = [
         [68.0, 1.0, 84.0],
         [65.0, 68.0, 135.0],
@@ -418,7 +410,7 @@ pub fn colormap(x: f64) -> [u8; 3] {
 }
 
 /// Time columns of the field image at most (the app's simulations make no more frames).
-pub const FIELD_COLUMNS: usize = 800;
+pub(crate) const FIELD_COLUMNS: usize = 800;
 
 /// [`colormap`] at 1024 levels, made once (the field image looks each pixel up).
 fn colormap_lut() -> &'static [[u8; 3]; 1024] {
@@ -478,21 +470,13 @@ fn field_image(tr: &sim::Trace, length: f64) -> Option<FieldImage> {
     })
 }
 
-/// The simulation stage with its verdicts ([`sim_runs`], then [`verdicts`]); `sc` must be
-/// the scenario `a` was computed from.
-pub fn sim_view(sc: &Scenario, a: &AnalysisView, tol: Tol) -> Result<SimView> {
-    let (mut v, runs) = sim_runs(sc, &a.plan, tol, &|| false)?;
-    v.fill_verdicts(verdicts(runs, &|| false)?);
-    Ok(v)
-}
-
 /// The simulation stage up to the time responses: every case of the scenario integrated
 /// ([`sim::integrate_cases_frames`], in parallel, only the field frames the image shows) with
 /// the controller of `plan` (made from `sc`), the traces thinned, the field image and the step
 /// measures; the verdicts pending. Returns
 /// the view and the runs for [`verdicts`]. Gives up with [`Error::Cancelled`] once
 /// `cancel()` says so (checked every 64 integrator steps of every case).
-pub fn sim_runs(
+pub(crate) fn sim_runs(
     sc: &Scenario,
     plan: &SimPlan,
     tol: Tol,
@@ -580,7 +564,7 @@ pub fn superseded() -> Error {
 /// polled between eigenvalue problems (returns `Err(superseded())` when it says so).
 /// `cached_sweep` is the k_fr sweep of the same plant (it depends on the plant only) or None
 /// to compute it; a newly computed sweep is put into `new_sweep` as soon as it is done.
-pub fn slow_view(
+pub(crate) fn slow_view(
     sc: &Scenario,
     core: &Core,
     cached_sweep: Option<&analysis::Sweep>,

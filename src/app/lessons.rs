@@ -238,7 +238,7 @@ impl Tour {
 
 /// The scenario of a lesson part, and where it came from: a file of `dir` of that name if
 /// there is one, else the scenario bundled into the binary.
-pub fn part_scenario(dir: &Path, p: &Part) -> Result<(Scenario, Option<Origin>)> {
+pub(crate) fn part_scenario(dir: &Path, p: &Part) -> Result<(Scenario, Option<Origin>)> {
     let (mut sc, file) = match p.source {
         Source::Nominal => (Scenario::paper(), None),
         Source::Bundled(name) => {
@@ -263,7 +263,7 @@ impl App {
     }
 
     /// Opens part `part` of lesson index `i` (0-based) and recomputes.
-    pub fn open_part(&mut self, i: usize, part: usize) -> Result<()> {
+    pub(crate) fn open_part(&mut self, i: usize, part: usize) -> Result<()> {
         let l = LESSONS.get(i).ok_or_else(|| Error::Other(format!("lesson {}: no such lesson", i + 1)))?;
         let p = l.parts.get(part).ok_or_else(|| Error::Other(format!("lesson {}: no part {}", i + 1, part + 1)))?;
         self.tour.current = Some((i, part));
@@ -282,19 +282,19 @@ impl App {
     }
 
     /// The next lesson (from none: the first); stays at the last.
-    pub fn next_lesson(&mut self) {
+    pub(crate) fn next_lesson(&mut self) {
         let i = self.tour.current.map_or(0, |(i, _)| (i + 1).min(LESSONS.len() - 1));
         let _ = self.open_part(i, 0);
     }
 
     /// The previous lesson; stays at the first.
-    pub fn previous_lesson(&mut self) {
+    pub(crate) fn previous_lesson(&mut self) {
         let i = self.tour.current.map_or(0, |(i, _)| i.saturating_sub(1));
         let _ = self.open_part(i, 0);
     }
 
     /// Reloads the open lesson part (every slider back to the lesson's values).
-    pub fn reset_lesson(&mut self) {
+    pub(crate) fn reset_lesson(&mut self) {
         if let Some((i, p)) = self.tour.current {
             let _ = self.open_part(i, p);
         }
@@ -308,7 +308,7 @@ impl App {
 
     /// The views the central panel shows: the lesson's (fewer in presenter mode), or None
     /// for the full workbench.
-    pub fn lesson_view_list(&self) -> Option<&'static [View]> {
+    pub(crate) fn lesson_view_list(&self) -> Option<&'static [View]> {
         match (self.tour.lesson(), self.present) {
             (Some(l), true) => Some(l.present_views),
             (Some(l), false) if self.tour.lesson_views => Some(l.views),
@@ -345,7 +345,7 @@ impl App {
 
     /// The verdict line the lesson panel shows (one line per case): "name: verdict", or
     /// "name: computing…" while the verdict follows the time responses.
-    pub fn verdict_lines(&self) -> Vec<String> {
+    pub(crate) fn verdict_lines(&self) -> Vec<String> {
         let text = |c: &super::CaseView| c.verdict.as_ref().map_or("computing…", |v| v.text.as_str()).to_string();
         self.shown_measures()
             .map(|cs| cs.iter().map(|c| format!("{}: {}", c.name, text(c))).collect())

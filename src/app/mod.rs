@@ -84,7 +84,7 @@ pub struct Params {
 /// One kind of result as shown: the value of the newest request that gave one and the
 /// error of a newer request, each with its request id.
 #[derive(Debug)]
-pub struct Shown<T> {
+pub(crate) struct Shown<T> {
     value: Option<(u64, T)>,
     error: Option<(u64, String)>,
 }
@@ -97,7 +97,7 @@ impl<T> Default for Shown<T> {
 
 impl<T> Shown<T> {
     /// The newest request whose value or error was taken (0 before any).
-    pub fn newest(&self) -> u64 {
+    pub(crate) fn newest(&self) -> u64 {
         self.value.as_ref().map_or(0, |v| v.0).max(self.error.as_ref().map_or(0, |e| e.0))
     }
 
@@ -292,7 +292,7 @@ impl App {
 
     /// The scenario a request for the current parameters carries, and which tolerances it
     /// has ([`TolMode::tol`]; `dragging` when a slider is held).
-    pub fn request_scenario(&self, dragging: bool) -> (Scenario, Tol) {
+    pub(crate) fn request_scenario(&self, dragging: bool) -> (Scenario, Tol) {
         let mut s = self.params.sc.clone();
         let tol = self.params.tol_mode.tol(dragging);
         if tol == Tol::Live {
@@ -323,7 +323,7 @@ impl App {
     }
 
     /// Takes the workers' messages (called at the start of each frame).
-    pub fn poll(&mut self) {
+    pub(crate) fn poll(&mut self) {
         while let Ok(m) = self.jobs.workers.rx.try_recv() {
             self.apply(m);
         }
@@ -419,11 +419,6 @@ impl App {
         self.results.sim.value().map(|s| s.cases.as_slice())
     }
 
-    /// The slow results shown.
-    pub fn shown_slow(&self) -> Option<&SlowView> {
-        self.results.slow.value()
-    }
-
     /// The error messages the UI shows, newest state (empty when all is well).
     pub fn messages(&self) -> Vec<String> {
         let r = &self.results;
@@ -466,7 +461,7 @@ impl App {
 
     /// The TOML of the parameters of the simulation shown (tolerances included), so that
     /// `pfclab run` on it reproduces the shown measures; None before the first result.
-    pub fn snapshot_toml(&self) -> Option<Result<String>> {
+    pub(crate) fn snapshot_toml(&self) -> Option<Result<String>> {
         let s = self.results.sim.value()?;
         Some(s.scenario.to_toml().map(|t| {
             format!(
@@ -479,14 +474,14 @@ impl App {
         }))
     }
 
-    /// Writes [`App::snapshot_toml`] to `path`.
+    /// Writes `App::snapshot_toml` to `path`.
     pub fn export(&self, path: &Path) -> Result<()> {
         let text = self.snapshot_toml().ok_or_else(|| Error::Other("nothing simulated yet".into()))??;
         crate::fsio::write_atomic(path, text.as_bytes(), "the scenario export")
     }
 
     /// Starts writing the session to `path` (background thread); see [`App::save_finished`].
-    pub fn save_session(&mut self, path: &Path) {
+    pub(crate) fn save_session(&mut self, path: &Path) {
         self.rerun_msg = Some(Ok(format!("saving {} steps to {} …", self.session.steps.len(), path.display())));
         self.jobs.save = Some(self.session.save(path));
     }
@@ -631,7 +626,7 @@ pub struct Options {
     /// software renderer ([`present::Paint`]).
     pub antialias: Option<bool>,
     /// Once every view of the scenario is computed (the slow worker's thresholds included),
-    /// save the window as this PNG and close it ([`present::ExitShot`]).
+    /// save the window as this PNG and close it (`present::ExitShot`).
     pub screenshot: Option<PathBuf>,
 }
 

@@ -10,7 +10,7 @@ use egui_plot::PlotPoint;
 /// same pixels as one through all points; it never has more points than the input. `dx` not
 /// positive (or NaN) keeps every point. Points whose x or y is not finite are kept as they
 /// are (egui_plot leaves them out).
-pub fn decimate(x: &[f64], y: &[f64], dx: f64) -> Vec<PlotPoint> {
+pub(crate) fn decimate(x: &[f64], y: &[f64], dx: f64) -> Vec<PlotPoint> {
     let n = x.len().min(y.len());
     let all = || (0..n).map(|i| PlotPoint::new(x[i], y[i])).collect();
     if n <= 4 || !dx.is_finite() || dx <= 0.0 || !x[0].is_finite() {
@@ -90,7 +90,7 @@ struct Entry {
 
 /// The decimated series of each plot, kept between frames.
 #[derive(Debug, Default)]
-pub struct TraceCache {
+pub(crate) struct TraceCache {
     entries: [Entry; 2],
     /// How many times series were built (the cache's misses).
     pub builds: u64,

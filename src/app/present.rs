@@ -14,7 +14,7 @@ use std::sync::{Arc, Mutex};
 pub const PRESENT_ZOOM: f32 = 1.6;
 
 /// The high-contrast visuals of presenter mode.
-pub fn present_visuals() -> Visuals {
+pub(crate) fn present_visuals() -> Visuals {
     let mut v = Visuals::dark();
     v.override_text_color = Some(Color32::WHITE);
     v.panel_fill = Color32::BLACK;
@@ -108,7 +108,7 @@ pub struct Shots {
 
 /// Writes an egui screenshot as PNG, atomically ([`crate::fsio::write_atomic`]): `path` is
 /// either the complete picture or untouched.
-pub fn save_png(img: &egui::ColorImage, path: &std::path::Path) -> std::result::Result<(), String> {
+pub(crate) fn save_png(img: &egui::ColorImage, path: &std::path::Path) -> std::result::Result<(), String> {
     let [w, h] = img.size;
     let bytes: Vec<u8> = img.pixels.iter().flat_map(|c| c.to_array()).collect();
     let mut png = Vec::new();
@@ -124,7 +124,7 @@ pub fn save_png(img: &egui::ColorImage, path: &std::path::Path) -> std::result::
 }
 
 /// The outcome of a screenshot, filled in by its callback.
-pub type ShotResult = Arc<Mutex<Option<std::result::Result<PathBuf, String>>>>;
+pub(crate) type ShotResult = Arc<Mutex<Option<std::result::Result<PathBuf, String>>>>;
 
 /// Asks the window for a screenshot; the callback writes `path`, puts the outcome in `result`
 /// and asks for a frame to show it.
@@ -143,7 +143,7 @@ fn request_png(ctx: &egui::Context, path: PathBuf, result: ShotResult) {
 /// let the layout settle for a few frames, save the window as PNG, then close the window.
 /// Bounded: after [`ExitShot::TIMEOUT`] the window closes with an error instead.
 #[derive(Debug)]
-pub struct ExitShot {
+pub(crate) struct ExitShot {
     /// Where the PNG goes.
     pub path: PathBuf,
     /// Frames drawn since the app became idle.
@@ -158,9 +158,9 @@ pub struct ExitShot {
 
 impl ExitShot {
     /// Frames drawn after the results are in, before the picture (text layout, textures).
-    pub const SETTLE_FRAMES: u32 = 3;
+    pub(crate) const SETTLE_FRAMES: u32 = 3;
     /// The longest wait for the results.
-    pub const TIMEOUT: std::time::Duration = std::time::Duration::from_secs(600);
+    pub(crate) const TIMEOUT: std::time::Duration = std::time::Duration::from_secs(600);
 
     /// Waits for the results, then writes `path`.
     pub fn new(path: PathBuf) -> Self {
@@ -205,7 +205,7 @@ impl App {
     }
 
     /// Turns presenter mode on or off: zoom, visuals (the previous ones come back on off).
-    pub fn set_present(&mut self, ctx: &egui::Context, on: bool) {
+    pub(crate) fn set_present(&mut self, ctx: &egui::Context, on: bool) {
         if on == self.present {
             return;
         }

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 pub use crate::record::session::{Target, DESIGN_ITERATION};
 
 /// At most this many steps are kept for "save session".
-pub const MAX_HISTORY: usize = 500;
+pub(crate) const MAX_HISTORY: usize = 500;
 
 /// One step of the session.
 #[derive(Debug, Clone)]
@@ -22,7 +22,7 @@ pub struct Step {
 
 impl Step {
     /// The plain data the recording shows of this step.
-    pub fn to_record(&self) -> SessionStep {
+    pub(crate) fn to_record(&self) -> SessionStep {
         let sc = &self.sim.scenario;
         let params = vec![
             ("k_fr", self.analysis.kfr),
@@ -85,7 +85,7 @@ impl Step {
 #[derive(Default)]
 pub struct Session {
     pub steps: Vec<Step>,
-    /// Index of the first kept step (older ones were dropped past [`MAX_HISTORY`]).
+    /// Index of the first kept step (older ones were dropped past `MAX_HISTORY`).
     pub first: usize,
     live: Option<rs::Live>,
 }

@@ -565,7 +565,7 @@ fn friction_plot(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
 }
 
 /// The crossing/threshold line for the current k_fr (the kittest tests read it).
-pub fn crossing_status(a: &AnalysisView) -> String {
+pub(crate) fn crossing_status(a: &AnalysisView) -> String {
     let zeros = if a.rhp_zeros == 0 {
         format!("zeros: none in the RHP (max Re = {:.4} 1/s)", a.zero_abscissa)
     } else {

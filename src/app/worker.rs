@@ -159,7 +159,7 @@ impl<T: Job> Slot<T> {
 }
 
 /// Something to call when a message was sent (the UI's repaint request).
-pub type Wake = Arc<dyn Fn() + Send + Sync>;
+pub(crate) type Wake = Arc<dyn Fn() + Send + Sync>;
 
 /// The workers and the channel back to the UI.
 pub struct Workers {

@@ -65,7 +65,7 @@ pub const PAPER_CASES: [(f64, f64, u8); 9] = [
 ];
 
 /// The parameters an axis can vary, by their scenario-file names.
-pub const PARAMS: [(&str, &str, ParamKind); 15] = [
+pub(crate) const PARAMS: [(&str, &str, ParamKind); 15] = [
     ("rho", "plant", ParamKind::Plant),
     ("G", "plant", ParamKind::Plant),
     ("gamma", "plant", ParamKind::Plant),

@@ -159,12 +159,12 @@ impl Sampling {
     }
 
     /// Whether this is a full grid.
-    pub fn is_grid(&self) -> bool {
+    pub(crate) fn is_grid(&self) -> bool {
         matches!(self, Sampling::Grid)
     }
 
     /// One line saying what the design is.
-    pub fn describe(&self) -> String {
+    pub(crate) fn describe(&self) -> String {
         match self {
             Sampling::Grid => "full grid".into(),
             Sampling::Sobol { points, seed } => format!("Sobol design of {points} points (seed {seed})"),

@@ -39,7 +39,7 @@ pub struct Pfc {
 
 impl Pfc {
     /// F(s) = s A(s) / B(s) (18) as a transfer function.
-    pub fn tf(&self) -> TransferFunction {
+    pub(crate) fn tf(&self) -> TransferFunction {
         TransferFunction::new(self.num.clone(), self.den.clone())
     }
 }

@@ -4,7 +4,7 @@ use super::tridiag::C64;
 use crate::error::Result;
 
 /// A logarithmic frequency grid [rad/s] of `n` points from `lo` to `hi`.
-pub fn log_grid(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+pub(crate) fn log_grid(lo: f64, hi: f64, n: usize) -> Vec<f64> {
     let n = n.max(2);
     (0..n).map(|i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64)).collect()
 }

@@ -7,7 +7,7 @@ use crate::error::Result;
 /// with `per_decade` points per decade; each change of stability is bisected (in log k) to a
 /// relative width of 1e-7. Stable means abscissa < 0. Intervals that touch `lo` or `hi`
 /// are clipped there (the caller reports the scanned range).
-pub fn stable_intervals(
+pub(crate) fn stable_intervals(
     lo: f64,
     hi: f64,
     per_decade: usize,

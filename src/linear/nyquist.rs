@@ -55,7 +55,7 @@ impl GainStability {
     }
 
     /// Whether g is in a stable interval.
-    pub fn is_stable_at(&self, g: f64) -> bool {
+    pub(crate) fn is_stable_at(&self, g: f64) -> bool {
         self.stable.iter().any(|&(a, b)| g > a && g < b)
     }
 }
@@ -67,7 +67,7 @@ impl GainStability {
 ///   the grid is refined first;
 /// * `omega_hi`: above it L is taken to roll off without further crossings.
 /// * `z0`: the unstable closed-loop poles for small gains.
-pub fn gain_stability(
+pub(crate) fn gain_stability(
     l: &mut dyn FnMut(f64) -> Result<C64>,
     features: &[(f64, f64)],
     omega_lo: f64,

@@ -22,7 +22,7 @@ pub fn degree(p: &[f64]) -> usize {
 }
 
 /// Product of two polynomials.
-pub fn mul(a: &[f64], b: &[f64]) -> Vec<f64> {
+pub(crate) fn mul(a: &[f64], b: &[f64]) -> Vec<f64> {
     if a.is_empty() || b.is_empty() {
         return vec![0.0];
     }
@@ -60,7 +60,7 @@ pub fn eval(p: &[f64], s: C64) -> C64 {
 
 /// The monic real polynomial with the given roots (conjugate pairs must be complete; the
 /// imaginary parts of the product are dropped).
-pub fn from_roots(roots: &[C64]) -> Vec<f64> {
+pub(crate) fn from_roots(roots: &[C64]) -> Vec<f64> {
     let mut p = vec![C64::new(1.0, 0.0)];
     for &r in roots {
         let mut q = vec![C64::new(0.0, 0.0); p.len() + 1];
@@ -114,7 +114,7 @@ pub fn format(p: &[f64]) -> String {
 }
 
 /// Formats like C's `%.{sig}g`: fixed notation for moderate magnitudes, exponent otherwise.
-pub fn fmt_g(x: f64, sig: usize) -> String {
+pub(crate) fn fmt_g(x: f64, sig: usize) -> String {
     if x == 0.0 || !x.is_finite() {
         return format!("{x}");
     }

@@ -113,15 +113,10 @@ impl Reduced {
     pub fn eval(&self, s: C64) -> C64 {
         poly::eval(&self.num, s) / poly::eval(&self.den, s)
     }
-
-    /// P_r(s) = M(s)/D(s) as a transfer function.
-    pub fn tf(&self) -> super::tf::TransferFunction {
-        super::tf::TransferFunction::new(self.num.clone(), self.den.clone())
-    }
 }
 
 /// Keeps `order` modes chosen by `sel`, conjugate pairs together.
-pub fn modal_truncation(poles: &[C64], residues: &[C64], order: usize, sel: ModeSelection) -> Result<Reduced> {
+pub(crate) fn modal_truncation(poles: &[C64], residues: &[C64], order: usize, sel: ModeSelection) -> Result<Reduced> {
     let measure = |i: usize| -> f64 {
         match sel {
             ModeSelection::Lowest => poles[i].norm(),

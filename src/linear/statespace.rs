@@ -211,7 +211,7 @@ impl StateSpace {
     /// [`Self::tridiagonal_form`] with its bases: x = V ξ and ξ = Wᵀ x map this system's
     /// states x to the tridiagonal form's states ξ (Wᵀ V = I, T = Wᵀ A V, Wᵀ B = β e_m and
     /// C V = sign(C B) β e_mᵀ with β = √|C B|, e_m the last state).
-    pub fn tridiagonal_form_with_basis(&self) -> Result<(TridiagSiso, DMatrix<f64>, DMatrix<f64>)> {
+    pub(crate) fn tridiagonal_form_with_basis(&self) -> Result<(TridiagSiso, DMatrix<f64>, DMatrix<f64>)> {
         use super::tridiag::Tridiag;
         let m = self.order();
         if m == 0 {

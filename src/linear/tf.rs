@@ -47,7 +47,7 @@ impl TransferFunction {
 
     /// The characteristic polynomial D + sign·k·N of the loop u = sign·k·e, e = r − y, closed
     /// around this transfer function.
-    pub fn closed_loop_den(&self, k: f64, sign: f64) -> Vec<f64> {
+    pub(crate) fn closed_loop_den(&self, k: f64, sign: f64) -> Vec<f64> {
         poly::add(&self.den, &poly::scale(&self.num, sign * k))
     }
 
@@ -64,7 +64,7 @@ impl TransferFunction {
 }
 
 /// Serializes complex numbers as `[re, im]` pairs (the JSON outputs' form).
-pub fn serialize_pairs<S: Serializer>(v: &[C64], s: S) -> std::result::Result<S::Ok, S::Error> {
+pub(crate) fn serialize_pairs<S: Serializer>(v: &[C64], s: S) -> std::result::Result<S::Ok, S::Error> {
     let mut seq = s.serialize_seq(Some(v.len()))?;
     for z in v {
         seq.serialize_element(&[z.re, z.im])?;

@@ -40,7 +40,7 @@ impl Tridiag {
     }
 
     /// y = T x.
-    pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
+    pub(crate) fn matvec(&self, x: &[f64], y: &mut [f64]) {
         let n = self.dim();
         for k in 0..n {
             let mut s = self.diag[k] * x[k];
@@ -55,19 +55,8 @@ impl Tridiag {
     }
 
     /// The submatrix without the first row and column (still tridiagonal).
-    pub fn without_first(&self) -> Tridiag {
+    pub(crate) fn without_first(&self) -> Tridiag {
         Tridiag { lower: self.lower[1..].to_vec(), diag: self.diag[1..].to_vec(), upper: self.upper[1..].to_vec() }
-    }
-
-    /// Solves (s I − T) x = b for complex s in O(n) (LU with partial pivoting).
-    pub fn shifted_solve(&self, s: C64, b: &[C64]) -> Result<Vec<C64>> {
-        let lower: Vec<C64> = self.lower.iter().map(|&v| C64::new(-v, 0.0)).collect();
-        let upper: Vec<C64> = self.upper.iter().map(|&v| C64::new(-v, 0.0)).collect();
-        let diag: Vec<C64> = self.diag.iter().map(|&v| s - v).collect();
-        let lu = TriLu::factor(lower, diag, upper)?;
-        let mut x = b.to_vec();
-        lu.solve_in_place(&mut x);
-        Ok(x)
     }
 
     /// All eigenvalues by the QL (the fallback of [`Tridiag::eigenvalues`], which is in
@@ -84,7 +73,7 @@ impl Tridiag {
 /// LU factorization of a tridiagonal matrix with partial pivoting (LAPACK gttrf style),
 /// reusable for many right-hand sides.
 #[derive(Debug, Clone)]
-pub struct TriLu<T> {
+pub(crate) struct TriLu<T> {
     d: Vec<T>,
     du: Vec<T>,
     du2: Vec<T>,
@@ -131,7 +120,7 @@ impl<T: ComplexField<RealField = f64> + Copy> TriLu<T> {
     }
 
     /// Solves in place.
-    pub fn solve_in_place(&self, b: &mut [T]) {
+    pub(crate) fn solve_in_place(&self, b: &mut [T]) {
         let n = self.d.len();
         for i in 0..n.saturating_sub(1) {
             if self.swapped[i] {
@@ -375,7 +364,7 @@ fn l1(z: C64) -> f64 {
 
 /// The principal square root of z by the algebraic formula (one hypot and one real square
 /// root; num-complex's goes through the polar form: atan2, hypot and sincos).
-pub fn csqrt(z: C64) -> C64 {
+pub(crate) fn csqrt(z: C64) -> C64 {
     // |z| without hypot where the squares cannot overflow or underflow
     let q = z.re * z.re + z.im * z.im;
     let r = if q.is_normal() { q.sqrt() } else { z.norm() };
@@ -395,7 +384,7 @@ pub fn csqrt(z: C64) -> C64 {
 /// eigenvalue of positive imaginary part with its nearest partner of negative imaginary
 /// part, averages the pair, and sets tiny imaginary parts of unpaired values to zero.
 /// Sorted by real part, then imaginary part.
-pub fn conjugate_pairs(mut v: Vec<C64>) -> Vec<C64> {
+pub(crate) fn conjugate_pairs(mut v: Vec<C64>) -> Vec<C64> {
     let scale = v.iter().map(|x| x.norm()).fold(0.0, f64::max).max(1e-300);
     let tol = 1e-10 * scale;
     let mut out = Vec::with_capacity(v.len());
@@ -491,23 +480,5 @@ mod tests {
             let err = max_match_err(&a, &b).max(max_match_err(&b, &a));
             assert!(err < 1e-9, "n={n}: {err}");
         }
-    }
-
-    #[test]
-    fn shifted_solve_matches_dense() {
-        let mut seed = 3u64;
-        let n = 40;
-        let t = Tridiag {
-            lower: (0..n - 1).map(|_| lcg(&mut seed)).collect(),
-            diag: (0..n).map(|_| 0.01 * lcg(&mut seed)).collect(),
-            upper: (0..n - 1).map(|_| lcg(&mut seed)).collect(),
-        };
-        let s = C64::new(0.01, 0.7);
-        let b: Vec<C64> = (0..n).map(|k| C64::new(k as f64, 1.0)).collect();
-        let x = t.shifted_solve(s, &b).unwrap();
-        let m = t.to_dense().map(|v| C64::new(v, 0.0));
-        let sm = DMatrix::<C64>::identity(n, n) * s - m;
-        let r = &sm * nalgebra::DVector::from_vec(x) - nalgebra::DVector::from_vec(b.clone());
-        assert!(r.norm() < 1e-11 * nalgebra::DVector::from_vec(b).norm(), "{}", r.norm());
     }
 }

@@ -34,7 +34,7 @@ impl Friction {
     }
 
     /// Torque and slope dτ_fr/dω [N m s] of (4) at ω; the slope is continuous at ω = 0.
-    pub fn torque_and_slope(&self, w: f64) -> (f64, f64) {
+    pub(crate) fn torque_and_slope(&self, w: f64) -> (f64, f64) {
         let k = self.steepness;
         let t = (k * w).tanh();
         let sech2 = 1.0 - t * t;

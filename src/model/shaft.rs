@@ -93,12 +93,12 @@ impl Shaft {
     /// R_nn [1/s] of the load node. Without a slope (nonlinear model (7)): −γ/(ρI) b₂.
     /// With the friction slope k_fr of (10)-(11): −γ/(ρI) d₂, d₂ = b₂ (2 k_fr/(γh) + 1),
     /// written as −b₂ γ/(ρI) − 2 b₂ k_fr/(ρhI) (valid for γ = 0).
-    pub fn r_load(&self, slope: Option<f64>) -> f64 {
+    pub(crate) fn r_load(&self, slope: Option<f64>) -> f64 {
         -self.b2 * self.r0 - slope.map_or(0.0, |k| self.bl * k)
     }
 
     /// The stiffness matrix S of (7), (n+1)×(n+1) tridiagonal.
-    pub fn stiffness(&self) -> Tridiag {
+    pub(crate) fn stiffness(&self) -> Tridiag {
         let m = self.n + 1;
         let c = self.c;
         let mut diag = vec![-2.0 * c; m];
@@ -143,7 +143,7 @@ impl Shaft {
     }
 
     /// Index of θ_i = φ_{i+1} − φ_i in the interleaved velocity realization.
-    pub fn idx_theta(i: usize) -> usize {
+    pub(crate) fn idx_theta(i: usize) -> usize {
         2 * i + 1
     }
 
@@ -154,7 +154,7 @@ impl Shaft {
 
     /// Tridiagonal state matrix of the velocity realization; slope `None` gives the
     /// nonlinear model's linear part (friction enters separately).
-    pub fn velocity_matrix(&self, slope: Option<f64>) -> Tridiag {
+    pub(crate) fn velocity_matrix(&self, slope: Option<f64>) -> Tridiag {
         let n = self.n;
         let dim = 2 * n + 1;
         let r = self.damping(slope);

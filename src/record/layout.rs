@@ -90,7 +90,7 @@ fn run_layout(sc: &Scenario, cases: &[String]) -> (ContainerLike, EntityPath) {
 }
 
 /// The 3D view's title: what is compressed and scaled, and the colour range.
-pub fn shaft_title(sc: &Scenario, nominal: &str) -> String {
+pub(crate) fn shaft_title(sc: &Scenario, nominal: &str) -> String {
     let (lo, hi) = shaft3d::colour_range(sc);
     format!(
         "the shaft in 3D at the time cursor{nominal}: z compressed (L = {} m drawn {} units long, disks not to scale); stripes turned by the twist relative to the motor, scaled (factor on the load label); colour φ̇ from {lo} (purple) to {hi} rad/s (yellow)",
@@ -184,7 +184,7 @@ pub fn frame(root: impl Into<ContainerLike>, timeline: Option<(&str, Playback)>)
 
 /// The time panel: collapsed, on `timeline`; with [`Playback::AtEnd`] the viewer opens
 /// following the data, at its last time, instead of playing from the start.
-pub fn time_panel(timeline: &str, playback: Playback) -> TimePanel {
+pub(crate) fn time_panel(timeline: &str, playback: Playback) -> TimePanel {
     let p = TimePanel::new().with_state(PanelState::Collapsed).with_timeline(timeline);
     if playback == Playback::AtEnd {
         p.with_play_state(rerun::blueprint::components::PlayState::Following)

@@ -18,12 +18,12 @@ use rerun::{
 };
 
 /// Poles and zeros farther from the origin than this are left out of the maps [rad/s].
-pub const PZ_CUTOFF: f64 = 25.0;
+pub(crate) const PZ_CUTOFF: f64 = 25.0;
 /// Root-locus points farther out than this are left out [rad/s].
-pub const LOCUS_CUTOFF: f64 = 30.0;
+pub(crate) const LOCUS_CUTOFF: f64 = 30.0;
 /// Largest number of time columns of the space–time heat map (a scenario-1 run at
 /// 25 frames/s over 60 s gives every 3rd frame, 501 columns).
-pub const HEATMAP_COLUMNS: usize = 600;
+pub(crate) const HEATMAP_COLUMNS: usize = 600;
 
 /// Rows (time, value) of a series with the non-finite values left out.
 fn finite_rows(t: &[f64], v: &[f64]) -> (Vec<f64>, Vec<f64>) {
@@ -198,7 +198,7 @@ fn legend(rec: &RecordingStream, path: &str, cut: f64, entries: &[(String, [u8; 
 
 /// Logs one pole–zero set at `analysis/pz/<path>` (static, or at the current time when
 /// `fixed` is false: the session's steps), the points with |s| < `cut`.
-pub fn pz_points(rec: &RecordingStream, set: PzSet, v: &[C64], cut: f64, fixed: bool) -> R<()> {
+pub(crate) fn pz_points(rec: &RecordingStream, set: PzSet, v: &[C64], cut: f64, fixed: bool) -> R<()> {
     let path = format!("analysis/pz/{}", set.path());
     let pts = Points2D::new(points(v, cut)).with_colors([set.color()]).with_radii([ui(set.radius())]);
     if fixed {
@@ -210,7 +210,7 @@ pub fn pz_points(rec: &RecordingStream, set: PzSet, v: &[C64], cut: f64, fixed: 
 
 /// Static pole–zero map: full model P, reduced P_r, P̃ = P_r + F (and the full P + F if
 /// computed), and F, with |s| < `PZ_CUTOFF`.
-pub fn pole_zero_map(rec: &RecordingStream, core: &Core, full: Option<&AsprCheck>) -> R<()> {
+pub(crate) fn pole_zero_map(rec: &RecordingStream, core: &Core, full: Option<&AsprCheck>) -> R<()> {
     let mut sets: Vec<(PzSet, &[C64])> = vec![
         (PzSet::PlantPoles, &core.poles),
         (PzSet::PlantZeros, &core.zeros),
@@ -405,7 +405,7 @@ fn scenario_toml(sc: &Scenario) -> String {
 }
 
 /// The markdown report of an analysis.
-pub fn analysis_markdown(sc: &Scenario, a: &Analysis) -> String {
+pub(crate) fn analysis_markdown(sc: &Scenario, a: &Analysis) -> String {
     format!(
         "# {} — analysis\n\n{}\n\n```text\n{}```\n\n## Scenario\n\n```toml\n{}```\n",
         sc.name,
@@ -436,7 +436,12 @@ fn design_markdown(core: &crate::Result<Core>) -> String {
 
 /// The markdown report of a run (with the analysis text when there is one), the design from
 /// `core` (the nominal scenario's core analysis).
-pub fn run_markdown(sc: &Scenario, cases: &[CaseResult], core: &crate::Result<Core>, a: Option<&Analysis>) -> String {
+pub(crate) fn run_markdown(
+    sc: &Scenario,
+    cases: &[CaseResult],
+    core: &crate::Result<Core>,
+    a: Option<&Analysis>,
+) -> String {
     let mut s = format!(
         "# {} — run\n\n{}\n\n## Measures\n\n```text\n{}```\n\n## Design (controller `{:?}`)\n\n{}",
         sc.name,

@@ -62,7 +62,7 @@ pub const APP_ID: &str = "pfclab";
 /// The simulation-time timeline (duration).
 pub const SIM_TIME: &str = "sim_time";
 /// The friction-slope timeline of the k_fr sweep (sequence; units per N m s: [`kfr_scale`]).
-pub const KFR: &str = "k_fr";
+pub(crate) const KFR: &str = "k_fr";
 
 /// Units of the `k_fr` timeline per N m s for a sweep grid: 1 when the grid steps are at
 /// least 1 N m s (the default grid, −100 … 20 in steps of 1), else the power of ten that
@@ -158,17 +158,15 @@ pub fn open(sink: &Sink, name: &str, blueprint: Option<Blueprint>) -> Result<Rec
                 .map_err(|e| crate::fsio::write_error("recording", path, format!("cannot create it: {e}")))?;
             return Ok(Recorder { rec, sink: sink.clone(), tmp: Some(tmp) });
         }
-        Sink::Spawn => {
-            b.spawn().map_err(|e| match e {
-                rerun::RecordingStreamError::SpawnViewer(rerun::SpawnError::ExecutableNotFoundInPath { .. }) => {
-                    Error::Other(format!("--spawn: no `rerun` viewer found in PATH; {INSTALL_HINT}"))
-                }
-                rerun::RecordingStreamError::SpawnViewer(e) => {
-                    Error::Other(format!("--spawn: cannot start the `rerun` viewer: {e}; {INSTALL_HINT}"))
-                }
-                e => rerr("--spawn", e),
-            })?
-        }
+        Sink::Spawn => b.spawn().map_err(|e| match e {
+            rerun::RecordingStreamError::SpawnViewer(rerun::SpawnError::ExecutableNotFoundInPath { .. }) => {
+                Error::Other(format!("--spawn: no `rerun` viewer found in PATH; {INSTALL_HINT}"))
+            }
+            rerun::RecordingStreamError::SpawnViewer(e) => {
+                Error::Other(format!("--spawn: cannot start the `rerun` viewer: {e}; {INSTALL_HINT}"))
+            }
+            e => rerr("--spawn", e),
+        })?,
         Sink::Connect(url) => {
             let url = url.clone().unwrap_or_else(|| rerun::DEFAULT_CONNECT_URL.to_string());
             if let Some(addr) = host_port(&url) {
@@ -241,7 +239,7 @@ impl Recorder {
 
     /// Closes a stream to a viewer without waiting: flushed in the background (at most
     /// `timeout`), so that an unreachable viewer does not block the caller (the app's UI).
-    pub fn close_in_background(self, timeout: Duration) {
+    pub(crate) fn close_in_background(self, timeout: Duration) {
         std::thread::spawn(move || {
             let _ = self.rec.flush_with_timeout(timeout);
         });
@@ -329,7 +327,7 @@ pub fn case_slugs<S: AsRef<str>>(names: &[S]) -> Vec<String> {
 }
 
 /// The entity-path prefix `cases/<case>/` of the case with slug `case` ([`case_slugs`]).
-pub fn case_prefix(case: &str) -> String {
+pub(crate) fn case_prefix(case: &str) -> String {
     format!("cases/{case}/")
 }
 

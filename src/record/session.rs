@@ -82,7 +82,7 @@ pub struct SessionStep {
 }
 
 /// Logs step `i` (all items at `design_iteration = i`).
-pub fn log_step(rec: &RecordingStream, i: usize, s: &SessionStep) -> Result<()> {
+pub(crate) fn log_step(rec: &RecordingStream, i: usize, s: &SessionStep) -> Result<()> {
     let r = |e: rerun::RecordingStreamError| rerr("logging", e);
     rec.set_time_sequence(DESIGN_ITERATION, i as i64);
     for (k, v) in &s.params {

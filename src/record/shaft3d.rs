@@ -1,15 +1,15 @@
 //! The shaft in 3D for the run recording: one disk per grid node along z (n + 1, thinned
-//! evenly beyond [`MAX_DISKS`]), coloured by φ̇(z, t) over a fixed range, and two stripes
+//! evenly beyond `MAX_DISKS`), coloured by φ̇(z, t) over a fixed range, and two stripes
 //! painted along the disks that turn with each disk's twist relative to the motor end, so a
 //! straight stripe means an untwisted shaft. Animated on `sim_time` (one `send_columns` call
 //! per component for all frames).
 //!
 //! Not to scale, and the view says so: the shaft's length L (1500 m in the paper) is drawn
-//! as [`DRAWN_LENGTH`] units, compressed along z, and the disks have radius [`DISK_RADIUS`],
+//! as [`DRAWN_LENGTH`] units, compressed along z, and the disks have radius `DISK_RADIUS`,
 //! so the disks are large beside the length shown. The twist of node i is
 //! θ_i(t) = ∫₀ᵗ (φ̇_i − φ̇_0) dt (trapezoidal rule over the field frames); it is drawn
 //! multiplied by a round factor ([`twist_scale`], 1, 2 or 5 × 10^k) chosen from the run's
-//! own largest |θ| so that it is drawn as at most [`MAX_DRAWN_TWIST`]; the factor is on the
+//! own largest |θ| so that it is drawn as at most `MAX_DRAWN_TWIST`; the factor is on the
 //! load end's label. The colour range ([`colour_range`]) comes from the scenario's
 //! reference, not from the run, so the same colour is the same speed in every recording.
 
@@ -24,22 +24,22 @@ use rerun::{
 /// Drawn length of the shaft (scene units); z is compressed by L / DRAWN_LENGTH.
 pub const DRAWN_LENGTH: f32 = 10.0;
 /// Radius of the disks (scene units), not to scale.
-pub const DISK_RADIUS: f32 = 1.2;
+pub(crate) const DISK_RADIUS: f32 = 1.2;
 /// The largest twist of a run is drawn as at most this angle \[rad\] (90°).
-pub const MAX_DRAWN_TWIST: f64 = std::f64::consts::FRAC_PI_2;
+pub(crate) const MAX_DRAWN_TWIST: f64 = std::f64::consts::FRAC_PI_2;
 /// At most this many disks (nodes are thinned evenly beyond, both ends kept).
-pub const MAX_DISKS: usize = 101;
+pub(crate) const MAX_DISKS: usize = 101;
 /// At most this many animation frames (every k-th field frame beyond).
 pub const MAX_FRAMES: usize = 3000;
 /// Angles of the two stripes on the untwisted shaft \[rad\] about +z from +x: the first faces
 /// the default camera (at −x, above), the second is opposite.
 pub const STRIPE_ANGLES: [f64; 2] = [2.6, 2.6 - std::f64::consts::PI];
 /// The stripes' radius (scene units), just outside the disks.
-pub const STRIPE_RADIUS: f32 = 1.03 * DISK_RADIUS;
+pub(crate) const STRIPE_RADIUS: f32 = 1.03 * DISK_RADIUS;
 /// The default camera of the 3D view: position, look target, up (scene units, +y up).
 pub const EYE: ([f32; 3], [f32; 3], [f32; 3]) = ([-6.5, 3.5, 3.0], [0.0, 0.2, 0.5 * DRAWN_LENGTH], [0.0, 1.0, 0.0]);
 /// The grid plane of the 3D view lies this far below the axis (scene units).
-pub const FLOOR: f32 = DISK_RADIUS + 0.6;
+pub(crate) const FLOOR: f32 = DISK_RADIUS + 0.6;
 
 /// Twists θ_i(t_j) − relative to the motor end — of the field frames `keep` \[rad\].
 pub fn twists(t: &[f64], field: &[Vec<f64>], keep: &[usize]) -> Vec<Vec<f64>> {
@@ -64,7 +64,7 @@ pub fn twists(t: &[f64], field: &[Vec<f64>], keep: &[usize]) -> Vec<Vec<f64>> {
 }
 
 /// The drawing factor of the twist: the largest round number (1, 2 or 5 × 10^k) that draws
-/// the largest |twist| of the run as at most [`MAX_DRAWN_TWIST`] (1 when the shaft does not
+/// the largest |twist| of the run as at most `MAX_DRAWN_TWIST` (1 when the shaft does not
 /// twist).
 pub fn twist_scale(tw: &[Vec<f64>]) -> f64 {
     let m = tw.iter().flatten().filter(|v| v.is_finite()).fold(0.0f64, |a, b| a.max(b.abs()));
@@ -93,7 +93,7 @@ pub fn viridis(t: f64) -> Color {
 }
 
 /// The nodes drawn as disks: all n + 1 up to [`MAX_DISKS`], else evenly thinned.
-pub fn disk_nodes(n1: usize) -> Vec<usize> {
+pub(crate) fn disk_nodes(n1: usize) -> Vec<usize> {
     if n1 <= MAX_DISKS {
         (0..n1).collect()
     } else {

@@ -9,14 +9,14 @@ use crate::signal::Signal;
 use rerun::{Radius, TensorBuffer, TensorData};
 
 /// Red of what is unstable (RHP points, crossings, unstable closed-loop poles).
-pub const RED: [u8; 3] = [220, 30, 30];
+pub(crate) const RED: [u8; 3] = [220, 30, 30];
 /// Grey of the axes.
-pub const GRAY: [u8; 3] = [150, 150, 150];
+pub(crate) const GRAY: [u8; 3] = [150, 150, 150];
 /// Blue of the field profile and of stable closed-loop poles.
-pub const BLUE: [u8; 3] = [31, 119, 180];
+pub(crate) const BLUE: [u8; 3] = [31, 119, 180];
 
 /// Colors of the non-nominal cases of a multi-case scenario.
-pub const CASE_PALETTE: [[u8; 3]; 8] = [
+pub(crate) const CASE_PALETTE: [[u8; 3]; 8] = [
     [255, 127, 14],
     [44, 160, 44],
     [148, 103, 189],
@@ -114,7 +114,7 @@ pub fn viridis(x: f64) -> [u8; 3] {
 }
 
 /// A dark-purple → teal → yellow ramp over t ∈ [0, 1] (root loci: low gain dark).
-pub fn ramp(t: f64) -> [u8; 3] {
+pub(crate) fn ramp(t: f64) -> [u8; 3] {
     let stops = [[68.0, 1.0, 84.0], [33.0, 145.0, 140.0], [253.0, 231.0, 37.0]];
     let t = t.clamp(0.0, 1.0) * 2.0;
     let (i, f) = if t >= 2.0 { (1, 1.0) } else { (t.floor() as usize, t.fract()) };
@@ -123,7 +123,7 @@ pub fn ramp(t: f64) -> [u8; 3] {
 }
 
 /// A one-dimensional f64 tensor.
-pub fn tensor1(v: &[f64]) -> TensorData {
+pub(crate) fn tensor1(v: &[f64]) -> TensorData {
     TensorData::new(vec![v.len() as u64], TensorBuffer::F64(v.to_vec().into()))
 }
 
@@ -141,7 +141,7 @@ pub fn points(v: &[C64], cut: f64) -> Vec<(f32, f32)> {
 }
 
 /// An error of the Rerun adapter that says what it was doing.
-pub fn rerr(what: &str, e: impl std::fmt::Display) -> Error {
+pub(crate) fn rerr(what: &str, e: impl std::fmt::Display) -> Error {
     Error::Other(format!("Rerun recording: {what}: {e}"))
 }
 

@@ -74,7 +74,7 @@ pub fn bundled_names() -> Vec<&'static str> {
 }
 
 /// The text of a bundled scenario by name (with or without `.toml`).
-pub fn bundled_text(name: &str) -> Option<&'static str> {
+pub(crate) fn bundled_text(name: &str) -> Option<&'static str> {
     let name = name.strip_suffix(".toml").unwrap_or(name);
     BUNDLED.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
 }

@@ -92,7 +92,7 @@ impl ClosedLoop {
     /// a twist θ counts with its equivalent speed θ·c/h, where c/h = √(G/(ρh²)) = √`shaft.c` is
     /// the interval's natural frequency (c = √(G/ρ) the shear wave speed); a PFC state counts
     /// with its contribution to y_F, y_r and k as they are.
-    pub fn atol_weights(&self) -> Vec<f64> {
+    pub(crate) fn atol_weights(&self) -> Vec<f64> {
         let np = self.np();
         let mut w = vec![1.0; self.dim()];
         let wave = (self.shaft.c).sqrt(); // √(G/(ρh²)) = c/h [1/s]
@@ -109,7 +109,7 @@ impl ClosedLoop {
     }
 
     /// Index of the adaptive gain k, whose law (27) makes it non-decreasing.
-    pub fn gain_index(&self) -> Option<usize> {
+    pub(crate) fn gain_index(&self) -> Option<usize> {
         match &self.controller {
             Controller::Pfc { f, .. } => Some(self.np() + f.order() + 1),
             _ => None,
@@ -193,14 +193,14 @@ impl ClosedLoop {
     }
 
     /// A Jacobian buffer for [`Self::jacobian_into`].
-    pub fn jacobian_workspace(&self) -> JacParts {
+    pub(crate) fn jacobian_workspace(&self) -> JacParts {
         let m = self.controller.dim();
         JacParts { tri: self.plant.clone(), u_c: vec![0.0; m], g_w0: vec![0.0; m], g_c: DMatrix::zeros(m, m) }
     }
 
     /// The Jacobian into a buffer from [`Self::jacobian_workspace`], without allocating:
     /// only the entries that depend on the state are rewritten.
-    pub fn jacobian_into(&self, inp: &Inputs, x: &[f64], jp: &mut JacParts) {
+    pub(crate) fn jacobian_into(&self, inp: &Inputs, x: &[f64], jp: &mut JacParts) {
         let il = self.idx_load();
         let JacParts { tri, u_c, g_w0, g_c } = jp;
         tri.diag[0] = self.plant.diag[0];

@@ -2,7 +2,7 @@
 //! accurate, L-stable Rosenbrock method Rodas4 (Hairer & Wanner, Solving ODEs II, §IV.7; 6
 //! stages, order 4 with an embedded order-3 estimate). The method itself, apart from the
 //! problem, is [`super::rodas4`]; here the closed loop on a segment of constant inputs is its
-//! problem ([`LoopSegment`]), and [`integrate`] runs it over the segments.
+//! problem (`LoopSegment`), and [`integrate`] runs it over the segments.
 //!
 //! (A method of order 2 such as ode23s needs about 30 000 steps on scenario 1 at rtol 1e-6,
 //! and its φ̇0 still moves by 1e-2 rad/s from rtol 1e-6 to 1e-9, because the lightly damped
@@ -25,7 +25,7 @@ use crate::error::Result;
 use crate::model::shaft::Shaft;
 
 /// A callback per accepted step: (t0, x0, f0, t1, x1, f1, inputs of the segment).
-pub type StepFn<'a> = dyn FnMut(f64, &[f64], &[f64], f64, &[f64], &[f64], &Inputs) + 'a;
+pub(crate) type StepFn<'a> = dyn FnMut(f64, &[f64], &[f64], f64, &[f64], &[f64], &Inputs) + 'a;
 
 /// Integrates the loop from `x` at t = 0 to the last breakpoint with Rodas4 and the limits
 /// `opts` (from [`Tolerances`](super::run_types::Tolerances) by `tol.into()`). Returns the counters and, if the state left
@@ -63,7 +63,7 @@ pub fn integrate(
 /// segment), the tolerance weights are [`ClosedLoop::atol_weights`]; the adaptive gain is
 /// kept non-decreasing as (27) makes it, and a node speed beyond `bound` or a state that is
 /// not finite stops the run.
-pub struct LoopSegment<'a> {
+pub(crate) struct LoopSegment<'a> {
     cl: &'a ClosedLoop,
     inp: Inputs,
     bound: f64,
@@ -89,11 +89,6 @@ impl<'a> LoopSegment<'a> {
     pub fn at(&mut self, inp: &Inputs) -> &mut Self {
         self.inp = *inp;
         self
-    }
-
-    /// The inputs of the segment.
-    pub fn inputs(&self) -> &Inputs {
-        &self.inp
     }
 }
 
@@ -170,7 +165,7 @@ impl OdeProblem for LoopSegment<'_> {
 }
 
 /// The name of shaft node i (of n) in a divergence report.
-pub fn node_signal(i: usize, n: usize) -> String {
+pub(crate) fn node_signal(i: usize, n: usize) -> String {
     if i == 0 {
         "omega_0".to_string()
     } else if i == n {
@@ -181,7 +176,7 @@ pub fn node_signal(i: usize, n: usize) -> String {
 }
 
 /// Cubic Hermite interpolation between (t0, x0, f0) and (t1, x1, f1), component i.
-pub fn hermite(t0: f64, x0: f64, f0: f64, t1: f64, x1: f64, f1: f64, t: f64) -> f64 {
+pub(crate) fn hermite(t0: f64, x0: f64, f0: f64, t1: f64, x1: f64, f1: f64, t: f64) -> f64 {
     let h = t1 - t0;
     let s = (t - t0) / h;
     let h00 = (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s);

@@ -12,7 +12,7 @@ pub struct StepMetrics {
 }
 
 /// Measures of `y` sampled at `t`, after the step at `t_step` to the reference `r`.
-pub fn step_metrics(t: &[f64], y: &[f64], t_step: f64, r: f64) -> StepMetrics {
+pub(crate) fn step_metrics(t: &[f64], y: &[f64], t_step: f64, r: f64) -> StepMetrics {
     let start = t.iter().position(|&x| x >= t_step - 1e-9).unwrap_or(t.len());
     let (tt, yy) = (&t[start..], &y[start..]);
     if tt.is_empty() || r == 0.0 {
@@ -30,7 +30,7 @@ pub fn step_metrics(t: &[f64], y: &[f64], t_step: f64, r: f64) -> StepMetrics {
 }
 
 /// The time after which |e| stays ≤ λ \[s\] (None if it is above λ at the end).
-pub fn adapted_time(t: &[f64], e: &[f64], lambda: f64) -> Option<f64> {
+pub(crate) fn adapted_time(t: &[f64], e: &[f64], lambda: f64) -> Option<f64> {
     match e.iter().rposition(|v| v.abs() > lambda) {
         None => Some(t.first().copied().unwrap_or(0.0)),
         Some(i) if i + 1 < t.len() => Some(t[i + 1]),
@@ -114,7 +114,7 @@ pub fn ripple(name: &str, t: &[f64], y: &[f64], t_from: f64) -> Option<Ripple> {
 
 /// [`ripple`] with the spectral peak searched only within `band` = [ω_lo, ω_hi] [rad/s]
 /// (e.g. around a predicted mode); `None` as the whole range.
-pub fn ripple_near(name: &str, t: &[f64], y: &[f64], t_from: f64, band: Option<[f64; 2]>) -> Option<Ripple> {
+pub(crate) fn ripple_near(name: &str, t: &[f64], y: &[f64], t_from: f64, band: Option<[f64; 2]>) -> Option<Ripple> {
     use rustfft::{num_complex::Complex, FftPlanner};
     let i0 = t.iter().position(|&x| x >= t_from)?;
     let (tt, yy) = (&t[i0..], &y[i0..]);

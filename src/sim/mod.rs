@@ -130,7 +130,7 @@ pub fn controller_for(design: &Scenario) -> Result<Controller> {
 }
 
 /// [`controller_for`] with the analysis core already computed for `design`.
-pub fn controller_from_core(design: &Scenario, core: &analysis::Core) -> Result<Controller> {
+pub(crate) fn controller_from_core(design: &Scenario, core: &analysis::Core) -> Result<Controller> {
     controller_from_core_opt(design, Some(core))
 }
 
@@ -158,7 +158,7 @@ fn controller_from_core_opt(design: &Scenario, core: Option<&analysis::Core>) ->
 
 /// k(0) of λ-tracking: k0, or with a gain floor m > 0 max(k0, m · k*_full), k*_full of the
 /// full-order P + F at the design's linearization (from the frequency response).
-pub fn initial_gain(design: &Scenario, core: &analysis::Core, d: &analysis::Design) -> Result<f64> {
+pub(crate) fn initial_gain(design: &Scenario, core: &analysis::Core, d: &analysis::Design) -> Result<f64> {
     let c = &design.controller;
     if c.gain_floor <= 0.0 {
         return Ok(c.k0);
@@ -229,7 +229,7 @@ impl Run {
         measures(&self.sc, &self.cl, &self.trace)
     }
 
-    /// The case's result with its verdict ([`verdict::assess`]); exactly what
+    /// The case's result with its verdict (`verdict::assess`); exactly what
     /// [`simulate`] returns.
     pub fn evaluate(self) -> CaseResult {
         evaluate(&self.sc, &self.cl, &self.name, self.trace, self.stats, self.wall_ms, self.divergence)
@@ -554,7 +554,7 @@ impl FieldGrid {
     }
 
     /// The (node, weight) pairs of each point (one or two), for a linear map from node values.
-    pub fn weights(&self) -> impl Iterator<Item = [(usize, f64); 2]> + '_ {
+    pub(crate) fn weights(&self) -> impl Iterator<Item = [(usize, f64); 2]> + '_ {
         self.lo
             .iter()
             .zip(&self.w)
@@ -633,18 +633,18 @@ pub fn run_scenario(sc: &Scenario) -> Result<Vec<CaseResult>> {
 /// `ctrl` designed beforehand (e.g. by [`controller_from_core`]); the cases run in parallel
 /// (rayon; the results in the cases' order) and every run stops with [`Error::Cancelled`]
 /// as soon as `cancel()` says so.
-pub fn run_cases(sc: &Scenario, ctrl: Controller, cancel: &(dyn Fn() -> bool + Sync)) -> Result<Vec<CaseResult>> {
+pub(crate) fn run_cases(
+    sc: &Scenario,
+    ctrl: Controller,
+    cancel: &(dyn Fn() -> bool + Sync),
+) -> Result<Vec<CaseResult>> {
     for_cases(sc, ctrl, &|c, ctrl, name| simulate_cancellable(c, ctrl, name, cancel))
 }
 
-/// [`run_cases`] without the verdicts: the integrated cases, each to be finished by
-/// [`Run::evaluate`].
-pub fn integrate_cases(sc: &Scenario, ctrl: Controller, cancel: &(dyn Fn() -> bool + Sync)) -> Result<Vec<Run>> {
-    integrate_cases_frames(sc, ctrl, cancel, 1)
-}
-
-/// [`integrate_cases`] keeping every `field_every`-th field frame ([`integrate_case_frames`]).
-pub fn integrate_cases_frames(
+/// [`run_cases`] without the verdicts, keeping every `field_every`-th field frame
+/// ([`integrate_case_frames`]): the integrated cases, each to be finished by [`Run::evaluate`].
+#[cfg_attr(not(feature = "gui"), allow(dead_code))]
+pub(crate) fn integrate_cases_frames(
     sc: &Scenario,
     ctrl: Controller,
     cancel: &(dyn Fn() -> bool + Sync),

@@ -17,7 +17,7 @@
 //! in the variables of rodas.f (k_i = h·(their k_i)), k_6 being the error estimate.
 //!
 //! The closed loop of §5 implements [`OdeProblem`] for one segment of constant inputs in
-//! [`super::integrate::LoopSegment`]; `tests/rodas4.rs` checks the order on problems with
+//! `super::integrate::LoopSegment`; `tests/rodas4.rs` checks the order on problems with
 //! known solutions.
 
 use super::run_types::{Divergence, Stats, Tolerances};
@@ -119,7 +119,7 @@ pub struct Rodas4Options {
     /// Default: 64.
     pub cancel_every: usize,
     /// Accepted steps at most; beyond them a run stops with an error. Default:
-    /// [`MAX_STEPS`] = 2e7.
+    /// `MAX_STEPS` = 2e7.
     pub max_steps: usize,
     /// Step size underflow: a run stops with an error when the step falls below
     /// min_step·(1 + |t|). Default: 1e-12.
@@ -127,7 +127,7 @@ pub struct Rodas4Options {
 }
 
 /// Accepted steps of one run at most (the default of [`Rodas4Options::max_steps`]).
-pub const MAX_STEPS: usize = 20_000_000;
+pub(crate) const MAX_STEPS: usize = 20_000_000;
 
 impl From<Tolerances> for Rodas4Options {
     fn from(tol: Tolerances) -> Self {
@@ -219,7 +219,7 @@ impl Rodas4 {
 
     /// The bookkeeping after an accepted step at time t: the cancel request (every
     /// `cancel_every` steps) and the step limit.
-    pub fn after_accept(&self, t: f64, cancel: Option<&dyn Fn() -> bool>) -> Result<()> {
+    pub(crate) fn after_accept(&self, t: f64, cancel: Option<&dyn Fn() -> bool>) -> Result<()> {
         if let Some(cancel) = cancel {
             if self.stats.steps.is_multiple_of(self.opts.cancel_every.max(1)) && cancel() {
                 return Err(Error::Cancelled);
@@ -235,7 +235,7 @@ impl Rodas4 {
     }
 
     /// Integrates `p` from (`t`, `x`) to `t_end` (landing on it exactly): [`Self::begin_segment`],
-    /// then [`Self::attempt`] and [`Self::after_accept`] until t = t_end. `on_step` sees every
+    /// then [`Self::attempt`] and `Self::after_accept` until t = t_end. `on_step` sees every
     /// accepted step as (t0, x0, f0, t1, x1, f1); `cancel`, if given, is asked every
     /// `cancel_every` accepted steps and stops the run with [`Error::Cancelled`]. Returns the
     /// divergence that stopped the run early, if any.

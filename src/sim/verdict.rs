@@ -201,7 +201,7 @@ impl Stability {
 }
 
 /// The ripple window of a run that ended at `t_end`: its last third.
-pub fn ripple_window_start(t_end: f64) -> f64 {
+pub(crate) fn ripple_window_start(t_end: f64) -> f64 {
     t_end * 2.0 / 3.0
 }
 
@@ -296,7 +296,7 @@ fn linear_end_state(
 }
 
 /// The verdict of a finished (or diverged) run.
-pub fn assess(sc: &Scenario, cl: &ClosedLoop, trace: &Trace, divergence: Option<&Divergence>) -> Stability {
+pub(crate) fn assess(sc: &Scenario, cl: &ClosedLoop, trace: &Trace, divergence: Option<&Divergence>) -> Stability {
     let t_end = trace.t.last().copied().unwrap_or(0.0);
     let from = ripple_window_start(t_end);
     let mut ripples = Vec::new();

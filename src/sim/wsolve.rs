@@ -18,7 +18,7 @@
 //! complement; Gaussian elimination without pivoting cannot break down on such matrices.
 //! Two terms can break that property: the friction's negative slope at ω_L and a
 //! positive-feedback controller. A pivot smaller than 1e-10 of its row falls back to the
-//! partially pivoted LU of the whole plant block ([`TriLu`]), so nothing is assumed.
+//! partially pivoted LU of the whole plant block (`TriLu`), so nothing is assumed.
 
 use crate::linear::tridiag::{TriLu, Tridiag};
 use nalgebra::DMatrix;
@@ -61,7 +61,7 @@ pub struct WSolver {
 
 impl WSolver {
     /// Workspace for `np` plant states (odd) and `m` controller states.
-    pub fn with_dims(np: usize, m: usize) -> Self {
+    pub(crate) fn with_dims(np: usize, m: usize) -> Self {
         let nn = np / 2 + 1;
         Self {
             np,
@@ -87,7 +87,7 @@ impl WSolver {
     }
 
     /// Refactors in place for a new Jacobian and g. Returns false if W is singular.
-    pub fn refactor(&mut self, jp: &JacParts, g: f64, b0: f64) -> bool {
+    pub(crate) fn refactor(&mut self, jp: &JacParts, g: f64, b0: f64) -> bool {
         let t = &jp.tri;
         let np = self.np;
         debug_assert_eq!(t.dim(), np);

@@ -312,7 +312,7 @@ impl Modal {
     /// One step of length h from the current state on a segment with inputs `inp`, if it
     /// passes the error test (rtol, atol in rad/s) and κ(k) stays within [`DRIFT_LIMIT`]. On
     /// success the state moves on and the scaled error estimate is returned; with `span` > 1
-    /// the outputs at t + m h / span (m = 1 … span − 1) are kept for [`Modal::dense_outputs`]
+    /// the outputs at t + m h / span (m = 1 … span − 1) are kept for `Modal::dense_outputs`
     /// (the collocation polynomials of ψ, μ and k̇ integrated to those points, exactly as to
     /// the stage points).
     pub fn step(

@@ -73,7 +73,7 @@ impl Modal {
     }
 
     /// Takes the state x of the run (at the start of a segment or after Rodas4 steps).
-    pub fn set_state(&mut self, cl: &ClosedLoop, inp: &Inputs, x: &[f64]) {
+    pub(crate) fn set_state(&mut self, cl: &ClosedLoop, inp: &Inputs, x: &[f64]) {
         let xi = self.xi_from_x(cl, x);
         self.set_z(&self.project(&xi));
         self.set_time_state(cl, inp, x);
@@ -94,7 +94,7 @@ impl Modal {
     }
 
     /// The simulation's state x from the modal one (plant, controller; y_r = r + ya; k as it is).
-    pub fn write_state(&self, cl: &ClosedLoop, inp: &Inputs, x: &mut [f64]) {
+    pub(crate) fn write_state(&self, cl: &ClosedLoop, inp: &Inputs, x: &mut [f64]) {
         let np = cl.np();
         let nf = self.controller_states;
         let xi = self.reconstruct();

@@ -30,7 +30,7 @@ pub trait Output {
     fn signal_time(&self, ahead: usize) -> f64;
     /// The next time at which a field frame is due, or ∞.
     fn next_field(&self) -> f64;
-    /// The next signal sample, inside a modal step that spans it (see [`Modal::dense_outputs`]).
+    /// The next signal sample, inside a modal step that spans it (see `Modal::dense_outputs`).
     fn dense(&mut self, omega0: f64, omega_l: f64, o: &LoopOutputs, inp: &Inputs);
     /// An accepted Rodas4 step from (ta, xa, fa) to (tb, xb, fb): samples inside it by
     /// interpolation.
@@ -52,7 +52,7 @@ impl Modal {
 
     /// The samples inside the last step: ω₀, ω_L and the loop outputs at t₀ + m h / span,
     /// m = 1 … span − 1 (none for a step of span 1).
-    pub fn dense_outputs<'m>(&'m self, inp: &'m Inputs) -> impl Iterator<Item = (f64, f64, LoopOutputs)> + 'm {
+    pub(crate) fn dense_outputs<'m>(&'m self, inp: &'m Inputs) -> impl Iterator<Item = (f64, f64, LoopOutputs)> + 'm {
         self.samples.iter().map(move |s| (s.rows[ROW_MOTOR], s.rows[ROW_LOAD], self.outputs_of(s, inp)))
     }
 
@@ -126,7 +126,7 @@ impl Modal {
     }
 
     /// A bound of max_i |ω_i| over the shaft nodes (O(number of modes)).
-    pub fn speed_bound(&self) -> f64 {
+    pub(crate) fn speed_bound(&self) -> f64 {
         self.z_re.iter().zip(&self.z_im).zip(&self.speed_bounds).map(|((a, b), m)| (a.abs() + b.abs()) * m).sum()
     }
 
@@ -150,7 +150,7 @@ impl Modal {
 
     /// The node speeds φ̇(z_i) at the current time, into `out` (n + 1 values): Σ_j wt_j Re(v_j,i z_j), from
     /// the eigenvectors (only the divergence check wants every node; the frames use
-    /// [`Modal::fields`]).
+    /// `Modal::fields`).
     pub fn field(&self, out: &mut [f64]) {
         for (i, o) in out.iter_mut().enumerate().take(self.intervals + 1) {
             *o = (0..self.z_re.len())
@@ -163,7 +163,7 @@ impl Modal {
     }
 
     /// Appends the current modal state, [Re z; Im z], to `snaps` (for [`Modal::fields`]).
-    pub fn snapshot_into(&self, snaps: &mut Vec<f64>) {
+    pub(crate) fn snapshot_into(&self, snaps: &mut Vec<f64>) {
         snaps.extend_from_slice(&self.z_re);
         snaps.extend_from_slice(&self.z_im);
     }
@@ -199,7 +199,7 @@ impl Modal {
     /// slower at n = 100) with the points' rows (`Modal::field_rows`, made at the first
     /// batch and kept with the grid, which stays for the run): O(n) per frame for a bounded
     /// number of points, and the rows O(n) per decomposition, not the O(n²) of every node's.
-    pub fn fields(&self, snaps: &[f64], grid: &FieldGrid) -> DMatrix<f64> {
+    pub(crate) fn fields(&self, snaps: &[f64], grid: &FieldGrid) -> DMatrix<f64> {
         let coordinates = 2 * self.z_re.len();
         let zm = nalgebra::DMatrixView::from_slice(snaps, coordinates, snaps.len() / coordinates.max(1));
         let (g, rows) = self.field_rows_cache.get_or_init(|| (grid.clone(), self.field_rows(grid)));

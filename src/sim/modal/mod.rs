@@ -27,7 +27,7 @@
 //! keep their frequency and growth rate, and the fast ones cost nothing.
 //!
 //! **Only ψ is approximated** (exponential collocation): by its interpolation polynomial at
-//! the [`STAGES`] = 5 Lobatto points of the step ([`NODES`]), integrated exactly against
+//! the `STAGES` = 5 Lobatto points of the step (`NODES`), integrated exactly against
 //! e^{λ(τ−σ)} with the φ-functions. ω_L at the stage points is affine in ψ there, so ψ at the
 //! four new points solves a small Newton iteration; for PFC the gain mismatch μ (the part of
 //! u that T does not hold) and k join it, 12 unknowns. The local error is estimated from the
@@ -101,9 +101,9 @@ use crate::linear::tridiag::C64;
 use nalgebra::DMatrix;
 
 /// The Lobatto points of a step (fractions of h): 0, (1 ∓ √(3/7))/2, 1/2, 1.
-pub const NODES: [f64; 5] = [0.0, 0.172_673_164_646_011_4, 0.5, 0.827_326_835_353_988_6, 1.0];
+pub(crate) const NODES: [f64; 5] = [0.0, 0.172_673_164_646_011_4, 0.5, 0.827_326_835_353_988_6, 1.0];
 /// The collocation points of a step, its start included.
-pub const STAGES: usize = NODES.len();
+pub(crate) const STAGES: usize = NODES.len();
 /// The stages after the start of a step, where ψ, μ and k are unknown.
 const NEW_STAGES: usize = STAGES - 1;
 /// The output rows evaluated at the stage points: ω₀, ω_L and the controller row.
@@ -255,7 +255,7 @@ impl Modal {
     }
 
     /// Coefficient sets (step lengths) built for this decomposition.
-    pub fn coefficient_builds(&self) -> usize {
+    pub(crate) fn coefficient_builds(&self) -> usize {
         self.coefficient_builds
     }
 
