@@ -539,6 +539,23 @@ pub fn loci(sc: &Scenario, core: &Core) -> Result<Loci> {
 
 /// Runs the whole analysis; a scenario whose dense stages would exceed the time budget is
 /// refused first ([`Scenario::check_analysis_budget`]).
+///
+/// # Example
+///
+/// The paper's nominal design at n = 100: the PFC (20) makes P̃ = P_r + F ASPR (up to the
+/// sign of its high-frequency gain), and the full-order loop with that F is stable above k*_full.
+///
+/// ```
+/// use pfclab::scenario::Scenario;
+///
+/// let a = pfclab::analysis::analyze(&Scenario::paper())?;
+/// let design = a.core.design.as_ref().expect("the paper's PFC design");
+/// assert!(design.aspr_reduced.aspr && design.aspr_reduced.minimum_phase);
+/// let k_star = a.thresholds.k_star_full.expect("a full-order threshold in the scanned range");
+/// println!("F(s): high-frequency gain {:.4}, k*_full = {k_star:.3e}", design.pfc.gain);
+/// assert!(k_star > a.thresholds.k_star_reduced.unwrap_or(0.0));
+/// # Ok::<(), pfclab::Error>(())
+/// ```
 pub fn analyze(sc: &Scenario) -> Result<Analysis> {
     sc.check_analysis_budget()?;
     let core = core(sc)?;

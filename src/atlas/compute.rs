@@ -122,6 +122,25 @@ fn eval_point(sc: &Scenario, axes: &[Axis], dp: &DesignPoint, nominal: &Option<D
 }
 
 /// Computes the atlas (or the spec's shard of it).
+///
+/// # Example
+///
+/// The paper's design on two load inertias, J₂ × 0.9 and × 1.1, at loose tolerances:
+///
+/// ```
+/// use pfclab::atlas::{self, AtlasSpec, Axis};
+/// use pfclab::scenario::Scenario;
+///
+/// let mut sc = Scenario::paper();
+/// (sc.sim.rtol, sc.sim.atol, sc.sim.t_end) = (1e-3, 1e-4, 20.0);
+/// let spec = AtlasSpec::grid(vec![Axis::parse("J2=0.9:1.1:2", &sc)?]);
+/// let a = atlas::compute(&sc, &spec)?;
+/// assert_eq!(a.designs[0].points.len(), 2);
+/// for p in &a.designs[0].points {
+///     println!("J2 × {}: {}", p.factors[0], atlas::verdict_of(p));
+/// }
+/// # Ok::<(), pfclab::Error>(())
+/// ```
 pub fn compute(sc: &Scenario, spec: &AtlasSpec) -> Result<Atlas> {
     compute_with_progress(sc, spec, &|| {})
 }

@@ -624,6 +624,24 @@ fn evaluate(
 
 /// All cases of a scenario: the nominal plant if it lists no `[[case]]`, else each case's
 /// plant, always with the controller designed for the nominal scenario.
+///
+/// # Example
+///
+/// Ten seconds of scenario 1: λ-tracking (27) only ever raises the gain, and the verdict
+/// comes with its evidence.
+///
+/// ```
+/// use pfclab::scenario::bundled;
+/// use std::path::Path;
+///
+/// let (mut sc, _) = bundled::resolve(Path::new("scenario1-tracking"))?;
+/// sc.sim.t_end = 10.0;
+/// let cases = pfclab::sim::run_scenario(&sc)?;
+/// let c = &cases[0];
+/// assert!(c.k_final >= sc.controller.k0);
+/// println!("{}: {} ({})", c.name, c.stability.verdict, c.stability.text);
+/// # Ok::<(), pfclab::Error>(())
+/// ```
 pub fn run_scenario(sc: &Scenario) -> Result<Vec<CaseResult>> {
     sc.validate()?;
     run_cases(sc, controller_for(sc)?, &|| false)
