@@ -122,7 +122,8 @@ impl OdeProblem for LoopSegment<'_> {
         }
     }
 
-    /// A node speed beyond the bound (named by [`node_signal`]), else a state that is not finite.
+    /// A node speed beyond the bound (named by [`node_signal`]), else the first state that is
+    /// not finite (a twist or a controller state, named as in the integrator's reports).
     fn diverged(&self, t: f64, x: &[f64]) -> Option<Divergence> {
         let n = self.cl.shaft.n;
         for i in 0..=n {
@@ -131,8 +132,8 @@ impl OdeProblem for LoopSegment<'_> {
                 return Some(Divergence { signal: node_signal(i, n), t, value: v });
             }
         }
-        if x.iter().any(|v| !v.is_finite()) {
-            return Some(Divergence { signal: "controller state".into(), t, value: f64::NAN });
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            return Some(Divergence { signal: self.state_name(i), t, value: x[i] });
         }
         None
     }

@@ -9,8 +9,8 @@
 //! method of order 4 with 6 stages and an embedded solution of order 3, whose difference
 //! serves as the local error estimate (so the step size control uses the exponent 1/4). Each
 //! step needs one Jacobian, one factorization of W = I − γhJ (γ = 1/4) and six solves with
-//! it; five new f evaluations (f at the accepted point serves as the first stage of the next
-//! step) and no Newton iteration. The order holds with the exact Jacobian; the stages are
+//! it; six f evaluations (the stages and the new point, whose f serves as the first stage of
+//! the next step) and no Newton iteration. The order holds with the exact Jacobian; the stages are
 //!
 //! (I − γh J) k_i = γh f(y + Σ_{j<i} a_ij k_j) + γ Σ_{j<i} c_ij k_j,  y₁ = y + Σ_{j<6} a_6j k_j + k_6,
 //!

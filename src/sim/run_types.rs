@@ -21,7 +21,8 @@ pub struct Stats {
     pub jacobians: usize,
     /// Of the accepted steps, those of the modal method ([`super::modal`]).
     pub modal_steps: usize,
-    /// Modal decompositions of the closed loop (one per gain the run settles at).
+    /// Modal decompositions of the closed loop that were tried (refused ones included): one
+    /// per gain the run settles at, when every basis passes its check.
     pub decompositions: usize,
 }
 

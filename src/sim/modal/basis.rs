@@ -368,7 +368,7 @@ mod tests {
     /// onto them comes back.
     #[test]
     fn the_scaled_left_eigenvectors_are_the_dual_basis() {
-        let (sc, _, cl) = super::super::scenario1_loop(20);
+        let (sc, _, cl) = super::super::tests::scenario1_loop(20);
         let mut x = cl.initial_state(1.0);
         x[cl.gain_index().unwrap()] = 8000.0;
         let inp = crate::sim::signals::Signals::new(&sc, sc.sim.t_end).at(0.0);

@@ -13,9 +13,10 @@ use crate::sim::rodas4::{Attempt, Rodas4, MAX_STEPS};
 use crate::sim::run_types::{Divergence, Stats, Tolerances};
 use crate::sim::signals::{Inputs, Signals};
 
-/// The first hold \[s\]: back from Rodas4 once the gain has held (|e| ≤ λ) this long. A
-/// shorter hold goes back to the cheap modal steps sooner, at the risk of a decomposition
-/// that the next adaptation makes useless; measured by
+/// The first hold \[s\]: a Rodas4 phase lasts at least this long, and hands back to the modal
+/// method at its first accepted step after that at which |e| ≤ λ (the gain is not adapting
+/// at that instant). A shorter hold goes back to the cheap modal steps sooner, at the risk of
+/// a decomposition that the next adaptation makes useless; measured by
 /// `pfclab bench --sim scenarios/scenario1-tracking.toml --n 50,100,200`.
 const HOLD_START: f64 = 0.25;
 /// The hold at most \[s\] (it doubles when a modal phase ends soon after it began).
@@ -122,7 +123,8 @@ struct Driver<'a> {
     modal_from: f64,
     /// the wait before the next try after a refused decomposition \[s\]
     retry_after: f64,
-    /// back from Rodas4 once the gain has held this long \[s\]
+    /// the shortest Rodas4 phase \[s\]: back to the modal method at an accepted step at least
+    /// this long after `rodas_since` at which |e| ≤ λ
     hold: f64,
     /// when the Rodas4 phase began
     rodas_since: f64,
@@ -474,7 +476,7 @@ mod tests {
     /// (whose steps are not cut to the signal grid, so not bit for bit).
     #[test]
     fn a_refused_basis_gets_another_attempt_later() {
-        let (mut sc, ctrl, cl) = super::super::scenario1_loop(50);
+        let (mut sc, ctrl, cl) = super::super::tests::scenario1_loop(50);
         sc.sim.t_end = 20.0;
         let s = &sc.sim;
         let sig = Signals::new(&sc, s.t_end);

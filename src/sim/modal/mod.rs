@@ -49,7 +49,8 @@
 //! modal step follows λ-tracking too; the basis stays that of the decomposition while κ(k)
 //! is within [`DRIFT_LIMIT`] of it. An adaptive loop starts in Rodas4
 //! ([`super::rodas4::Rodas4`]: a step of r at t = 0 moves the gain almost at once) and hands
-//! over to the modal method once |e| ≤ λ has held for a short time; Rodas4 takes over again
+//! over to the modal method at the first accepted step, a short hold after the Rodas4 phase
+//! began, at which |e| ≤ λ; Rodas4 takes over again
 //! when the gain moves beyond [`DRIFT_LIMIT`] soon after a decomposition, or when a
 //! decomposition is refused. Once the gain has held far from the decomposition's
 //! ([`SETTLE_DRIFT`]) and the rest of the run is long enough to pay for it
@@ -313,14 +314,20 @@ impl Modal {
     }
 }
 
-/// Scenario 1 (λ-tracking) at n grid intervals: the scenario, its controller and closed loop.
+/// What the unit tests of the modal modules share.
 #[cfg(test)]
-fn scenario1_loop(n: usize) -> (crate::scenario::Scenario, super::closed_loop::Controller, ClosedLoop) {
-    use crate::model::{friction::Friction, shaft::Shaft};
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join("scenario1-tracking.toml");
-    let mut sc = crate::scenario::Scenario::from_file(&path).unwrap();
-    sc.plant.n = n;
-    let ctrl = crate::sim::controller_for(&sc).unwrap();
-    let cl = ClosedLoop::new(Shaft::new(&sc.plant), Friction::from(&sc.friction), ctrl.clone());
-    (sc, ctrl, cl)
+mod tests {
+    use super::ClosedLoop;
+    use crate::sim::closed_loop::Controller;
+
+    /// Scenario 1 (λ-tracking) at n grid intervals: the scenario, its controller and closed loop.
+    pub(super) fn scenario1_loop(n: usize) -> (crate::scenario::Scenario, Controller, ClosedLoop) {
+        use crate::model::{friction::Friction, shaft::Shaft};
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join("scenario1-tracking.toml");
+        let mut sc = crate::scenario::Scenario::from_file(&path).unwrap();
+        sc.plant.n = n;
+        let ctrl = crate::sim::controller_for(&sc).unwrap();
+        let cl = ClosedLoop::new(Shaft::new(&sc.plant), Friction::from(&sc.friction), ctrl.clone());
+        (sc, ctrl, cl)
+    }
 }
