@@ -84,7 +84,7 @@ pub fn core(sc: &Scenario) -> Result<Core> {
     let plant = shaft.velocity_realization(slope.kfr);
     let relative_degree = plant
         .relative_degree()
-        .ok_or_else(|| Error::Other("the plant's transfer function is identically zero".into()))?;
+        .ok_or_else(|| Error::Degenerate("the plant's transfer function is identically zero".into()))?;
     // one after the other, not side by side (rayon::join): with the transfer-form
     // eigenvalues both are short, and a join costs more than it saves, most of all in the
     // app, whose worker is not a pool thread (the core's time: `pfclab bench`; the app's core
@@ -133,7 +133,7 @@ pub fn augmented_full(core: &Core, p: &Pfc) -> Result<StateSpace> {
 /// ASPR check of the full-order P + F with the same F (dense zeros, O(n³)).
 pub fn aspr_full(core: &Core, p: &Pfc) -> Result<AsprCheck> {
     let ss = augmented_full(core, p)?;
-    let nu = ss.relative_degree().ok_or_else(|| Error::Other("P + F is identically zero".into()))?;
+    let nu = ss.relative_degree().ok_or_else(|| Error::Degenerate("P + F is identically zero".into()))?;
     let hf = ss.hf_gain().unwrap_or(0.0);
     Ok(AsprCheck::new(ss.zeros()?, nu, hf))
 }
@@ -168,7 +168,7 @@ pub fn pfc_closed_loop(plant: &VelocityModel, f: &TridiagSiso, sign: f64, k: f64
     let g = sign * k;
     let den = 1.0 + g * f.d;
     if den == 0.0 || !den.is_finite() {
-        return Err(Error::Other(format!(
+        return Err(Error::Degenerate(format!(
             "the loop u = sign·k·e with k = {k} has no solution for u (1 + sign·k·D_F = 0)"
         )));
     }

@@ -252,7 +252,10 @@ pub(crate) fn fig8(core: &Core) -> Result<Figure> {
 
 /// Fig. 9: root locus of P̃_r = P_r + F under u = sign·k·e.
 pub(crate) fn fig9(sc: &Scenario, core: &Core) -> Result<Figure> {
-    let d = core.design.as_ref().map_err(|e| Error::Other(format!("Fig. 9 needs the PFC design: {e}")))?;
+    let d = core
+        .design
+        .as_ref()
+        .map_err(|e| Error::NeedsDesign { what: "Fig. 9 needs the PFC design".into(), source: Box::new(e.clone()) })?;
     let gains = analysis::log_gains(1.0, 1e8, 30);
     let locus = analysis::rlocus_pfc_reduced(core, d, &gains)?;
     let r = 40.0;
@@ -373,7 +376,7 @@ pub(crate) fn paper_figure(name: &str) -> Option<u32> {
 /// scenario), the field φ̇(z, t) (Fig. 12) and, for several cases, the box (Fig. 15).
 pub fn run_figures(sc: &Scenario, runs: &[CaseResult]) -> Result<Vec<Figure>> {
     let Some(c) = runs.first() else {
-        return Err(Error::Other(format!("scenario {}: no case was simulated", sc.name)));
+        return Err(Error::Usage(format!("scenario {}: no case was simulated", sc.name)));
     };
     let num = paper_figure(&sc.name);
     let refer = |n: u32| {
@@ -591,7 +594,7 @@ pub fn size(f: &Figure) -> (u32, u32) {
 /// Writes `f` as `DIR/<file>.svg` and `DIR/<file>.png`; returns both paths.
 pub fn write(f: &Figure, dir: &Path) -> Result<[PathBuf; 2]> {
     register_font();
-    let io = |p: &Path, e: String| Error::Io { path: p.display().to_string(), reason: e };
+    let io = |p: &Path, reason: String| Error::Figure { path: p.to_path_buf(), reason };
     let (w, h) = size(f);
     let svg_path = dir.join(format!("{}.svg", f.file));
     let mut svg = String::new();
@@ -616,7 +619,7 @@ pub fn write(f: &Figure, dir: &Path) -> Result<[PathBuf; 2]> {
         h,
         image::ExtendedColorType::Rgb8,
     )
-    .map_err(|e| io(&png_path, e.to_string()))?;
+    .map_err(|e| Error::FigureEncode { path: png_path.clone(), source: std::sync::Arc::new(e) })?;
     crate::fsio::write_atomic(&png_path, &png, "the figure")?;
     Ok([svg_path, png_path])
 }
@@ -994,8 +997,8 @@ fn panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> std::r
 /// the analysis figures (2, 4, 8, 9) of the first scenario, the run figures of each, and
 /// `figures.md` with every caption. Returns the files written.
 pub fn write_all(scenarios: &[(Scenario, String)], out: &Path) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(out).map_err(|e| Error::Io { path: out.display().to_string(), reason: e.to_string() })?;
-    let Some((first, _)) = scenarios.first() else { return Err(Error::Other("figures: no scenario given".into())) };
+    std::fs::create_dir_all(out).map_err(|e| crate::fsio::create_folder_error("the figures folder", out, e))?;
+    let Some((first, _)) = scenarios.first() else { return Err(Error::Usage("figures: no scenario given".into())) };
     let mut figs = analysis_figures(first)?;
     // the paper's nominal design gives the analysis figures only
     let runs_of = if first.name == "paper" && scenarios.len() > 1 { &scenarios[1..] } else { scenarios };

@@ -7,6 +7,7 @@
 use crate::error::{Error, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// The temporary name used while `path` is written: `.NAME.tmp-PID` in the same folder,
 /// so the final rename does not cross file systems.
@@ -16,8 +17,13 @@ pub(crate) fn temp_path(path: &Path) -> PathBuf {
 }
 
 /// The error of a failed write of `what` to `path`.
-pub fn write_error(what: &str, path: &Path, e: impl std::fmt::Display) -> Error {
-    Error::Write { what: what.to_string(), path: path.display().to_string(), reason: e.to_string() }
+pub fn write_error(what: &str, path: &Path, e: std::io::Error) -> Error {
+    Error::Write { what: what.to_string(), path: path.to_path_buf(), source: Arc::new(e) }
+}
+
+/// The error of a folder `path` for `what` that could not be created.
+pub fn create_folder_error(what: &str, path: &Path, e: std::io::Error) -> Error {
+    Error::CreateFolder { what: what.to_string(), path: path.to_path_buf(), source: Arc::new(e) }
 }
 
 /// Writes `bytes` to `path` atomically (temporary file, sync, rename); `what` names the
@@ -45,8 +51,12 @@ pub fn require_folder(what: &str, path: &Path, hint: &str) -> Result<()> {
     if dir.is_dir() {
         return Ok(());
     }
-    let sep = if hint.is_empty() { "" } else { " " };
-    Err(write_error(what, path, format!("the folder {} does not exist{sep}{hint}", dir.display())))
+    Err(Error::MissingFolder {
+        what: what.to_string(),
+        path: path.to_path_buf(),
+        folder: dir.to_path_buf(),
+        hint: hint.to_string(),
+    })
 }
 
 /// Moves a finished temporary file onto `path`, or removes it and reports `what`.

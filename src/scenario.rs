@@ -603,8 +603,7 @@ impl Scenario {
 
     /// Parses a scenario from TOML text; `origin` names the source in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self> {
-        let mut s: Scenario =
-            toml::from_str(text).map_err(|e| Error::Parse { path: origin.to_string(), reason: e.to_string() })?;
+        let mut s: Scenario = toml::from_str(text).map_err(|e| Error::Parse { path: origin.to_string(), source: e })?;
         if s.name.is_empty() {
             s.name = std::path::Path::new(origin)
                 .file_stem()
@@ -618,8 +617,7 @@ impl Scenario {
     /// Reads and validates a scenario file.
     pub fn from_file(path: &std::path::Path) -> Result<Self> {
         let origin = path.display().to_string();
-        let text =
-            std::fs::read_to_string(path).map_err(|e| Error::Io { path: origin.clone(), reason: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| crate::error::read_error("scenario file", path, e))?;
         Self::from_toml_str(&text, &origin)
     }
 
@@ -870,6 +868,6 @@ impl Scenario {
 
     /// Serializes the scenario to TOML (every key written out).
     pub fn to_toml(&self) -> Result<String> {
-        toml::to_string(self).map_err(|e| Error::Other(format!("cannot serialize scenario: {e}")))
+        toml::to_string(self).map_err(|e| Error::Serialize { what: "scenario".into(), source: std::sync::Arc::new(e) })
     }
 }

@@ -65,7 +65,7 @@ pub struct AnalysisView {
 #[derive(Debug, Clone)]
 pub struct SimPlan {
     /// The controller a simulation uses (`sim::controller_from_core`), or why there is none.
-    pub controller: std::result::Result<Controller, String>,
+    pub controller: Result<Controller>,
     /// PFC: the reduced P̃_r = num/den and the gain sign, for the closed-loop poles at a gain.
     ptilde: Option<(Vec<f64>, Vec<f64>, f64)>,
 }
@@ -76,7 +76,7 @@ pub(crate) fn sim_plan(sc: &Scenario, core: &Core) -> SimPlan {
         let (num, den) = pfc::augmented_tf(&core.reduced.num, &core.reduced.den, &d.pfc);
         (num, den, d.aspr_reduced.feedback_sign())
     });
-    SimPlan { controller: sim::controller_from_core(sc, core).map_err(|e| e.to_string()), ptilde }
+    SimPlan { controller: sim::controller_from_core(sc, core), ptilde }
 }
 
 /// The designed F(s) and the augmented plant P̃ = P_r + F.
@@ -484,7 +484,7 @@ pub(crate) fn sim_runs(
 ) -> Result<(SimView, Vec<sim::Run>)> {
     let t0 = Instant::now();
     sc.validate()?;
-    let ctrl = plan.controller.clone().map_err(Error::Other)?;
+    let ctrl = plan.controller.clone()?;
     // the field image has FIELD_COLUMNS time columns at most: only every m-th frame is
     // made (the run itself is the scenario's, bit for bit: the exported TOML reproduces it)
     let frames = (sc.sim.t_end * sc.sim.field_fps + 1e-9).floor() + 1.0;
@@ -557,7 +557,7 @@ impl SimView {
 
 /// The error a cancelled slow computation returns.
 pub fn superseded() -> Error {
-    Error::Other("superseded by a newer request".into())
+    Error::Superseded
 }
 
 /// The slow stage, piece by piece; `emit` receives each finished piece, `cancelled` is

@@ -257,15 +257,15 @@ impl App {
     /// Opens lesson `n` (1-based) at its first scenario; an error names the lesson number.
     pub fn open_lesson(&mut self, n: usize) -> Result<()> {
         if n == 0 || n > LESSONS.len() {
-            return Err(Error::Other(format!("lesson {n}: there are lessons 1 … {}", LESSONS.len())));
+            return Err(Error::Usage(format!("lesson {n}: there are lessons 1 … {}", LESSONS.len())));
         }
         self.open_part(n - 1, 0)
     }
 
     /// Opens part `part` of lesson index `i` (0-based) and recomputes.
     pub(crate) fn open_part(&mut self, i: usize, part: usize) -> Result<()> {
-        let l = LESSONS.get(i).ok_or_else(|| Error::Other(format!("lesson {}: no such lesson", i + 1)))?;
-        let p = l.parts.get(part).ok_or_else(|| Error::Other(format!("lesson {}: no part {}", i + 1, part + 1)))?;
+        let l = LESSONS.get(i).ok_or_else(|| Error::Usage(format!("lesson {}: no such lesson", i + 1)))?;
+        let p = l.parts.get(part).ok_or_else(|| Error::Usage(format!("lesson {}: no part {}", i + 1, part + 1)))?;
         self.tour.current = Some((i, part));
         match part_scenario(&self.tour.dir, p) {
             Ok((sc, file)) => {
@@ -274,9 +274,9 @@ impl App {
                 Ok(())
             }
             Err(e) => {
-                let msg = format!("lesson {}: {e}", i + 1);
-                self.tour.error = Some(msg.clone());
-                Err(Error::Other(msg))
+                let e = Error::Lesson { lesson: i + 1, source: Box::new(e) };
+                self.tour.error = Some(e.to_string());
+                Err(e)
             }
         }
     }

@@ -476,7 +476,7 @@ impl App {
 
     /// Writes `App::snapshot_toml` to `path`.
     pub fn export(&self, path: &Path) -> Result<()> {
-        let text = self.snapshot_toml().ok_or_else(|| Error::Other("nothing simulated yet".into()))??;
+        let text = self.snapshot_toml().ok_or_else(|| Error::Usage("nothing simulated yet".into()))??;
         crate::fsio::write_atomic(path, text.as_bytes(), "the scenario export")
     }
 
@@ -635,7 +635,7 @@ impl Options {
     pub fn validate(&self) -> Result<()> {
         match self.lesson {
             Some(n) if n == 0 || n > lessons::LESSONS.len() => {
-                Err(Error::Other(format!("--lesson {n}: there are lessons 1 … {}", lessons::LESSONS.len())))
+                Err(Error::Usage(format!("--lesson {n}: there are lessons 1 … {}", lessons::LESSONS.len())))
             }
             _ => Ok(()),
         }
@@ -675,13 +675,13 @@ pub fn run(path: Option<&Path>, opts: Options) -> Result<()> {
             Ok(Box::new(app))
         }),
     )
-    .map_err(|e| Error::Other(format!("cannot open the window: {e}")))?;
+    .map_err(|e| Error::Window(e.to_string()))?;
     match shot_result {
         None => Ok(()),
         Some(r) => match r.lock().ok().and_then(|mut g| g.take()) {
             Some(Ok(_)) => Ok(()),
-            Some(Err(e)) => Err(Error::Other(format!("--screenshot: {e}"))),
-            None => Err(Error::Other("--screenshot: the window was closed before the picture was taken".into())),
+            Some(Err(e)) => Err(Error::Screenshot(e)),
+            None => Err(Error::Screenshot("the window was closed before the picture was taken".into())),
         },
     }
 }

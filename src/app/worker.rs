@@ -259,7 +259,7 @@ impl Drop for Workers {
 
 fn catch<T>(what: &str, f: impl FnOnce() -> crate::Result<T>) -> crate::Result<T> {
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
-        .unwrap_or_else(|p| Err(crate::error::Error::Other(format!("internal error in the {what}: {}", panic_text(p)))))
+        .unwrap_or_else(|p| Err(crate::error::Error::Panic { what: what.to_string(), message: panic_text(p) }))
 }
 
 fn fast_loop(

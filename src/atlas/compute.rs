@@ -143,7 +143,7 @@ pub fn compute_with_progress(sc: &Scenario, spec: &AtlasSpec, done: &(dyn Fn() +
             }
             b = b.num_threads(j);
         }
-        b.build().map_err(|e| Error::Other(format!("cannot start the worker threads: {e}")))?
+        b.build().map_err(|e| Error::Threads(std::sync::Arc::new(e)))?
     };
     let mut out = Vec::new();
     for d in designs {
@@ -153,7 +153,10 @@ pub fn compute_with_progress(sc: &Scenario, spec: &AtlasSpec, done: &(dyn Fn() +
         let nominal = if has_design_axis {
             None
         } else {
-            Some(design_ctx(&sc_d).map_err(|e| Error::Other(format!("design '{}': {e}", d.name)))?)
+            Some(
+                design_ctx(&sc_d)
+                    .map_err(|e| Error::NeedsDesign { what: format!("design '{}'", d.name), source: Box::new(e) })?,
+            )
         };
         let pts: Vec<Point> = pool.install(|| {
             points

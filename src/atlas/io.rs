@@ -13,6 +13,7 @@ use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -39,7 +40,7 @@ struct PointLine<P> {
 }
 
 fn json<T: Serialize>(v: &T) -> Result<String> {
-    serde_json::to_string(v).map_err(|e| Error::Other(format!("cannot serialize the atlas: {e}")))
+    serde_json::to_string(v).map_err(|e| Error::Serialize { what: "the atlas".into(), source: Arc::new(e) })
 }
 
 /// The atlas as JSON Lines text (the same content always gives the same bytes).
@@ -62,19 +63,23 @@ pub fn to_jsonl(a: &Atlas) -> Result<String> {
     Ok(out)
 }
 
-fn parse_err(path: &Path, line: usize, e: impl std::fmt::Display) -> Error {
-    Error::Other(format!("{}, line {line}: not an atlas file written by `pfclab atlas --out` ({e})", path.display()))
+fn parse_err(path: &Path, line: usize, e: serde_json::Error) -> Error {
+    Error::AtlasSyntax { path: path.to_path_buf(), line, source: Arc::new(e) }
+}
+
+fn line_err(path: &Path, line: usize, reason: String) -> Error {
+    Error::AtlasLine { path: path.to_path_buf(), line, reason }
 }
 
 fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path)
-        .map_err(|e| Error::Other(format!("cannot read the atlas file {}: {e}", path.display())))
+    std::fs::read_to_string(path).map_err(|e| crate::error::read_error("the atlas file", path, e))
 }
 
 /// Checks a header read from a file: a valid design, its point count, a design list.
 fn check_header(path: &Path, h: &Header) -> Result<()> {
-    let bad = |why: String| Error::Other(format!("{}: not a valid atlas file: {why}", path.display()));
-    let total = check_design(&h.sampling, &h.axes).map_err(|e| bad(e.to_string()))?;
+    let bad = |reason: String| Error::AtlasHeader { path: path.to_path_buf(), reason };
+    let total = check_design(&h.sampling, &h.axes)
+        .map_err(|e| Error::AtlasDesign { path: path.to_path_buf(), source: Box::new(e) })?;
     if h.total_points != total {
         return Err(bad(format!("{} points for a design of {total}", h.total_points)));
     }
@@ -111,7 +116,7 @@ fn check_point(path: &Path, line: usize, h: &Header, design: usize, p: &Point) -
     {
         Ok(())
     } else {
-        Err(parse_err(
+        Err(line_err(
             path,
             line,
             format!(
@@ -138,7 +143,7 @@ fn head<'a>(path: &Path, it: &mut impl Iterator<Item = (usize, &'a str)>) -> Res
     let sh: ShardLine = serde_json::from_str(t2).map_err(|e| parse_err(path, l2, e))?;
     if let Some(s) = sh.shard {
         if s.n == 0 || s.k == 0 || s.k > s.n {
-            return Err(parse_err(path, l2, format!("shard {}/{} needs 1 <= K <= N", s.k, s.n)));
+            return Err(line_err(path, l2, format!("shard {}/{} needs 1 <= K <= N", s.k, s.n)));
         }
     }
     Ok((h, t1, sh.shard))
@@ -221,8 +226,8 @@ pub fn merge_files(parts: &[PathBuf], out: &Path) -> Result<Atlas> {
         let (parsed, h, shard) = head(path, &mut it)?;
         match &header {
             Some((h0, _)) if h0 != h => {
-                return Err(Error::Other(format!(
-                    "atlas merge: {} was computed from another scenario, design, axes or L_d list than {}",
+                return Err(Error::AtlasMerge(format!(
+                    "{} was computed from another scenario, design, axes or L_d list than {}",
                     path.display(),
                     parts[0].display()
                 )))
@@ -240,13 +245,13 @@ pub fn merge_files(parts: &[PathBuf], out: &Path) -> Result<Atlas> {
         }
     }
     let Some((h, hd)) = header else {
-        return Err(Error::Other("atlas merge: no parts given".into()));
+        return Err(Error::Usage("atlas merge: no parts given".into()));
     };
     let (total, ndesigns) = (hd.total_points, hd.designs.len());
     rows.sort_by_key(|r| r.0);
     if let Some(w) = rows.windows(2).find(|w| w[0].0 == w[1].0) {
-        return Err(Error::Other(format!(
-            "atlas merge: point {} (design '{}') is in more than one part",
+        return Err(Error::AtlasMerge(format!(
+            "point {} (design '{}') is in more than one part",
             w[0].0 .1, hd.designs[w[0].0 .0].name
         )));
     }
@@ -267,7 +272,7 @@ pub fn merge_files(parts: &[PathBuf], out: &Path) -> Result<Atlas> {
             total * ndesigns,
             first.join(", ")
         );
-        return Err(Error::Other(match (ns.len(), ns.first()) {
+        return Err(Error::AtlasMerge(match (ns.len(), ns.first()) {
             (1, Some(&n)) => {
                 // a shard is complete when its part is present and holds every point it owns
                 // (round robin: the indices i < total with i % n == k − 1)
@@ -285,7 +290,7 @@ pub fn merge_files(parts: &[PathBuf], out: &Path) -> Result<Atlas> {
                 let ms = other_shards(&ok, n);
                 let list = ranges(&ms);
                 format!(
-                    "atlas merge: {} of {n} shards missing or incomplete: {list} ({what}). Re-run one alone with the same \
+                    "{} of {n} shards missing or incomplete: {list} ({what}). Re-run one alone with the same \
                      `pfclab atlas …` arguments and `--shard {k}/{n} --out PART` (Slurm, template deploy/slurm/atlas.sbatch: \
                      `sbatch --array={list} --export=ALL,PFCLAB_SHARDS={n} deploy/slurm/atlas.sbatch SAME ARGS`), then merge all parts again",
                     n - ok.len(),
@@ -293,9 +298,9 @@ pub fn merge_files(parts: &[PathBuf], out: &Path) -> Result<Atlas> {
                 )
             }
             (0, _) => {
-                format!("atlas merge: {what}; the parts are not shards (no --shard), so nothing else can complete them")
+                format!("{what}; the parts are not shards (no --shard), so nothing else can complete them")
             }
-            _ => format!("atlas merge: {what}; the parts come from different shard counts N ({ns:?})"),
+            _ => format!("{what}; the parts come from different shard counts N ({ns:?})"),
         }));
     }
     let mut text = h + "\n" + &json(&ShardLine { shard: None })? + "\n";

@@ -122,10 +122,8 @@ struct LdFile {
 /// Reads the designs of `--compare-ld`: a TOML file with one or more `[[ld]]` tables, each
 /// with `name` and `factors`.
 pub fn read_ld_file(path: &std::path::Path) -> Result<Vec<LdChoice>> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::Other(format!("cannot read the L_d file {}: {e}", path.display())))?;
-    let f: LdFile =
-        toml::from_str(&text).map_err(|e| Error::Parse { path: path.display().to_string(), reason: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|e| crate::error::read_error("the L_d file", path, e))?;
+    let f: LdFile = toml::from_str(&text).map_err(|e| Error::Parse { path: path.display().to_string(), source: e })?;
     if f.ld.is_empty() {
         return Err(invalid("ld", path.display(), "lists no [[ld]] table"));
     }

@@ -372,7 +372,7 @@ impl Shard {
             }
         };
         let (Some(id), Some(count)) = (get("SLURM_ARRAY_TASK_ID")?, get("SLURM_ARRAY_TASK_COUNT")?) else {
-            return Err(Error::Other(
+            return Err(Error::Usage(
                 "--shard auto: SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT are not set, so this is not a task of a Slurm job array \
                  (submit with `sbatch --array=1-N`, see deploy/slurm/atlas.sbatch); outside Slurm give --shard K/N"
                     .into(),

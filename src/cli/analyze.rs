@@ -69,7 +69,7 @@ pub fn run(a: Args) -> Result<()> {
         common::written(&s);
     }
     if let Err(e) = &an.core.design {
-        return Err(Error::Other(format!("the PFC design failed: {e}")));
+        return Err(Error::NeedsDesign { what: "the PFC design failed".into(), source: Box::new(e.clone()) });
     }
     Ok(())
 }

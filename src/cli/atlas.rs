@@ -142,7 +142,7 @@ fn design(a: &StudyArgs, sc: &pfclab::scenario::Scenario) -> Result<(atlas::Samp
     match &a.sample {
         None => {
             if a.grid.is_empty() || a.grid.len() > atlas::MAX_AXES {
-                return Err(Error::Other(format!(
+                return Err(Error::Usage(format!(
                     "atlas: give 1 to {} --grid NAME=FROM:TO:COUNT axes (got {}), or a sampled design: --sample sobol:N|lhs:N --param NAME=FROM:TO …",
                     atlas::MAX_AXES,
                     a.grid.len()
@@ -152,7 +152,7 @@ fn design(a: &StudyArgs, sc: &pfclab::scenario::Scenario) -> Result<(atlas::Samp
         }
         Some(s) => {
             if a.param.is_empty() {
-                return Err(Error::Other(
+                return Err(Error::Usage(
                     "atlas --sample: give the ranges with --param NAME=FROM:TO (once per parameter)".into(),
                 ));
             }
@@ -184,7 +184,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let a = a.args;
     let Some(path) = &a.scenario else {
-        return Err(Error::Other(
+        return Err(Error::Usage(
             "atlas: give a scenario, a name or a file (or `pfclab atlas merge PARTS… --out FILE`)".into(),
         ));
     };
@@ -194,7 +194,7 @@ pub fn run(a: Args) -> Result<()> {
     let (sampling, axes) = design(&a, &sc)?;
     let shard = shard(a.shard.as_deref())?;
     let out = match (shard, &a.out) {
-        (Some(_), None) => return Err(Error::Other("atlas --shard: give --out PART.jsonl for the part".into())),
+        (Some(_), None) => return Err(Error::Usage("atlas --shard: give --out PART.jsonl for the part".into())),
         (Some(s), Some(p)) => {
             Some(PathBuf::from(p.to_string_lossy().replace("{K}", &s.k.to_string()).replace("{N}", &s.n.to_string())))
         }

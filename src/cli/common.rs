@@ -97,7 +97,7 @@ impl SinkArgs {
     pub fn sink(&self) -> Result<Option<pfclab::record::Sink>> {
         use pfclab::record::Sink;
         if self.given() > 1 {
-            return Err(Error::Other("give only one of --save, --spawn, --connect".into()));
+            return Err(Error::Usage("give only one of --save, --spawn, --connect".into()));
         }
         Ok(if let Some(p) = &self.save {
             Some(Sink::Save(p.clone()))
@@ -122,7 +122,7 @@ impl SinkArgs {
     #[cfg(not(feature = "rerun"))]
     pub fn refuse(&self) -> Result<()> {
         if self.given() > 0 {
-            return Err(Error::Other(
+            return Err(Error::Unavailable(
                 "--save/--spawn/--connect: this pfclab was built without the rerun feature (rebuild with the default features)"
                     .into(),
             ));

@@ -46,7 +46,7 @@ pub fn run(a: Args) -> Result<()> {
     };
     opts.validate()?;
     if !super::common::display_available() {
-        return Err(pfclab::Error::Other(app::HEADLESS_HINT.into()));
+        return Err(pfclab::Error::Unavailable(app::HEADLESS_HINT.into()));
     }
     app::run(a.scenario.as_deref(), opts)
 }
@@ -54,7 +54,7 @@ pub fn run(a: Args) -> Result<()> {
 /// A build without the app says how to get it.
 #[cfg(not(feature = "gui"))]
 pub fn run(_: Args) -> Result<()> {
-    Err(pfclab::Error::Other(
+    Err(pfclab::Error::Unavailable(
         "this pfclab was built without the `gui` feature; rebuild with the default features (`cargo build --release`)"
             .into(),
     ))

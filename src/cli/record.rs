@@ -39,7 +39,7 @@ pub fn run(a: Args) -> Result<()> {
     use pfclab::record::{self, Playback};
     if a.verify {
         if a.files.is_empty() {
-            return Err(Error::Other("record --verify: give the .rrd files to check".into()));
+            return Err(Error::Usage("record --verify: give the .rrd files to check".into()));
         }
         for f in &a.files {
             println!("{}", record::read::verify(f)?);
@@ -48,10 +48,9 @@ pub fn run(a: Args) -> Result<()> {
     }
     let files = common::origins(&a.files, a.all)?;
     if files.is_empty() {
-        return Err(Error::Other("record: give scenarios (names or files) or --all".into()));
+        return Err(Error::Usage("record: give scenarios (names or files) or --all".into()));
     }
-    std::fs::create_dir_all(&a.out)
-        .map_err(|e| pfclab::fsio::write_error("the output folder", &a.out, format!("cannot create it: {e}")))?;
+    std::fs::create_dir_all(&a.out).map_err(|e| pfclab::fsio::create_folder_error("the output folder", &a.out, e))?;
     let playback = if a.open_at_end { Playback::AtEnd } else { Playback::FromStart };
     for f in &files {
         let mut sc = f.load()?;
@@ -74,7 +73,7 @@ pub fn run(a: Args) -> Result<()> {
 /// A build without Rerun cannot record.
 #[cfg(not(feature = "rerun"))]
 pub fn run(_: Args) -> Result<()> {
-    Err(pfclab::Error::Other(
+    Err(pfclab::Error::Unavailable(
         "record: this pfclab was built without the rerun feature (rebuild with the default features)".into(),
     ))
 }

@@ -38,7 +38,7 @@ pub fn run(a: Args) -> Result<()> {
     a.rec.refuse()?;
     let files = common::origins(&a.scenario, a.all)?;
     if files.is_empty() {
-        return Err(Error::Other("give a scenario (a name from `pfclab scenarios`, or a file) or --all".into()));
+        return Err(Error::Usage("give a scenario (a name from `pfclab scenarios`, or a file) or --all".into()));
     }
     let mut runs = Vec::new();
     for f in &files {

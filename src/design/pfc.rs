@@ -59,10 +59,10 @@ pub fn design(m_num: &[f64], d_den: &[f64], ld: &[f64]) -> Result<Pfc> {
     let d = d_den.len() - 1;
     let m = m_num.len() - 1;
     if d == 0 {
-        return Err(Error::Other("PFC design: the plant denominator D(s) has degree 0".into()));
+        return Err(Error::Design("PFC design: the plant denominator D(s) has degree 0".into()));
     }
     if m > d {
-        return Err(Error::Other(format!("PFC design: improper plant (deg M = {m} > deg D = {d})")));
+        return Err(Error::Design(format!("PFC design: improper plant (deg M = {m} > deg D = {d})")));
     }
     let ld = poly::trim(ld, 0.0);
     let deg_l = ld.len() - 1;
@@ -137,7 +137,7 @@ pub fn design(m_num: &[f64], d_den: &[f64], ld: &[f64]) -> Result<Pfc> {
     let bd = b_asc[d];
     let bmax = b_asc.iter().fold(0.0f64, |a, &c| a.max(c.abs()));
     if bd.abs() <= 1e-12 * bmax {
-        return Err(Error::Other(format!(
+        return Err(Error::Design(format!(
             "PFC design: B(s) came out with degree < {d} (leading coefficient {bd:e}); F would be improper"
         )));
     }
@@ -173,7 +173,7 @@ pub fn given(num: &[f64], den: &[f64]) -> Result<Pfc> {
     let den = poly::trim(den, 0.0);
     let num = poly::trim(num, 0.0);
     if den.len() < 2 || num.len() > den.len() {
-        return Err(Error::Other(format!(
+        return Err(Error::Design(format!(
             "given F: needs 1 <= deg den and deg num <= deg den (got {}/{})",
             num.len() - 1,
             den.len() - 1

@@ -75,14 +75,14 @@ pub(crate) fn gain_stability(
     z0: i32,
 ) -> Result<GainStability> {
     if !(omega_lo > 0.0 && omega_hi > omega_lo && omega_hi.is_finite()) {
-        return Err(Error::Other(format!("frequency range [{omega_lo}, {omega_hi}] is not valid")));
+        return Err(Error::Degenerate(format!("frequency range [{omega_lo}, {omega_hi}] is not valid")));
     }
     let mut evals = 0usize;
     let mut eval = |w: f64, evals: &mut usize| -> Result<C64> {
         *evals += 1;
         let v = l(w)?;
         if !(v.re.is_finite() && v.im.is_finite()) {
-            return Err(Error::Other(format!(
+            return Err(Error::Degenerate(format!(
                 "L(jω) is not finite at ω = {w:.6e} rad/s (a pole on the imaginary axis?)"
             )));
         }

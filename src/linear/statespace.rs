@@ -68,7 +68,8 @@ impl StateSpace {
     /// has exactly the zeros as eigenvalues. For ν = 0, eig(A − B C / D).
     pub fn zeros(&self) -> Result<Vec<C64>> {
         let n = self.order();
-        let nu = self.relative_degree().ok_or_else(|| Error::Other("transfer function is identically zero".into()))?;
+        let nu =
+            self.relative_degree().ok_or_else(|| Error::Degenerate("transfer function is identically zero".into()))?;
         if nu == 0 {
             let acl = &self.a - &self.b * self.c.transpose() / self.d;
             return Ok(conjugate_pairs(dense_eigenvalues(&acl)?));
@@ -104,7 +105,7 @@ impl StateSpace {
         let n = self.order();
         let m = DMatrix::<C64>::identity(n, n) * s - self.a.map(|x| C64::new(x, 0.0));
         let b = self.b.map(|x| C64::new(x, 0.0));
-        let x = m.lu().solve(&b).ok_or_else(|| Error::Other(format!("sI − A singular at s = {s}")))?;
+        let x = m.lu().solve(&b).ok_or_else(|| Error::Degenerate(format!("sI − A singular at s = {s}")))?;
         Ok(self.c.map(|x| C64::new(x, 0.0)).dot(&x) + self.d)
     }
 
@@ -136,10 +137,10 @@ impl StateSpace {
         let num = poly::trim(num, 0.0);
         let n = den.len() - 1;
         if den[0] == 0.0 {
-            return Err(Error::Other("denominator is zero".into()));
+            return Err(Error::Degenerate("denominator is zero".into()));
         }
         if num.len() - 1 > n {
-            return Err(Error::Other("improper transfer function".into()));
+            return Err(Error::Degenerate("improper transfer function".into()));
         }
         let den: Vec<f64> = den.iter().map(|c| c / den[0]).collect();
         let lead = den[0];
@@ -221,7 +222,7 @@ impl StateSpace {
         let h = self.c.dot(&self.b);
         let scale = self.c.norm() * self.b.norm();
         if !(h.abs() > 1e-12 * scale) {
-            return Err(Error::Other(format!("tridiagonal form: C B = {h:e} vanishes (relative degree above 1)")));
+            return Err(Error::Degenerate(format!("tridiagonal form: C B = {h:e} vanishes (relative degree above 1)")));
         }
         let beta1 = h.abs().sqrt();
         let mut v = &self.b / beta1;
@@ -245,7 +246,7 @@ impl StateSpace {
             let s = &at * &w - &w * alpha - &w_prev * beta;
             let om = s.dot(&r);
             if !(om.abs() > 1e-12 * r.norm() * s.norm()) {
-                return Err(Error::Other(format!("tridiagonal form: Lanczos breakdown at step {}", j + 1)));
+                return Err(Error::Degenerate(format!("tridiagonal form: Lanczos breakdown at step {}", j + 1)));
             }
             beta = om.abs().sqrt();
             gamma = om / beta;
@@ -264,7 +265,7 @@ impl StateSpace {
         for s in [C64::new(0.1 * rho, 0.7 * rho), C64::new(0.0, 2.0 * rho), C64::new(-0.3 * rho, 0.05 * rho)] {
             let (want, got) = (self.eval(s)?, out.eval(s));
             if !((want - got).norm() <= 1e-8 * (want.norm() + (want - self.d).norm().max(1e-300))) {
-                return Err(Error::Other(format!("tridiagonal form: G({s}) = {got} differs from {want}")));
+                return Err(Error::Degenerate(format!("tridiagonal form: G({s}) = {got} differs from {want}")));
             }
         }
         Ok((out, vb, wb))

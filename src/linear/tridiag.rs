@@ -93,7 +93,7 @@ impl<T: ComplexField<RealField = f64> + Copy> TriLu<T> {
             // pivot by |re| + |im| (norm1): the same choice up to a factor √2, without a hypot
             if d[i].norm1() >= dl[i].norm1() {
                 if d[i].norm1() == 0.0 {
-                    return Err(Error::Other("tridiagonal matrix is singular".into()));
+                    return Err(Error::Degenerate("tridiagonal matrix is singular".into()));
                 }
                 let f = dl[i] / d[i];
                 fact[i] = f;
@@ -114,7 +114,7 @@ impl<T: ComplexField<RealField = f64> + Copy> TriLu<T> {
             dl[i] = zero;
         }
         if n == 0 || d[n - 1].norm1() == 0.0 || d.iter().any(|x| !x.norm1().is_finite()) {
-            return Err(Error::Other("tridiagonal matrix is singular or not finite".into()));
+            return Err(Error::Degenerate("tridiagonal matrix is singular or not finite".into()));
         }
         Ok(Self { d, du, du2, fact, swapped })
     }
@@ -145,7 +145,7 @@ impl<T: ComplexField<RealField = f64> + Copy> TriLu<T> {
 /// Eigenvalues of a dense real matrix by nalgebra's Schur decomposition.
 pub fn dense_eigenvalues(m: &DMatrix<f64>) -> Result<Vec<C64>> {
     if m.iter().any(|x| !x.is_finite()) {
-        return Err(Error::Other("matrix has non-finite entries; cannot compute eigenvalues".into()));
+        return Err(Error::Degenerate("matrix has non-finite entries; cannot compute eigenvalues".into()));
     }
     let n = m.nrows();
     let schur = nalgebra::linalg::Schur::try_new(m.clone(), f64::EPSILON, 200 * n.max(10)).ok_or_else(|| {

@@ -240,7 +240,7 @@ impl VelocityModel {
         let mut g = s - a.diag[n - 1];
         for k in (0..n - 1).rev() {
             if g.re == 0.0 && g.im == 0.0 {
-                return Err(crate::error::Error::Other(format!(
+                return Err(crate::error::Error::Degenerate(format!(
                     "P(s) at s = {s}: s is a pole of a trailing section of A"
                 )));
             }
@@ -254,7 +254,7 @@ impl VelocityModel {
         if v.re.is_finite() && v.im.is_finite() {
             Ok(v)
         } else {
-            Err(crate::error::Error::Other(format!("P(s) at s = {s} is not finite (a pole of the plant)")))
+            Err(crate::error::Error::Degenerate(format!("P(s) at s = {s} is not finite (a pole of the plant)")))
         }
     }
 

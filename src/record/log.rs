@@ -2,7 +2,7 @@
 //! Time series and per-frame data go in column batches (`send_columns`); everything that
 //! does not change with a timeline is logged static. Non-finite values are left out.
 
-use super::style::{points, ramp, signal_color, tensor1, ui, PzSet, BLUE, CASE_PALETTE, GRAY, RED};
+use super::style::{points, ramp, rerr, signal_color, tensor1, ui, PzSet, BLUE, CASE_PALETTE, GRAY, RED};
 use super::{case_prefixes, kfr_scale, kfr_tick, nominal_case, KFR, SIM_TIME};
 use crate::analysis::{Analysis, Core};
 use crate::design::pfc::AsprCheck;
@@ -370,11 +370,15 @@ fn locus(rec: &RecordingStream, path: &str, locus: &Locus) -> R<()> {
     rec.log_static(path, &Points2D::new(pos).with_colors(cols).with_radii([ui(2.0)]))
 }
 
+/// What [`analysis`] says it was doing when it fails.
+const WHAT: &str = "logging the analysis";
+
 /// Root loci: PI (16) on the full model over k_P (Fig. 4) and u = ∓k e on the reduced P̃
 /// over k (Fig. 9); color from dark (low gain) to yellow (high gain).
 fn loci(rec: &RecordingStream, a: &Analysis) -> crate::Result<()> {
-    let loci = a.loci.as_ref().map_err(Clone::clone)?;
-    let e = |e: rerun::RecordingStreamError| crate::Error::Other(e.to_string());
+    let loci =
+        a.loci.as_ref().map_err(|e| crate::Error::RecordingInput { what: WHAT.into(), source: Box::new(e.clone()) })?;
+    let e = |e| rerr(WHAT, e);
     locus(rec, "analysis/locus/pi/poles", &loci.pi).map_err(e)?;
     axes(rec, "analysis/locus/pi/axes", LOCUS_CUTOFF).map_err(e)?;
     if let Some(pt) = &loci.p_tilde_reduced {
@@ -386,7 +390,7 @@ fn loci(rec: &RecordingStream, a: &Analysis) -> crate::Result<()> {
 
 /// Everything of an analysis.
 pub fn analysis(rec: &RecordingStream, a: &Analysis) -> crate::Result<()> {
-    let e = |e: rerun::RecordingStreamError| crate::Error::Other(e.to_string());
+    let e = |e| rerr(WHAT, e);
     let full = a.aspr_full.as_ref().and_then(|r| r.as_ref().ok());
     pole_zero_map(rec, &a.core, full).map_err(e)?;
     sweep(rec, a).map_err(e)?;

@@ -51,6 +51,7 @@ use crate::scenario::Scenario;
 use crate::sim::CaseResult;
 use rerun::blueprint::Blueprint;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Duration;
 
 pub use layout::Playback;
@@ -116,7 +117,7 @@ pub enum Kind {
     Full,
 }
 
-const INSTALL_HINT: &str = "install a viewer with `pip install rerun-sdk==0.36.3` or \
+pub(crate) const INSTALL_HINT: &str = "install a viewer with `pip install rerun-sdk==0.36.3` or \
 `cargo install rerun-cli --version 0.36.3 --locked`, or write a file with --save FILE.rrd";
 
 /// An open recording. Dropping it without [`Recorder::finish`] still flushes, but
@@ -153,18 +154,14 @@ pub fn open(sink: &Sink, name: &str, blueprint: Option<Blueprint>) -> Result<Rec
         Sink::Save(path) => {
             crate::fsio::require_folder("recording", path, "")?;
             let tmp = crate::fsio::temp_path(path);
-            let rec = b
-                .save(&tmp)
-                .map_err(|e| crate::fsio::write_error("recording", path, format!("cannot create it: {e}")))?;
+            let rec = b.save(&tmp).map_err(|e| Error::RecordingCreate { path: path.clone(), source: Arc::new(e) })?;
             return Ok(Recorder { rec, sink: sink.clone(), tmp: Some(tmp) });
         }
         Sink::Spawn => b.spawn().map_err(|e| match e {
             rerun::RecordingStreamError::SpawnViewer(rerun::SpawnError::ExecutableNotFoundInPath { .. }) => {
-                Error::Other(format!("--spawn: no `rerun` viewer found in PATH; {INSTALL_HINT}"))
+                Error::NoViewer
             }
-            rerun::RecordingStreamError::SpawnViewer(e) => {
-                Error::Other(format!("--spawn: cannot start the `rerun` viewer: {e}; {INSTALL_HINT}"))
-            }
+            rerun::RecordingStreamError::SpawnViewer(e) => Error::ViewerSpawn { source: Arc::new(e) },
             e => rerr("--spawn", e),
         })?,
         Sink::Connect(url) => {
@@ -172,14 +169,10 @@ pub fn open(sink: &Sink, name: &str, blueprint: Option<Blueprint>) -> Result<Rec
             if let Some(addr) = host_port(&url) {
                 // the gRPC sink would drop the data silently when nobody listens
                 if !listening(&addr) {
-                    return Err(Error::Other(format!(
-                        "--connect: no Rerun viewer listening at {url}; start one with `rerun` ({INSTALL_HINT}), or use --spawn"
-                    )));
+                    return Err(Error::NoViewerAt { url });
                 }
             }
-            b.connect_grpc_opts(url.clone()).map_err(|e| {
-                Error::Other(format!("--connect {url}: {e} (expected e.g. {})", rerun::DEFAULT_CONNECT_URL))
-            })?
+            b.connect_grpc_opts(url.clone()).map_err(|e| Error::ViewerUrl { url, source: Arc::new(e) })?
         }
     };
     Ok(Recorder { rec, sink: sink.clone(), tmp: None })
@@ -193,7 +186,7 @@ impl Recorder {
 
     /// Logs an analysis (`Kind::Analysis` layout unless more follows).
     pub fn analysis(&self, a: &Analysis) -> Result<()> {
-        log::analysis(&self.rec, a).map_err(|e| rerr("logging the analysis", e))
+        log::analysis(&self.rec, a)
     }
 
     /// Logs the pole–zero map of the design alone (cheap; for run recordings).
@@ -222,18 +215,22 @@ impl Recorder {
         match &self.sink {
             Sink::Save(path) => {
                 // on an error the temporary file is removed by Drop
-                self.rec.flush_blocking().map_err(|e| crate::fsio::write_error("recording", path, e))?;
+                self.rec
+                    .flush_blocking()
+                    .map_err(|e| Error::RecordingFlush { path: path.clone(), source: Arc::new(e) })?;
                 self.rec.finalize_deferred_sinks();
-                let tmp =
-                    self.tmp.take().ok_or_else(|| crate::fsio::write_error("recording", path, "finished twice"))?;
+                let tmp = self.tmp.take().ok_or_else(|| {
+                    crate::fsio::write_error("recording", path, std::io::Error::other("finished twice"))
+                })?;
                 // the writer thread holds the file until the stream is gone
                 let rec = std::mem::replace(&mut self.rec, rerun::RecordingStream::disabled());
                 drop(rec);
                 crate::fsio::commit(&tmp, path, "recording")
             }
-            Sink::Spawn | Sink::Connect(_) => self.rec.flush_with_timeout(Duration::from_secs(20)).map_err(|e| {
-                Error::Other(format!("the Rerun viewer did not take the data ({e}); is it running? {INSTALL_HINT}"))
-            }),
+            Sink::Spawn | Sink::Connect(_) => self
+                .rec
+                .flush_with_timeout(Duration::from_secs(20))
+                .map_err(|e| Error::ViewerGone { source: Arc::new(e) }),
         }
     }
 

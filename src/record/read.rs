@@ -7,6 +7,7 @@ use rerun::log::{Chunk, LogMsg};
 use rerun::Loggable;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
+use std::sync::Arc;
 
 /// The decoded contents of an .rrd file.
 pub struct Rrd {
@@ -53,8 +54,7 @@ type Row = (i64, rerun::external::arrow::array::ArrayRef);
 impl Rrd {
     /// Decodes a whole file; an unreadable or non-Rerun file is an error naming it.
     pub fn open(path: &Path) -> Result<Rrd> {
-        let io = |reason: String| Error::Other(format!("cannot read the recording {}: {reason}", path.display()));
-        let file = std::fs::File::open(path).map_err(|e| io(e.to_string()))?;
+        let file = std::fs::File::open(path).map_err(|e| crate::error::read_error("the recording", path, e))?;
         let bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
         let mut r = Rrd {
             chunks: vec![],
@@ -65,14 +65,15 @@ impl Rrd {
             bytes,
         };
         for msg in re_log_encoding::DecoderApp::decode_lazy(std::io::BufReader::new(file)) {
-            match msg.map_err(|e| io(format!("not a readable Rerun recording: {e}")))? {
+            match msg.map_err(|e| Error::NotARecording { path: path.to_path_buf(), source: Arc::new(e) })? {
                 LogMsg::SetStoreInfo(info) => {
                     if info.info.store_id.is_recording() {
                         r.recordings += 1;
                     }
                 }
                 LogMsg::ArrowMsg(store, msg) => {
-                    let chunk = Chunk::from_arrow_msg(&msg).map_err(|e| io(format!("bad chunk: {e}")))?;
+                    let chunk = Chunk::from_arrow_msg(&msg)
+                        .map_err(|e| Error::BadChunk { path: path.to_path_buf(), source: Arc::new(e) })?;
                     if store.is_blueprint() {
                         r.blueprint_chunks += 1;
                         r.blueprint.push(chunk);
@@ -456,7 +457,7 @@ const CASE_PARTS: [&str; 3] = ["signals", "shaft", "verdict"];
 /// cases); returns a one-line summary.
 pub fn verify(path: &Path) -> Result<String> {
     let r = Rrd::open(path)?;
-    let bad = |reason: &str| Error::Other(format!("the recording {} is not complete: {reason}", path.display()));
+    let bad = |reason: &str| Error::IncompleteRecording { path: path.to_path_buf(), reason: reason.to_string() };
     if r.recordings == 0 {
         return Err(bad("no recording in the file"));
     }

@@ -141,8 +141,8 @@ pub fn points(v: &[C64], cut: f64) -> Vec<(f32, f32)> {
 }
 
 /// An error of the Rerun adapter that says what it was doing.
-pub(crate) fn rerr(what: &str, e: impl std::fmt::Display) -> Error {
-    Error::Other(format!("Rerun recording: {what}: {e}"))
+pub(crate) fn rerr(what: &str, e: rerun::RecordingStreamError) -> Error {
+    Error::Recording { what: what.to_string(), source: std::sync::Arc::new(e) }
 }
 
 #[cfg(test)]

@@ -14,7 +14,7 @@
 //! of the same name.
 
 use super::Scenario;
-use crate::error::{Error, Result};
+use crate::error::{read_error, Error, Result};
 use std::path::{Path, PathBuf};
 
 include!(concat!(env!("OUT_DIR"), "/bundled_scenarios.rs"));
@@ -46,8 +46,7 @@ impl Origin {
     pub fn text(&self) -> Result<String> {
         match self {
             Origin::Bundled(n) => bundled_text(n).map(str::to_string).ok_or_else(|| unknown(n)),
-            Origin::File(p) => std::fs::read_to_string(p)
-                .map_err(|e| Error::Io { path: p.display().to_string(), reason: e.to_string() }),
+            Origin::File(p) => std::fs::read_to_string(p).map_err(|e| read_error("scenario file", p, e)),
         }
     }
 
@@ -85,12 +84,9 @@ fn bundled_origin(name: &str) -> Option<Origin> {
 }
 
 fn unknown(name: &str) -> Error {
-    Error::Io {
-        path: name.to_string(),
-        reason: format!(
-            "no such file, and not the name of a scenario (bundled: {}; `pfclab scenarios` lists them)",
-            bundled_names().join(", ")
-        ),
+    Error::UnknownScenario {
+        name: name.to_string(),
+        bundled: bundled_names().into_iter().map(str::to_string).collect(),
     }
 }
 
@@ -121,8 +117,7 @@ fn local_files(dir: &Path) -> Result<Vec<PathBuf>> {
     if !dir.is_dir() {
         return Ok(Vec::new());
     }
-    let rd =
-        std::fs::read_dir(dir).map_err(|e| Error::Io { path: dir.display().to_string(), reason: e.to_string() })?;
+    let rd = std::fs::read_dir(dir).map_err(|e| read_error("scenario file", dir, e))?;
     let mut v: Vec<PathBuf> = rd
         .filter_map(|e| e.ok())
         .map(|e| e.path())
@@ -171,7 +166,7 @@ pub fn resolve_origin(arg: &Path, local_dir: &Path) -> Result<Origin> {
     }
     let s = arg.to_string_lossy();
     if arg.exists() {
-        return Err(Error::Io { path: s.into_owned(), reason: "is not a file".into() });
+        return Err(Error::NotAFile { path: arg.to_path_buf() });
     }
     // a name is one path component
     if arg.components().count() == 1 && !s.is_empty() {

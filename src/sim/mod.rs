@@ -12,7 +12,7 @@ pub mod verdict;
 pub mod wsolve;
 
 use crate::analysis;
-use crate::error::{Error, Result};
+use crate::error::{invalid, Error, Result};
 use crate::model::friction::Friction;
 use crate::model::shaft::Shaft;
 use crate::scenario::{limits, ControllerKind, Scenario};
@@ -140,9 +140,11 @@ fn controller_from_core_opt(design: &Scenario, core: Option<&analysis::Core>) ->
         ControllerKind::Pi => Controller::Pi { kp: c.kp, ti: c.ti },
         ControllerKind::None => Controller::None,
         ControllerKind::Pfc => {
-            let core = core.ok_or_else(|| Error::Other("the PFC controller needs the analysis".into()))?;
-            let d =
-                core.design.as_ref().map_err(|e| Error::Other(format!("the PFC controller needs a design: {e}")))?;
+            let core = core.ok_or_else(|| Error::Usage("the PFC controller needs the analysis".into()))?;
+            let d = core.design.as_ref().map_err(|e| Error::NeedsDesign {
+                what: "the PFC controller needs a design".into(),
+                source: Box::new(e.clone()),
+            })?;
             let sign = d.aspr_reduced.feedback_sign();
             Controller::Pfc {
                 f: analysis::pfc_statespace(&d.pfc)?,
@@ -165,10 +167,14 @@ pub(crate) fn initial_gain(design: &Scenario, core: &analysis::Core, d: &analysi
     }
     let gs = analysis::pfc_margins(&core.plant, &core.poles, &core.zeros, &d.pfc, d.aspr_reduced.feedback_sign())?;
     let ks = gs.k_star().ok_or_else(|| {
-        Error::Other(format!(
-            "controller.gain_floor = {}: the full-order P + F has no k* (no gain stabilizes it for all larger gains; {} RHP zeros)",
-            c.gain_floor, gs.z_inf
-        ))
+        invalid(
+            "controller.gain_floor",
+            c.gain_floor,
+            &format!(
+                "the full-order P + F has no k* (no gain stabilizes it for all larger gains; {} RHP zeros)",
+                gs.z_inf
+            ),
+        )
     })?;
     Ok(c.k0.max(c.gain_floor * ks))
 }

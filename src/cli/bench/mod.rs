@@ -7,6 +7,7 @@ use pfclab::error::{Error, Result};
 use pfclab::scenario::Scenario;
 use std::fmt::Write;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// The arguments of `pfclab bench`.
@@ -62,8 +63,10 @@ pub struct Args {
 pub fn run(a: Args) -> Result<()> {
     let reps = a.reps.max(1);
     if let Some(p) = a.report {
-        let exe = std::env::current_exe()
-            .map_err(|e| Error::Other(format!("bench --report: cannot find this binary: {e}")))?;
+        let exe = std::env::current_exe().map_err(|e| Error::Process {
+            what: "bench --report: cannot find this binary".into(),
+            source: Arc::new(e),
+        })?;
         report::write_report(&exe, &p, a.only.as_deref())?;
         println!("wrote {}", p.display());
     } else if let Some(p) = a.export {
@@ -103,7 +106,7 @@ fn gui_bench(
     _: Option<f64>,
     _: Antialias,
 ) -> Result<String> {
-    Err(Error::Other("bench --gui needs the `gui` feature".into()))
+    Err(Error::Unavailable("bench --gui needs the `gui` feature".into()))
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -329,7 +332,7 @@ pub fn export_model(scenario: &std::path::Path, n: usize, t_end: Option<f64>) ->
     }
     sc.validate()?;
     if sc.noise.variance > 0.0 || !sc.disturbances.is_empty() || !sc.cases.is_empty() {
-        return Err(pfclab::Error::Other(
+        return Err(pfclab::Error::Usage(
             "bench --export: only scenarios without noise, disturbances and cases".into(),
         ));
     }

@@ -8,6 +8,7 @@ use pfclab::error::{Error, Result};
 use std::fmt::Write;
 use std::path::Path;
 use std::process::Command;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// One row of the report: a title, the environment the command runs with, and its arguments.
@@ -209,7 +210,7 @@ pub fn write_report(exe: &Path, path: &Path, only: Option<&str>) -> Result<()> {
         .collect();
     if rows.is_empty() {
         let titles: Vec<&str> = ROWS.iter().map(|r| r.title).collect();
-        return Err(Error::Other(format!(
+        return Err(Error::Usage(format!(
             "bench --report --only: no row matches; the rows are: {}",
             titles.join("; ")
         )));
@@ -249,17 +250,18 @@ pub fn write_report(exe: &Path, path: &Path, only: Option<&str>) -> Result<()> {
         for (k, v) in row.env {
             cmd.env(k, v);
         }
-        let out =
-            cmd.output().map_err(|e| Error::Other(format!("bench --report: cannot run {}: {e}", exe.display())))?;
+        let out = cmd.output().map_err(|e| Error::Process {
+            what: format!("bench --report: cannot run {}", exe.display()),
+            source: Arc::new(e),
+        })?;
         let wall = t.elapsed().as_secs_f64();
         let cpu = children_cpu_s() - cpu0;
         let text = String::from_utf8_lossy(&out.stdout);
         if !out.status.success() {
-            return Err(Error::Other(format!(
-                "bench --report: `{}` failed: {}",
-                shown(row),
-                String::from_utf8_lossy(&out.stderr).trim()
-            )));
+            return Err(Error::CommandFailed {
+                command: shown(row),
+                stderr: String::from_utf8_lossy(&out.stderr).trim().to_string(),
+            });
         }
         let _ = writeln!(md, "## {}\n\n{}.\n\n```sh\n{}\n```\n", row.title, row.what, shown(row));
         let _ = write!(md, "wall time {wall:.1} s, CPU time {cpu:.1} s");
