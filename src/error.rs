@@ -5,7 +5,9 @@
 //! `error: …` line) does not repeat it.
 //!
 //! Causes that are not `Clone` are held in an [`Arc`], so that `Error` stays `Clone` (the app
-//! keeps and copies errors).
+//! keeps and copies errors): match the variant to get the typed cause (`Error::Io { source,
+//! .. }` gives the `std::io::Error`); through `source()` it is the `Arc`, whose own `source()`
+//! is the cause's.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -64,9 +66,9 @@ pub enum Error {
         source: toml::de::Error,
     },
 
-    /// Writing an output file, or creating a folder, failed (nothing is left under `path`:
-    /// writers go through a temporary file in the same folder that is renamed at the end,
-    /// see [`crate::fsio`]).
+    /// Writing an output file failed (nothing is left under `path`: writers go through a
+    /// temporary file in the same folder that is renamed at the end, see [`crate::fsio`]);
+    /// also `bench --report`'s `out/` folder that could not be made.
     #[error("cannot write {what} {}: {source}", .path.display())]
     Write {
         /// What the file is ("the CSV file", "the atlas file", …).
@@ -380,3 +382,56 @@ const _: fn() = || {
     fn send_sync_clone<T: Send + Sync + Clone + 'static>() {}
     send_sync_clone::<Error>();
 };
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::error::Error as _;
+
+    /// Every cause in the chain of `e`, outermost first.
+    fn chain(e: &Error) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut cause = e.source();
+        while let Some(c) = cause {
+            out.push(c.to_string());
+            cause = c.source();
+        }
+        out
+    }
+
+    #[test]
+    fn causes_are_kept_and_already_in_the_message() {
+        let io = std::io::Error::from(std::io::ErrorKind::NotFound);
+        let e = read_error("the atlas file", Path::new("a.jsonl"), io);
+        assert_eq!(e.to_string(), "cannot read the atlas file a.jsonl: entity not found");
+        assert!(matches!(&e, Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound));
+        assert!(e.source().and_then(|c| c.downcast_ref::<Arc<std::io::Error>>()).is_some());
+        let toml = toml::from_str::<toml::Table>("a = = 1").unwrap_err();
+        let parse = Error::Parse { path: "x.toml".into(), source: toml.clone() };
+        assert_eq!(parse.to_string(), format!("scenario x.toml: {toml}"));
+        let design = Error::Design("PFC design: improper plant (deg M = 3 > deg D = 2)".into());
+        let needs = Error::NeedsDesign { what: "the PFC design failed".into(), source: Box::new(design.clone()) };
+        assert_eq!(needs.to_string(), format!("the PFC design failed: {design}"));
+        for e in [e, parse, needs] {
+            let causes = chain(&e);
+            assert!(!causes.is_empty(), "{e}");
+            // a printer of the causes (the CLI's `error:` line) adds nothing to the message
+            assert!(causes.iter().all(|c| e.to_string().contains(c.trim_end())), "{e}: {causes:?}");
+        }
+    }
+
+    #[test]
+    fn a_missing_folder_says_the_hint_after_a_space() {
+        let e = |hint: &str| Error::MissingFolder {
+            what: "the CSV file".into(),
+            path: "out/x/a.csv".into(),
+            folder: "out/x".into(),
+            hint: hint.into(),
+        };
+        assert_eq!(e("").to_string(), "cannot write the CSV file out/x/a.csv: the folder out/x does not exist");
+        assert_eq!(
+            e("(hint)").to_string(),
+            "cannot write the CSV file out/x/a.csv: the folder out/x does not exist (hint)"
+        );
+    }
+}
