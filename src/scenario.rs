@@ -601,6 +601,22 @@ impl Scenario {
         Self { name: "paper".into(), ..Default::default() }
     }
 
+    /// Index of the nominal case of a multi-case scenario: the first case without parameter
+    /// overrides (the first case if all have some).
+    pub fn nominal_case(&self) -> usize {
+        self.cases
+            .iter()
+            .position(|c| {
+                c.tau_st.is_none()
+                    && c.j2.is_none()
+                    && c.j1.is_none()
+                    && c.tau_co.is_none()
+                    && c.tau_vi.is_none()
+                    && c.beta.is_none()
+            })
+            .unwrap_or(0)
+    }
+
     /// Parses a scenario from TOML text; `origin` names the source in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self> {
         let mut s: Scenario =

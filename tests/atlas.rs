@@ -151,16 +151,10 @@ fn compare_ld_adds_a_design() {
     let mut sc = sc;
     sc.sim.t_end = 12.0;
     (sc.sim.rtol, sc.sim.atol) = (1e-4, 1e-5);
-    let alt = atlas::LdChoice {
-        name: "faster".into(),
-        factors: vec![
-            vec![1.0, 1.6],
-            vec![1.0, 0.8, 0.3],
-            vec![1.0, 2.5, 3.2],
-            vec![1.0, 4.7, 44.3],
-            vec![1.0, 5.0, 51.0],
-        ],
-    };
+    // the paper's L_d with a faster real root
+    let mut factors = sc.design.ld_factors.clone();
+    factors[0] = vec![1.0, 1.6];
+    let alt = atlas::LdChoice { name: "faster".into(), factors };
     let axes = vec![Axis::parse("tau_st=1:1:1", &sc).unwrap(), Axis::parse("J2=0.5:1.5:2", &sc).unwrap()];
     let at = atlas::compute(&sc, &AtlasSpec { compare: vec![alt], jobs: Some(1), ..AtlasSpec::grid(axes) }).unwrap();
     assert_eq!(at.designs.len(), 2);

@@ -81,15 +81,8 @@ fn run_all_prints_the_summary() {
     // the scenarios' own t_end: a shorter one would put scenario1-disturbance's pulses
     // (60 s, 90 s) after the end of the run, which is an error
     let s = Pfclab::new(["run", "--all"]).ok();
-    for name in [
-        "pi-kp405",
-        "pi-kp2e5",
-        "scenario1-tracking",
-        "scenario1-disturbance",
-        "scenario2-noise",
-        "scenario3-robustness",
-        "case 9",
-    ] {
+    // the paper's runs (the set of `pfclab figures`) and the last case of scenario 3
+    for name in pfclab::figures::PAPER_SET.into_iter().chain(["case 9"]) {
         assert!(s.contains(name), "{name} missing:\n{s}");
     }
 }

@@ -384,7 +384,7 @@ fn every_case_of_scenario3_has_its_own_path() {
             [format!("φ̇₀ (motor) [rad/s]: {}", c.name)]
         );
     }
-    assert_eq!(record::nominal_case(&sc), 0);
+    assert_eq!(sc.nominal_case(), 0);
     assert!(r.has_blueprint());
     // the views: every case's φ̇0, φ̇L and k(t), the nominal case's field, 3D shaft and poles;
     // each query selects data

@@ -49,6 +49,45 @@ fn group(ui: &mut Ui, title: &str, add: impl FnOnce(&mut Ui)) {
     egui::CollapsingHeader::new(RichText::new(title).strong()).default_open(true).show(ui, add);
 }
 
+/// One row of radio buttons choosing `v`, after `label` if it is not empty.
+fn radios<T: PartialEq + Copy>(ui: &mut Ui, t: &mut Touch, label: &str, v: &mut T, options: &[(T, &str)]) {
+    let before = *v;
+    ui.horizontal(|ui| {
+        if !label.is_empty() {
+            ui.label(label);
+        }
+        for &(o, text) in options {
+            ui.radio_value(v, o, text);
+        }
+    });
+    t.changed |= before != *v;
+}
+
+/// A labelled one-line text field (a path to write to).
+fn path_field(ui: &mut Ui, label: &str, text: &mut String, width: Option<f32>) {
+    ui.horizontal(|ui| {
+        let l = ui.label(label);
+        let mut edit = egui::TextEdit::singleline(text);
+        if let Some(w) = width {
+            edit = edit.desired_width(w);
+        }
+        ui.add(edit).labelled_by(l.id);
+    });
+}
+
+/// The outcome of an export or save: a small note, or the error in red.
+fn outcome(ui: &mut Ui, msg: &Option<std::result::Result<String, String>>) {
+    match msg {
+        Some(Ok(m)) => {
+            ui.label(RichText::new(m).small());
+        }
+        Some(Err(m)) => {
+            ui.colored_label(egui::Color32::LIGHT_RED, m);
+        }
+        None => {}
+    }
+}
+
 impl App {
     /// Draws the controls; sends a request when something changed.
     pub(super) fn controls(&mut self, ui: &mut Ui) {
@@ -127,10 +166,7 @@ impl App {
             slider(ui, t, &mut self.params.sc.sim.rtol, 1e-9, 1e-2, "accurate rtol", "", true);
             slider(ui, t, &mut self.params.sc.sim.atol, 1e-10, 1e-2, "accurate atol", "rad/s", true);
             ui.separator();
-            ui.horizontal(|ui| {
-                let l = ui.label("export to");
-                ui.text_edit_singleline(&mut self.export_path).labelled_by(l.id);
-            });
+            path_field(ui, "export to", &mut self.export_path, None);
             if ui.button("Export scenario TOML").on_hover_text("the parameters of the simulation shown, tolerances included: `pfclab run FILE` reproduces its measures").clicked() {
                 let p = std::path::PathBuf::from(&self.export_path);
                 self.export_msg = Some(match self.export(&p) {
@@ -138,15 +174,7 @@ impl App {
                     Err(e) => Err(e.to_string()),
                 });
             }
-            match &self.export_msg {
-                Some(Ok(m)) => {
-                    ui.label(RichText::new(m).small());
-                }
-                Some(Err(m)) => {
-                    ui.colored_label(egui::Color32::LIGHT_RED, m);
-                }
-                None => {}
-            }
+            outcome(ui, &self.export_msg);
         });
         self.rerun_group(ui);
     }
@@ -205,36 +233,20 @@ impl App {
                     self.rerun_msg = Some(Ok("stopped streaming".into()));
                 }
             }
-            ui.horizontal(|ui| {
-                let l = ui.label("session file");
-                ui.add(egui::TextEdit::singleline(&mut self.rrd_path).desired_width(170.0)).labelled_by(l.id);
-            });
+            path_field(ui, "session file", &mut self.rrd_path, Some(170.0));
             if ui.button("Save session to .rrd").clicked() {
                 let p = std::path::PathBuf::from(&self.rrd_path);
                 self.save_session(&p);
             }
-            match &self.rerun_msg {
-                Some(Ok(m)) => {
-                    ui.label(RichText::new(m).small());
-                }
-                Some(Err(m)) => {
-                    ui.colored_label(egui::Color32::LIGHT_RED, m);
-                }
-                None => {}
-            }
+            outcome(ui, &self.rerun_msg);
         });
     }
 }
 
 fn plant_group(ui: &mut Ui, t: &mut Touch, sc: &mut Scenario) {
     group(ui, "Plant", |ui| {
-        let before = sc.design.linearize;
-        ui.horizontal(|ui| {
-            ui.label("linearize at");
-            ui.radio_value(&mut sc.design.linearize, Linearize::DesignSlope, "design slope");
-            ui.radio_value(&mut sc.design.linearize, Linearize::OperatingSpeed, "operating speed");
-        });
-        t.changed |= before != sc.design.linearize;
+        let options = [(Linearize::DesignSlope, "design slope"), (Linearize::OperatingSpeed, "operating speed")];
+        radios(ui, t, "linearize at", &mut sc.design.linearize, &options);
         ui.add_enabled_ui(sc.design.linearize == Linearize::DesignSlope, |ui| {
             slider(ui, t, &mut sc.design.design_slope, -150.0, 30.0, "k_fr", "N m s", false);
         });
@@ -245,26 +257,16 @@ fn plant_group(ui: &mut Ui, t: &mut Touch, sc: &mut Scenario) {
         slider(ui, t, &mut sc.friction.tau_co, 0.0, 1000.0, "τ_co", "N m", false);
         slider(ui, t, &mut sc.plant.beta, 0.0, 2e4, "β", "N m s", true);
         slider_usize(ui, t, &mut sc.plant.n, 10, 400, "n (grid intervals)");
-        let before = sc.plant.motor_damping;
-        ui.horizontal(|ui| {
-            ui.label("d1");
-            ui.radio_value(&mut sc.plant.motor_damping, MotorDamping::Paper, "paper's form");
-            ui.radio_value(&mut sc.plant.motor_damping, MotorDamping::Derived, "derived form");
-        });
-        t.changed |= before != sc.plant.motor_damping;
+        let options = [(MotorDamping::Paper, "paper's form"), (MotorDamping::Derived, "derived form")];
+        radios(ui, t, "d1", &mut sc.plant.motor_damping, &options);
     });
 }
 
 fn design_group(ui: &mut Ui, t: &mut Touch, sc: &mut Scenario) {
     group(ui, "Design (PFC)", |ui| {
         slider_usize(ui, t, &mut sc.design.reduced_order, 1, 12, "reduced order n_r");
-        let before = sc.design.mode_selection;
-        ui.horizontal(|ui| {
-            ui.label("keep modes");
-            ui.radio_value(&mut sc.design.mode_selection, ModeSelection::Lowest, "lowest");
-            ui.radio_value(&mut sc.design.mode_selection, ModeSelection::Dominance, "dominant");
-        });
-        t.changed |= before != sc.design.mode_selection;
+        let options = [(ModeSelection::Lowest, "lowest"), (ModeSelection::Dominance, "dominant")];
+        radios(ui, t, "keep modes", &mut sc.design.mode_selection, &options);
         let deg: usize = sc.design.ld_factors.iter().map(|f| f.len().saturating_sub(1)).sum();
         ui.label(format!("roots of L_d (degree {deg}; (21) needs 2 n_r − 1 = {})", 2 * sc.design.reduced_order - 1));
         for (i, f) in sc.design.ld_factors.iter_mut().enumerate() {
@@ -307,13 +309,9 @@ fn design_group(ui: &mut Ui, t: &mut Touch, sc: &mut Scenario) {
 
 fn controller_group(ui: &mut Ui, t: &mut Touch, sc: &mut Scenario) {
     group(ui, "Controller", |ui| {
-        let before = sc.controller.kind;
-        ui.horizontal(|ui| {
-            ui.radio_value(&mut sc.controller.kind, ControllerKind::Pfc, "PFC + λ-tracking");
-            ui.radio_value(&mut sc.controller.kind, ControllerKind::Pi, "PI");
-            ui.radio_value(&mut sc.controller.kind, ControllerKind::None, "none");
-        });
-        t.changed |= before != sc.controller.kind;
+        let options =
+            [(ControllerKind::Pfc, "PFC + λ-tracking"), (ControllerKind::Pi, "PI"), (ControllerKind::None, "none")];
+        radios(ui, t, "", &mut sc.controller.kind, &options);
         match sc.controller.kind {
             ControllerKind::Pfc => {
                 slider(ui, t, &mut sc.controller.lambda, 1e-3, 1.0, "λ", "rad/s", true);

@@ -25,6 +25,11 @@ fn pts(v: &[C64]) -> PlotPoints<'static> {
     v.iter().map(|z| [z.re, z.im]).collect()
 }
 
+/// Poles or zeros as markers of `shape` (zeros: `.filled(false)` on the result).
+fn marker(name: impl Into<String>, v: &[C64], shape: MarkerShape, radius: f32, color: Color32) -> Points<'static> {
+    Points::new(name, pts(v)).shape(shape).radius(radius).color(color)
+}
+
 fn lin(x: &[f64], y: &[f64]) -> PlotPoints<'static> {
     x.iter().zip(y).map(|(&a, &b)| [a, b]).collect()
 }
@@ -235,52 +240,21 @@ fn pole_zero(ui: &mut Ui, a: &AnalysisView, sim: Option<&SimView>, w: f32, h: f3
         .custom_x_axes(x_axis("Re s [1/s]"))
         .show(ui, |p| {
             p.span(Span::new("RHP", 0.0..=1e6).fill(RHP));
-            p.points(Points::new("P poles", pts(&a.poles)).shape(MarkerShape::Cross).radius(4.0).color(C_FULL));
-            p.points(
-                Points::new("P zeros", pts(&a.zeros))
-                    .shape(MarkerShape::Circle)
-                    .filled(false)
-                    .radius(4.0)
-                    .color(C_FULL),
-            );
-            p.points(
-                Points::new("P_r poles", pts(&a.reduced_poles)).shape(MarkerShape::Cross).radius(6.0).color(C_RED),
-            );
-            p.points(
-                Points::new("P_r zeros", pts(&a.reduced_zeros))
-                    .shape(MarkerShape::Circle)
-                    .filled(false)
-                    .radius(6.0)
-                    .color(C_RED),
-            );
+            p.points(marker("P poles", &a.poles, MarkerShape::Cross, 4.0, C_FULL));
+            p.points(marker("P zeros", &a.zeros, MarkerShape::Circle, 4.0, C_FULL).filled(false));
+            p.points(marker("P_r poles", &a.reduced_poles, MarkerShape::Cross, 6.0, C_RED));
+            p.points(marker("P_r zeros", &a.reduced_zeros, MarkerShape::Circle, 6.0, C_RED).filled(false));
             if let Ok(f) = &a.pfc {
-                p.points(Points::new("F poles", pts(&f.poles)).shape(MarkerShape::Diamond).radius(5.0).color(C_F));
-                p.points(
-                    Points::new("F zeros", pts(&f.zeros))
-                        .shape(MarkerShape::Square)
-                        .filled(false)
-                        .radius(5.0)
-                        .color(C_F),
-                );
-                p.points(
-                    Points::new("P_r+F zeros", pts(&f.ptilde_zeros)).shape(MarkerShape::Circle).radius(3.5).color(C_PT),
-                );
+                p.points(marker("F poles", &f.poles, MarkerShape::Diamond, 5.0, C_F));
+                p.points(marker("F zeros", &f.zeros, MarkerShape::Square, 5.0, C_F).filled(false));
+                p.points(marker("P_r+F zeros", &f.ptilde_zeros, MarkerShape::Circle, 3.5, C_PT));
             }
             if let Some(v) = sim.and_then(|s| s.cases.first()).and_then(|c| c.verdict.as_ref()) {
                 let (st, un): (Vec<C64>, Vec<C64>) = v.cl_poles.iter().partition(|z| z.re < 0.0);
-                p.points(
-                    Points::new("closed loop at k_final (full order)", pts(&st))
-                        .shape(MarkerShape::Plus)
-                        .radius(3.0)
-                        .color(Color32::GRAY),
-                );
+                p.points(marker("closed loop at k_final (full order)", &st, MarkerShape::Plus, 3.0, Color32::GRAY));
                 if !un.is_empty() {
-                    p.points(
-                        Points::new(format!("  unstable: {} mode(s)", v.unstable_modes), pts(&un))
-                            .shape(MarkerShape::Plus)
-                            .radius(5.0)
-                            .color(Color32::from_rgb(255, 60, 60)),
-                    );
+                    let name = format!("  unstable: {} mode(s)", v.unstable_modes);
+                    p.points(marker(name, &un, MarkerShape::Plus, 5.0, Color32::from_rgb(255, 60, 60)));
                 }
             }
         });
@@ -336,21 +310,10 @@ fn root_locus(
                     .collect();
                 p.points(Points::new("closed-loop poles over k", all).radius(1.5).color(Color32::GRAY));
                 if let Ok(f) = &a.pfc {
+                    let open = [a.reduced_poles.clone(), f.poles.clone()].concat();
+                    p.points(marker("open-loop poles (k = 0)", &open, MarkerShape::Cross, 5.0, C_RED));
                     p.points(
-                        Points::new(
-                            "open-loop poles (k = 0)",
-                            pts(&[a.reduced_poles.clone(), f.poles.clone()].concat()),
-                        )
-                        .shape(MarkerShape::Cross)
-                        .radius(5.0)
-                        .color(C_RED),
-                    );
-                    p.points(
-                        Points::new("P_r+F zeros (k large)", pts(&f.ptilde_zeros))
-                            .shape(MarkerShape::Circle)
-                            .filled(false)
-                            .radius(5.0)
-                            .color(C_PT),
+                        marker("P_r+F zeros (k large)", &f.ptilde_zeros, MarkerShape::Circle, 5.0, C_PT).filled(false),
                     );
                 }
                 if let Some(s) = sim {
@@ -365,29 +328,24 @@ fn bode(ui: &mut Ui, a: &AnalysisView, w: f32, h: f32) {
     let x: Vec<f64> = a.bode_full.omega.iter().map(|w| w.log10()).collect();
     let link = egui::Id::unique("bode-x");
     let hm = h * 0.55;
-    Plot::new("bode-mag")
-        .width(w)
-        .height(hm)
-        .legend(legend(ui, Corner::RightTop))
-        .link_axis(link, [true, false])
-        .x_grid_spacer(egui_plot::log_grid_spacer(10))
-        .custom_x_axes(x_log_axis(""))
-        .y_axis_label("|P| [dB]")
-        .show(ui, |p| {
-            p.line(trace("full (n)", lin(&x, &a.bode_full.mag_db)).color(C_FULL));
-            p.line(trace(format!("reduced (n_r = {})", a.reduced_order), lin(&x, &a.bode_reduced.mag_db)).color(C_RED));
-        });
-    Plot::new("bode-phase")
-        .width(w)
-        .height(h - hm - 4.0)
-        .link_axis(link, [true, false])
-        .x_grid_spacer(egui_plot::log_grid_spacer(10))
-        .custom_x_axes(x_log_axis("ω [rad/s]"))
-        .y_axis_label("phase [deg]")
-        .show(ui, |p| {
-            p.line(trace("full", lin(&x, &a.bode_full.phase_deg)).color(C_FULL));
-            p.line(trace("reduced", lin(&x, &a.bode_reduced.phase_deg)).color(C_RED));
-        });
+    // magnitude over phase, on one ω axis
+    let plot = |id: &str, height: f32, x_label: &str, y_label: &str| {
+        Plot::new(id)
+            .width(w)
+            .height(height)
+            .link_axis(link, [true, false])
+            .x_grid_spacer(egui_plot::log_grid_spacer(10))
+            .custom_x_axes(x_log_axis(x_label))
+            .y_axis_label(y_label)
+    };
+    plot("bode-mag", hm, "", "|P| [dB]").legend(legend(ui, Corner::RightTop)).show(ui, |p| {
+        p.line(trace("full (n)", lin(&x, &a.bode_full.mag_db)).color(C_FULL));
+        p.line(trace(format!("reduced (n_r = {})", a.reduced_order), lin(&x, &a.bode_reduced.mag_db)).color(C_RED));
+    });
+    plot("bode-phase", h - hm - 4.0, "ω [rad/s]", "phase [deg]").show(ui, |p| {
+        p.line(trace("full", lin(&x, &a.bode_full.phase_deg)).color(C_FULL));
+        p.line(trace("reduced", lin(&x, &a.bode_reduced.phase_deg)).color(C_RED));
+    });
 }
 
 /// A plot's legend in `corner`. When the UI is zoomed as much as presenter mode zooms it

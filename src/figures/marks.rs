@@ -58,71 +58,37 @@ fn ink<S: plotters_backend::BackendTextStyle>(style: &S, text: &str) -> std::res
     Ok(buf)
 }
 
+/// Methods of [`DrawingBackend`] that `Marks` hands to the wrapped backend as they are: each
+/// `fn name<generics>(arguments);` becomes `fn name(&mut self, arguments)` calling
+/// `self.0.name(arguments)`.
+macro_rules! forward {
+    ($(fn $name:ident $(<$($g:ident: $bound:path),+>)? ($($arg:ident: $ty:ty),*);)*) => {
+        $(
+            fn $name $(<$($g: $bound),+>)? (
+                &mut self,
+                $($arg: $ty),*
+            ) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
+                self.0.$name($($arg),*)
+            }
+        )*
+    };
+}
+
 impl<B: DrawingBackend> DrawingBackend for Marks<B> {
     type ErrorType = B::ErrorType;
     fn get_size(&self) -> (u32, u32) {
         self.0.get_size()
     }
-    fn ensure_prepared(&mut self) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
-        self.0.ensure_prepared()
-    }
-    fn present(&mut self) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
-        self.0.present()
-    }
-    fn draw_pixel(
-        &mut self,
-        p: BackendCoord,
-        c: plotters_backend::BackendColor,
-    ) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
-        self.0.draw_pixel(p, c)
-    }
-    fn draw_line<S: plotters_backend::BackendStyle>(
-        &mut self,
-        a: BackendCoord,
-        b: BackendCoord,
-        s: &S,
-    ) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
-        self.0.draw_line(a, b, s)
-    }
-    fn draw_rect<S: plotters_backend::BackendStyle>(
-        &mut self,
-        a: BackendCoord,
-        b: BackendCoord,
-        s: &S,
-        fill: bool,
-    ) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
-        self.0.draw_rect(a, b, s, fill)
-    }
-    fn draw_path<S: plotters_backend::BackendStyle, I: IntoIterator<Item = BackendCoord>>(
-        &mut self,
-        path: I,
-        s: &S,
-    ) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
-        self.0.draw_path(path, s)
-    }
-    fn draw_circle<S: plotters_backend::BackendStyle>(
-        &mut self,
-        c: BackendCoord,
-        r: u32,
-        s: &S,
-        fill: bool,
-    ) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
-        self.0.draw_circle(c, r, s, fill)
-    }
-    fn fill_polygon<S: plotters_backend::BackendStyle, I: IntoIterator<Item = BackendCoord>>(
-        &mut self,
-        v: I,
-        s: &S,
-    ) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
-        self.0.fill_polygon(v, s)
-    }
-    fn blit_bitmap(
-        &mut self,
-        pos: BackendCoord,
-        size: (u32, u32),
-        src: &[u8],
-    ) -> std::result::Result<(), DrawingErrorKind<B::ErrorType>> {
-        self.0.blit_bitmap(pos, size, src)
+    forward! {
+        fn ensure_prepared();
+        fn present();
+        fn draw_pixel(p: BackendCoord, c: plotters_backend::BackendColor);
+        fn draw_line<S: plotters_backend::BackendStyle>(a: BackendCoord, b: BackendCoord, s: &S);
+        fn draw_rect<S: plotters_backend::BackendStyle>(a: BackendCoord, b: BackendCoord, s: &S, fill: bool);
+        fn draw_path<S: plotters_backend::BackendStyle, I: IntoIterator<Item = BackendCoord>>(path: I, s: &S);
+        fn draw_circle<S: plotters_backend::BackendStyle>(c: BackendCoord, r: u32, s: &S, fill: bool);
+        fn fill_polygon<S: plotters_backend::BackendStyle, I: IntoIterator<Item = BackendCoord>>(v: I, s: &S);
+        fn blit_bitmap(pos: BackendCoord, size: (u32, u32), src: &[u8]);
     }
     fn estimate_text_size<S: plotters_backend::BackendTextStyle>(
         &self,

@@ -9,21 +9,6 @@ use crate::scenario::{ControllerKind, Scenario};
 use crate::signal::Signal;
 use crate::sim::CaseResult;
 
-/// The case without factors (the nominal one), else the first.
-fn nominal(sc: &Scenario) -> usize {
-    sc.cases
-        .iter()
-        .position(|c| {
-            c.tau_st.is_none()
-                && c.j2.is_none()
-                && c.j1.is_none()
-                && c.tau_co.is_none()
-                && c.tau_vi.is_none()
-                && c.beta.is_none()
-        })
-        .unwrap_or(0)
-}
-
 fn tr(c: &CaseResult, v: &[f64]) -> Vec<(f64, f64)> {
     c.trace.t.iter().zip(v).map(|(a, b)| (*a, *b)).collect()
 }
@@ -131,7 +116,7 @@ pub fn run_figures(sc: &Scenario, runs: &[CaseResult]) -> Result<Vec<Figure>> {
             });
         }
         ControllerKind::Pfc if runs.len() > 1 => {
-            let nom = nominal(sc);
+            let nom = sc.nominal_case();
             let mut series = Vec::new();
             for (i, r) in runs.iter().enumerate() {
                 let (name, color, mark) = if i == nom {
@@ -237,7 +222,7 @@ pub fn run_figures(sc: &Scenario, runs: &[CaseResult]) -> Result<Vec<Figure>> {
         }
     }
     // the field (Fig. 12) of the first / nominal case
-    let c = &runs[if runs.len() > 1 { nominal(sc) } else { 0 }];
+    let c = &runs[if runs.len() > 1 { sc.nominal_case() } else { 0 }];
     // of the paper's scenarios only Fig. 12 (scenario 1) and the stick–slip of Fig. 6
     if let Some(h) = heat(sc, c).filter(|_| matches!(num, None | Some(11) | Some(6))) {
         out.push(Figure {

@@ -1,7 +1,7 @@
 //! The default layouts (blueprints) sent with each recording: a newcomer sees the signals,
 //! the shaft's field, the pole–zero map and the report without arranging anything.
 
-use super::{nominal_case, shaft3d, Kind, KFR, SIM_TIME};
+use super::{shaft3d, Kind, KFR, SIM_TIME};
 use crate::scenario::Scenario;
 use crate::signal::Signal;
 use rerun::blueprint::components::PanelState;
@@ -35,7 +35,7 @@ fn unit_of(sigs: &[Signal]) -> &'static str {
 fn run_layout(sc: &Scenario, cases: &[String]) -> (ContainerLike, EntityPath) {
     let speeds = [Signal::R, Signal::Yr, Signal::Omega0, Signal::OmegaL, Signal::Ytilde];
     let n_cases = cases.len();
-    let nom = if n_cases > 1 { nominal_case(sc).min(n_cases - 1) } else { 0 };
+    let nom = if n_cases > 1 { sc.nominal_case().min(n_cases - 1) } else { 0 };
     let p = cases.get(nom).cloned().unwrap_or_default();
     let left: ContainerLike = if n_cases <= 1 {
         Vertical::new([

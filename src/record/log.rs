@@ -3,7 +3,7 @@
 //! does not change with a timeline is logged static. Non-finite values are left out.
 
 use super::style::{points, ramp, signal_color, tensor1, ui, PzSet, BLUE, CASE_PALETTE, GRAY, RED};
-use super::{case_prefixes, kfr_scale, kfr_tick, nominal_case, KFR, SIM_TIME};
+use super::{case_prefixes, kfr_scale, kfr_tick, KFR, SIM_TIME};
 use crate::analysis::{Analysis, Core};
 use crate::design::pfc::AsprCheck;
 use crate::linear::poly::{self, fmt_g};
@@ -53,7 +53,7 @@ fn series(
 /// (and the case's name when there are several), which the views' legends show.
 pub fn run(rec: &RecordingStream, sc: &Scenario, cases: &[CaseResult]) -> R<()> {
     let n = cases.len();
-    let nom = nominal_case(sc);
+    let nom = sc.nominal_case();
     for ((i, c), p) in cases.iter().enumerate().zip(case_prefixes(cases)) {
         let nominal = n <= 1 || i == nom;
         let tr = &c.trace;

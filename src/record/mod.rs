@@ -336,22 +336,6 @@ pub fn case_prefixes(cases: &[CaseResult]) -> Vec<String> {
     case_slugs(&cases.iter().map(|c| c.name.as_str()).collect::<Vec<_>>()).iter().map(|c| case_prefix(c)).collect()
 }
 
-/// Index of the nominal case of a multi-case scenario: the first case without parameter
-/// overrides (the first case if all have some).
-pub fn nominal_case(sc: &Scenario) -> usize {
-    sc.cases
-        .iter()
-        .position(|c| {
-            c.tau_st.is_none()
-                && c.j2.is_none()
-                && c.j1.is_none()
-                && c.tau_co.is_none()
-                && c.tau_vi.is_none()
-                && c.beta.is_none()
-        })
-        .unwrap_or(0)
-}
-
 /// `host:port` of a `rerun+http://host:port/...` URL (port 443/80 when none is given).
 fn host_port(url: &str) -> Option<String> {
     let (scheme, rest) = url.split_once("://")?;
