@@ -1,7 +1,7 @@
 //! `pfclab analyze`: the linear analysis of one scenario, as a report, as JSON, or as a
 //! recording.
 
-use super::common::{self, SinkArgs};
+use super::common::{self, ReportArgs, SinkArgs};
 use pfclab::scenario::Linearize;
 use pfclab::{report, Error, Result};
 use std::path::PathBuf;
@@ -21,13 +21,8 @@ pub struct Args {
     /// Override the number of grid intervals n.
     #[arg(long)]
     n: Option<usize>,
-    /// Print one JSON object instead of the report.
-    #[arg(long)]
-    json: bool,
-    /// Leave the wall times out (JSON `timing_ms`, the `timing:` line), so that the same
-    /// inputs give byte-identical output.
-    #[arg(long)]
-    no_timing: bool,
+    #[command(flatten)]
+    out: ReportArgs,
     #[command(flatten)]
     rec: SinkArgs,
 }
@@ -35,10 +30,7 @@ pub struct Args {
 /// Analyzes, prints, records. A failed PFC design is reported with what did work, and is
 /// still a failure.
 pub fn run(a: Args) -> Result<()> {
-    #[cfg(feature = "rerun")]
-    let sink = a.rec.sink()?;
-    #[cfg(not(feature = "rerun"))]
-    a.rec.refuse()?;
+    a.rec.check()?;
     let mut sc = common::load(&a.scenario)?;
     if let Some(k) = a.kfr {
         sc.design.design_slope = k;
@@ -53,18 +45,9 @@ pub fn run(a: Args) -> Result<()> {
     }
     sc.validate()?;
     let an = pfclab::analysis::analyze(&sc)?;
-    if a.json {
-        let mut v = report::analysis_json(&sc, &an);
-        if a.no_timing {
-            report::strip_timing(&mut v);
-        }
-        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
-    } else {
-        let text = report::analysis_text(&sc, &an);
-        print!("{}", if a.no_timing { report::drop_timing_lines(&text) } else { text });
-    }
+    a.out.print(|| report::analysis_json(&sc, &an), || report::analysis_text(&sc, &an));
     #[cfg(feature = "rerun")]
-    if let Some(s) = sink {
+    if let Some(s) = a.rec.sink()? {
         pfclab::record::record_analysis(&s, a.rec.playback(), &sc, &an)?;
         common::written(&s);
     }

@@ -125,10 +125,7 @@ fn outputs(a: &atlas::Atlas, out: Option<&Path>, csv: Option<&Path>, view: &View
 /// Rerun refuses `--save`/`--spawn`/`--connect`, two sinks at once are refused, and every
 /// output file must go into an existing folder.
 fn preflight(out: Option<&Path>, csv: Option<&Path>, rec: &SinkArgs) -> Result<()> {
-    #[cfg(feature = "rerun")]
-    rec.sink()?;
-    #[cfg(not(feature = "rerun"))]
-    rec.refuse()?;
+    rec.check()?;
     for (what, p) in [("the atlas file", out), ("the atlas CSV file", csv), ("the recording", rec.save.as_deref())] {
         if let Some(p) = p {
             pfclab::fsio::require_folder(what, p, "(checked before computing)")?;

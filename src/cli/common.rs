@@ -118,9 +118,17 @@ impl SinkArgs {
         }
     }
 
-    /// A build without Rerun refuses every sink.
+    /// Fails, before any work, if the sink asked for cannot be had: two at once, or any in a
+    /// build without Rerun.
+    #[cfg(feature = "rerun")]
+    pub fn check(&self) -> Result<()> {
+        self.sink().map(drop)
+    }
+
+    /// Fails, before any work, if the sink asked for cannot be had: a build without Rerun
+    /// refuses every sink.
     #[cfg(not(feature = "rerun"))]
-    pub fn refuse(&self) -> Result<()> {
+    pub fn check(&self) -> Result<()> {
         if self.given() > 0 {
             return Err(Error::Other(
                 "--save/--spawn/--connect: this pfclab was built without the rerun feature (rebuild with the default features)"
@@ -128,6 +136,35 @@ impl SinkArgs {
             ));
         }
         Ok(())
+    }
+}
+
+/// How `analyze` and `run` print their report.
+#[derive(clap::Args, Debug, Default, Clone, Copy)]
+pub struct ReportArgs {
+    /// Print JSON instead of the text report (one object per scenario).
+    #[arg(long)]
+    pub json: bool,
+    /// Leave the wall times out (JSON `timing_ms` and `wall_ms`, the text's `timing:` and
+    /// `integration:` lines), so that the same inputs give byte-identical output.
+    #[arg(long)]
+    pub no_timing: bool,
+}
+
+impl ReportArgs {
+    /// Prints the report: with `--json` the JSON value, else the text; `--no-timing` leaves
+    /// the wall times out of either.
+    pub fn print(&self, json: impl FnOnce() -> serde_json::Value, text: impl FnOnce() -> String) {
+        if self.json {
+            let mut v = json();
+            if self.no_timing {
+                pfclab::report::strip_timing(&mut v);
+            }
+            println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+        } else {
+            let text = text();
+            print!("{}", if self.no_timing { pfclab::report::drop_timing_lines(&text) } else { text });
+        }
     }
 }
 
