@@ -425,6 +425,21 @@ fn finite(key: &str, v: f64) -> Result<()> {
     }
 }
 
+/// Each factor of a product of polynomials (`key[i]`): a non-empty list of finite
+/// coefficients, the leading one nonzero.
+fn factors(key: &str, fs: &[Vec<f64>]) -> Result<()> {
+    for (i, f) in fs.iter().enumerate() {
+        if f.is_empty() || f.iter().any(|c| !c.is_finite()) || f[0] == 0.0 {
+            return Err(invalid(
+                &format!("{key}[{i}]"),
+                format!("{f:?}"),
+                "each factor must be a non-empty list of finite coefficients, highest power first, leading one nonzero",
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn range(key: &str, r: [f64; 2], need_positive: bool) -> Result<()> {
     let ok = r[0].is_finite() && r[1].is_finite() && r[0] < r[1] && (!need_positive || r[0] > 0.0);
     if ok {
@@ -501,15 +516,8 @@ impl DesignParams {
             if !(g.gain.is_finite() && g.gain != 0.0) {
                 return Err(invalid("design.given_pfc.gain", g.gain, "must be finite and nonzero"));
             }
-            for (key, fs) in
-                [("design.given_pfc.num_factors", &g.num_factors), ("design.given_pfc.den_factors", &g.den_factors)]
-            {
-                for (i, f) in fs.iter().enumerate() {
-                    if f.is_empty() || f.iter().any(|c| !c.is_finite()) || f[0] == 0.0 {
-                        return Err(invalid(&format!("{key}[{i}]"), format!("{f:?}"), "each factor must be a non-empty list of finite coefficients, highest power first, leading one nonzero"));
-                    }
-                }
-            }
+            factors("design.given_pfc.num_factors", &g.num_factors)?;
+            factors("design.given_pfc.den_factors", &g.den_factors)?;
             let deg = |fs: &[Vec<f64>]| fs.iter().map(|f| f.len() - 1).sum::<usize>();
             let (dn, dd) = (deg(&g.num_factors), deg(&g.den_factors));
             if dd == 0 || dn > dd || dd > 40 {
@@ -528,16 +536,7 @@ impl DesignParams {
                 &format!("L_d may have degree at most {} ((21) needs 2 n_r - 1)", limits::MAX_LD_DEGREE),
             ));
         }
-        for (i, f) in self.ld_factors.iter().enumerate() {
-            if f.is_empty() || f.iter().any(|c| !c.is_finite()) || f[0] == 0.0 {
-                return Err(invalid(
-                    &format!("design.ld_factors[{i}]"),
-                    format!("{f:?}"),
-                    "each factor must be a non-empty list of finite coefficients, highest power first, leading one nonzero",
-                ));
-            }
-        }
-        Ok(())
+        factors("design.ld_factors", &self.ld_factors)
     }
 }
 

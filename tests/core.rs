@@ -25,16 +25,7 @@ fn analytic_frequencies(p: &PlantParams, count: usize) -> Vec<f64> {
         let k2 = k + dk * 50.0;
         let f2 = f(k2);
         if fk.signum() != f2.signum() {
-            let (mut lo, mut hi) = (k, k2);
-            for _ in 0..200 {
-                let m = 0.5 * (lo + hi);
-                if f(m).signum() == f(lo).signum() {
-                    lo = m
-                } else {
-                    hi = m
-                }
-            }
-            out.push(0.5 * (lo + hi) * c);
+            out.push(pfclab::linear::bisect(f, k, k2, 200) * c);
         }
         k = k2;
         fk = f2;

@@ -246,16 +246,7 @@ pub(crate) fn friction_view(sc: &Scenario, kfr: f64) -> FrictionView {
     for i in (0..npts).rev() {
         let a = 1e-3 + (w_max - 1e-3) * i as f64 / npts as f64;
         if g(a).signum() != g(b).signum() {
-            let (mut lo, mut hi) = (a, b);
-            for _ in 0..60 {
-                let m = 0.5 * (lo + hi);
-                if g(m).signum() == g(lo).signum() {
-                    lo = m
-                } else {
-                    hi = m
-                }
-            }
-            let x = 0.5 * (lo + hi);
+            let x = crate::linear::bisect(g, a, b, 60);
             design_point = Some([x, f.torque(x)]);
             break;
         }

@@ -440,24 +440,39 @@ mod tests {
         a.iter().map(|x| b.iter().map(|y| (x - y).norm()).fold(f64::INFINITY, f64::min)).fold(0.0, f64::max)
     }
 
+    /// Every eigenvalue of each list within 1e-9 of one of the other.
+    fn assert_same_spectrum(a: &[C64], b: &[C64], n: usize) {
+        let err = max_match_err(a, b).max(max_match_err(b, a));
+        assert!(err < 1e-9, "n={n}: {err}");
+    }
+
+    /// A random tridiagonal of order `n` with u uniform in [−0.5, 0.5): sub-diagonal −1 − u,
+    /// or `lift` + u where `positive(k)`; diagonal `diag(k, seed)`; super-diagonal `upper` + u.
+    fn random_tridiag(
+        seed: &mut u64,
+        n: usize,
+        (positive, lift): (fn(usize) -> bool, f64),
+        diag: fn(usize, &mut u64) -> f64,
+        upper: f64,
+    ) -> Tridiag {
+        Tridiag {
+            lower: (0..n - 1).map(|k| if positive(k) { lift + lcg(seed) } else { -1.0 - lcg(seed) }).collect(),
+            diag: (0..n).map(|k| diag(k, seed)).collect(),
+            upper: (0..n - 1).map(|_| upper + lcg(seed)).collect(),
+        }
+    }
+
     #[test]
     fn ql_matches_dense_schur_on_random_tridiagonals() {
         let mut seed = 7u64;
         for trial in 0..20 {
             let n = 5 + trial * 7;
             // negative off-diagonal products as in the shaft, plus some positive ones
-            let t = Tridiag {
-                lower: (0..n - 1)
-                    .map(|k| if k % 5 == 3 { 1.0 + lcg(&mut seed) } else { -1.0 - lcg(&mut seed) })
-                    .collect(),
-                diag: (0..n).map(|_| lcg(&mut seed)).collect(),
-                upper: (0..n - 1).map(|_| 2.0 + lcg(&mut seed)).collect(),
-            };
+            let t = random_tridiag(&mut seed, n, (|k| k % 5 == 3, 1.0), |_, s| lcg(s), 2.0);
             let a = t.eigenvalues().unwrap();
             let b = dense_eigenvalues(&t.to_dense()).unwrap();
             assert_eq!(a.len(), n);
-            let err = max_match_err(&a, &b).max(max_match_err(&b, &a));
-            assert!(err < 1e-9, "n={n}: {err}");
+            assert_same_spectrum(&a, &b, n);
         }
     }
 
@@ -468,17 +483,11 @@ mod tests {
         let mut seed = 11u64;
         for trial in 0..12 {
             let n = 10 + trial * 37;
-            let t = Tridiag {
-                lower: (0..n - 1)
-                    .map(|k| if k % 7 == 2 { 0.5 + lcg(&mut seed) } else { -1.0 - lcg(&mut seed) })
-                    .collect(),
-                diag: (0..n).map(|k| if k % 2 == 1 { 0.0 } else { -0.05 + 0.02 * lcg(&mut seed) }).collect(),
-                upper: (0..n - 1).map(|_| 3.0 + lcg(&mut seed)).collect(),
-            };
+            let diag = |k: usize, s: &mut u64| if k % 2 == 1 { 0.0 } else { -0.05 + 0.02 * lcg(s) };
+            let t = random_tridiag(&mut seed, n, (|k| k % 7 == 2, 0.5), diag, 3.0);
             let a = cs_pwk_eigenvalues(&t).expect("square-root-free QL");
             let b = cs_ql_eigenvalues(&t).expect("rotation QL");
-            let err = max_match_err(&a, &b).max(max_match_err(&b, &a));
-            assert!(err < 1e-9, "n={n}: {err}");
+            assert_same_spectrum(&a, &b, n);
         }
     }
 }

@@ -307,10 +307,15 @@ fn bars(rec: &RecordingStream, path: &str, x: &[f64], y: &[f64], color: [u8; 4])
         return Ok(());
     }
     let w = if x.len() > 1 { ((x[x.len() - 1] - x[0]) / (x.len() - 1) as f64).abs() as f32 } else { 1.0 };
+    bar_chart(rec, path, &x, &y, color, w)
+}
+
+/// A static BarChart of y over x, bars `w` wide.
+fn bar_chart(rec: &RecordingStream, path: &str, x: &[f64], y: &[f64], color: [u8; 4], w: f32) -> R<()> {
     rec.log_static(
         path,
-        &BarChart::new(tensor1(&y))
-            .with_abscissa(tensor1(&x))
+        &BarChart::new(tensor1(y))
+            .with_abscissa(tensor1(x))
             .with_color(Color::from(color))
             .with_widths(vec![w; x.len()]),
     )
@@ -336,13 +341,7 @@ fn friction(rec: &RecordingStream, a: &Analysis) -> R<()> {
         ("analysis/friction/negative_slope", wn, tn, [220, 30, 30, 255]),
     ] {
         if !x.is_empty() {
-            rec.log_static(
-                path,
-                &BarChart::new(tensor1(&y))
-                    .with_abscissa(tensor1(&x))
-                    .with_color(Color::from(c))
-                    .with_widths(vec![w; x.len()]),
-            )?;
+            bar_chart(rec, path, &x, &y, c, w)?;
         }
     }
     Ok(())

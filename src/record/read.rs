@@ -176,6 +176,21 @@ impl Rrd {
         out
     }
 
+    /// (time, instances) of one component of `entity`, each row decoded as `C` (nothing where
+    /// it is not one) and each instance made a plain value by `f`.
+    fn instances<C: Loggable, T>(
+        &self,
+        entity: &str,
+        component: &str,
+        timeline: Option<&str>,
+        f: impl Fn(C) -> T,
+    ) -> Vec<(i64, Vec<T>)> {
+        self.rows_of(entity, component, timeline)
+            .into_iter()
+            .map(|(t, a)| (t, C::from_arrow(&*a).unwrap_or_default().into_iter().map(&f).collect()))
+            .collect()
+    }
+
     /// (time, value) of a Scalars entity with one scalar per row.
     pub fn scalars(&self, entity: &str, timeline: &str) -> Vec<(i64, f64)> {
         self.rows_of(entity, "Scalars:scalars", Some(timeline))
@@ -206,19 +221,7 @@ impl Rrd {
 
     /// (time, points) of a Points2D entity.
     pub fn positions(&self, entity: &str, timeline: Option<&str>) -> Vec<(i64, Vec<[f32; 2]>)> {
-        self.rows_of(entity, "Points2D:positions", timeline)
-            .into_iter()
-            .map(|(t, a)| {
-                (
-                    t,
-                    rerun::components::Position2D::from_arrow(&*a)
-                        .unwrap_or_default()
-                        .into_iter()
-                        .map(|p| [p.x(), p.y()])
-                        .collect(),
-                )
-            })
-            .collect()
+        self.instances(entity, "Points2D:positions", timeline, |p: rerun::components::Position2D| [p.x(), p.y()])
     }
 
     /// The static text of a TextDocument entity.
@@ -380,46 +383,19 @@ impl Rrd {
     /// (time, 3-vectors) of a component of `entity` whose instances are 3-vectors
     /// (`Cylinders3D:centers`, `Points3D:positions`, `EyeControls3D:position`, …).
     pub fn vec3s(&self, entity: &str, component: &str, timeline: Option<&str>) -> Vec<(i64, Vec<[f32; 3]>)> {
-        self.rows_of(entity, component, timeline)
-            .into_iter()
-            .map(|(t, a)| {
-                (
-                    t,
-                    rerun::components::Position3D::from_arrow(&*a)
-                        .unwrap_or_default()
-                        .into_iter()
-                        .map(|p| [p.x(), p.y(), p.z()])
-                        .collect(),
-                )
-            })
-            .collect()
+        self.instances(entity, component, timeline, |p: rerun::components::Position3D| [p.x(), p.y(), p.z()])
     }
 
     /// (time, strips) of a LineStrips3D entity.
     pub fn strips3d(&self, entity: &str, timeline: Option<&str>) -> Vec<(i64, Vec<Vec<[f32; 3]>>)> {
-        self.rows_of(entity, "LineStrips3D:strips", timeline)
-            .into_iter()
-            .map(|(t, a)| {
-                (
-                    t,
-                    rerun::components::LineStrip3D::from_arrow(&*a)
-                        .unwrap_or_default()
-                        .into_iter()
-                        .map(|s| s.0.iter().map(|p| [p.x(), p.y(), p.z()]).collect())
-                        .collect(),
-                )
-            })
-            .collect()
+        self.instances(entity, "LineStrips3D:strips", timeline, |s: rerun::components::LineStrip3D| {
+            s.0.iter().map(|p| [p.x(), p.y(), p.z()]).collect()
+        })
     }
 
     /// (time, colours as 0xRRGGBBAA) of a `…:colors` component of `entity`.
     pub fn colors(&self, entity: &str, component: &str, timeline: Option<&str>) -> Vec<(i64, Vec<u32>)> {
-        self.rows_of(entity, component, timeline)
-            .into_iter()
-            .map(|(t, a)| {
-                (t, rerun::components::Color::from_arrow(&*a).unwrap_or_default().into_iter().map(|c| c.0 .0).collect())
-            })
-            .collect()
+        self.instances(entity, component, timeline, |c: rerun::components::Color| c.0 .0)
     }
 
     /// The static labels of `entity` (e.g. `Points3D:labels`).

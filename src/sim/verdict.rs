@@ -194,6 +194,18 @@ pub struct Stability {
 }
 
 impl Stability {
+    /// The verdict of a run whose full-order loop is not known (it diverged, or it could not
+    /// be linearized at its end state).
+    fn without_full_order(
+        verdict: Verdict,
+        lambda_tracking: Option<LambdaTracking>,
+        ripples: Vec<Ripple>,
+        dominant: Option<usize>,
+        text: String,
+    ) -> Stability {
+        Stability { verdict, lambda_tracking, full_order: None, ripples, dominant, mode_ripple: None, text }
+    }
+
     /// The dominant ripple (larger amplitude of φ̇₀ and φ̇_L).
     pub fn ripple(&self) -> Option<&Ripple> {
         self.dominant.and_then(|i| self.ripples.get(i))
@@ -317,15 +329,7 @@ pub(crate) fn assess(sc: &Scenario, cl: &ClosedLoop, trace: &Trace, divergence: 
     };
     if let Some(d) = divergence {
         let text = format!("diverged: {} = {} at t = {:.2} s", d.signal, fmt_g(d.value, 3), d.t);
-        return Stability {
-            verdict: Verdict::Diverged,
-            lambda_tracking,
-            full_order: None,
-            ripples,
-            dominant,
-            mode_ripple: None,
-            text,
-        };
+        return Stability::without_full_order(Verdict::Diverged, lambda_tracking, ripples, dominant, text);
     }
     let i0 = trace.t.iter().position(|&t| t >= from).unwrap_or(0);
     let tail = &trace.omega_l[i0.min(trace.omega_l.len())..];
@@ -348,15 +352,7 @@ pub(crate) fn assess(sc: &Scenario, cl: &ClosedLoop, trace: &Trace, divergence: 
                 Some(r) if r.growing() => Verdict::Unstable,
                 _ => Verdict::Stable,
             };
-            return Stability {
-                verdict,
-                lambda_tracking,
-                full_order: None,
-                ripples,
-                dominant,
-                mode_ripple: None,
-                text,
-            };
+            return Stability::without_full_order(verdict, lambda_tracking, ripples, dominant, text);
         }
     };
     // the simulated envelope at the fastest predicted unstable mode

@@ -112,33 +112,20 @@ fn children_cpu_s() -> f64 {
 /// The machine, as one Markdown list.
 fn machine() -> String {
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0);
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split_once(':'))
-                .map(|(_, v)| v.trim().to_string())
-        })
+    // the first line of a system file that starts with `key`, read by `value`
+    let line = |path: &str, key: &str, value: &dyn Fn(&str) -> Option<String>| {
+        std::fs::read_to_string(path).ok().and_then(|s| s.lines().find(|l| l.starts_with(key)).and_then(value))
+    };
+    let cpu = line("/proc/cpuinfo", "model name", &|l| l.split_once(':').map(|(_, v)| v.trim().to_string()))
         .unwrap_or_else(|| "unknown".into());
-    let mem = std::fs::read_to_string("/proc/meminfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("MemTotal"))
-                .and_then(|l| l.split_whitespace().nth(1))
-                .and_then(|k| k.parse::<f64>().ok())
-        })
-        .map(|kb| format!("{:.1} GiB", kb / 1048576.0))
-        .unwrap_or_else(|| "unknown".into());
-    let os = std::fs::read_to_string("/etc/os-release")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("PRETTY_NAME="))
-                .map(|l| l["PRETTY_NAME=".len()..].trim_matches('"').to_string())
-        })
-        .unwrap_or_else(|| std::env::consts::OS.into());
+    let mem = line("/proc/meminfo", "MemTotal", &|l| {
+        let kb = l.split_whitespace().nth(1)?.parse::<f64>().ok()?;
+        Some(format!("{:.1} GiB", kb / 1048576.0))
+    })
+    .unwrap_or_else(|| "unknown".into());
+    let os =
+        line("/etc/os-release", "PRETTY_NAME=", &|l| Some(l["PRETTY_NAME=".len()..].trim_matches('"').to_string()))
+            .unwrap_or_else(|| std::env::consts::OS.into());
     format!(
         "- cores: {cores} (available to this process)\n- CPU: {cpu}\n- memory: {mem}\n- OS: {os} ({})\n",
         std::env::consts::ARCH
