@@ -401,28 +401,28 @@ pub(crate) fn log_scan_points(r: [f64; 2], per_decade: usize) -> f64 {
     ((r[1].log10() - r[0].log10()) * per_decade as f64).ceil().max(2.0) + 1.0
 }
 
-fn positive(key: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(key, v, "must be a finite number > 0"))
+/// Checks the values of `section` (`(name, value)`, key `section.name`) in their order: the
+/// first that is not `ok` is the error.
+fn each(section: &str, values: &[(&str, f64)], ok: fn(f64) -> bool, reason: &str) -> Result<()> {
+    match values.iter().find(|(_, v)| !ok(*v)) {
+        Some((name, v)) => Err(invalid(&format!("{section}.{name}"), v, reason)),
+        None => Ok(()),
     }
 }
 
-fn non_negative(key: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(key, v, "must be a finite number >= 0"))
-    }
+/// Each value finite and > 0 ([`each`]).
+fn positive(section: &str, values: &[(&str, f64)]) -> Result<()> {
+    each(section, values, |v| v.is_finite() && v > 0.0, "must be a finite number > 0")
 }
 
-fn finite(key: &str, v: f64) -> Result<()> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(invalid(key, v, "must be finite"))
-    }
+/// Each value finite and >= 0 ([`each`]).
+fn non_negative(section: &str, values: &[(&str, f64)]) -> Result<()> {
+    each(section, values, |v| v.is_finite() && v >= 0.0, "must be a finite number >= 0")
+}
+
+/// Each value finite ([`each`]).
+fn finite(section: &str, values: &[(&str, f64)]) -> Result<()> {
+    each(section, values, f64::is_finite, "must be finite")
 }
 
 /// Each factor of a product of polynomials (`key[i]`): a non-empty list of finite
@@ -456,14 +456,10 @@ fn range(key: &str, r: [f64; 2], need_positive: bool) -> Result<()> {
 impl PlantParams {
     /// Checks that every value is physical.
     pub fn validate(&self) -> Result<()> {
-        positive("plant.rho", self.rho)?;
-        positive("plant.G", self.g)?;
-        non_negative("plant.gamma", self.gamma)?;
-        positive("plant.L", self.l)?;
-        positive("plant.I", self.i)?;
-        positive("plant.J1", self.j1)?;
-        positive("plant.J2", self.j2)?;
-        non_negative("plant.beta", self.beta)?;
+        positive("plant", &[("rho", self.rho), ("G", self.g)])?;
+        non_negative("plant", &[("gamma", self.gamma)])?;
+        positive("plant", &[("L", self.l), ("I", self.i), ("J1", self.j1), ("J2", self.j2)])?;
+        non_negative("plant", &[("beta", self.beta)])?;
         if self.n < 2 {
             return Err(invalid("plant.n", self.n, "needs at least 2 grid intervals"));
         }
@@ -485,20 +481,15 @@ impl PlantParams {
 impl FrictionParams {
     /// Checks that every value is physical.
     pub fn validate(&self) -> Result<()> {
-        non_negative("friction.tau_co", self.tau_co)?;
-        non_negative("friction.tau_vi", self.tau_vi)?;
-        non_negative("friction.tau_st", self.tau_st)?;
-        positive("friction.b_sb", self.b_sb)?;
-        positive("friction.tanh_steepness", self.tanh_steepness)?;
-        Ok(())
+        non_negative("friction", &[("tau_co", self.tau_co), ("tau_vi", self.tau_vi), ("tau_st", self.tau_st)])?;
+        positive("friction", &[("b_sb", self.b_sb), ("tanh_steepness", self.tanh_steepness)])
     }
 }
 
 impl DesignParams {
     /// Checks the design choices.
     pub fn validate(&self) -> Result<()> {
-        finite("design.design_slope", self.design_slope)?;
-        finite("design.operating_speed", self.operating_speed)?;
+        finite("design", &[("design_slope", self.design_slope), ("operating_speed", self.operating_speed)])?;
         if self.reduced_order < 1 {
             return Err(invalid("design.reduced_order", self.reduced_order, "must be >= 1"));
         }
@@ -543,12 +534,9 @@ impl DesignParams {
 impl ControllerParams {
     /// Checks the controller parameters.
     pub fn validate(&self) -> Result<()> {
-        non_negative("controller.lambda", self.lambda)?;
-        non_negative("controller.xi", self.xi)?;
-        non_negative("controller.k0", self.k0)?;
-        positive("controller.kp", self.kp)?;
-        positive("controller.ti", self.ti)?;
-        non_negative("controller.gain_floor", self.gain_floor)?;
+        non_negative("controller", &[("lambda", self.lambda), ("xi", self.xi), ("k0", self.k0)])?;
+        positive("controller", &[("kp", self.kp), ("ti", self.ti)])?;
+        non_negative("controller", &[("gain_floor", self.gain_floor)])?;
         if self.gain_floor > 1e3 {
             return Err(invalid("controller.gain_floor", self.gain_floor, "must be <= 1000 (a multiple of k*_full)"));
         }
@@ -676,7 +664,7 @@ impl Scenario {
         sorted(&r.steps, "reference.steps", false)?;
         sorted(&r.tp, "reference.tp", true)?;
         if let Some(m) = r.measure_from {
-            non_negative("reference.measure_from", m)?;
+            non_negative("reference", &[("measure_from", m)])?;
             if m >= self.sim.t_end {
                 return Err(invalid(
                     "reference.measure_from",
@@ -688,13 +676,14 @@ impl Scenario {
                 ));
             }
         }
-        non_negative("noise.variance", self.noise.variance)?;
-        positive("noise.sample_time", self.noise.sample_time)?;
+        non_negative("noise", &[("variance", self.noise.variance)])?;
+        positive("noise", &[("sample_time", self.noise.sample_time)])?;
         for (i, d) in self.disturbances.iter().enumerate() {
             if d.mass != 1 && d.mass != 2 {
                 return Err(invalid(&format!("disturbance[{i}].mass"), d.mass, "must be 1 (motor) or 2 (load)"));
             }
-            non_negative(&format!("disturbance[{i}].start"), d.start)?;
+            let section = format!("disturbance[{i}]");
+            non_negative(&section, &[("start", d.start)])?;
             if d.start >= self.sim.t_end {
                 return Err(invalid(
                     &format!("disturbance[{i}].start"),
@@ -702,8 +691,8 @@ impl Scenario {
                     &format!("must be before the end of the run, sim.t_end = {} s", self.sim.t_end),
                 ));
             }
-            positive(&format!("disturbance[{i}].width"), d.width)?;
-            finite(&format!("disturbance[{i}].torque"), d.torque)?;
+            positive(&section, &[("width", d.width)])?;
+            finite(&section, &[("torque", d.torque)])?;
         }
         if self.cases.len() > limits::MAX_CASES {
             return Err(invalid(
@@ -722,7 +711,7 @@ impl Scenario {
                 ("beta", c.beta),
             ] {
                 if let Some(v) = v {
-                    positive(&format!("case[{i}].{k}"), v)?;
+                    positive(&format!("case[{i}]"), &[(k, v)])?;
                 }
             }
             // the case's plant and friction after its factors (a factor can overflow a value)
@@ -737,19 +726,19 @@ impl Scenario {
             })?;
         }
         let s = &self.sim;
-        positive("sim.t_end", s.t_end)?;
+        positive("sim", &[("t_end", s.t_end)])?;
         if !(s.rtol > 0.0 && s.rtol < 0.1) {
             return Err(invalid("sim.rtol", s.rtol, "must be in (0, 0.1)"));
         }
-        positive("sim.atol", s.atol)?;
-        positive("sim.max_step", s.max_step)?;
-        positive("sim.output_dt", s.output_dt)?;
-        positive("sim.field_fps", s.field_fps)?;
+        positive(
+            "sim",
+            &[("atol", s.atol), ("max_step", s.max_step), ("output_dt", s.output_dt), ("field_fps", s.field_fps)],
+        )?;
         if s.field_nodes < 2 {
             return Err(invalid("sim.field_nodes", s.field_nodes, "must be at least 2 (the motor and the load end)"));
         }
-        finite("sim.initial_speed", s.initial_speed)?;
-        positive("sim.divergence_bound", s.divergence_bound)?;
+        finite("sim", &[("initial_speed", s.initial_speed)])?;
+        positive("sim", &[("divergence_bound", s.divergence_bound)])?;
         if s.t_end / s.output_dt > 5e6 {
             return Err(invalid("sim.output_dt", s.output_dt, "gives more than 5e6 output rows"));
         }

@@ -137,7 +137,11 @@ fn exported_toml_reproduces_the_shown_measures_with_pfclab_run() {
     settle(&mut h);
     let shown = h.state().shown_measures().expect("measures").to_vec();
     assert_eq!(shown.len(), 1);
-    assert!(shown[0].k_final > 1e3 && shown[0].omega0.t_rise.is_some(), "a non-trivial run: {:?}", shown[0]);
+    assert!(
+        shown[0].measures.k_final > 1e3 && shown[0].measures.omega0.t_rise.is_some(),
+        "a non-trivial run: {:?}",
+        shown[0]
+    );
     assert_eq!(h.state().shown_sim().expect("sim").1.scenario.controller.k0, 10.0);
     let dir = TempDir::new("export");
     let path = dir.join("export.toml");
@@ -166,12 +170,12 @@ fn exported_toml_reproduces_the_shown_measures_with_pfclab_run() {
         (a, b) => assert_eq!(a, b, "{what}"),
     };
     let m0 = &c["metrics"]["omega0"];
-    close(&m0["t_rise"], shown[0].omega0.t_rise, "t_rise");
-    close(&m0["t_settle"], shown[0].omega0.t_settle, "t_settle");
-    close(&m0["overshoot_pct"], Some(shown[0].omega0.overshoot_pct), "overshoot");
-    close(&c["metrics"]["omegaL"]["overshoot_pct"], Some(shown[0].omega_l.overshoot_pct), "overshoot L");
-    close(&c["k_final"], Some(shown[0].k_final), "k_final");
-    close(&c["t_adapted"], shown[0].t_adapted, "t_adapted");
+    close(&m0["t_rise"], shown[0].measures.omega0.t_rise, "t_rise");
+    close(&m0["t_settle"], shown[0].measures.omega0.t_settle, "t_settle");
+    close(&m0["overshoot_pct"], Some(shown[0].measures.omega0.overshoot_pct), "overshoot");
+    close(&c["metrics"]["omegaL"]["overshoot_pct"], Some(shown[0].measures.omega_l.overshoot_pct), "overshoot L");
+    close(&c["k_final"], Some(shown[0].measures.k_final), "k_final");
+    close(&c["t_adapted"], shown[0].measures.t_adapted, "t_adapted");
     let verdict = shown[0].verdict.as_ref().expect("the verdict is in once the worker is idle");
     assert_eq!(c["verdict"].as_str(), Some(verdict.verdict.word()));
     assert_eq!(c["verdict_text"].as_str(), Some(verdict.text.as_str()));
@@ -249,7 +253,7 @@ fn save_session_writes_each_recompute_as_a_design_iteration() {
     assert!(r.timelines().contains(pfclab::app::session::DESIGN_ITERATION), "{:?}", r.timelines());
     // k0 over the iterations: exactly what the slider set, one row per recompute
     assert_eq!(r.scalars("params/k0", "design_iteration"), vec![(0, 1.0), (1, 10.0), (2, 100.0)]);
-    let kf: Vec<f64> = h.state().session.steps.iter().map(|s| s.sim.cases[0].k_final).collect();
+    let kf: Vec<f64> = h.state().session.steps.iter().map(|s| s.sim.cases[0].measures.k_final).collect();
     let logged: Vec<f64> = r.scalars("measures/k_final", "design_iteration").into_iter().map(|x| x.1).collect();
     assert_eq!(logged, kf);
     assert_eq!(r.positions("analysis/pz/plant/poles", Some("design_iteration")).len(), 3);

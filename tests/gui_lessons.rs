@@ -101,7 +101,11 @@ fn check(h: &Harness<'static, App>, n: usize, part: usize) {
                 (ControllerKind::Pfc, 0.1, 1e8, 1.0)
             );
             let c = &app.shown_measures().expect("measures")[0];
-            assert!(c.k_final > 1e4 && c.k_final < 1e5, "k adapts to the order of the paper's 2.25e4: {}", c.k_final);
+            assert!(
+                c.measures.k_final > 1e4 && c.measures.k_final < 1e5,
+                "k adapts to the order of the paper's 2.25e4: {}",
+                c.measures.k_final
+            );
         }
         (6, _) => {
             assert_eq!(sc.name, "scenario3-robustness");

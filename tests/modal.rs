@@ -227,7 +227,7 @@ fn fewer_field_frames_are_the_same_run() {
     for method in [Method::Modal, Method::Rodas4] {
         let mut c = sc.clone();
         c.sim.method = method;
-        let all = sim::integrate_case(&c, ctrl.clone(), "all", &|| false).unwrap();
+        let all = sim::integrate_case_frames(&c, ctrl.clone(), "all", &|| false, 1).unwrap();
         let some = sim::integrate_case_frames(&c, ctrl.clone(), "some", &|| false, 3).unwrap();
         assert_eq!(all.stats, some.stats, "{method:?}");
         assert_eq!(all.trace.t, some.trace.t);

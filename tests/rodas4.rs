@@ -175,7 +175,7 @@ fn one_step(p: &mut Dense, y0: &[f64], h: f64, exact: &dyn Fn(f64) -> Vec<f64>) 
     let mut x = y0.to_vec();
     let mut t = 0.0;
     r.begin_segment(p, &x);
-    assert_eq!(r.attempt(p, &mut t, h, &mut x, |_, _, _, _, _, _| {}).unwrap(), Attempt::Accepted);
+    assert_eq!(r.attempt(p, &mut t, h, &mut x, &mut |_, _, _, _, _, _| {}).unwrap(), Attempt::Accepted);
     (r.err, dist(&x, &exact(h)))
 }
 

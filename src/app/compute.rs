@@ -11,7 +11,6 @@ use crate::linear::tridiag::C64;
 use crate::model::friction::Friction;
 use crate::scenario::{ControllerKind, Linearize, Scenario};
 use crate::sim::closed_loop::Controller;
-use crate::sim::metrics::StepMetrics;
 use crate::sim::verdict::Verdict;
 use crate::sim::{self, CaseResult};
 use std::time::Instant;
@@ -115,10 +114,8 @@ pub struct FrictionView {
 #[derive(Debug, Clone, PartialEq)]
 pub struct CaseView {
     pub name: String,
-    pub omega0: StepMetrics,
-    pub omega_l: StepMetrics,
-    pub t_adapted: Option<f64>,
-    pub k_final: f64,
+    /// The step measures, φ̇₀'s and φ̇_L's, the adaptation time and the final gain.
+    pub measures: sim::Measures,
     pub steps: usize,
     pub wall_ms: f64,
     /// The end-state verdict; None while it is computed (it follows the time responses).
@@ -322,10 +319,7 @@ pub(crate) fn analysis_view_of(sc: &Scenario, core: &Core, plan: SimPlan, t0: In
 pub fn case_view(c: &CaseResult) -> CaseView {
     CaseView {
         name: c.name.clone(),
-        omega0: c.omega0,
-        omega_l: c.omega_l,
-        t_adapted: c.t_adapted,
-        k_final: c.k_final,
+        measures: sim::Measures { omega0: c.omega0, omega_l: c.omega_l, t_adapted: c.t_adapted, k_final: c.k_final },
         steps: c.stats.steps,
         wall_ms: c.wall_ms,
         verdict: Some(verdict_view(c)),
@@ -334,17 +328,7 @@ pub fn case_view(c: &CaseResult) -> CaseView {
 
 /// The measures of an integrated case, its verdict pending.
 fn pending_case_view(r: &sim::Run) -> CaseView {
-    let m = r.measures();
-    CaseView {
-        name: r.name.clone(),
-        omega0: m.omega0,
-        omega_l: m.omega_l,
-        t_adapted: m.t_adapted,
-        k_final: m.k_final,
-        steps: r.stats.steps,
-        wall_ms: r.wall_ms,
-        verdict: None,
-    }
+    CaseView { name: r.name.clone(), measures: r.measures(), steps: r.stats.steps, wall_ms: r.wall_ms, verdict: None }
 }
 
 /// The verdict of a case as the app shows it.
@@ -381,21 +365,15 @@ fn thin(v: &[f64], stride: usize) -> Vec<f64> {
 
 /// A perceptual colour map (viridis-like), x in [0, 1].
 pub(crate) fn colormap(x: f64) -> [u8; 3] {
-    const C: [[f64; 3]; 6] = [
-        [68.0, 1.0, 84.0],
-        [65.0, 68.0, 135.0],
-        [42.0, 120.0, 142.0],
-        [34.0, 168.0, 132.0],
-        [122.0, 209.0, 81.0],
-        [253.0, 231.0, 37.0],
-    ];
+    const C: [[u8; 3]; 6] =
+        [[68, 1, 84], [65, 68, 135], [42, 120, 142], [34, 168, 132], [122, 209, 81], [253, 231, 37]];
     let x = if x.is_finite() { x.clamp(0.0, 1.0) } else { 0.0 };
     let f = x * (C.len() - 1) as f64;
     let i = (f.floor() as usize).min(C.len() - 2);
     let w = f - i as f64;
     let mut o = [0u8; 3];
     for k in 0..3 {
-        o[k] = (C[i][k] * (1.0 - w) + C[i + 1][k] * w).round() as u8;
+        o[k] = (f64::from(C[i][k]) * (1.0 - w) + f64::from(C[i + 1][k]) * w).round() as u8;
     }
     o
 }

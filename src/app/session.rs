@@ -3,7 +3,7 @@
 //! The steps are kept here as the app's own views; the Rerun side (streaming, saving) is the
 //! adapter's [`crate::record::session`], which receives plain [`SessionStep`] values.
 
-use super::compute::{AnalysisView, SimView};
+use super::compute::{AnalysisView, CaseView, SimView};
 use crate::error::Result;
 use crate::record::session::{self as rs, PzSet, SessionStep};
 use std::path::{Path, PathBuf};
@@ -12,6 +12,11 @@ pub use crate::record::session::{Target, DESIGN_ITERATION};
 
 /// At most this many steps are kept for "save session".
 pub(crate) const MAX_HISTORY: usize = 500;
+
+/// The edited parameters a step records besides k_fr, by their scenario keys (`table.key`);
+/// the recording names each by its key.
+const PARAMS: &str = "plant.J2 plant.J1 friction.tau_st friction.tau_co plant.beta plant.n design.reduced_order \
+                      controller.lambda controller.xi controller.k0 controller.kp controller.ti sim.t_end sim.rtol";
 
 /// One step of the session.
 #[derive(Debug, Clone)]
@@ -24,34 +29,24 @@ impl Step {
     /// The plain data the recording shows of this step.
     pub(crate) fn to_record(&self) -> SessionStep {
         let sc = &self.sim.scenario;
-        let params = vec![
-            ("k_fr", self.analysis.kfr),
-            ("J2", sc.plant.j2),
-            ("J1", sc.plant.j1),
-            ("tau_st", sc.friction.tau_st),
-            ("tau_co", sc.friction.tau_co),
-            ("beta", sc.plant.beta),
-            ("n", sc.plant.n as f64),
-            ("reduced_order", sc.design.reduced_order as f64),
-            ("lambda", sc.controller.lambda),
-            ("xi", sc.controller.xi),
-            ("k0", sc.controller.k0),
-            ("kp", sc.controller.kp),
-            ("ti", sc.controller.ti),
-            ("t_end", sc.sim.t_end),
-            ("rtol", sc.sim.rtol),
-        ];
+        let values = serde_json::to_value(sc).unwrap_or_default();
+        let params = std::iter::once(("k_fr", self.analysis.kfr))
+            .chain(PARAMS.split_whitespace().map(|key| {
+                let (table, name) = key.split_once('.').unwrap_or(("", key));
+                (name, values[table][name].as_f64().unwrap_or(f64::NAN))
+            }))
+            .collect();
         let (measures, verdict) = match self.sim.cases.first() {
-            Some(c) => (
+            Some(CaseView { measures: m, verdict, .. }) => (
                 vec![
-                    ("omega0_t_rise", c.omega0.t_rise),
-                    ("omega0_t_settle", c.omega0.t_settle),
-                    ("omega0_overshoot_pct", Some(c.omega0.overshoot_pct)),
-                    ("omegaL_overshoot_pct", Some(c.omega_l.overshoot_pct)),
-                    ("k_final", Some(c.k_final)),
-                    ("t_adapted", c.t_adapted),
+                    ("omega0_t_rise", m.omega0.t_rise),
+                    ("omega0_t_settle", m.omega0.t_settle),
+                    ("omega0_overshoot_pct", Some(m.omega0.overshoot_pct)),
+                    ("omegaL_overshoot_pct", Some(m.omega_l.overshoot_pct)),
+                    ("k_final", Some(m.k_final)),
+                    ("t_adapted", m.t_adapted),
                 ],
-                c.verdict.as_ref().map(|v| (v.verdict, v.text.clone())),
+                verdict.as_ref().map(|v| (v.verdict, v.text.clone())),
             ),
             None => (vec![], None),
         };

@@ -282,7 +282,7 @@ fn root_locus(
         let k = sim
             .filter(|s| s.scenario.controller.kind == ControllerKind::Pfc)
             .and_then(|s| s.cases.first())
-            .map(|c| c.k_final);
+            .map(|c| c.measures.k_final);
         format!(
             "reduced P_r+F under u = −k e, k = 1 … 1e8; red: at k(t_end) = {}",
             k.map_or("—".into(), |k| fmt_g(k, 4))
@@ -676,15 +676,20 @@ fn measures(
             for (i, c) in s.cases.iter().enumerate() {
                 let p = |v: &[f64; 9]| if table && i < 9 { format!(" [{:.2}]", v[i]) } else { String::new() };
                 ui.label(RichText::new(&c.name).small());
-                ui.label(RichText::new(format!("{}{}", opt(c.omega0.t_rise), p(&paper::TABLE2_T_RISE))).small());
-                ui.label(RichText::new(format!("{}{}", opt(c.omega0.t_settle), p(&paper::TABLE2_T_SETTLE))).small());
                 ui.label(
-                    RichText::new(format!("{:.2}{}", c.omega0.overshoot_pct, p(&paper::TABLE2_OVERSHOOT))).small(),
+                    RichText::new(format!("{}{}", opt(c.measures.omega0.t_rise), p(&paper::TABLE2_T_RISE))).small(),
+                );
+                ui.label(
+                    RichText::new(format!("{}{}", opt(c.measures.omega0.t_settle), p(&paper::TABLE2_T_SETTLE))).small(),
+                );
+                ui.label(
+                    RichText::new(format!("{:.2}{}", c.measures.omega0.overshoot_pct, p(&paper::TABLE2_OVERSHOOT)))
+                        .small(),
                 );
                 let kp = if adapt && i == 0 { format!(" [{}]", fmt_g(paper::K_ADAPTED, 3)) } else { String::new() };
-                ui.label(RichText::new(format!("{}{kp}", fmt_g(c.k_final, 4))).small());
+                ui.label(RichText::new(format!("{}{kp}", fmt_g(c.measures.k_final, 4))).small());
                 let tp = if adapt && i == 0 { format!(" [{}]", paper::T_ADAPTED) } else { String::new() };
-                ui.label(RichText::new(format!("{}{tp}", opt(c.t_adapted))).small());
+                ui.label(RichText::new(format!("{}{tp}", opt(c.measures.t_adapted))).small());
                 ui.end_row();
             }
         });

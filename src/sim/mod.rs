@@ -188,7 +188,7 @@ pub fn simulate_cancellable(
     name: &str,
     cancel: &dyn Fn() -> bool,
 ) -> Result<CaseResult> {
-    Ok(integrate_case(plant_sc, controller, name, cancel)?.evaluate())
+    Ok(integrate_case_frames(plant_sc, controller, name, cancel, 1)?.evaluate())
 }
 
 /// Simulates a prepared loop from `x0`.
@@ -237,20 +237,10 @@ impl Run {
 }
 
 /// Integrates the plant of `plant_sc` with `controller` (as [`simulate_cancellable`]) and
-/// stops before the verdict.
-pub fn integrate_case(
-    plant_sc: &Scenario,
-    controller: Controller,
-    name: &str,
-    cancel: &dyn Fn() -> bool,
-) -> Result<Run> {
-    integrate_case_frames(plant_sc, controller, name, cancel, 1)
-}
-
-/// [`integrate_case`] keeping only every `field_every`-th field frame (frame k·field_every
-/// at the scenario's rate; the frames left out still end the integrator's steps, so the steps,
-/// signals and measures are bit for bit those of [`integrate_case`]: fewer frames is less
-/// output, not another run). The frames kept agree with the full run's to rounding (not
+/// stops before the verdict, keeping every `field_every`-th field frame (1: all; frame
+/// k·field_every at the scenario's rate; the frames left out still end the integrator's
+/// steps, so the steps, signals and measures are bit for bit those with all frames: fewer
+/// frames is less output, not another run). The frames kept agree with the full run's to rounding (not
 /// always to the bit: the modal method makes its frames in batches, and nalgebra multiplies
 /// a batch of up to 5 frames by another kernel than a larger one).
 pub fn integrate_case_frames(

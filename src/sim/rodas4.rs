@@ -264,18 +264,19 @@ impl Rodas4 {
     }
 
     /// One step attempt from `t` towards `t_end` (never past it). On acceptance `on_step`
-    /// sees the step as (t0, x0, f0, t1, x1, f1), and `t`, `x` move on.
+    /// sees the step as (t0, x0, f0, t1, x1, f1), and `t`, `x` move on; `on_step` is
+    /// borrowed, a caller keeps one over all its attempts.
     pub fn attempt<P, F>(
         &mut self,
         p: &mut P,
         t: &mut f64,
         t_end: f64,
         x: &mut [f64],
-        mut on_step: F,
+        on_step: &mut F,
     ) -> Result<Attempt>
     where
         P: OdeProblem,
-        F: FnMut(f64, &[f64], &[f64], f64, &[f64], &[f64]),
+        F: FnMut(f64, &[f64], &[f64], f64, &[f64], &[f64]) + ?Sized,
     {
         let n = x.len();
         let o = &self.opts;
