@@ -31,7 +31,7 @@ fn unit_of(sigs: &[Signal]) -> &'static str {
 /// Signals | field (profile at the cursor, space–time heat map) | pole–zero map, report;
 /// with the blueprint path of the 3D shaft view (its camera is set by [`send`]). `cases`:
 /// the prefixes `cases/<case>/` of the run's cases ([`super::case_prefixes`]); the views of
-/// one case show the nominal one ([`nominal_case`]).
+/// one case show the nominal one ([`crate::scenario::Scenario::nominal_case`]).
 fn run_layout(sc: &Scenario, cases: &[String]) -> (ContainerLike, EntityPath) {
     let speeds = [Signal::R, Signal::Yr, Signal::Omega0, Signal::OmegaL, Signal::Ytilde];
     let n_cases = cases.len();

@@ -14,7 +14,7 @@
 //!   `ytilde`, `e`, `u`, `k`): Scalars on the `sim_time` timeline, styled by a static
 //!   SeriesLines (name with the [`Signal::unit`](crate::signal::Signal::unit), color, width);
 //! - `cases/<case>/shaft/profile`: BarChart of φ̇(z_i) over z \[m\] per field frame
-//!   (`sim.field_fps`) on `sim_time` (the nominal case only, [`nominal_case`]);
+//!   (`sim.field_fps`) on `sim_time` (the nominal case only, [`Scenario::nominal_case`]);
 //!   `cases/<case>/shaft/heatmap`: static Tensor [z, t] of φ̇(z, t) (Fig. 12);
 //!   `cases/<case>/shaft/3d/…`: the shaft in 3D (the nominal case only, [`shaft3d`]);
 //! - `cases/<case>/verdict/closed_loop/{stable,unstable,unstable_conj,axes}`: static Points2D
