@@ -1,7 +1,7 @@
 //! The default layouts (blueprints) sent with each recording: a newcomer sees the signals,
 //! the shaft's field, the pole–zero map and the report without arranging anything.
 
-use super::{nominal_case, shaft3d, Kind, KFR, SIM_TIME};
+use super::{shaft3d, Kind, KFR, SIM_TIME};
 use crate::scenario::Scenario;
 use crate::signal::Signal;
 use rerun::blueprint::components::PanelState;
@@ -31,11 +31,11 @@ fn unit_of(sigs: &[Signal]) -> &'static str {
 /// Signals | field (profile at the cursor, space–time heat map) | pole–zero map, report;
 /// with the blueprint path of the 3D shaft view (its camera is set by [`send`]). `cases`:
 /// the prefixes `cases/<case>/` of the run's cases ([`super::case_prefixes`]); the views of
-/// one case show the nominal one ([`nominal_case`]).
+/// one case show the nominal one ([`crate::scenario::Scenario::nominal_case`]).
 fn run_layout(sc: &Scenario, cases: &[String]) -> (ContainerLike, EntityPath) {
     let speeds = [Signal::R, Signal::Yr, Signal::Omega0, Signal::OmegaL, Signal::Ytilde];
     let n_cases = cases.len();
-    let nom = if n_cases > 1 { nominal_case(sc).min(n_cases - 1) } else { 0 };
+    let nom = if n_cases > 1 { sc.nominal_case().min(n_cases - 1) } else { 0 };
     let p = cases.get(nom).cloned().unwrap_or_default();
     let left: ContainerLike = if n_cases <= 1 {
         Vertical::new([

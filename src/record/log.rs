@@ -3,7 +3,7 @@
 //! does not change with a timeline is logged static. Non-finite values are left out.
 
 use super::style::{points, ramp, rerr, signal_color, tensor1, ui, PzSet, BLUE, CASE_PALETTE, GRAY, RED};
-use super::{case_prefixes, kfr_scale, kfr_tick, nominal_case, KFR, SIM_TIME};
+use super::{case_prefixes, kfr_scale, kfr_tick, KFR, SIM_TIME};
 use crate::analysis::{Analysis, Core};
 use crate::design::pfc::AsprCheck;
 use crate::linear::poly::{self, fmt_g};
@@ -53,7 +53,7 @@ fn series(
 /// (and the case's name when there are several), which the views' legends show.
 pub fn run(rec: &RecordingStream, sc: &Scenario, cases: &[CaseResult]) -> R<()> {
     let n = cases.len();
-    let nom = nominal_case(sc);
+    let nom = sc.nominal_case();
     for ((i, c), p) in cases.iter().enumerate().zip(case_prefixes(cases)) {
         let nominal = n <= 1 || i == nom;
         let tr = &c.trace;
@@ -307,10 +307,15 @@ fn bars(rec: &RecordingStream, path: &str, x: &[f64], y: &[f64], color: [u8; 4])
         return Ok(());
     }
     let w = if x.len() > 1 { ((x[x.len() - 1] - x[0]) / (x.len() - 1) as f64).abs() as f32 } else { 1.0 };
+    bar_chart(rec, path, &x, &y, color, w)
+}
+
+/// A static BarChart of y over x, bars `w` wide.
+fn bar_chart(rec: &RecordingStream, path: &str, x: &[f64], y: &[f64], color: [u8; 4], w: f32) -> R<()> {
     rec.log_static(
         path,
-        &BarChart::new(tensor1(&y))
-            .with_abscissa(tensor1(&x))
+        &BarChart::new(tensor1(y))
+            .with_abscissa(tensor1(x))
             .with_color(Color::from(color))
             .with_widths(vec![w; x.len()]),
     )
@@ -336,13 +341,7 @@ fn friction(rec: &RecordingStream, a: &Analysis) -> R<()> {
         ("analysis/friction/negative_slope", wn, tn, [220, 30, 30, 255]),
     ] {
         if !x.is_empty() {
-            rec.log_static(
-                path,
-                &BarChart::new(tensor1(&y))
-                    .with_abscissa(tensor1(&x))
-                    .with_color(Color::from(c))
-                    .with_widths(vec![w; x.len()]),
-            )?;
+            bar_chart(rec, path, &x, &y, c, w)?;
         }
     }
     Ok(())

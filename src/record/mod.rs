@@ -14,7 +14,7 @@
 //!   `ytilde`, `e`, `u`, `k`): Scalars on the `sim_time` timeline, styled by a static
 //!   SeriesLines (name with the [`Signal::unit`](crate::signal::Signal::unit), color, width);
 //! - `cases/<case>/shaft/profile`: BarChart of φ̇(z_i) over z \[m\] per field frame
-//!   (`sim.field_fps`) on `sim_time` (the nominal case only, [`nominal_case`]);
+//!   (`sim.field_fps`) on `sim_time` (the nominal case only, [`Scenario::nominal_case`]);
 //!   `cases/<case>/shaft/heatmap`: static Tensor [z, t] of φ̇(z, t) (Fig. 12);
 //!   `cases/<case>/shaft/3d/…`: the shaft in 3D (the nominal case only, [`shaft3d`]);
 //! - `cases/<case>/verdict/closed_loop/{stable,unstable,unstable_conj,axes}`: static Points2D
@@ -331,22 +331,6 @@ pub(crate) fn case_prefix(case: &str) -> String {
 /// The prefixes `cases/<case>/` of the cases of a run, in their order.
 pub fn case_prefixes(cases: &[CaseResult]) -> Vec<String> {
     case_slugs(&cases.iter().map(|c| c.name.as_str()).collect::<Vec<_>>()).iter().map(|c| case_prefix(c)).collect()
-}
-
-/// Index of the nominal case of a multi-case scenario: the first case without parameter
-/// overrides (the first case if all have some).
-pub fn nominal_case(sc: &Scenario) -> usize {
-    sc.cases
-        .iter()
-        .position(|c| {
-            c.tau_st.is_none()
-                && c.j2.is_none()
-                && c.j1.is_none()
-                && c.tau_co.is_none()
-                && c.tau_vi.is_none()
-                && c.beta.is_none()
-        })
-        .unwrap_or(0)
 }
 
 /// `host:port` of a `rerun+http://host:port/...` URL (port 443/80 when none is given).
