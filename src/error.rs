@@ -318,12 +318,12 @@ pub enum Error {
 
     /// `--spawn` found no `rerun` executable in PATH.
     #[cfg(feature = "rerun")]
-    #[error("--spawn: no `rerun` viewer found in PATH; {}", crate::record::INSTALL_HINT)]
+    #[error("--spawn: no `rerun` viewer found in PATH; {}", INSTALL_HINT)]
     NoViewer,
 
     /// `--spawn` found a `rerun` viewer but could not start it.
     #[cfg(feature = "rerun")]
-    #[error("--spawn: cannot start the `rerun` viewer: {source}; {}", crate::record::INSTALL_HINT)]
+    #[error("--spawn: cannot start the `rerun` viewer: {source}; {}", INSTALL_HINT)]
     ViewerSpawn {
         #[source]
         source: Arc<rerun::SpawnError>,
@@ -333,7 +333,7 @@ pub enum Error {
     #[cfg(feature = "rerun")]
     #[error(
         "--connect: no Rerun viewer listening at {url}; start one with `rerun` ({}), or use --spawn",
-        crate::record::INSTALL_HINT
+        INSTALL_HINT
     )]
     NoViewerAt { url: String },
 
@@ -348,7 +348,7 @@ pub enum Error {
 
     /// The viewer of `--spawn` or `--connect` did not take all the data (it went away).
     #[cfg(feature = "rerun")]
-    #[error("the Rerun viewer did not take the data ({source}); is it running? {}", crate::record::INSTALL_HINT)]
+    #[error("the Rerun viewer did not take the data ({source}); is it running? {}", INSTALL_HINT)]
     ViewerGone {
         #[source]
         source: Arc<rerun::sink::SinkFlushError>,
@@ -382,6 +382,11 @@ const _: fn() = || {
     fn send_sync_clone<T: Send + Sync + Clone + 'static>() {}
     send_sync_clone::<Error>();
 };
+
+/// How to get a Rerun viewer, in the errors that need one.
+#[cfg(feature = "rerun")]
+pub(crate) const INSTALL_HINT: &str = "install a viewer with `pip install rerun-sdk==0.36.3` or \
+`cargo install rerun-cli --version 0.36.3 --locked`, or write a file with --save FILE.rrd";
 
 #[cfg(test)]
 mod tests {

@@ -117,9 +117,6 @@ pub enum Kind {
     Full,
 }
 
-pub(crate) const INSTALL_HINT: &str = "install a viewer with `pip install rerun-sdk==0.36.3` or \
-`cargo install rerun-cli --version 0.36.3 --locked`, or write a file with --save FILE.rrd";
-
 /// An open recording. Dropping it without [`Recorder::finish`] still flushes, but
 /// `finish` reports errors.
 pub struct Recorder {
