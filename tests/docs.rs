@@ -93,6 +93,8 @@ fn the_console_blocks_run_and_print_what_they_show() {
     t.register_bin("pfclab", Path::new(common::BIN));
     t.timeout(std::time::Duration::from_secs(300));
     t.env("NO_COLOR", "1");
+    // the outputs shown are those without diagnostics, whatever the caller's RUST_LOG
+    t.env("RUST_LOG", "");
     for p in pages() {
         t.case(p);
     }

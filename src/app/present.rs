@@ -152,7 +152,7 @@ pub(crate) struct ExitShot {
     requested: bool,
     /// When waiting began.
     started: std::time::Instant,
-    /// The outcome, read by [`super::run_with`] after the window closed.
+    /// The outcome, read by [`super::run`] after the window closed.
     pub result: ShotResult,
 }
 

@@ -421,7 +421,7 @@ omega0_t_rise,omega0_t_settle,omega0_overshoot_pct,omegaL_t_rise,omegaL_t_settle
                 opt(p.linear.k_star_full),
                 p.linear.rhp_zeros.map_or(String::new(), |z| z.to_string()),
                 sim.is_some_and(|s| s.bounded),
-                sim.is_some_and(|s| s.stable),
+                sim.is_some_and(|s| s.verdict.is_stable()),
                 opt(sim.and_then(|s| s.omega0_t_rise)),
                 opt(sim.and_then(|s| s.omega0_t_settle)),
                 sim.map_or(String::new(), |s| format!("{}", s.omega0_overshoot_pct)),

@@ -81,10 +81,38 @@ pub struct SinkArgs {
     /// or `--connect=URL`.
     #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "", require_equals = true)]
     pub connect: Option<String>,
+}
+
+/// How the viewer opens a recording of `analyze` or `run`.
+#[derive(clap::Args, Debug, Default, Clone)]
+pub struct PlaybackArgs {
     /// The viewer opens the recording at its last time, following the data, instead of
-    /// playing it from the start (for a picture of the end state).
+    /// playing it from the start (for a picture of the end state; with --save, --spawn or
+    /// --connect).
     #[arg(long)]
     pub open_at_end: bool,
+}
+
+impl PlaybackArgs {
+    /// `--open-at-end` without a recording is an error, before any work.
+    pub fn check(&self, rec: &SinkArgs) -> Result<()> {
+        if self.open_at_end && rec.given() == 0 {
+            return Err(Error::Usage(
+                "--open-at-end: give --save, --spawn or --connect (it sets how the viewer opens the recording)".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The playback the recording's blueprint asks for.
+    #[cfg(feature = "rerun")]
+    pub fn playback(&self) -> pfclab::record::Playback {
+        if self.open_at_end {
+            pfclab::record::Playback::AtEnd
+        } else {
+            pfclab::record::Playback::FromStart
+        }
+    }
 }
 
 impl SinkArgs {
@@ -106,16 +134,6 @@ impl SinkArgs {
         } else {
             self.connect.as_ref().map(|u| Sink::Connect(if u.is_empty() { None } else { Some(u.clone()) }))
         })
-    }
-
-    /// The playback the recording's blueprint asks for.
-    #[cfg(feature = "rerun")]
-    pub fn playback(&self) -> pfclab::record::Playback {
-        if self.open_at_end {
-            pfclab::record::Playback::AtEnd
-        } else {
-            pfclab::record::Playback::FromStart
-        }
     }
 
     /// Fails, before any work, if the sink asked for cannot be had: two at once, or any in a

@@ -95,13 +95,13 @@ fn dispatch(cmd: Option<Cmd>) -> Result<()> {
 }
 
 /// The diagnostics of the library (`tracing` events) on stderr, when `-v` or RUST_LOG asks
-/// for them (RUST_LOG wins when it is set; e.g. `RUST_LOG=pfclab::sim::modal=debug`: the
+/// for them (RUST_LOG wins when it is set and not empty; e.g. `RUST_LOG=pfclab::sim::modal=debug`: the
 /// modal integrator's decompositions and handovers). Otherwise no subscriber is installed and
 /// the events cost nothing.
 fn diagnostics(verbose: u8) {
     use std::io::IsTerminal as _;
     use tracing_subscriber::EnvFilter;
-    let filter = match (std::env::var_os("RUST_LOG"), verbose) {
+    let filter = match (std::env::var_os("RUST_LOG").filter(|v| !v.is_empty()), verbose) {
         (None, 0) => return,
         (None, 1) => EnvFilter::new("pfclab=info"),
         (None, 2) => EnvFilter::new("pfclab=debug"),

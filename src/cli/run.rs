@@ -1,7 +1,7 @@
 //! `pfclab run`: the nonlinear closed loop of one or more scenarios, with the measures and
 //! verdicts as a report, JSON, CSV or recordings.
 
-use super::common::{self, Overrides, ReportArgs, SinkArgs};
+use super::common::{self, Overrides, PlaybackArgs, ReportArgs, SinkArgs};
 use pfclab::{report, Error, Result};
 use std::path::PathBuf;
 
@@ -23,11 +23,14 @@ pub struct Args {
     ov: Overrides,
     #[command(flatten)]
     rec: SinkArgs,
+    #[command(flatten)]
+    view: PlaybackArgs,
 }
 
 /// Simulates every scenario asked for, prints and records each as it is done.
 pub fn run(a: Args) -> Result<()> {
     a.rec.check()?;
+    a.view.check(&a.rec)?;
     let files = common::origins(&a.scenario, a.all)?;
     if files.is_empty() {
         return Err(Error::Usage("give a scenario (a name from `pfclab scenarios`, or a file) or --all".into()));
@@ -47,7 +50,7 @@ pub fn run(a: Args) -> Result<()> {
             let s = s.for_scenario(&sc.name, files.len() > 1);
             // the design's pole-zero map and the report's design section (one core analysis)
             let core = pfclab::analysis::core(&sc);
-            pfclab::record::record_run(&s, a.rec.playback(), &sc, &cases, &core)?;
+            pfclab::record::record_run(&s, a.view.playback(), &sc, &cases, &core)?;
             common::written(&s);
         }
         runs.push((sc, cases));

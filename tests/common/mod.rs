@@ -98,6 +98,7 @@ impl Pfclab {
             }
         };
         c.args(&self.args).current_dir(&self.dir);
+        c.env_remove("RUST_LOG");
         for v in SLURM {
             c.env_remove(v);
         }

@@ -302,7 +302,12 @@ impl Modal {
         };
         me.set_modal_inputs(cl.shaft.bu0, load);
         let ms_eigenvectors = clock.elapsed().as_secs_f64() * 1e3 - ms_eigenvalues;
-        tracing::debug!(ms_eigenvalues, ms_eigenvectors, modes = me.modes(), "eigenvalues and eigenvectors");
+        tracing::debug!(
+            ms_eigenvalues = %format_args!("{ms_eigenvalues:.2}"),
+            ms_eigenvectors = %format_args!("{ms_eigenvectors:.2}"),
+            modes = me.modes(),
+            "eigenvalues and eigenvectors"
+        );
         me.check_basis(&bal.scale, basis_tol)?;
         me.set_state(cl, inp, x);
         Ok(me)
@@ -348,7 +353,7 @@ impl Modal {
         self.set_z(&self.project(&probe));
         let back = self.reconstruct();
         let e = probe.iter().zip(&back).zip(scale).fold(0.0f64, |a, ((p, q), d)| a.max((p - q).abs() / d));
-        tracing::debug!(probe_error = e, allowed = basis_tol, "the basis reproduces a probe state");
+        tracing::debug!(probe_error = %format_args!("{e:.3e}"), allowed = basis_tol, "the basis reproduces a probe state");
         if !(e <= basis_tol) {
             return Err(NoBasis::here(format!(
                 "the modal basis reproduces a probe state to {e:e} only (allowed: {basis_tol:e})"

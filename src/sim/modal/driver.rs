@@ -298,7 +298,7 @@ impl<'a> Driver<'a> {
         let clock = std::time::Instant::now();
         let made = Modal::new(self.setup.cl, inp, self.x, self.setup.basis_tol);
         self.decompositions += 1;
-        tracing::debug!(t, ms = clock.elapsed().as_secs_f64() * 1e3, "decomposition");
+        tracing::debug!(t = %format_args!("{t:.4}"), ms = %format_args!("{:.2}", clock.elapsed().as_secs_f64() * 1e3), "decomposition");
         let for_settled = std::mem::take(&mut self.settle.due);
         match made {
             Err(e) if for_settled && self.modal.is_some() => {
@@ -383,9 +383,9 @@ impl<'a> Driver<'a> {
         let (t, k) = (self.t, m.gain());
         if self.settle.after_step(k, t, m.drift(k), t - self.last_decomposition, self.t_final - t, m.dim) {
             tracing::debug!(
-                t,
-                held_since = self.settle.moved_at,
-                drift = m.drift(k),
+                t = %format_args!("{t:.4}"),
+                held_since = %format_args!("{:.4}", self.settle.moved_at),
+                drift = %format_args!("{:.3}", m.drift(k)),
                 "the gain has held: a decomposition for it"
             );
             m.write_state(self.setup.cl, inp, self.x);
