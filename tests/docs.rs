@@ -93,8 +93,10 @@ fn the_console_blocks_run_and_print_what_they_show() {
     t.register_bin("pfclab", Path::new(common::BIN));
     t.timeout(std::time::Duration::from_secs(300));
     t.env("NO_COLOR", "1");
-    // the outputs shown are those without diagnostics, whatever the caller's RUST_LOG
-    t.env("RUST_LOG", "");
+    // the outputs shown are those without diagnostics, whatever the caller's RUST_LOG (a
+    // default of trycmd's would override the blocks that set RUST_LOG themselves; std
+    // serializes this with the environment reads of the other tests' spawns)
+    std::env::remove_var("RUST_LOG");
     for p in pages() {
         t.case(p);
     }
