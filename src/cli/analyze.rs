@@ -1,7 +1,7 @@
 //! `pfclab analyze`: the linear analysis of one scenario, as a report, as JSON, or as a
 //! recording.
 
-use super::common::{self, PlaybackArgs, ReportArgs, SinkArgs};
+use super::common::{self, RecordArgs, ReportArgs};
 use pfclab::scenario::Linearize;
 use pfclab::{report, Error, Result};
 use std::path::PathBuf;
@@ -24,16 +24,13 @@ pub struct Args {
     #[command(flatten)]
     out: ReportArgs,
     #[command(flatten)]
-    rec: SinkArgs,
-    #[command(flatten)]
-    view: PlaybackArgs,
+    rec: RecordArgs,
 }
 
 /// Analyzes, prints, records. A failed PFC design is reported with what did work, and is
 /// still a failure.
 pub fn run(a: Args) -> Result<()> {
     a.rec.check()?;
-    a.view.check(&a.rec)?;
     let mut sc = common::load(&a.scenario)?;
     if let Some(k) = a.kfr {
         sc.design.design_slope = k;
@@ -50,8 +47,8 @@ pub fn run(a: Args) -> Result<()> {
     let an = pfclab::analysis::analyze(&sc)?;
     a.out.print(|| report::analysis_json(&sc, &an), || report::analysis_text(&sc, &an));
     #[cfg(feature = "rerun")]
-    if let Some(s) = a.rec.sink()? {
-        pfclab::record::record_analysis(&s, a.view.playback(), &sc, &an)?;
+    if let Some(s) = a.rec.sink.sink()? {
+        pfclab::record::record_analysis(&s, a.rec.view.playback(), &sc, &an)?;
         common::written(&s);
     }
     if let Err(e) = &an.core.design {

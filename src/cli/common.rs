@@ -83,6 +83,23 @@ pub struct SinkArgs {
     pub connect: Option<String>,
 }
 
+/// A recording of `analyze` or `run`: where it goes, and how the viewer opens it.
+#[derive(clap::Args, Debug, Default, Clone)]
+pub struct RecordArgs {
+    #[command(flatten)]
+    pub sink: SinkArgs,
+    #[command(flatten)]
+    pub view: PlaybackArgs,
+}
+
+impl RecordArgs {
+    /// Fails, before any work, if the recording asked for cannot be had.
+    pub fn check(&self) -> Result<()> {
+        self.sink.check()?;
+        self.view.check(&self.sink)
+    }
+}
+
 /// How the viewer opens a recording of `analyze` or `run`.
 #[derive(clap::Args, Debug, Default, Clone)]
 pub struct PlaybackArgs {

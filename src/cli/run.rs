@@ -1,7 +1,7 @@
 //! `pfclab run`: the nonlinear closed loop of one or more scenarios, with the measures and
 //! verdicts as a report, JSON, CSV or recordings.
 
-use super::common::{self, Overrides, PlaybackArgs, ReportArgs, SinkArgs};
+use super::common::{self, Overrides, RecordArgs, ReportArgs};
 use pfclab::{report, Error, Result};
 use std::path::PathBuf;
 
@@ -22,15 +22,12 @@ pub struct Args {
     #[command(flatten)]
     ov: Overrides,
     #[command(flatten)]
-    rec: SinkArgs,
-    #[command(flatten)]
-    view: PlaybackArgs,
+    rec: RecordArgs,
 }
 
 /// Simulates every scenario asked for, prints and records each as it is done.
 pub fn run(a: Args) -> Result<()> {
     a.rec.check()?;
-    a.view.check(&a.rec)?;
     let files = common::origins(&a.scenario, a.all)?;
     if files.is_empty() {
         return Err(Error::Usage("give a scenario (a name from `pfclab scenarios`, or a file) or --all".into()));
@@ -46,11 +43,11 @@ pub fn run(a: Args) -> Result<()> {
             a.out.print(|| report::run_json(&sc, &cases), || report::run_text(&sc, &cases));
         }
         #[cfg(feature = "rerun")]
-        if let Some(s) = a.rec.sink()? {
+        if let Some(s) = a.rec.sink.sink()? {
             let s = s.for_scenario(&sc.name, files.len() > 1);
             // the design's pole-zero map and the report's design section (one core analysis)
             let core = pfclab::analysis::core(&sc);
-            pfclab::record::record_run(&s, a.view.playback(), &sc, &cases, &core)?;
+            pfclab::record::record_run(&s, a.rec.view.playback(), &sc, &cases, &core)?;
             common::written(&s);
         }
         runs.push((sc, cases));
