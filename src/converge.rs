@@ -154,7 +154,7 @@ pub fn text(sc: &Scenario, rows: &[MeshRow]) -> String {
             g(r.sim.omegal_t_settle),
             r.sim.omegal_overshoot_pct,
             crate::linear::poly::fmt_g(r.sim.k_final, 5),
-            r.sim.stable,
+            r.sim.verdict.is_stable(),
             r.wall_ms_sim
         );
     }
@@ -180,7 +180,7 @@ pub fn to_json(sc: &Scenario, rows: &[MeshRow]) -> Value {
             (Signal::Omega0.key()): {"t_rise": r.sim.omega0_t_rise, "t_settle": r.sim.omega0_t_settle, "overshoot_pct": r.sim.omega0_overshoot_pct},
             (Signal::OmegaL.key()): {"t_rise": r.sim.omegal_t_rise, "t_settle": r.sim.omegal_t_settle, "overshoot_pct": r.sim.omegal_overshoot_pct},
             "k_final": r.sim.k_final,
-            "stable": r.sim.stable,
+            "stable": r.sim.verdict.is_stable(),
             "wall_ms_linear": r.wall_ms_linear,
             "wall_ms_sim": r.wall_ms_sim,
         })).collect::<Vec<_>>(),

@@ -276,6 +276,15 @@ fn useless_axes_and_broken_atlas_files_are_errors() {
     let merged = dir.join("m.jsonl");
     let merge = || Pfclab::new(["atlas", "merge"]).arg(&bad).arg("--out").arg(&merged);
     merge().fails(&["does not fit"]);
+    // a `stable` column that contradicts the point's verdict
+    let flipped = if text.contains("\"stable\":false") {
+        text.replacen("\"stable\":false", "\"stable\":true", 1)
+    } else {
+        text.replacen("\"stable\":true", "\"stable\":false", 1)
+    };
+    assert_ne!(flipped, text, "{text}");
+    std::fs::write(&bad, flipped).unwrap();
+    merge().fails(&["contradicts verdict"]);
     std::fs::write(&bad, text.clone() + "\n\n").unwrap();
     merge().ok();
     assert_eq!(std::fs::read_to_string(&merged).unwrap(), text);

@@ -92,6 +92,15 @@ fn check_header(path: &Path, h: &Header) -> Result<()> {
 /// Checks a point against the header: its design exists, its index is in the design, it has
 /// one factor and value per axis, and (grid) its grid indices fit the axes and the index.
 fn check_point(path: &Path, line: usize, h: &Header, design: usize, p: &Point) -> Result<()> {
+    // the file's `stable` column is a copy of the verdict: a line where they disagree is not
+    // one pfclab wrote
+    if let Some(s) = p.sim.as_ref().filter(|s| s.stable != s.verdict.is_stable()) {
+        return Err(line_err(
+            path,
+            line,
+            format!("point {}: stable = {} contradicts verdict = {}", p.index, s.stable, s.verdict),
+        ));
+    }
     let d = h.axes.len();
     let fits_grid = match h.sampling {
         Sampling::Grid => {
