@@ -78,7 +78,13 @@ fn linear_verdict(sc_point: &Scenario, ctx: &DesignCtx) -> Result<LinearVerdict>
     })
 }
 
-fn eval_point(sc: &Scenario, axes: &[Axis], dp: &DesignPoint, nominal: &Option<DesignCtx>) -> Point {
+fn eval_point(
+    sc: &Scenario,
+    axes: &[Axis],
+    dp: &DesignPoint,
+    nominal: &Option<DesignCtx>,
+    cancel: &(dyn Fn() -> bool + Sync),
+) -> Result<Point> {
     let factors = dp.factors.clone();
     let values: Vec<f64> = axes.iter().zip(&factors).map(|(a, f)| a.nominal * f).collect();
     // the design sees only design-axis changes; the plant all of them
@@ -104,7 +110,7 @@ fn eval_point(sc: &Scenario, axes: &[Axis], dp: &DesignPoint, nominal: &Option<D
         (Err(e), _) | (Ok(()), Err(e)) => (fail(&e), None, Some(e.to_string())),
         (Ok(()), Ok(ctx)) => {
             let linear = linear_verdict(&sc_point, &ctx).unwrap_or_else(|e| fail(&e));
-            let (s, se) = match sim::simulate(&sc_point, ctx.ctrl, "point") {
+            let (s, se) = match sim::simulate_cancellable(&sc_point, ctx.ctrl, "point", cancel) {
                 Ok(r) => {
                     let mut v = sim_verdict(&r);
                     if v.margin.is_none() {
@@ -113,12 +119,13 @@ fn eval_point(sc: &Scenario, axes: &[Axis], dp: &DesignPoint, nominal: &Option<D
                     }
                     (Some(v), None)
                 }
+                Err(Error::Cancelled) => return Err(Error::Cancelled),
                 Err(e) => (None, Some(e.to_string())),
             };
             (linear, s, se)
         }
     };
-    Point { index: dp.index, grid: dp.grid.clone(), factors, values, linear, sim, sim_error }
+    Ok(Point { index: dp.index, grid: dp.grid.clone(), factors, values, linear, sim, sim_error })
 }
 
 /// Computes the atlas (or the spec's shard of it).
@@ -148,6 +155,17 @@ pub fn compute(sc: &Scenario, spec: &AtlasSpec) -> Result<Atlas> {
 /// [`compute`], calling `done` once after each point (of every design) is finished, from
 /// the worker threads (for a progress display).
 pub fn compute_with_progress(sc: &Scenario, spec: &AtlasSpec, done: &(dyn Fn() + Sync)) -> Result<Atlas> {
+    compute_cancellable(sc, spec, done, &|| false)
+}
+
+/// [`compute_with_progress`] that stops with [`Error::Cancelled`] as soon as `cancel()` says
+/// so: it is asked before each point and during each point's simulation.
+pub fn compute_cancellable(
+    sc: &Scenario,
+    spec: &AtlasSpec,
+    done: &(dyn Fn() + Sync),
+    cancel: &(dyn Fn() -> bool + Sync),
+) -> Result<Atlas> {
     sc.validate()?;
     let total = super::spec::check_design(&spec.sampling, &spec.axes)?;
     let points = design_points(&spec.sampling, &spec.axes, |i| spec.shard.is_none_or(|s| s.owns(i)))?;
@@ -181,12 +199,15 @@ pub fn compute_with_progress(sc: &Scenario, spec: &AtlasSpec, done: &(dyn Fn() +
             points
                 .par_iter()
                 .map(|dp| {
-                    let p = eval_point(&sc_d, &spec.axes, dp, &nominal);
+                    if cancel() {
+                        return Err(Error::Cancelled);
+                    }
+                    let p = eval_point(&sc_d, &spec.axes, dp, &nominal, cancel)?;
                     done();
-                    p
+                    Ok(p)
                 })
-                .collect()
-        });
+                .collect::<Result<Vec<Point>>>()
+        })?;
         out.push(DesignAtlas { name: d.name, ld_factors: d.factors, points: pts });
     }
     Ok(Atlas {

@@ -26,7 +26,7 @@ pub mod spec;
 pub mod summary;
 
 pub use crate::sim::verdict::{sim_verdict, SimVerdict};
-pub use compute::{compute, compute_with_progress, AtlasSpec};
+pub use compute::{compute, compute_cancellable, compute_with_progress, AtlasSpec};
 pub use io::{merge_files, parse_jsonl, read, to_jsonl, write};
 pub use spec::{
     check_design, design_points, grid_indices, Axis, DesignPoint, Sampling, Shard, MAX_AXES, MAX_COUNT, MAX_POINTS,

@@ -639,8 +639,14 @@ fn evaluate(
 /// # Ok::<(), pfclab::Error>(())
 /// ```
 pub fn run_scenario(sc: &Scenario) -> Result<Vec<CaseResult>> {
+    run_scenario_cancellable(sc, &|| false)
+}
+
+/// [`run_scenario`] that stops with [`Error::Cancelled`] as soon as `cancel()` says so (it
+/// is asked every few integration steps of every case).
+pub fn run_scenario_cancellable(sc: &Scenario, cancel: &(dyn Fn() -> bool + Sync)) -> Result<Vec<CaseResult>> {
     sc.validate()?;
-    run_cases(sc, controller_for(sc)?, &|| false)
+    run_cases(sc, controller_for(sc)?, cancel)
 }
 
 /// The cases of a (validated) scenario as [`run_scenario`] runs them, with the controller
