@@ -167,8 +167,11 @@ fn py_to_toml(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
         for (k, x) in d.iter() {
             let k: String =
                 k.extract().map_err(|_| PyTypeError::new_err(format!("{key}: the keys of a table must be strings")))?;
-            let sub = format!("{key}.{k}");
-            t.insert(k, py_to_toml(&sub, &x)?);
+            // None: the key is unset (its default applies), as the JSON form writes it
+            if !x.is_none() {
+                let sub = format!("{key}.{k}");
+                t.insert(k, py_to_toml(&sub, &x)?);
+            }
         }
         return Ok(toml::Value::Table(t));
     }
@@ -247,6 +250,9 @@ fn merge(t: &mut toml::Table, changes: &Bound<'_, PyDict>, prefix: &str) -> PyRe
         let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
         match (t.get_mut(&k), v.cast::<PyDict>()) {
             (Some(toml::Value::Table(sub)), Ok(d)) => merge(sub, d, &key)?,
+            _ if v.is_none() => {
+                t.remove(&k);
+            }
             _ => {
                 t.insert(k, py_to_toml(&key, &v)?);
             }
@@ -313,16 +319,21 @@ impl PyScenario {
         }
     }
 
-    /// Sets the value at `path`. The scenario is checked as a file with that value would
-    /// be; on an error (`ValueError`, naming the key) it is left unchanged.
+    /// Sets the value at `path` (None unsets an optional key). The scenario is checked as a
+    /// file with that value would be; on an error (`ValueError`, naming the key) it is left
+    /// unchanged.
     fn set(&mut self, path: Vec<String>, value: &Bound<'_, PyAny>) -> PyResult<()> {
         let Some((last, parents)) = path.split_last() else {
             return Err(PyValueError::new_err("give the key to set"));
         };
         let key = path.join(".");
         let mut t = self.table()?;
-        let v = py_to_toml(&key, value)?;
-        table_at(&mut t, parents, true)?.insert(last.clone(), v);
+        let slot = table_at(&mut t, parents, true)?;
+        if value.is_none() {
+            slot.remove(last);
+        } else {
+            slot.insert(last.clone(), py_to_toml(&key, value)?);
+        }
         self.inner = Self::from_table(t, &key)?;
         Ok(())
     }
@@ -378,6 +389,16 @@ fn scenarios() -> PyResult<Vec<(String, String)>> {
 
 // ---------------------------------------------------------------------------------------
 // analyze
+
+/// The `n` override as the grid size; a negative one is refused as the validator refuses
+/// any n below 2.
+fn grid_intervals(n: Option<i64>) -> PyResult<Option<usize>> {
+    match n {
+        Some(v) if v < 0 => Err(PyValueError::new_err(format!("plant.n = {v}: needs at least 2 grid intervals"))),
+        Some(v) => Ok(Some(usize::try_from(v).unwrap_or(usize::MAX))),
+        None => Ok(None),
+    }
+}
 
 /// The library's analysis of one scenario, kept for `record` and `plant_ss`.
 #[pyclass(module = "pfclab._native", frozen)]
@@ -456,10 +477,11 @@ fn no_rerun() -> PyErr {
 fn analyze<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
-    n: Option<usize>,
+    n: Option<i64>,
     kfr: Option<f64>,
     speed: Option<f64>,
 ) -> PyResult<(Bound<'py, PyAny>, AnalysisHandle)> {
+    let n = grid_intervals(n)?;
     if kfr.is_some() && speed.is_some() {
         return Err(PyValueError::new_err("give kfr or speed, not both (each sets the linearization)"));
     }
@@ -552,8 +574,9 @@ fn run<'py>(
     t_end: Option<f64>,
     rtol: Option<f64>,
     atol: Option<f64>,
-    n: Option<usize>,
+    n: Option<i64>,
 ) -> PyResult<(Bound<'py, PyAny>, Vec<Bound<'py, PyDict>>, RunHandle)> {
+    let n = grid_intervals(n)?;
     let mut sc = scenario.inner.clone();
     if let Some(v) = rtol {
         sc.sim.rtol = v;
