@@ -8,7 +8,9 @@
 # target/release/pfclab. Run it from the repository root after `cargo build --release`.
 # Needs: xvfb-run, xdotool and Mesa (the app on a virtual display), `rerun` 0.36.3 on PATH
 # (pip install rerun-sdk==0.36.3) with a Vulkan driver (Mesa's lavapipe: mesa-vulkan-drivers)
-# for the viewer's screenshots, and ImageMagick's `convert` for the one composed picture.
+# for the viewer's screenshots, ImageMagick's `convert` for the one composed picture, and the
+# Python module with matplotlib (`pip install './python[test]'`) in $PFCLAB_PYTHON (default
+# python3) for the Python example's figure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-assets}"
@@ -40,6 +42,10 @@ echo "figures (pfclab figures)"
 "$PFCLAB" figures paper scenario1-long --out "$WORK/figs" > /dev/null
 cp "$WORK/figs/fig04-pi-root-locus.png" "$OUT/fig04-pi-root-locus.png"
 cp "$WORK/figs/fig11-scenario1-long-transients.png" "$OUT/fig11-scenario1-long.png"
+
+echo "the Python example (python/examples/spillover.py)"
+"${PFCLAB_PYTHON:-python3}" python/examples/spillover.py "$OUT/python-spillover.png" > /dev/null
+shrink "$OUT/python-spillover.png" 1100
 
 echo "the app (pfclab gui --screenshot)"
 app scenario1-tracking --screenshot "$OUT/gui.png"
