@@ -68,6 +68,7 @@ __all__ = [
 ]
 
 PathLike = Union[str, "_os.PathLike[str]"]
+_NativeScenario = _native.Scenario
 
 
 # ---------------------------------------------------------------------------------------
@@ -88,6 +89,8 @@ class Section:
     (``s.controller["lambda"]``)."""
 
     __slots__ = ("_scenario", "_path")
+    _scenario: "Scenario"
+    _path: Tuple[str, ...]
 
     def __init__(self, scenario: "Scenario", path: Tuple[str, ...]) -> None:
         object.__setattr__(self, "_scenario", scenario)
@@ -123,7 +126,8 @@ class Section:
 
     def to_dict(self) -> Dict[str, Any]:
         """The table as a dict (a copy)."""
-        return self._scenario._native.get(list(self._path))
+        d: Dict[str, Any] = self._scenario._native.get(list(self._path))
+        return d
 
     def __dir__(self) -> List[str]:
         return sorted(set(self.keys()) | {"keys", "to_dict"})
@@ -154,8 +158,9 @@ class Scenario:
     """
 
     __slots__ = ("_native",)
+    _native: _NativeScenario
 
-    def __init__(self, native: "_native.Scenario") -> None:
+    def __init__(self, native: _NativeScenario) -> None:
         object.__setattr__(self, "_native", native)
 
     @classmethod
@@ -182,7 +187,8 @@ class Scenario:
 
     def to_dict(self) -> Dict[str, Any]:
         """The scenario as nested dicts (None where an optional key is unset)."""
-        return self._native.get([])
+        d: Dict[str, Any] = self._native.get([])
+        return d
 
     def keys(self) -> List[str]:
         """The top-level keys."""
@@ -246,7 +252,7 @@ def _scenario(s: Union[Scenario, str, "_os.PathLike[str]"]) -> "_native.Scenario
     if isinstance(s, Scenario):
         return s._native
     if isinstance(s, (str, _os.PathLike)):
-        return Scenario.load(s)._native
+        return _native.Scenario.load(_os.fspath(s))
     raise TypeError(f"give a pfclab.Scenario, a scenario name or a path, not {type(s).__name__}")
 
 
@@ -259,7 +265,8 @@ def _complex(pairs: Optional[Sequence[Sequence[float]]]) -> np.ndarray:
     if not pairs:
         return np.zeros(0, dtype=complex)
     a = np.asarray(pairs, dtype=float)
-    return a[:, 0] + 1j * a[:, 1]
+    z: np.ndarray = a[:, 0] + 1j * a[:, 1]
+    return z
 
 
 def _intervals(v: Optional[Sequence[Sequence[float]]]) -> np.ndarray:
@@ -422,7 +429,7 @@ class Analysis:
     paper: Dict[str, Any]
     timing_ms: Dict[str, Any]
     _json: Dict[str, Any] = field(repr=False, compare=False)
-    _handle: Any = field(repr=False, compare=False)
+    _handle: "_native.AnalysisHandle" = field(repr=False, compare=False)
 
     @property
     def F(self) -> Tuple[np.ndarray, np.ndarray]:
@@ -461,7 +468,7 @@ class Analysis:
         self._handle.record(_os.fspath(path), open_at_end)
 
 
-def _analysis(d: Dict[str, Any], handle: Any) -> Analysis:
+def _analysis(d: Dict[str, Any], handle: "_native.AnalysisHandle") -> Analysis:
     red = d["reduced"]
     pfc_d = d["pfc"]
     if "error" in pfc_d:
@@ -657,7 +664,7 @@ class RunResult(Sequence[Case]):
     rhs_evals: int
     wall_ms: float
     _json: Dict[str, Any] = field(repr=False, compare=False)
-    _handle: Any = field(repr=False, compare=False)
+    _handle: "_native.RunHandle" = field(repr=False, compare=False)
 
     def __len__(self) -> int:
         return len(self.cases)
@@ -770,11 +777,12 @@ def _column(values: List[str]) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class Atlas:
+class Atlas(Mapping[str, np.ndarray]):
     """A robustness study: one row per design and point, as the command's CSV
-    (``pfclab atlas --csv``). ``columns`` maps each column name to a numpy array
-    (``verdict`` holds :data:`VERDICTS` words or ``not-simulated``); ``jsonl`` is the file
-    ``--out`` writes, ``summary`` the text the command prints."""
+    (``pfclab atlas --csv``). It is a mapping of column names to numpy arrays (also
+    ``columns``; ``verdict`` holds :data:`VERDICTS` words or ``not-simulated``); ``jsonl`` is
+    the file ``--out`` writes, ``summary`` the text the command prints, ``rows`` the number
+    of rows."""
 
     columns: Dict[str, np.ndarray]
     jsonl: str
@@ -783,10 +791,15 @@ class Atlas:
     def __getitem__(self, name: str) -> np.ndarray:
         return self.columns[name]
 
-    def keys(self) -> List[str]:
-        return list(self.columns)
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.columns)
 
     def __len__(self) -> int:
+        return len(self.columns)
+
+    @property
+    def rows(self) -> int:
+        """The number of rows (designs × points)."""
         return len(next(iter(self.columns.values()))) if self.columns else 0
 
     def to_pandas(self) -> Any:

@@ -390,14 +390,28 @@ fn scenarios() -> PyResult<Vec<(String, String)>> {
 // ---------------------------------------------------------------------------------------
 // analyze
 
-/// The `n` override as the grid size; a negative one is refused as the validator refuses
-/// any n below 2.
-fn grid_intervals(n: Option<i64>) -> PyResult<Option<usize>> {
-    match n {
-        Some(v) if v < 0 => Err(PyValueError::new_err(format!("plant.n = {v}: needs at least 2 grid intervals"))),
-        Some(v) => Ok(Some(usize::try_from(v).unwrap_or(usize::MAX))),
-        None => Ok(None),
+/// The `n` override as the grid size (a Python int); one below 2 or above the largest grid
+/// is refused as the validator refuses it.
+fn grid_intervals(n: Option<&Bound<'_, PyAny>>) -> PyResult<Option<usize>> {
+    let Some(n) = n else { return Ok(None) };
+    if !n.hasattr("__index__")? {
+        return Err(PyTypeError::new_err(format!("n must be an int (got {})", n.repr()?)));
     }
+    let n = n.call_method0("__index__")?;
+    let v: i128 = match n.extract() {
+        Ok(v) => v,
+        Err(_) if n.lt(0)? => i128::MIN,
+        Err(_) => i128::MAX,
+    };
+    if v < 0 {
+        return Err(PyValueError::new_err(format!("plant.n = {n}: needs at least 2 grid intervals")));
+    }
+    usize::try_from(v).map(Some).map_err(|_| {
+        PyValueError::new_err(format!(
+            "plant.n = {n}: is larger than {} grid intervals",
+            pfclab::scenario::limits::MAX_N
+        ))
+    })
 }
 
 /// The library's analysis of one scenario, kept for `record` and `plant_ss`.
@@ -477,11 +491,11 @@ fn no_rerun() -> PyErr {
 fn analyze<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
-    n: Option<i64>,
+    n: Option<Bound<'py, PyAny>>,
     kfr: Option<f64>,
     speed: Option<f64>,
 ) -> PyResult<(Bound<'py, PyAny>, AnalysisHandle)> {
-    let n = grid_intervals(n)?;
+    let n = grid_intervals(n.as_ref())?;
     if kfr.is_some() && speed.is_some() {
         return Err(PyValueError::new_err("give kfr or speed, not both (each sets the linearization)"));
     }
@@ -574,9 +588,9 @@ fn run<'py>(
     t_end: Option<f64>,
     rtol: Option<f64>,
     atol: Option<f64>,
-    n: Option<i64>,
+    n: Option<Bound<'py, PyAny>>,
 ) -> PyResult<(Bound<'py, PyAny>, Vec<Bound<'py, PyDict>>, RunHandle)> {
-    let n = grid_intervals(n)?;
+    let n = grid_intervals(n.as_ref())?;
     let mut sc = scenario.inner.clone();
     if let Some(v) = rtol {
         sc.sim.rtol = v;

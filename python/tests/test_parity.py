@@ -121,7 +121,7 @@ def test_atlas_equals_the_command(cli, tmp_path):
     a = pfclab.atlas(s, grid={"J2": (0.9, 1.1, 2), "tau_st": (0.8, 1.2, 2)}, jobs=2)
     want = _csv_columns(out.read_text())
     assert list(a.columns) == list(want)
-    assert len(a) == 4
+    assert a.rows == 4 and dict(a).keys() == a.columns.keys()
     for k, col in a.columns.items():
         w = want[k]
         if col.dtype == float:
