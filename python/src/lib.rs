@@ -54,12 +54,11 @@ fn py_err(e: Error) -> PyErr {
         | Error::NotAFile { .. }
         | Error::Parse { .. }
         | Error::LdDegree { .. } => PyValueError::new_err(msg),
-        Error::Io { .. }
-        | Error::Write { .. }
-        | Error::CreateFolder { .. }
-        | Error::MissingFolder { .. }
-        | Error::RecordingCreate { .. }
-        | Error::RecordingFlush { .. } => PyOSError::new_err(msg),
+        Error::Io { .. } | Error::Write { .. } | Error::CreateFolder { .. } | Error::MissingFolder { .. } => {
+            PyOSError::new_err(msg)
+        }
+        #[cfg(feature = "rerun")]
+        Error::RecordingCreate { .. } | Error::RecordingFlush { .. } => PyOSError::new_err(msg),
         Error::Cancelled => PyKeyboardInterrupt::new_err(msg),
         _ => PfclabError::new_err(msg),
     }
@@ -417,6 +416,7 @@ fn grid_intervals(n: Option<&Bound<'_, PyAny>>) -> PyResult<Option<usize>> {
 /// The library's analysis of one scenario, kept for `record` and `plant_ss`.
 #[pyclass(module = "pfclab._native", frozen)]
 struct AnalysisHandle {
+    #[cfg_attr(not(feature = "rerun"), allow(dead_code))]
     sc: Scenario,
     an: Arc<pfclab::analysis::Analysis>,
 }
@@ -525,6 +525,7 @@ fn analyze<'py>(
 
 /// The library's results of one scenario's run, kept for `record`.
 #[pyclass(module = "pfclab._native", frozen)]
+#[cfg_attr(not(feature = "rerun"), allow(dead_code))]
 struct RunHandle {
     sc: Scenario,
     cases: Arc<Vec<pfclab::sim::CaseResult>>,

@@ -103,6 +103,7 @@ def test_ctrl_c_interrupts_a_long_call(call):
     assert took < 1.0, f"{took:.2f} s from SIGINT to the exception"
 
 
+@pytest.mark.skipif(not pfclab.has_rerun(), reason="a build without the rerun feature")
 def test_a_recording_is_the_commands(cli, tmp_path):
     """record() writes what --save writes: the command's verifier reads the same layout."""
     r = pfclab.run("scenario1-tracking", t_end=10.0)
@@ -124,6 +125,14 @@ def test_a_recording_is_the_commands(cli, tmp_path):
     with pytest.raises(OSError, match="no-such-folder"):
         pfclab.record(r, tmp_path / "no-such-folder" / "x.rrd")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["analysis.rrd", "mine.rrd", "theirs.rrd"]
+
+
+@pytest.mark.skipif(pfclab.has_rerun(), reason="a build with the rerun feature")
+def test_a_build_without_rerun_says_so(tmp_path):
+    r = pfclab.run("paper", t_end=1.0)
+    with pytest.raises(pfclab.PfclabError, match="no Rerun support"):
+        pfclab.record(r, tmp_path / "x.rrd")
+    assert not list(tmp_path.iterdir())
 
 
 def test_results_are_plain_numpy():
