@@ -228,6 +228,11 @@ pub enum Error {
     #[error("atlas merge: {0}")]
     AtlasMerge(String),
 
+    /// The journal of an atlas (`FILE.journal`) cannot be used: an interrupted run's journal
+    /// without `--resume`, a journal of another study, a damaged line that is not the last.
+    #[error("atlas journal {}: {reason}", .path.display())]
+    AtlasJournal { path: PathBuf, reason: String },
+
     /// The thread pool of an atlas (`--jobs`) could not be started.
     #[error("cannot start the worker threads: {0}")]
     Threads(#[source] Arc<rayon::ThreadPoolBuildError>),

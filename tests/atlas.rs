@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{scenario, Pfclab, TempDir, SMALL_ATLAS};
+use common::{entries, scenario, Pfclab, TempDir, SMALL_ATLAS};
 use pfclab::atlas::{self, AtlasSpec, Axis, Sampling, Shard};
 use pfclab::scenario::Scenario;
 use pfclab::sim::verdict::Verdict;
@@ -640,4 +640,40 @@ fn merge_report_of_a_huge_shard_count_or_grid_gives_ranges() {
         "{err}"
     );
     assert_eq!(common::entries(&dir), ["big.jsonl", "n.jsonl"], "a failed merge writes nothing");
+}
+
+/// `--out F` journals the finished points: killed with SIGKILL at moments spread over the
+/// run, `--resume` each time goes on, and the last run writes the file of an uninterrupted
+/// run byte for byte, and removes the journal.
+#[test]
+fn a_killed_atlas_resumes_to_the_uninterrupted_file() {
+    const STUDY: &str = "atlas scenarios/paper.toml --grid J2=0.5:1.5:8 --grid tau_st=0.5:1.5:5 \
+                         --t-end 30 --rtol 1e-4 --atol 1e-5 --jobs 2 --quiet";
+    let d = TempDir::new("atlas-resume");
+    let full = d.join("full.jsonl");
+    Pfclab::line(STUDY).arg("--out").arg(&full).ok();
+    let out = d.join("r.jsonl");
+    let journal = d.join("r.jsonl.journal");
+    let mut kills = 0;
+    for ms in [40, 300, 90, 600, 200, 900, 450] {
+        let mut child = Pfclab::line(STUDY).arg("--out").arg(&out).arg("--resume").spawn();
+        std::thread::sleep(std::time::Duration::from_millis(ms));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap();
+            kills += 1;
+        }
+        child.wait().unwrap();
+        if out.exists() && !journal.exists() {
+            break;
+        }
+    }
+    assert!(kills >= 2, "the study finished before it could be killed twice: make it longer");
+    // a journal is left, and without --resume it is not overwritten
+    if journal.exists() {
+        Pfclab::line(STUDY).arg("--out").arg(&out).fails(&["r.jsonl.journal", "add --resume"]);
+    }
+    Pfclab::line(STUDY).arg("--out").arg(&out).arg("--resume").ok();
+    assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&full).unwrap());
+    assert!(!journal.exists());
+    assert_eq!(entries(&d), vec!["full.jsonl", "r.jsonl"]);
 }

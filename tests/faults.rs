@@ -43,7 +43,11 @@ fn a_write_that_cannot_complete_leaves_no_partial_file() {
         |what, command, option, given, says| Write { what, command, option, given, names: given, says, reason: efbig };
     let mut cases = vec![
         file("run-csv", SHORT_RUN, "--csv", "s1.csv", "cannot write the CSV file"),
-        file("atlas-out", &atlas, "--out", "a.jsonl", "cannot write the atlas file"),
+        // the journal of the finished points is the first file an atlas writes to --out's folder
+        Write {
+            names: "a.jsonl.journal",
+            ..file("atlas-out", &atlas, "--out", "a.jsonl", "cannot write the atlas journal")
+        },
         file("atlas-csv", &atlas, "--csv", "a.csv", "cannot write the atlas CSV file"),
         Write { names: "fig/fig02-", ..file("figures", "figures paper", "--out", "fig", "cannot write the figure") },
     ];

@@ -24,8 +24,13 @@
 #
 #   sbatch --array=3,7 --export=ALL,PFCLAB_SHARDS=64 deploy/slurm/atlas.sbatch SCENARIO OUTDIR ATLAS-ARGS...
 #
+# A task that is killed (preempted, timed out, node failure) and requeued resumes: `--resume`
+# takes the points its journal (PART.journal, synced every second) holds and computes only the
+# ones that were in flight, and the part is the one an uninterrupted task writes.
+#
 # PFCLAB: the pfclab binary (default: pfclab from PATH). Sizing: docs/src/atlas.md.
 #SBATCH --job-name=pfclab-atlas
+#SBATCH --requeue
 #SBATCH --array=1-16
 #SBATCH --cpus-per-task=2
 #SBATCH --output=atlas-%A_%a.log
@@ -44,4 +49,4 @@ else
     shard=auto
 fi
 exec "${PFCLAB:-pfclab}" atlas "$scenario" "$@" --jobs "${SLURM_CPUS_PER_TASK:-1}" --quiet \
-    --shard "$shard" --out "$outdir/part-{K}-of-{N}.jsonl"
+    --shard "$shard" --out "$outdir/part-{K}-of-{N}.jsonl" --resume

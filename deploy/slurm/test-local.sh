@@ -8,7 +8,8 @@
 # slurmctld and slurmd by hand, submits deploy/slurm/atlas.sbatch as a 16-task array over a
 # small 3-D atlas, waits for it (scontrol), merges the parts and checks that the merged atlas
 # equals the unsharded run byte for byte (cmp), and that a merge without one part names the
-# missing shard. Idempotent: slurmctld/slurmd of an earlier, interrupted run (this script's
+# missing shard; then requeues a running task of a longer study (`scontrol requeue`) and
+# checks that it resumes from its journal and that the merge is still byte-identical. Idempotent: slurmctld/slurmd of an earlier, interrupted run (this script's
 # config) are reused, a munged that runs is reused. At the end it stops slurmd and slurmctld,
 # and munged if it started it.
 #
@@ -157,6 +158,32 @@ for i in $(seq 60); do
 done
 say "node $NODE is $state ($CPUS CPUs)"
 
+# the states of the tasks of array job $1 (e.g. " 15 COMPLETED 1 RUNNING"), and whether any is
+# not finished yet (exit status 0 while some still pend or run)
+states_of() { scontrol show job "$1" -o 2>/dev/null | sed -n 's/.*JobState=\([A-Z_]*\).*/\1/p' | sort | uniq -c | tr -s ' \n' ' '; }
+# (a query that fails or says nothing, as while the controller is busy, counts as busy)
+busy() {
+    local out
+    out=$(scontrol show job "$1" -o 2>/dev/null) || return 0
+    [ -n "$out" ] || return 0
+    grep -qE 'JobState=(PENDING|RUNNING|CONFIGURING|COMPLETING|SUSPENDED|REQUEUED|RESIZING|STAGE_OUT)' <<<"$out"
+}
+# waits for array job $1 to finish (at most $2 s), and fails unless every task completed
+wait_done() {
+    local i
+    for i in $(seq "$2"); do
+        sleep 1
+        busy "$1" || break
+        [ "$i" = "$2" ] && { echo "array job $1 did not finish in $2 s: $(states_of "$1")" >&2; exit 1; }
+    done
+    if scontrol show job "$1" -o | grep -vq 'JobState=COMPLETED'; then
+        echo "some tasks of $1 did not complete:" >&2
+        scontrol show job "$1" -o | grep -v 'JobState=COMPLETED' | sed 's/ .*JobState=/ /; s/ Reason.*//' >&2
+        tail -n 5 "$WORK"/logs/*.log >&2 || true
+        exit 1
+    fi
+}
+
 # --- the atlas ---------------------------------------------------------------------------------
 WORK=$(mktemp -d /tmp/pfclab-slurm-test.XXXXXX)
 ARGS=(--grid tau_st=0.5:1.5:4 --grid J2=0.8:1.2:3 --grid beta=0.5:1.5:2 --n 30 --t-end 10 --rtol 1e-3 --atol 1e-4)
@@ -170,21 +197,8 @@ mkdir -p "$WORK/logs"
 jobid=$(sbatch --parsable --array=1-$TASKS --cpus-per-task=1 --output="$WORK/logs/%a.log" --chdir="$WORK" \
     "$REPO/deploy/slurm/atlas.sbatch" "$SCEN" "$WORK/parts" "${ARGS[@]}")
 say "submitted array job $jobid ($TASKS tasks)"
-for i in $(seq 600); do
-    [ "$i" = 600 ] && { echo "array job $jobid did not finish in 10 min: ${states:-}" >&2; exit 1; }
-    sleep 1
-    out=$(scontrol show job "$jobid" -o 2>/dev/null) || continue
-    [ -n "$out" ] || continue
-    states=$(sed -n 's/.*JobState=\([A-Z_]*\).*/\1/p' <<<"$out" | sort | uniq -c | tr -s ' \n' ' ')
-    grep -qE 'JobState=(PENDING|RUNNING|CONFIGURING|COMPLETING|SUSPENDED|REQUEUED|RESIZING|STAGE_OUT)' <<<"$out" || break
-done
-say "array job $jobid done: $states"
-if scontrol show job "$jobid" -o | grep -vq 'JobState=COMPLETED'; then
-    echo "some tasks did not complete:" >&2
-    scontrol show job "$jobid" -o | grep -v 'JobState=COMPLETED' | sed 's/ .*JobState=/ /; s/ Reason.*//' >&2
-    tail -n 5 "$WORK"/logs/*.log >&2 || true
-    exit 1
-fi
+wait_done "$jobid" 600
+say "array job $jobid done: $(states_of "$jobid")"
 nparts=$(ls "$WORK"/parts/part-*-of-$TASKS.jsonl | wc -l)
 [ "$nparts" -eq "$TASKS" ] || { echo "expected $TASKS parts, found $nparts" >&2; exit 1; }
 "$PFCLAB" atlas merge "$WORK"/parts/part-*.jsonl --out merged.jsonl > merged.txt
@@ -198,6 +212,32 @@ if "$PFCLAB" atlas merge "$WORK"/parts/part-*.jsonl --out broken.jsonl > /dev/nu
 fi
 grep -q "shards missing or incomplete: 7 " merge-err.txt || { echo "merge error does not name shard 7:" >&2; cat merge-err.txt >&2; exit 1; }
 say "merge without part 7 fails and names it: $(cut -c1-90 merge-err.txt)…"
+
+# --- a requeued task ---------------------------------------------------------------------------
+# A longer study in 4 tasks: task 1 is requeued (`scontrol requeue`: killed, then run again)
+# once its journal holds finished points; it resumes from the journal (its log says how many
+# points it took over), and the merged atlas is still the unsharded one byte for byte.
+ARGS2=(--grid tau_st=0.5:1.5:16 --grid J2=0.5:1.5:40 --t-end 60 --rtol 1e-3 --atol 1e-4)
+"$PFCLAB" atlas "$SCEN" "${ARGS2[@]}" --quiet --jobs "$CPUS" --out full2.jsonl > full2.txt
+say "unsharded run of the longer study: $(tail -1 full2.txt)"
+jobid=$(sbatch --parsable --array=1-4 --cpus-per-task=1 --open-mode=append --output="$WORK/logs/requeue-%a.log" \
+    --chdir="$WORK" "$REPO/deploy/slurm/atlas.sbatch" "$SCEN" "$WORK/parts2" "${ARGS2[@]}")
+journal="$WORK/parts2/part-1-of-4.jsonl.journal"
+for i in $(seq 600); do
+    # the marker, header and shard lines, then at least two finished points
+    [ -f "$journal" ] && [ "$(wc -l < "$journal")" -ge 5 ] && break
+    [ "$i" = 600 ] && { echo "task 1 of $jobid journaled no points in 120 s: $(states_of "$jobid")" >&2; exit 1; }
+    sleep 0.2
+done
+scontrol requeue "${jobid}_1"
+say "requeued task 1 of $jobid with $(( $(wc -l < "$journal") - 3 )) points in its journal"
+wait_done "$jobid" 600
+grep -q "^resuming: [1-9][0-9]* of [0-9]* points were finished" "$WORK/logs/requeue-1.log" || {
+    echo "the requeued task did not resume from its journal:" >&2; cat "$WORK/logs/requeue-1.log" >&2; exit 1; }
+"$PFCLAB" atlas merge "$WORK"/parts2/part-*.jsonl --out merged2.jsonl > /dev/null
+cmp full2.jsonl merged2.jsonl
+[ -z "$(ls "$WORK"/parts2/*.journal 2>/dev/null)" ] || { echo "journals left behind: $(ls "$WORK"/parts2)" >&2; exit 1; }
+say "the requeued task $(grep -m1 '^resuming' "$WORK/logs/requeue-1.log" | cut -d'(' -f1); merged = unsharded, byte for byte"
 cd /
 rm -rf "$WORK"
 say "passed in $(( $(date +%s) - T0 )) s"

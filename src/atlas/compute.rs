@@ -1,6 +1,7 @@
 //! Computing an atlas: every point of the design (or of the shard) in parallel, each
 //! independent and deterministic.
 
+use super::journal::Journal;
 use super::spec::{design_points, DesignPoint};
 use super::{param_mut, Atlas, Axis, DesignAtlas, LdChoice, LinearVerdict, ParamKind, Point, Sampling, Shard};
 use crate::analysis;
@@ -166,11 +167,56 @@ pub fn compute_cancellable(
     done: &(dyn Fn() + Sync),
     cancel: &(dyn Fn() -> bool + Sync),
 ) -> Result<Atlas> {
-    sc.validate()?;
-    let total = super::spec::check_design(&spec.sampling, &spec.axes)?;
-    let points = design_points(&spec.sampling, &spec.axes, |i| spec.shard.is_none_or(|s| s.owns(i)))?;
+    compute_inner(sc, spec, done, cancel, None)
+}
+
+/// [`compute_with_progress`] with a journal ([`super::journal`]): the points an earlier run
+/// finished are taken from it, every new one is recorded in it as soon as it is done.
+pub fn compute_journaled(
+    sc: &Scenario,
+    spec: &AtlasSpec,
+    done: &(dyn Fn() + Sync),
+    journal: &Journal,
+) -> Result<Atlas> {
+    compute_inner(sc, spec, done, &|| false, Some(journal))
+}
+
+/// The designs of a study: the scenario's L_d, then those to compare.
+fn designs_of(sc: &Scenario, spec: &AtlasSpec) -> Vec<LdChoice> {
     let mut designs = vec![LdChoice { name: "scenario".into(), factors: sc.design.ld_factors.clone() }];
     designs.extend(spec.compare.iter().cloned());
+    designs
+}
+
+/// The atlas of the study without its points (what its file's header says: the scenario,
+/// the design, the axes, the L_d list and the shard).
+pub fn empty_atlas(sc: &Scenario, spec: &AtlasSpec) -> Result<Atlas> {
+    let total = super::spec::check_design(&spec.sampling, &spec.axes)?;
+    Ok(Atlas {
+        scenario: sc.name.clone(),
+        sampling: spec.sampling,
+        axes: spec.axes.clone(),
+        total_points: total,
+        shard: spec.shard,
+        scenario_toml: sc.to_toml().unwrap_or_default(),
+        designs: designs_of(sc, spec)
+            .into_iter()
+            .map(|d| DesignAtlas { name: d.name, ld_factors: d.factors, points: vec![] })
+            .collect(),
+    })
+}
+
+fn compute_inner(
+    sc: &Scenario,
+    spec: &AtlasSpec,
+    done: &(dyn Fn() + Sync),
+    cancel: &(dyn Fn() -> bool + Sync),
+    journal: Option<&Journal>,
+) -> Result<Atlas> {
+    sc.validate()?;
+    let mut atlas = empty_atlas(sc, spec)?;
+    let points = design_points(&spec.sampling, &spec.axes, |i| spec.shard.is_none_or(|s| s.owns(i)))?;
+    let designs = designs_of(sc, spec);
     let has_design_axis = spec.axes.iter().any(|a| a.kind == ParamKind::Design);
     let pool = {
         let mut b = rayon::ThreadPoolBuilder::new();
@@ -182,8 +228,7 @@ pub fn compute_cancellable(
         }
         b.build().map_err(|e| Error::Threads(std::sync::Arc::new(e)))?
     };
-    let mut out = Vec::new();
-    for d in designs {
+    for (k, d) in designs.into_iter().enumerate() {
         let mut sc_d = sc.clone();
         sc_d.design.ld_factors = d.factors.clone();
         // a plant-only grid shares one controller, designed once for the nominal plant
@@ -199,24 +244,23 @@ pub fn compute_cancellable(
             points
                 .par_iter()
                 .map(|dp| {
+                    if let Some(p) = journal.and_then(|j| j.finished(k, dp.index)) {
+                        done();
+                        return Ok(p);
+                    }
                     if cancel() {
                         return Err(Error::Cancelled);
                     }
                     let p = eval_point(&sc_d, &spec.axes, dp, &nominal, cancel)?;
+                    if let Some(j) = journal {
+                        j.record(k, &p)?;
+                    }
                     done();
                     Ok(p)
                 })
                 .collect::<Result<Vec<Point>>>()
         })?;
-        out.push(DesignAtlas { name: d.name, ld_factors: d.factors, points: pts });
+        atlas.designs[k].points = pts;
     }
-    Ok(Atlas {
-        scenario: sc.name.clone(),
-        sampling: spec.sampling,
-        axes: spec.axes.clone(),
-        total_points: total,
-        shard: spec.shard,
-        scenario_toml: sc.to_toml().unwrap_or_default(),
-        designs: out,
-    })
+    Ok(atlas)
 }

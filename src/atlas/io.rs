@@ -4,8 +4,9 @@
 //! the header (scenario, sampling, axes, designs without points), line 2 `{"shard": …}`,
 //! then one `{"design": d, "point": {…}}` per line, ordered by (design, index). A merge checks
 //! that the headers are byte-identical and copies the point lines verbatim, so the merged
-//! file equals the unsharded one bit for bit. (Parsing and re-printing floats would not:
-//! serde_json's default float parser may be 1 ulp off.)
+//! file equals the unsharded one bit for bit, whatever the float formatting of the pfclab
+//! version that wrote the parts. (Numbers are read back exactly: serde_json's
+//! `float_roundtrip` parser.)
 
 use super::spec::{check_design, grid_indices};
 use super::{Atlas, Axis, DesignAtlas, LdChoice, Point, Sampling, Shard};
@@ -43,8 +44,9 @@ fn json<T: Serialize>(v: &T) -> Result<String> {
     serde_json::to_string(v).map_err(|e| Error::Serialize { what: "the atlas".into(), source: Arc::new(e) })
 }
 
-/// The atlas as JSON Lines text (the same content always gives the same bytes).
-pub fn to_jsonl(a: &Atlas) -> Result<String> {
+/// The header and shard lines of an atlas file (each with its newline): what the study is,
+/// without its points.
+pub(crate) fn head_lines_of(a: &Atlas) -> Result<String> {
     let header = Header {
         scenario: a.scenario.clone(),
         sampling: a.sampling,
@@ -53,14 +55,41 @@ pub fn to_jsonl(a: &Atlas) -> Result<String> {
         scenario_toml: a.scenario_toml.clone(),
         designs: a.designs.iter().map(|d| LdChoice { name: d.name.clone(), factors: d.ld_factors.clone() }).collect(),
     };
-    let mut out = json(&header)? + "\n" + &json(&ShardLine { shard: a.shard })? + "\n";
+    Ok(json(&header)? + "\n" + &json(&ShardLine { shard: a.shard })? + "\n")
+}
+
+/// The line of point `p` of design `design` (without its newline).
+pub(crate) fn point_line_json(design: usize, p: &Point) -> Result<String> {
+    json(&PointLine { design, point: p })
+}
+
+/// The atlas as JSON Lines text (the same content always gives the same bytes).
+pub fn to_jsonl(a: &Atlas) -> Result<String> {
+    let mut out = head_lines_of(a)?;
     for (k, d) in a.designs.iter().enumerate() {
         for p in &d.points {
-            out += &json(&PointLine { design: k, point: p })?;
+            out += &point_line_json(k, p)?;
             out.push('\n');
         }
     }
     Ok(out)
+}
+
+/// The header of an atlas file, parsed and checked, for checking point lines against it.
+pub(crate) struct ParsedHead(Header);
+
+/// Parses the header and shard lines `head` ([`head_lines_of`]) of `path`.
+pub(crate) fn parse_head(path: &Path, head: &str) -> Result<ParsedHead> {
+    let mut it = lines(head);
+    Ok(ParsedHead(self::head(path, &mut it)?.0))
+}
+
+/// Parses and checks point line `line` (line number `ln` of `path`) against the header:
+/// ((design, index), point).
+pub(crate) fn check_point_line(path: &Path, ln: usize, h: &ParsedHead, line: &str) -> Result<((usize, usize), Point)> {
+    let pl: PointLine<Point> = serde_json::from_str(line).map_err(|e| parse_err(path, ln, e))?;
+    check_point(path, ln, &h.0, pl.design, &pl.point)?;
+    Ok(((pl.design, pl.point.index), pl.point))
 }
 
 fn parse_err(path: &Path, line: usize, e: serde_json::Error) -> Error {

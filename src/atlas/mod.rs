@@ -18,15 +18,17 @@
 //!   verdict word and the measures of Tables 2, 3 ([`SimVerdict`]).
 //!
 //! Modules: [`spec`] (axes, sampling, shards), [`mod@compute`], [`io`] (JSON Lines, merge),
-//! [`summary`] (verdict shares, marginal tables, maps, CSV).
+//! [`journal`] (the points finished so far, for `--resume`), [`summary`] (verdict shares,
+//! marginal tables, maps, CSV).
 
 pub mod compute;
 pub mod io;
+pub mod journal;
 pub mod spec;
 pub mod summary;
 
 pub use crate::sim::verdict::{sim_verdict, SimVerdict};
-pub use compute::{compute, compute_cancellable, compute_with_progress, AtlasSpec};
+pub use compute::{compute, compute_cancellable, compute_journaled, compute_with_progress, empty_atlas, AtlasSpec};
 pub use io::{merge_files, parse_jsonl, read, to_jsonl, write};
 pub use spec::{
     check_design, design_points, grid_indices, Axis, DesignPoint, Sampling, Shard, MAX_AXES, MAX_COUNT, MAX_POINTS,

@@ -81,9 +81,16 @@ struct StudyArgs {
     #[arg(long, value_name = "FILE")]
     compare_ld: Option<PathBuf>,
     /// Write the atlas (or the shard) as JSON Lines (header, shard, one point per line);
-    /// `{K}` and `{N}` in the name are replaced by the shard's numbers.
+    /// `{K}` and `{N}` in the name are replaced by the shard's numbers. The points finished so
+    /// far are kept in FILE.journal while it runs (synced every second), removed at the end.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Finish the run that the journal of --out is from (killed, preempted, requeued):
+    /// only the points that were in flight are computed again, and the file is the one an
+    /// uninterrupted run writes. Without a journal, a complete --out of the same study is
+    /// taken as it is; with neither, the run starts from the beginning.
+    #[arg(long, requires = "out")]
+    resume: bool,
     /// Write one CSV row per design and point.
     #[arg(long)]
     csv: Option<PathBuf>,
@@ -98,12 +105,24 @@ struct StudyArgs {
     rec: SinkArgs,
 }
 
+/// Where the atlas file goes: written from the atlas, or from the journal that holds its
+/// points (the journal is removed then).
+enum Out<'a> {
+    None,
+    File(&'a Path),
+    Journal(&'a Path, atlas::journal::Journal),
+}
+
 /// Writes the atlas and the CSV, then shows the view and records it.
-fn outputs(a: &atlas::Atlas, out: Option<&Path>, csv: Option<&Path>, view: &ViewArgs, rec: &SinkArgs) -> Result<()> {
+fn outputs(a: &atlas::Atlas, out: Out<'_>, csv: Option<&Path>, view: &ViewArgs, rec: &SinkArgs) -> Result<()> {
     // the atlas and the CSV first: a view or a recording that cannot be made must not cost the
     // result (`pfclab atlas merge FILE --out … --view …` shows it again)
-    if let Some(p) = out {
-        atlas::write(p, a)?;
+    let written = match out {
+        Out::None => None,
+        Out::File(p) => atlas::write(p, a).map(|()| p)?.into(),
+        Out::Journal(p, j) => j.finish(p).map(|()| p)?.into(),
+    };
+    if let Some(p) = written {
         eprintln!("atlas written to {}", p.display());
     }
     if let Some(p) = csv {
@@ -177,7 +196,7 @@ pub fn run(a: Args) -> Result<()> {
         preflight(Some(&out), csv.as_deref(), &rec)?;
         let merged = atlas::merge_files(&parts, &out)?;
         eprintln!("atlas written to {}", out.display());
-        return outputs(&merged, None, csv.as_deref(), &view, &rec);
+        return outputs(&merged, Out::None, csv.as_deref(), &view, &rec);
     }
     let a = a.args;
     let Some(path) = &a.scenario else {
@@ -206,16 +225,40 @@ pub fn run(a: Args) -> Result<()> {
     let total = atlas::check_design(&spec.sampling, &spec.axes)?;
     let owned = shard.map_or(total, |s| (0..total).filter(|&i| s.owns(i)).count());
     let show = !a.quiet && std::io::stderr().is_terminal();
+    let journal = match &out {
+        Some(p) => Some(atlas::journal::Journal::open(p, &atlas::empty_atlas(&sc, &spec)?, a.resume)?),
+        None => None,
+    };
+    if let Some(j) = journal.as_ref().filter(|j| j.resumed() > 0) {
+        eprintln!(
+            "resuming: {} of {} points were finished ({})",
+            j.resumed(),
+            owned * (1 + spec.compare.len()),
+            j.path().display()
+        );
+    }
     let progress = common::Progress::new(owned * (1 + spec.compare.len()));
+    let tick = || {
+        if show {
+            progress.tick()
+        }
+    };
     let t = std::time::Instant::now();
-    let at =
-        if show { atlas::compute_with_progress(&sc, &spec, &|| progress.tick())? } else { atlas::compute(&sc, &spec)? };
+    let at = match &journal {
+        Some(j) => atlas::compute_journaled(&sc, &spec, &tick, j)?,
+        None => atlas::compute_with_progress(&sc, &spec, &tick)?,
+    };
     if show {
         eprintln!();
     }
     let wall = t.elapsed().as_secs_f64();
     let npts: usize = at.designs.iter().map(|d| d.points.len()).sum();
-    outputs(&at, out.as_deref(), a.csv.as_deref(), &a.view, &a.rec)?;
+    let target = match (out.as_deref(), journal) {
+        (Some(p), Some(j)) => Out::Journal(p, j),
+        (Some(p), None) => Out::File(p),
+        (None, _) => Out::None,
+    };
+    outputs(&at, target, a.csv.as_deref(), &a.view, &a.rec)?;
     // the size of the pool the points ran on (`--jobs`, else RAYON_NUM_THREADS, else one per core)
     let threads = a.jobs.unwrap_or_else(rayon::current_num_threads);
     println!(

@@ -106,6 +106,16 @@ impl Pfclab {
         c
     }
 
+    /// Starts pfclab (its output discarded) and returns at once: for a test that stops it.
+    pub fn spawn(self) -> std::process::Child {
+        use std::process::Stdio;
+        self.command()
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start pfclab: {e}"))
+    }
+
     /// Runs pfclab to its end; what it returned and printed.
     pub fn run(self) -> Output {
         self.command().output().unwrap_or_else(|e| panic!("cannot start pfclab: {e}"))
