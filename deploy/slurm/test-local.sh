@@ -237,7 +237,8 @@ grep -q "^resuming: [1-9][0-9]* of [0-9]* points were finished" "$WORK/logs/requ
 "$PFCLAB" atlas merge "$WORK"/parts2/part-*.jsonl --out merged2.jsonl > /dev/null
 cmp full2.jsonl merged2.jsonl
 [ -z "$(ls "$WORK"/parts2/*.journal 2>/dev/null)" ] || { echo "journals left behind: $(ls "$WORK"/parts2)" >&2; exit 1; }
-say "the requeued task $(grep -m1 '^resuming' "$WORK/logs/requeue-1.log" | cut -d'(' -f1); merged = unsharded, byte for byte"
+took=$(sed -n 's/^resuming: \([0-9]* of [0-9]*\) points were finished.*/\1/p' "$WORK/logs/requeue-1.log" | head -1)
+say "the requeued task took over $took points from its journal; merged = unsharded, byte for byte"
 cd /
 rm -rf "$WORK"
 say "passed in $(( $(date +%s) - T0 )) s"
