@@ -82,7 +82,7 @@ struct StudyArgs {
     compare_ld: Option<PathBuf>,
     /// Write the atlas (or the shard) as JSON Lines (header, shard, one point per line);
     /// `{K}` and `{N}` in the name are replaced by the shard's numbers. The points finished so
-    /// far are kept in FILE.journal while it runs (synced every second), removed at the end.
+    /// far are kept in OUT.journal while it runs (synced every second), removed at the end.
     #[arg(long)]
     out: Option<PathBuf>,
     /// Finish the run that the journal of --out is from (killed, preempted, requeued):
