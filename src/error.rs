@@ -346,6 +346,36 @@ pub enum Error {
         source: Arc<rerun::RecordingStreamError>,
     },
 
+    /// `--serve`, `pfclab serve`: another program listens at the port asked for.
+    #[cfg(feature = "web")]
+    #[error(
+        "{flag}: {addr} is in use by another program; choose another port with {flag} PORT (0: any free port)"
+    )]
+    PortInUse {
+        /// The option that sets the port (`--web-port`, `--grpc-port`).
+        flag: String,
+        addr: std::net::SocketAddr,
+        #[source]
+        source: Arc<std::io::Error>,
+    },
+
+    /// `--bind ADDR`: the address is not one of this machine's.
+    #[cfg(feature = "web")]
+    #[error(
+        "--bind {addr}: not an address of this machine ({source}); give 127.0.0.1 (this machine only), \
+         0.0.0.0 (every network) or one of the machine's addresses"
+    )]
+    NotThisMachine {
+        addr: std::net::IpAddr,
+        #[source]
+        source: Arc<std::io::Error>,
+    },
+
+    /// The web viewer or its gRPC server did not start.
+    #[cfg(feature = "web")]
+    #[error("{flag}: cannot serve at {addr}: {reason}")]
+    ServerStart { flag: String, addr: std::net::SocketAddr, reason: String },
+
     /// The viewer of `--spawn` or `--connect` did not take all the data (it went away).
     #[cfg(feature = "rerun")]
     #[error("the Rerun viewer did not take the data ({source}); is it running? {}", INSTALL_HINT)]

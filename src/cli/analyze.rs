@@ -2,6 +2,7 @@
 //! recording.
 
 use super::common::{self, RecordArgs, ReportArgs};
+use super::serve::Served;
 use pfclab::scenario::Linearize;
 use pfclab::{report, Error, Result};
 use std::path::PathBuf;
@@ -44,15 +45,18 @@ pub fn run(a: Args) -> Result<()> {
         sc.plant.n = n;
     }
     sc.validate()?;
+    let served = Served::start(&a.rec.serve)?;
     let an = pfclab::analysis::analyze(&sc)?;
     a.out.print(|| report::analysis_json(&sc, &an), || report::analysis_text(&sc, &an));
     #[cfg(feature = "rerun")]
-    if let Some(s) = a.rec.sink.sink()? {
+    if let Some(s) = a.rec.sink(&served)? {
         pfclab::record::record_analysis(&s, a.rec.view.playback(), &sc, &an)?;
         common::written(&s);
     }
+    // what did work is served all the same
+    let served = served.keep_serving();
     if let Err(e) = &an.core.design {
         return Err(Error::NeedsDesign { what: "the PFC design failed".into(), source: Box::new(e.clone()) });
     }
-    Ok(())
+    served
 }

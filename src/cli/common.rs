@@ -89,33 +89,170 @@ pub struct RecordArgs {
     #[command(flatten)]
     pub sink: SinkArgs,
     #[command(flatten)]
+    pub serve: ServeArgs,
+    #[command(flatten)]
     pub view: PlaybackArgs,
 }
 
 impl RecordArgs {
     /// Fails, before any work, if the recording asked for cannot be had.
     pub fn check(&self) -> Result<()> {
+        self.serve.check()?;
+        if self.serve.serve && (self.sink.spawn || self.sink.connect.is_some()) {
+            return Err(Error::Usage(
+                "--serve goes with --save, not with --spawn or --connect: a desktop viewer opens the served \
+                 stream itself (`rerun rerun+http://127.0.0.1:9877/proxy`)"
+                    .into(),
+            ));
+        }
         self.sink.check()?;
-        self.view.check(&self.sink)
+        self.view.check(self.sink.given() + self.serve.serve as usize)
     }
+
+    /// The sink of the recording: `--serve` (with `--save`, both) on the server of `served`,
+    /// else the one of `--save`, `--spawn`, `--connect`, if any.
+    #[cfg(feature = "rerun")]
+    pub fn sink(&self, served: &super::serve::Served) -> Result<Option<pfclab::record::Sink>> {
+        #[cfg(feature = "web")]
+        if let Some(server) = served.server() {
+            return Ok(Some(pfclab::record::Sink::Serve { server: server.clone(), save: self.sink.save.clone() }));
+        }
+        let _ = served;
+        self.sink.sink()
+    }
+}
+
+/// `--serve`: the recordings go to web browsers too (needs the `web` feature).
+#[derive(clap::Args, Debug, Default, Clone)]
+pub struct ServeArgs {
+    /// Serve the recording to web browsers as it is made (Rerun's web viewer: nothing to
+    /// install, the URL is printed). After the work pfclab keeps serving until Ctrl+C. With
+    /// --save the file is written too.
+    #[arg(long)]
+    pub serve: bool,
+    #[command(flatten)]
+    pub server: ServerArgs,
+}
+
+impl ServeArgs {
+    /// Server options without `--serve`, or `--serve` in a build without the `web`
+    /// feature, is an error before any work.
+    pub fn check(&self) -> Result<()> {
+        if !self.serve {
+            if let Some(flag) = self.server.given() {
+                return Err(Error::Usage(format!("{flag}: give --serve (it sets the server of the web browsers)")));
+            }
+            return Ok(());
+        }
+        unavailable_without_web("--serve")
+    }
+}
+
+/// The server of the web browsers (`pfclab serve`, `--serve`): where it listens, and what it
+/// keeps.
+#[derive(clap::Args, Debug, Default, Clone)]
+pub struct ServerArgs {
+    /// The address to listen at: 127.0.0.1, this machine only (default); 0.0.0.0 for every
+    /// network of this machine (a lecture hall's), or one of the machine's addresses.
+    #[arg(long, value_name = "ADDR")]
+    pub bind: Option<std::net::IpAddr>,
+    /// The port of the web page (default 9090; 0: any free port).
+    #[arg(long, value_name = "PORT")]
+    pub web_port: Option<u16>,
+    /// The port of the recordings' stream that the page reads (default 9877; 0: any free port).
+    #[arg(long, value_name = "PORT")]
+    pub grpc_port: Option<u16>,
+    /// What the server keeps for browsers that open the page later, e.g. 200MB or 2GiB
+    /// (default 1GiB); beyond it the oldest time data is dropped.
+    #[arg(long, value_name = "SIZE", value_parser = parse_size)]
+    pub memory_limit: Option<u64>,
+}
+
+impl ServerArgs {
+    /// The first option given, if any.
+    pub fn given(&self) -> Option<&'static str> {
+        if self.bind.is_some() {
+            Some("--bind")
+        } else if self.web_port.is_some() {
+            Some("--web-port")
+        } else if self.grpc_port.is_some() {
+            Some("--grpc-port")
+        } else if self.memory_limit.is_some() {
+            Some("--memory-limit")
+        } else {
+            None
+        }
+    }
+
+    /// The server's options: those given, Rerun's defaults for the others.
+    #[cfg(feature = "web")]
+    pub fn options(&self) -> pfclab::record::serve::Options {
+        let d = pfclab::record::serve::Options::default();
+        pfclab::record::serve::Options {
+            bind: self.bind.unwrap_or(d.bind),
+            web_port: self.web_port.unwrap_or(d.web_port),
+            grpc_port: self.grpc_port.unwrap_or(d.grpc_port),
+            memory_limit: self.memory_limit.unwrap_or(d.memory_limit),
+        }
+    }
+}
+
+/// A build without the `web` feature refuses `what`.
+pub fn unavailable_without_web(what: &str) -> Result<()> {
+    if cfg!(feature = "web") {
+        Ok(())
+    } else {
+        Err(Error::Unavailable(format!(
+            "{what}: this pfclab was built without the web feature (rebuild with the default features)"
+        )))
+    }
+}
+
+/// A size in bytes: a number with an optional unit, B, kB, MB, GB, TB (powers of 1000) or
+/// KiB, MiB, GiB, TiB (powers of 1024); `--memory-limit 0` keeps nothing for later browsers.
+pub fn parse_size(s: &str) -> std::result::Result<u64, String> {
+    let t = s.trim();
+    let split = t.find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(t.len());
+    let (num, unit) = t.split_at(split);
+    let unit = unit.trim();
+    let factor: f64 = match unit.to_ascii_lowercase().as_str() {
+        "" | "b" => 1.0,
+        "kb" | "k" => 1e3,
+        "mb" | "m" => 1e6,
+        "gb" | "g" => 1e9,
+        "tb" | "t" => 1e12,
+        "kib" => 1024.0,
+        "mib" => 1024.0 * 1024.0,
+        "gib" => 1024.0 * 1024.0 * 1024.0,
+        "tib" => 1024f64.powi(4),
+        _ => return Err(format!("unknown unit {unit:?} (expected e.g. 500MB, 2GB or 1GiB)")),
+    };
+    let v: f64 = num.parse().map_err(|_| format!("expected a size such as 500MB, 2GB or 1GiB, got {s:?}"))?;
+    let bytes = v * factor;
+    if !bytes.is_finite() || bytes >= 2f64.powi(63) {
+        return Err(format!("{s} is too large"));
+    }
+    Ok(bytes.round() as u64)
 }
 
 /// How the viewer opens a recording of `analyze` or `run`.
 #[derive(clap::Args, Debug, Default, Clone)]
 pub struct PlaybackArgs {
     /// The viewer opens the recording at its last time, following the data, instead of
-    /// playing it from the start (for a picture of the end state; with --save, --spawn or
-    /// --connect).
+    /// playing it from the start (for a picture of the end state; with --save, --spawn,
+    /// --connect or --serve).
     #[arg(long)]
     pub open_at_end: bool,
 }
 
 impl PlaybackArgs {
-    /// `--open-at-end` without a recording is an error, before any work.
-    pub fn check(&self, rec: &SinkArgs) -> Result<()> {
-        if self.open_at_end && rec.given() == 0 {
+    /// `--open-at-end` without a recording (`sinks`: how many were given) is an error,
+    /// before any work.
+    pub fn check(&self, sinks: usize) -> Result<()> {
+        if self.open_at_end && sinks == 0 {
             return Err(Error::Usage(
-                "--open-at-end: give --save, --spawn or --connect (it sets how the viewer opens the recording)".into(),
+                "--open-at-end: give --save, --spawn, --connect or --serve (it sets how the viewer opens the recording)"
+                    .into(),
             ));
         }
         Ok(())
@@ -133,7 +270,8 @@ impl PlaybackArgs {
 }
 
 impl SinkArgs {
-    fn given(&self) -> usize {
+    /// How many of --save, --spawn, --connect were given.
+    pub fn given(&self) -> usize {
         self.save.is_some() as usize + self.spawn as usize + self.connect.is_some() as usize
     }
 
@@ -226,7 +364,7 @@ impl Antialias {
 /// Says where a recording file went (nothing for a viewer).
 #[cfg(feature = "rerun")]
 pub fn written(s: &pfclab::record::Sink) {
-    if let pfclab::record::Sink::Save(p) = s {
+    if let Some(p) = s.file() {
         eprintln!("recording written to {}", p.display());
     }
 }

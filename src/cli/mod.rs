@@ -12,6 +12,7 @@ mod gui;
 mod record;
 mod run;
 mod scenarios;
+mod serve;
 
 use clap::{CommandFactory, Parser, Subcommand};
 use pfclab::Result;
@@ -59,6 +60,9 @@ enum Cmd {
     /// The scenarios on offer (bundled, plus the files of ./scenarios/) with their
     /// descriptions; `pfclab scenarios show NAME` prints one, to save and edit.
     Scenarios(scenarios::Args),
+    /// Serve recordings (.rrd) to web browsers with Rerun's web viewer: prints the URL to
+    /// open, serves until Ctrl+C.
+    Serve(serve::Args),
 }
 
 /// Without a subcommand: the app when a display is there, else the help and how to go headless.
@@ -91,6 +95,7 @@ fn dispatch(cmd: Option<Cmd>) -> Result<()> {
         Some(Cmd::Figures(a)) => figures::run(a),
         Some(Cmd::Gui(a)) => gui::run(a),
         Some(Cmd::Scenarios(a)) => scenarios::run(a),
+        Some(Cmd::Serve(a)) => serve::run(a),
     }
 }
 

@@ -3,7 +3,7 @@
 
 #[cfg(feature = "rerun")]
 use super::common;
-use super::common::Overrides;
+use super::common::{Overrides, ServeArgs};
 #[cfg(feature = "rerun")]
 use pfclab::Error;
 use pfclab::Result;
@@ -31,6 +31,8 @@ pub struct Args {
     open_at_end: bool,
     #[command(flatten)]
     ov: Overrides,
+    #[command(flatten)]
+    serve: ServeArgs,
 }
 
 /// Records (or verifies) every file asked for.
@@ -38,6 +40,9 @@ pub struct Args {
 pub fn run(a: Args) -> Result<()> {
     use pfclab::record::{self, Playback};
     if a.verify {
+        if a.serve.serve {
+            return Err(Error::Usage("record --verify --serve: serve the files with `pfclab serve FILE.rrd …`".into()));
+        }
         if a.files.is_empty() {
             return Err(Error::Usage("record --verify: give the .rrd files to check".into()));
         }
@@ -51,12 +56,19 @@ pub fn run(a: Args) -> Result<()> {
         return Err(Error::Usage("record: give scenarios (names or files) or --all".into()));
     }
     std::fs::create_dir_all(&a.out).map_err(|e| pfclab::fsio::create_folder_error("the output folder", &a.out, e))?;
+    let served = super::serve::Served::start(&a.serve)?;
     let playback = if a.open_at_end { Playback::AtEnd } else { Playback::FromStart };
     for f in &files {
         let mut sc = f.load()?;
         a.ov.apply(&mut sc);
         sc.validate()?;
         let path = a.out.join(format!("{}.rrd", record::slug(&sc.name)));
+        #[cfg(feature = "web")]
+        let sink = match served.server() {
+            Some(server) => record::Sink::Serve { server: server.clone(), save: Some(path.clone()) },
+            None => record::Sink::Save(path.clone()),
+        };
+        #[cfg(not(feature = "web"))]
         let sink = record::Sink::Save(path.clone());
         let cases = pfclab::sim::run_scenario(&sc)?;
         if a.no_analysis {
@@ -67,12 +79,13 @@ pub fn run(a: Args) -> Result<()> {
         }
         println!("{}", record::read::verify(&path)?);
     }
-    Ok(())
+    served.keep_serving()
 }
 
 /// A build without Rerun cannot record.
 #[cfg(not(feature = "rerun"))]
-pub fn run(_: Args) -> Result<()> {
+pub fn run(a: Args) -> Result<()> {
+    a.serve.check()?;
     Err(pfclab::Error::Unavailable(
         "record: this pfclab was built without the rerun feature (rebuild with the default features)".into(),
     ))

@@ -2,6 +2,7 @@
 //! verdicts as a report, JSON, CSV or recordings.
 
 use super::common::{self, Overrides, RecordArgs, ReportArgs};
+use super::serve::Served;
 use pfclab::{report, Error, Result};
 use std::path::PathBuf;
 
@@ -32,6 +33,10 @@ pub fn run(a: Args) -> Result<()> {
     if files.is_empty() {
         return Err(Error::Usage("give a scenario (a name from `pfclab scenarios`, or a file) or --all".into()));
     }
+    if let Some(p) = &a.rec.sink.save {
+        pfclab::fsio::require_folder("recording", p, "(checked before simulating)")?;
+    }
+    let served = Served::start(&a.rec.serve)?;
     let mut runs = Vec::new();
     for f in &files {
         let mut sc = f.load()?;
@@ -43,7 +48,7 @@ pub fn run(a: Args) -> Result<()> {
             a.out.print(|| report::run_json(&sc, &cases), || report::run_text(&sc, &cases));
         }
         #[cfg(feature = "rerun")]
-        if let Some(s) = a.rec.sink.sink()? {
+        if let Some(s) = a.rec.sink(&served)? {
             let s = s.for_scenario(&sc.name, files.len() > 1);
             // the design's pole-zero map and the report's design section (one core analysis)
             let core = pfclab::analysis::core(&sc);
@@ -58,5 +63,5 @@ pub fn run(a: Args) -> Result<()> {
     if a.all && !a.out.json {
         print!("{}", report::summary_text(&runs, !a.out.no_timing));
     }
-    Ok(())
+    served.keep_serving()
 }

@@ -41,6 +41,8 @@ pub mod atlas;
 mod layout;
 mod log;
 pub mod read;
+#[cfg(feature = "web")]
+pub mod serve;
 pub mod session;
 pub mod shaft3d;
 pub mod style;
@@ -91,19 +93,40 @@ pub enum Sink {
     Spawn,
     /// Stream to a running viewer (default URL: rerun+http://127.0.0.1:9876/proxy).
     Connect(Option<String>),
+    /// Stream to the browsers of a web viewer server ([`serve::Server`], shared by every
+    /// recording of a command), and with `save` write the .rrd file too (the same messages).
+    #[cfg(feature = "web")]
+    Serve { server: Arc<serve::Server>, save: Option<PathBuf> },
 }
 
 impl Sink {
     /// The sink for one of several scenarios: `FILE.rrd` becomes `FILE-<scenario>.rrd`.
     pub fn for_scenario(&self, scenario: &str, several: bool) -> Sink {
         match self {
-            Sink::Save(p) if several => {
-                let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "pfclab".into());
-                Sink::Save(p.with_file_name(format!("{stem}-{}.rrd", slug(scenario))))
+            Sink::Save(p) if several => Sink::Save(per_scenario(p, scenario)),
+            #[cfg(feature = "web")]
+            Sink::Serve { server, save: Some(p) } if several => {
+                Sink::Serve { server: server.clone(), save: Some(per_scenario(p, scenario)) }
             }
             s => s.clone(),
         }
     }
+
+    /// The file this sink writes, if any.
+    pub fn file(&self) -> Option<&std::path::Path> {
+        match self {
+            Sink::Save(p) => Some(p),
+            #[cfg(feature = "web")]
+            Sink::Serve { save: Some(p), .. } => Some(p),
+            _ => None,
+        }
+    }
+}
+
+/// `FILE.rrd` of one of several scenarios: `FILE-<scenario>.rrd`.
+fn per_scenario(p: &std::path::Path, scenario: &str) -> PathBuf {
+    let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "pfclab".into());
+    p.with_file_name(format!("{stem}-{}.rrd", slug(scenario)))
 }
 
 /// What a recording holds, which picks its default layout.
@@ -171,6 +194,25 @@ pub fn open(sink: &Sink, name: &str, blueprint: Option<Blueprint>) -> Result<Rec
             }
             b.connect_grpc_opts(url.clone()).map_err(|e| Error::ViewerUrl { url, source: Arc::new(e) })?
         }
+        #[cfg(feature = "web")]
+        Sink::Serve { server, save } => {
+            // one stream, two sinks: the file gets exactly what the browsers get
+            let mut sinks: Vec<Box<dyn rerun::sink::LogSink>> = Vec::new();
+            let mut tmp = None;
+            if let Some(path) = save {
+                crate::fsio::require_folder("recording", path, "")?;
+                let t = crate::fsio::temp_path(path);
+                let file = rerun::sink::FileSink::new(&t).map_err(|e| Error::RecordingCreate {
+                    path: path.clone(),
+                    source: Arc::new(rerun::RecordingStreamError::from(e)),
+                })?;
+                sinks.push(Box::new(file));
+                tmp = Some(t);
+            }
+            sinks.push(server.sink());
+            let rec = b.set_sinks(sinks).map_err(|e| rerr("--serve", e))?;
+            return Ok(Recorder { rec, sink: sink.clone(), tmp });
+        }
     };
     Ok(Recorder { rec, sink: sink.clone(), tmp: None })
 }
@@ -209,22 +251,22 @@ impl Recorder {
 
     /// Flushes everything to the sink; for a file, writes its footer.
     pub fn finish(mut self) -> Result<()> {
-        match &self.sink {
-            Sink::Save(path) => {
+        match self.sink.file().map(|p| p.to_path_buf()) {
+            Some(path) => {
                 // on an error the temporary file is removed by Drop
                 self.rec
                     .flush_blocking()
                     .map_err(|e| Error::RecordingFlush { path: path.clone(), source: Arc::new(e) })?;
                 self.rec.finalize_deferred_sinks();
                 let tmp = self.tmp.take().ok_or_else(|| {
-                    crate::fsio::write_error("recording", path, std::io::Error::other("finished twice"))
+                    crate::fsio::write_error("recording", &path, std::io::Error::other("finished twice"))
                 })?;
                 // the writer thread holds the file until the stream is gone
                 let rec = std::mem::replace(&mut self.rec, rerun::RecordingStream::disabled());
                 drop(rec);
-                crate::fsio::commit(&tmp, path, "recording")
+                crate::fsio::commit(&tmp, &path, "recording")
             }
-            Sink::Spawn | Sink::Connect(_) => self
+            None => self
                 .rec
                 .flush_with_timeout(Duration::from_secs(20))
                 .map_err(|e| Error::ViewerGone { source: Arc::new(e) }),
