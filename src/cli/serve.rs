@@ -50,6 +50,7 @@ impl Served {
     pub fn keep_serving(self) -> Result<()> {
         #[cfg(feature = "web")]
         if let Some(server) = self.server {
+            catch_stop_signals();
             eprintln!("done; still serving to web browsers at {} until Ctrl+C (or SIGTERM)", server.urls()[0]);
             until_stopped();
             stop(server);
@@ -75,6 +76,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let opts = a.server.options();
     let server = Server::start(opts)?;
+    catch_stop_signals();
     let mut bytes = 0;
     for f in &a.files {
         let sent = server.send_file(f)?;
@@ -161,10 +163,10 @@ extern "C" fn on_stop_signal(_: libc::c_int) {
     STOP.store(true, std::sync::atomic::Ordering::SeqCst);
 }
 
-/// Returns once Ctrl+C (SIGINT) or SIGTERM has come. The first of either stops serving
-/// cleanly; a second one ends the process at once, as usual.
+/// From now on the first Ctrl+C (SIGINT) or SIGTERM is caught (for [`until_stopped`]); a
+/// second one ends the process at once, as usual.
 #[cfg(all(unix, feature = "web"))]
-fn until_stopped() {
+fn catch_stop_signals() {
     // SAFETY: sigaction with a zeroed structure, an empty mask and a handler that only
     // stores to an atomic; SA_RESETHAND restores the default for a second signal.
     unsafe {
@@ -175,10 +177,19 @@ fn until_stopped() {
         libc::sigaction(libc::SIGINT, &sa, std::ptr::null_mut());
         libc::sigaction(libc::SIGTERM, &sa, std::ptr::null_mut());
     }
+}
+
+/// Returns once Ctrl+C or SIGTERM has come since [`catch_stop_signals`].
+#[cfg(all(unix, feature = "web"))]
+fn until_stopped() {
     while !STOP.load(std::sync::atomic::Ordering::SeqCst) {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
 }
+
+/// Ctrl+C ends the process (nothing to catch on this platform).
+#[cfg(all(not(unix), feature = "web"))]
+fn catch_stop_signals() {}
 
 /// Waits until the process is ended (Ctrl+C).
 #[cfg(all(not(unix), feature = "web"))]
