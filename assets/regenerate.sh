@@ -10,7 +10,8 @@
 # (pip install rerun-sdk==0.36.3) with a Vulkan driver (Mesa's lavapipe: mesa-vulkan-drivers)
 # for the viewer's screenshots, ImageMagick's `convert` for the one composed picture, and the
 # Python module with matplotlib (`pip install './python[test]'`) in $PFCLAB_PYTHON (default
-# python3) for the Python example's figure.
+# python3) for the Python example's figure, and Chromium for the page that `pfclab serve`
+# serves (tests/web/browser.sh, which installs it as root with apt-get).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-assets}"
@@ -78,6 +79,11 @@ echo "the atlas in the Rerun viewer"
 "$PFCLAB" atlas scenario1-tracking --grid tau_st=0.2:3:15 --grid J2=0.2:3:29 --rtol 1e-4 --atol 1e-5 \
   --quiet --out "$WORK/atlas.jsonl" --save "$WORK/atlas.rrd" > /dev/null
 viewer "$WORK/atlas.rrd" "$OUT/atlas.png"
+
+echo "a recording served to a browser (pfclab serve, headless Chromium)"
+tests/web/browser.sh "$PFCLAB" "$WORK/web" > "$WORK/web.log" || { cat "$WORK/web.log" >&2; exit 1; }
+cp "$WORK/web/serve.png" "$OUT/web-viewer.png"
+shrink "$OUT/web-viewer.png" 1100
 
 # every picture is a complete PNG
 for f in "$OUT"/*.png; do

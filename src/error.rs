@@ -348,9 +348,7 @@ pub enum Error {
 
     /// `--serve`, `pfclab serve`: another program listens at the port asked for.
     #[cfg(feature = "web")]
-    #[error(
-        "{flag}: {addr} is in use by another program; choose another port with {flag} PORT (0: any free port)"
-    )]
+    #[error("{flag}: {addr} is in use by another program; choose another port with {flag} PORT (0: any free port)")]
     PortInUse {
         /// The option that sets the port (`--web-port`, `--grpc-port`).
         flag: String,

@@ -349,7 +349,8 @@ fn docs_help_and_comments_speak_of_the_product_only() {
         }
     }
     // `--help` of every subcommand
-    let subcommands = ["analyze", "run", "record", "bench", "atlas", "converge", "figures", "gui", "scenarios"];
+    let subcommands =
+        ["analyze", "run", "record", "bench", "atlas", "converge", "figures", "gui", "scenarios", "serve"];
     for sub in std::iter::once("").chain(subcommands) {
         let args: Vec<&str> = if sub.is_empty() { vec!["--help"] } else { vec![sub, "--help"] };
         let out = Pfclab::new(&args).run();

@@ -37,8 +37,11 @@ mod with_the_web_feature {
         let f = some_file(&d);
         let (_held, port) = held_port();
         let p = port.to_string();
-        let e = Pfclab::new(["serve", &f, "--web-port", "0", "--grpc-port", &p])
-            .fails(&["--grpc-port", &format!("127.0.0.1:{port} is in use by another program"), "(0: any free port)"]);
+        let e = Pfclab::new(["serve", &f, "--web-port", "0", "--grpc-port", &p]).fails(&[
+            "--grpc-port",
+            &format!("127.0.0.1:{port} is in use by another program"),
+            "(0: any free port)",
+        ]);
         assert!(!e.contains("serving"), "{e}");
         Pfclab::new(["serve", &f, "--grpc-port", "0", "--web-port", &p])
             .fails(&["--web-port", &format!("127.0.0.1:{port} is in use")]);
@@ -165,7 +168,10 @@ mod with_the_web_feature {
         Pfclab::line(SHORT_RUN).args(["--save", &rrd]).ok();
         let mut p = Running::start(&["serve", &rrd, "--web-port", "0", "--grpc-port", "0", "--memory-limit", "1kB"]);
         let url = p.line_with("http://").trim().to_string();
-        assert!(url.starts_with("http://127.0.0.1:") && url.contains("/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A"), "{url}");
+        assert!(
+            url.starts_with("http://127.0.0.1:") && url.contains("/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A"),
+            "{url}"
+        );
         p.line_with("larger than the server's memory limit (1 kB)");
         p.line_with("serving 1 recording");
         let (hp, path) = split(&url);

@@ -199,11 +199,16 @@ impl ServerArgs {
 
 /// A build without the `web` feature refuses `what`.
 pub fn unavailable_without_web(what: &str) -> Result<()> {
-    if cfg!(feature = "web") {
+    needs_feature(what, "web", cfg!(feature = "web"))
+}
+
+/// `what` needs the Cargo feature `feature`: an error unless the build has it (`built`).
+fn needs_feature(what: &str, feature: &str, built: bool) -> Result<()> {
+    if built {
         Ok(())
     } else {
         Err(Error::Unavailable(format!(
-            "{what}: this pfclab was built without the web feature (rebuild with the default features)"
+            "{what}: this pfclab was built without the {feature} feature (rebuild with the default features)"
         )))
     }
 }
@@ -420,5 +425,34 @@ impl Progress {
             hms(left)
         );
         let _ = e.flush();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_and_the_refusal_of_a_missing_feature() {
+        assert_eq!(parse_size("1GiB"), Ok(1 << 30));
+        assert_eq!(parse_size("200MB"), Ok(200_000_000));
+        assert_eq!(parse_size("1.5 kB"), Ok(1500));
+        assert_eq!(parse_size("0"), Ok(0));
+        assert!(parse_size("lots").unwrap_err().contains("500MB"));
+        assert!(parse_size("5 parsecs").unwrap_err().contains("unknown unit"));
+        assert!(parse_size("99999999999TB").unwrap_err().contains("too large"));
+        assert!(needs_feature("--serve", "web", true).is_ok());
+        let e = needs_feature("--serve", "web", false).unwrap_err();
+        assert!(matches!(e, Error::Unavailable(_)));
+        assert_eq!(
+            e.to_string(),
+            "--serve: this pfclab was built without the web feature (rebuild with the default features)"
+        );
+        // server options without --serve are refused by name, in every build
+        let a = ServeArgs { serve: false, server: ServerArgs { grpc_port: Some(1), ..Default::default() } };
+        assert_eq!(
+            a.check().unwrap_err().to_string(),
+            "--grpc-port: give --serve (it sets the server of the web browsers)"
+        );
     }
 }

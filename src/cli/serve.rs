@@ -93,11 +93,7 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     let n = a.files.len();
-    eprintln!(
-        "serving {n} recording{} ({}) until Ctrl+C (or SIGTERM)",
-        if n == 1 { "" } else { "s" },
-        size(bytes)
-    );
+    eprintln!("serving {n} recording{} ({}) until Ctrl+C (or SIGTERM)", if n == 1 { "" } else { "s" }, size(bytes));
     until_stopped();
     stop(server);
     Ok(())
@@ -126,11 +122,12 @@ fn announce(server: &pfclab::record::serve::Server) {
         let on_this = i == 0 && o.bind.is_unspecified();
         eprintln!("  {u}{}", if on_this { "   (on this machine)" } else { "" });
     }
+    let whom = if o.bind.is_unspecified() { "this one".to_string() } else { o.bind.to_string() };
     eprintln!(
-        "exposed to every machine that reaches {}: port {} (the web viewer's page) and port {} (the recordings' \
-         stream). Browsers get read-only views of the recordings and no control of pfclab; like any Rerun server, \
-         the stream's port also takes data sent to it, so serve on a network you trust.",
-        o.bind, o.web_port, o.grpc_port
+        "exposed to every machine that can reach {whom}: port {} (the web viewer's page) and port {} (the \
+         recordings' stream). Browsers get read-only views of the recordings and no control of pfclab; like any \
+         Rerun server, the stream's port also takes data sent to it, so serve on a network you trust.",
+        o.web_port, o.grpc_port
     );
 }
 
