@@ -34,7 +34,7 @@ pub fn run(a: Args) -> Result<()> {
         return Err(Error::Usage("give a scenario (a name from `pfclab scenarios`, or a file) or --all".into()));
     }
     if let Some(p) = &a.rec.sink.save {
-        pfclab::fsio::require_folder("recording", p, "(checked before simulating)")?;
+        pfclab::fsio::require_folder("recording", p, "")?;
     }
     let served = Served::start(&a.rec.serve)?;
     let mut runs = Vec::new();
