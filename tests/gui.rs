@@ -446,3 +446,43 @@ fn presenter_mode_puts_the_time_responses_across_the_width() {
         "the measures beside it: {pz:?}, {measures:?}"
     );
 }
+
+/// "serve to web browsers": streaming on starts the server, the group shows its URL (and
+/// the QR code of it), every recompute streams to it, and "stop serving" closes it.
+#[cfg(feature = "web")]
+#[test]
+fn serve_to_web_browsers_shows_the_url_and_streams_each_recompute() {
+    use std::io::{Read, Write};
+    let mut h = harness(scenario1(40, 5.0));
+    // free ports: tests run side by side
+    h.state_mut().serving.opts.web_port = 0;
+    h.state_mut().serving.opts.grpc_port = 0;
+    h.get_by_label("Rerun").click();
+    h.run_ok();
+    h.get_by_label("serve to web browsers").click();
+    h.run_ok();
+    assert!(h.state().serving.chosen && h.state().serving.server.is_none(), "the server starts with the stream");
+    h.get_by_label("stream each recompute to Rerun").click();
+    h.run_ok();
+    assert!(h.state().session.streaming());
+    assert_eq!(h.state().rerun_message(), Some(&Ok("streaming to web browsers".to_string())));
+    let url = label_containing(&h, "http://127.0.0.1:");
+    assert!(url.contains("/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A"), "{url}");
+    // the page is served at the URL shown
+    let hp = url.trim_start_matches("http://").split('/').next().unwrap().to_string();
+    let mut s = std::net::TcpStream::connect(&hp).unwrap();
+    write!(s, "GET / HTTP/1.1\r\nHost: {hp}\r\nConnection: close\r\n\r\n").unwrap();
+    let mut page = String::new();
+    s.read_to_string(&mut page).unwrap();
+    assert!(page.starts_with("HTTP/1.1 200") && page.contains("re_viewer"), "{}", &page[..page.len().min(200)]);
+    // a recompute is a step of the stream
+    set_slider(&h, "k0", 10.0);
+    settle(&mut h);
+    assert_eq!(h.state().session.steps.len(), 2);
+    assert!(h.state().session.streaming());
+    h.get_by_label("stop serving").click();
+    h.run_ok();
+    assert!(h.state().serving.server.is_none() && !h.state().session.streaming());
+    // the stream is flushed in the background, then the server goes, and its ports with it
+    wait_until("the page's port to be free again", WAIT, || std::net::TcpListener::bind(&hp).is_ok());
+}

@@ -194,7 +194,12 @@ impl App {
 
     fn rerun_group(&mut self, ui: &mut Ui) {
         use super::session::Target;
-        egui::CollapsingHeader::new(RichText::new("Rerun").strong()).default_open(false).show(ui, |ui| {
+        // open from the start when the session is served (`pfclab gui --serve`): the URL and its QR code
+        #[cfg(feature = "web")]
+        let open = self.serving.server.is_some();
+        #[cfg(not(feature = "web"))]
+        let open = false;
+        egui::CollapsingHeader::new(RichText::new("Rerun").strong()).default_open(open).show(ui, |ui| {
             ui.label(
                 RichText::new(format!(
                     "each recompute is a step on `design_iteration` ({} so far)",
@@ -202,32 +207,59 @@ impl App {
                 ))
                 .small(),
             );
-            let mut spawn = self.rerun_target == Target::Spawn;
+            // 0: spawn a viewer, 1: connect to one, 2: serve to web browsers
+            let mut kind = match &self.rerun_target {
+                Target::Spawn => 0,
+                Target::Connect(_) => 1,
+                #[cfg(feature = "web")]
+                Target::Serve(_) => 2,
+            };
+            #[cfg(feature = "web")]
+            if self.serving.chosen {
+                kind = 2;
+            }
             ui.horizontal(|ui| {
-                ui.radio_value(&mut spawn, true, "spawn viewer");
-                let connect = ui.radio_value(&mut spawn, false, "connect to");
-                if !spawn {
+                ui.radio_value(&mut kind, 0, "spawn viewer");
+                let connect = ui.radio_value(&mut kind, 1, "connect to");
+                if kind == 1 {
                     let mut url = match &self.rerun_target {
                         Target::Connect(u) => u.clone(),
-                        Target::Spawn => String::new(),
+                        _ => String::new(),
                     };
                     ui.add(
                         egui::TextEdit::singleline(&mut url).hint_text(rerun::DEFAULT_CONNECT_URL).desired_width(150.0),
                     )
                     .labelled_by(connect.id);
                     self.rerun_target = Target::Connect(url);
-                } else {
-                    self.rerun_target = Target::Spawn;
                 }
             });
+            #[cfg(feature = "web")]
+            {
+                ui.radio_value(&mut kind, 2, "serve to web browsers").on_hover_text(
+                    "Rerun's web viewer in any browser with WebGL, nothing to install: the URL and its QR code \
+                     show here once streaming is on",
+                );
+                self.serving.chosen = kind == 2;
+                if kind == 2 && self.serving.ui(ui) {
+                    // "stop serving": the stream to that server ends with it
+                    if matches!(self.rerun_target, Target::Serve(_)) {
+                        self.session.stop();
+                        self.rerun_target = Target::Spawn;
+                    }
+                    self.rerun_msg = Some(Ok("stopped serving".into()));
+                }
+            }
+            if kind == 0 {
+                self.rerun_target = Target::Spawn;
+            }
             let mut on = self.session.streaming();
             if ui.checkbox(&mut on, "stream each recompute to Rerun").changed() {
                 if on {
-                    let target = self.rerun_target.clone();
-                    self.rerun_msg = Some(match self.session.start(&target) {
-                        Ok(()) => Ok("streaming to Rerun".into()),
-                        Err(e) => Err(e.to_string()),
-                    });
+                    self.rerun_msg =
+                        Some(match self.stream_target().and_then(|t| self.session.start(&t).map(|()| t)) {
+                            Ok(t) => Ok(streaming_to(&t)),
+                            Err(e) => Err(e.to_string()),
+                        });
                 } else {
                     self.session.stop();
                     self.rerun_msg = Some(Ok("stopped streaming".into()));
@@ -240,6 +272,29 @@ impl App {
             }
             outcome(ui, &self.rerun_msg);
         });
+    }
+}
+
+impl App {
+    /// Where a stream started now goes: for "serve to web browsers" the server, started
+    /// first if it is not running (a port in use is the error).
+    fn stream_target(&mut self) -> crate::Result<super::session::Target> {
+        #[cfg(feature = "web")]
+        if self.serving.chosen {
+            let t = super::session::Target::Serve(self.serving.server()?);
+            self.rerun_target = t.clone();
+            return Ok(t);
+        }
+        Ok(self.rerun_target.clone())
+    }
+}
+
+/// What the Rerun group says once the stream to `t` is open.
+fn streaming_to(t: &super::session::Target) -> String {
+    match t {
+        #[cfg(feature = "web")]
+        super::session::Target::Serve(_) => "streaming to web browsers".into(),
+        _ => "streaming to Rerun".into(),
     }
 }
 

@@ -12,6 +12,8 @@ mod controls;
 pub mod lessons;
 pub mod plotcache;
 pub mod present;
+#[cfg(feature = "web")]
+pub mod serving;
 pub mod session;
 mod views;
 pub mod worker;
@@ -206,6 +208,9 @@ pub struct App {
     pub session: session::Session,
     /// Where the live stream goes.
     pub rerun_target: session::Target,
+    /// "Serve to browsers": the server of the live stream and its URL.
+    #[cfg(feature = "web")]
+    pub serving: serving::Serving,
     /// Where "save session" writes.
     pub rrd_path: String,
     rerun_msg: Option<std::result::Result<String, String>>,
@@ -269,6 +274,8 @@ impl App {
             load_msg: None,
             session: session::Session::default(),
             rerun_target: session::Target::Spawn,
+            #[cfg(feature = "web")]
+            serving: serving::Serving::default(),
             rrd_path: "pfclab-session.rrd".into(),
             rerun_msg: None,
             tour: lessons::Tour::new(scenario_dir),
@@ -628,6 +635,9 @@ pub struct Options {
     /// Once every view of the scenario is computed (the slow worker's thresholds included),
     /// save the window as this PNG and close it (`present::ExitShot`).
     pub screenshot: Option<PathBuf>,
+    /// Stream the session to the web browsers of this server from the start.
+    #[cfg(feature = "web")]
+    pub serve: Option<std::sync::Arc<crate::record::serve::Server>>,
 }
 
 impl Options {
@@ -647,8 +657,19 @@ impl Options {
 /// caller checks that a display is there ([`HEADLESS_HINT`] says what to do otherwise).
 pub fn run(path: Option<&Path>, opts: Options) -> Result<()> {
     opts.validate()?;
+    #[cfg(feature = "web")]
+    let Options { lesson, present, antialias, screenshot, serve } = opts;
+    #[cfg(not(feature = "web"))]
     let Options { lesson, present, antialias, screenshot } = opts;
     let mut app = App::open(path)?;
+    #[cfg(feature = "web")]
+    if let Some(server) = serve {
+        app.serving.adopt(server.clone());
+        let target = session::Target::Serve(server);
+        app.session.start(&target)?;
+        app.rerun_target = target;
+        app.rerun_msg = Some(Ok("streaming to web browsers".into()));
+    }
     if let Some(n) = lesson {
         app.open_lesson(n)?;
     }

@@ -1,6 +1,6 @@
 //! `pfclab gui`: the interactive workbench.
 
-use super::common::Antialias;
+use super::common::{Antialias, ServeArgs};
 use pfclab::Result;
 use std::path::PathBuf;
 
@@ -25,12 +25,23 @@ pub struct Args {
     /// "-screen 0 1600x1000x24" pfclab gui … --screenshot F.png`).
     #[arg(long, value_name = "FILE.png")]
     screenshot: Option<PathBuf>,
+    /// With --serve the session (every recompute) streams to web browsers from the start;
+    /// the URL is printed, and shown with its QR code in the Rerun group.
+    #[command(flatten)]
+    serve: ServeArgs,
 }
 
 impl Args {
     /// The app with its defaults (`pfclab` without a subcommand).
     pub fn app_defaults() -> Args {
-        Args { scenario: None, lesson: None, present: false, antialias: Antialias::Auto, screenshot: None }
+        Args {
+            scenario: None,
+            lesson: None,
+            present: false,
+            antialias: Antialias::Auto,
+            screenshot: None,
+            serve: ServeArgs::default(),
+        }
     }
 }
 
@@ -38,22 +49,32 @@ impl Args {
 #[cfg(feature = "gui")]
 pub fn run(a: Args) -> Result<()> {
     use pfclab::app;
-    let opts = app::Options {
+    a.serve.check()?;
+    let mut opts = app::Options {
         lesson: a.lesson,
         present: a.present,
         antialias: a.antialias.forced(),
         screenshot: a.screenshot,
+        ..Default::default()
     };
     opts.validate()?;
     if !super::common::display_available() {
         return Err(pfclab::Error::Unavailable(app::HEADLESS_HINT.into()));
     }
+    // the server before the window: a port in use is an error of the command
+    let served = super::serve::Served::start(&a.serve)?;
+    #[cfg(feature = "web")]
+    {
+        opts.serve = served.server().cloned();
+    }
+    let _ = &served;
     app::run(a.scenario.as_deref(), opts)
 }
 
 /// A build without the app says how to get it.
 #[cfg(not(feature = "gui"))]
-pub fn run(_: Args) -> Result<()> {
+pub fn run(a: Args) -> Result<()> {
+    a.serve.check()?;
     Err(pfclab::Error::Unavailable(
         "this pfclab was built without the `gui` feature; rebuild with the default features (`cargo build --release`)"
             .into(),

@@ -48,6 +48,9 @@ pub enum Target {
     Spawn,
     /// Stream to a running viewer at this URL (empty: Rerun's default).
     Connect(String),
+    /// Stream to every web browser that opens the page of this server.
+    #[cfg(feature = "web")]
+    Serve(std::sync::Arc<super::serve::Server>),
 }
 
 impl Target {
@@ -57,6 +60,8 @@ impl Target {
             Target::Spawn => Sink::Spawn,
             Target::Connect(url) if url.trim().is_empty() => Sink::Connect(None),
             Target::Connect(url) => Sink::Connect(Some(url.trim().to_string())),
+            #[cfg(feature = "web")]
+            Target::Serve(server) => Sink::Serve { server: server.clone(), save: None },
         }
     }
 }
