@@ -156,6 +156,41 @@ pub fn blueprint(kind: Kind, sc: &Scenario, cases: &[String], playback: Playback
     (bp, eye.filter(|e| !e.is_root()))
 }
 
+/// The layout of the app's session ([`super::session`]): the shown case's time responses,
+/// the pole–zero map, the verdict and the scenario at the time cursor's design iteration;
+/// below, measures over the iterations. The time panel follows the newest iteration, so a
+/// viewer of a live session (a desktop viewer, a browser) shows each recompute as it comes.
+pub fn session_blueprint() -> Blueprint {
+    let m = |names: &[&str]| names.iter().map(|n| format!("+ /measures/{n}")).collect::<Vec<_>>();
+    let top = Horizontal::new([
+        BarChartView::new("time responses r, φ̇0, φ̇L [rad/s] over t [s] (the first case)").with_origin("/response").into(),
+        Spatial2DView::new("poles and zeros of P, P_r, P~ and F, |s| < 30 rad/s (Re right, Im down)")
+            .with_origin("/analysis/pz")
+            .into(),
+        Tabs::new([
+            TextDocumentView::new("verdict").with_origin("/measures/verdict").into(),
+            TextDocumentView::new("scenario (TOML: save it and `pfclab run` it)").with_origin("/scenario").into(),
+        ])
+        .into(),
+    ])
+    .with_column_shares([4.0, 3.0, 2.5]);
+    let bottom = Horizontal::new([
+        ts("final adaptive gain k_final [N m s/rad] over the design iterations", m(&["k_final"])),
+        ts(
+            "φ̇0 rise, settling and adaptation times [s] over the design iterations",
+            m(&["omega0_t_rise", "omega0_t_settle", "t_adapted"]),
+        ),
+        ts(
+            "overshoots of φ̇0 and φ̇L [%] over the design iterations",
+            m(&["omega0_overshoot_pct", "omegaL_overshoot_pct"]),
+        ),
+    ]);
+    frame(
+        Vertical::new([top.into(), bottom.into()]).with_row_shares([3.0, 1.6]).with_name("Session"),
+        Some((super::session::DESIGN_ITERATION, Playback::AtEnd)),
+    )
+}
+
 /// Where the viewer starts on the timeline of a recording.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Playback {

@@ -136,7 +136,7 @@ pub struct Live {
 impl Live {
     /// Opens the stream (spawning a viewer or connecting to one) with [`super::open`].
     pub fn open(target: &Target) -> Result<Live> {
-        Ok(Live { rec: open(&target.sink(), SESSION_NAME, None)? })
+        Ok(Live { rec: open(&target.sink(), SESSION_NAME, Some(super::layout::session_blueprint()))? })
     }
 
     /// Logs step `i`.
@@ -154,7 +154,7 @@ impl Live {
 /// Writes steps (iteration, step) to an .rrd file (opened with [`super::open`]; the file
 /// appears only when it is complete).
 pub fn save(path: &Path, steps: &[(usize, SessionStep)]) -> Result<PathBuf> {
-    let rec = open(&Sink::Save(path.to_path_buf()), SESSION_NAME, None)?;
+    let rec = open(&Sink::Save(path.to_path_buf()), SESSION_NAME, Some(super::layout::session_blueprint()))?;
     for (i, s) in steps {
         log_step(rec.stream(), *i, s)?;
     }

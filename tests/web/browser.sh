@@ -11,10 +11,13 @@
 #              connects after it was sent (as a student who arrives late);
 #   live.png   `pfclab run --serve --save FILE.rrd`: the browser opens the page while pfclab
 #              simulates, and gets the recording as it is made; the file written at the same
-#              time is read back complete after SIGTERM has stopped the server.
+#              time is read back complete after SIGTERM has stopped the server;
+#   app-0.png, app-1.png  `pfclab gui --serve` on a virtual display: the app's session in a
+#              browser that stays open, before and after a recompute (a click on lesson 3).
 # Prints the seconds from the start of Chromium to the viewer's start and to the settled
-# picture, and the server's resident memory. Needs chromium, python3 and ImageMagick's
-# `convert`; as root on a machine with apt-get (CI) it installs what is missing.
+# picture, and the server's resident memory. Needs chromium, python3, ImageMagick's `convert`,
+# and xvfb-run with xdotool for the app; as root on a machine with apt-get (CI) it installs
+# what is missing.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PFCLAB="${1:-target/release/pfclab}"
@@ -24,6 +27,8 @@ export RERUN_ANALYTICS=0
 need=()
 command -v chromium > /dev/null || need+=(chromium)
 command -v convert > /dev/null || need+=(imagemagick)
+command -v xvfb-run > /dev/null || need+=(xvfb xauth)
+command -v xdotool > /dev/null || need+=(xdotool)
 if [ ${#need[@]} -gt 0 ]; then
     if [ "$(id -u)" = 0 ] && command -v apt-get > /dev/null; then
         apt-get update -qq
@@ -110,4 +115,32 @@ echo "  server after the browser: $(rss)"
 drawn "$OUT/live.png"
 stop "$WORK/live.log"
 "$PFCLAB" record --verify "$WORK/live.rrd" | sed 's/^/  /'
-echo "browser: the served recordings are drawn (screenshots in $OUT)"
+
+echo "pfclab gui --serve: the app's session, each recompute streamed to the browser"
+# the app on a virtual display (its pid through exec); a click on lesson 3 is a recompute
+xvfb-run -a -s "-screen 0 1600x1000x24" sh -c 'echo $$ > "$1"; shift; exec "$@"' app "$WORK/app.pid" \
+    "$PFCLAB" gui scenario1-tracking --serve --web-port 0 --grpc-port 0 > /dev/null 2> "$WORK/app.log" &
+XVFB=$!
+for _ in $(seq 100); do [ -s "$WORK/app.pid" ] && break; sleep 0.1; done
+SERVER="$(cat "$WORK/app.pid")"
+URL="$(url_of "$WORK/app.log")"
+session_drawn() {
+    local resp pz
+    resp="$(colours "$1" 560x400+20+60)"
+    pz="$(colours "$1" 400x380+600+60)"
+    echo "  $(basename "$1"): $resp colours in the time responses, $pz in the pole-zero map"
+    if [ "$resp" -lt 100 ] || [ "$pz" -lt 50 ]; then
+        echo "$1 does not show the session drawn (time responses, pole-zero map)" >&2
+        exit 1
+    fi
+}
+env_of() { tr '\0' '\n' < "/proc/$SERVER/environ" | grep "^$1=" | cut -d= -f2-; }
+# the browser stays open: the click's recompute must reach it as a new picture
+CLICK="DISPLAY='$(env_of DISPLAY)' XAUTHORITY='$(env_of XAUTHORITY)' xdotool mousemove 135 13 click 1 mousemove 800 990"
+echo "  times: $(python3 tests/web/screenshot.py "$URL" "$OUT/app-0.png" --then "$CLICK" --then-out "$OUT/app-1.png")"
+session_drawn "$OUT/app-0.png"
+session_drawn "$OUT/app-1.png"
+kill -TERM "$SERVER"
+wait "$XVFB" 2> /dev/null || true
+SERVER=""
+echo "browser: the served recordings and the app's session are drawn (screenshots in $OUT)"

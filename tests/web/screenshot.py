@@ -2,13 +2,17 @@
 """A page in headless Chromium, its screenshot once it has settled.
 
     screenshot.py URL OUT.png [--chromium PATH] [--size 1400,900] [--timeout 120] [--settle 3]
+                  [--then COMMAND --then-out OUT2.png]
 
 Chromium runs headless with its software WebGL (SwiftShader) and is driven over its
 DevTools protocol (a WebSocket; Python's standard library only). The page is taken once
 Rerun's web viewer has started (its canvas is shown) and two screenshots `--settle` seconds
 apart are the same: a recording opened at its end does not move. Prints, as JSON on stdout,
 the seconds from the start of Chromium to the viewer's start and to the settled picture.
-Exits non-zero when the viewer did not start or the picture did not settle in time.
+With --then, the shell COMMAND runs once the picture has settled (a change in what is
+served), and the same page is taken again into OUT2.png once its picture has changed and
+settled: what a browser that stays open sees of a live stream. Exits non-zero when the
+viewer did not start, or a picture did not settle (or change) in time.
 """
 
 import argparse
@@ -124,6 +128,8 @@ def main():
     ap.add_argument("--size", default="1400,900")
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds for the whole page")
     ap.add_argument("--settle", type=float, default=3.0, help="seconds between two equal screenshots")
+    ap.add_argument("--then", help="a shell command to run once the first picture has settled")
+    ap.add_argument("--then-out", help="the picture after --then, once it has changed and settled")
     a = ap.parse_args()
 
     profile = tempfile.mkdtemp(prefix="pfclab-chromium-")
@@ -196,7 +202,25 @@ def main():
                 sys.exit(f"the picture did not settle within {a.timeout:.0f} s")
         settled = time.monotonic() - t0 - a.settle
         open(a.out, "wb").write(shot)
-        print(json.dumps({"viewer_started_s": round(started, 1), "picture_settled_s": round(settled, 1)}))
+        times = {"viewer_started_s": round(started, 1), "picture_settled_s": round(settled, 1)}
+        if a.then:
+            first = shot
+            t1 = time.monotonic()
+            subprocess.run(a.then, shell=True, check=True)
+            deadline = t1 + a.timeout
+            last = first
+            while True:
+                time.sleep(a.settle)
+                shot = page.screenshot()
+                if shot != first and shot == last:
+                    break
+                last = shot
+                if time.monotonic() > deadline:
+                    open(a.then_out, "wb").write(shot)
+                    sys.exit(f"the picture did not change and settle within {a.timeout:.0f} s of --then")
+            open(a.then_out, "wb").write(shot)
+            times["changed_and_settled_after_then_s"] = round(time.monotonic() - t1 - a.settle, 1)
+        print(json.dumps(times))
     finally:
         browser.terminate()
         try:
