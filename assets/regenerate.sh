@@ -53,6 +53,9 @@ app scenario1-tracking --screenshot "$OUT/gui.png"
 shrink "$OUT/gui.png" 1200
 app scenario1-long --screenshot "$OUT/gui-spillover.png"
 shrink "$OUT/gui-spillover.png" 1200
+# the Rerun group while the session is served (opened by --serve), cut out of the window
+app scenario1-tracking --serve --screenshot "$WORK/gui-serve.png" 2> /dev/null
+convert "$WORK/gui-serve.png" -crop 450x370+0+350 +repage "$OUT/gui-serve.png"
 for n in 1 2 3 4 5 6 7; do
   app --lesson "$n" --present --screenshot "$OUT/lesson-$n.png"
   shrink "$OUT/lesson-$n.png" 1200

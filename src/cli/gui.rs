@@ -50,23 +50,21 @@ impl Args {
 pub fn run(a: Args) -> Result<()> {
     use pfclab::app;
     a.serve.check()?;
-    let mut opts = app::Options {
-        lesson: a.lesson,
-        present: a.present,
-        antialias: a.antialias.forced(),
-        screenshot: a.screenshot,
-        ..Default::default()
-    };
-    opts.validate()?;
+    // a lesson that does not exist, before anything else
+    app::Options { lesson: a.lesson, ..Default::default() }.validate()?;
     if !super::common::display_available() {
         return Err(pfclab::Error::Unavailable(app::HEADLESS_HINT.into()));
     }
     // the server before the window: a port in use is an error of the command
     let served = super::serve::Served::start(&a.serve)?;
-    #[cfg(feature = "web")]
-    {
-        opts.serve = served.server().cloned();
-    }
+    let opts = app::Options {
+        lesson: a.lesson,
+        present: a.present,
+        antialias: a.antialias.forced(),
+        screenshot: a.screenshot,
+        #[cfg(feature = "web")]
+        serve: served.server().cloned(),
+    };
     let _ = &served;
     app::run(a.scenario.as_deref(), opts)
 }

@@ -163,7 +163,9 @@ pub fn blueprint(kind: Kind, sc: &Scenario, cases: &[String], playback: Playback
 pub fn session_blueprint() -> Blueprint {
     let m = |names: &[&str]| names.iter().map(|n| format!("+ /measures/{n}")).collect::<Vec<_>>();
     let top = Horizontal::new([
-        BarChartView::new("time responses r, φ̇0, φ̇L [rad/s] over t [s] (the first case)").with_origin("/response").into(),
+        BarChartView::new("time responses r, φ̇0, φ̇L [rad/s] over t [s] (the first case)")
+            .with_origin("/response")
+            .into(),
         Spatial2DView::new("poles and zeros of P, P_r, P~ and F, |s| < 30 rad/s (Re right, Im down)")
             .with_origin("/analysis/pz")
             .into(),
