@@ -129,6 +129,20 @@ pub fn gui_latency(
     atol: Option<f64>,
     antialias: bool,
 ) -> Result<String> {
+    gui_latency_with(path, ns, steps, rtol, atol, antialias, &|_| Ok(()))
+}
+
+/// [`gui_latency`], with `prepare` called on each app before it is timed (to stream its
+/// session, say: `pfclab bench --gui --serve`).
+pub fn gui_latency_with(
+    path: &Path,
+    ns: &[usize],
+    steps: usize,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+    antialias: bool,
+    prepare: &dyn Fn(&mut App) -> Result<()>,
+) -> Result<String> {
     let mut s = String::new();
     let (base, origin) = crate::scenario::bundled::resolve(path)?;
     let live = (rtol.unwrap_or(super::worker::LIVE_RTOL), atol.unwrap_or(super::worker::LIVE_ATOL));
@@ -168,6 +182,7 @@ pub fn gui_latency(
             app.params.tol_mode = mode;
             app.params.live_tol = live;
             app.paint.antialias = antialias;
+            prepare(&mut app)?;
             // let the first (accurate) run and the slow stage finish
             let t = Instant::now();
             while !app.is_idle() && t.elapsed() < Duration::from_secs(120) {

@@ -57,11 +57,19 @@ pub struct Args {
     /// With --report: only the rows whose title contains this text.
     #[arg(long, requires = "report")]
     only: Option<String>,
+    /// With --gui --serve: the app streams its session (every recompute) to web browsers
+    /// while it is timed, as `pfclab gui --serve` does (bench/serve-load.sh adds the browsers).
+    #[command(flatten)]
+    serve: super::common::ServeArgs,
 }
 
 /// Runs the benchmark asked for and prints it (or writes the report).
 pub fn run(a: Args) -> Result<()> {
     let reps = a.reps.max(1);
+    if a.serve.serve && a.gui.is_none() {
+        return Err(Error::Usage("bench --serve: give --gui (the app streams its session while it is timed)".into()));
+    }
+    a.serve.check()?;
     if let Some(p) = a.report {
         let exe = std::env::current_exe().map_err(|e| Error::Process {
             what: "bench --report: cannot find this binary".into(),
@@ -74,7 +82,8 @@ pub fn run(a: Args) -> Result<()> {
     } else if let Some(p) = a.methods {
         print!("{}", methods_bench(&p, &a.n, reps, a.t_end)?);
     } else if let Some(p) = a.gui {
-        print!("{}", gui_bench(&p, &a.n, reps, a.rtol, a.atol, a.antialias)?);
+        let served = super::serve::Served::start(&a.serve)?;
+        print!("{}", gui_bench(&p, &a.n, reps, a.rtol, a.atol, a.antialias, &served)?);
     } else if let Some(p) = a.sim {
         print!("{}", sim_bench(&p, &a.n, reps, &Overrides::tolerances(a.rtol, a.atol))?);
     } else {
@@ -92,8 +101,23 @@ fn gui_bench(
     rtol: Option<f64>,
     atol: Option<f64>,
     antialias: Antialias,
+    served: &super::serve::Served,
 ) -> Result<String> {
-    pfclab::app::bench::gui_latency(path, n, reps, rtol, atol, antialias.forced().unwrap_or(true))
+    let aa = antialias.forced().unwrap_or(true);
+    #[cfg(feature = "web")]
+    if let Some(server) = served.server() {
+        let stream = |app: &mut pfclab::app::App| {
+            app.serving.adopt(server.clone());
+            let target = pfclab::app::session::Target::Serve(server.clone());
+            app.session.start(&target)?;
+            app.rerun_target = target;
+            Ok(())
+        };
+        let table = pfclab::app::bench::gui_latency_with(path, n, reps, rtol, atol, aa, &stream)?;
+        return Ok(format!("{table}(each recompute streamed to web browsers: --serve)\n"));
+    }
+    let _ = served;
+    pfclab::app::bench::gui_latency(path, n, reps, rtol, atol, aa)
 }
 
 /// A build without the app cannot time it.
@@ -105,6 +129,7 @@ fn gui_bench(
     _: Option<f64>,
     _: Option<f64>,
     _: Antialias,
+    _: &super::serve::Served,
 ) -> Result<String> {
     Err(Error::Unavailable("bench --gui needs the `gui` feature".into()))
 }
