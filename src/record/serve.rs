@@ -5,7 +5,7 @@
 //! the time data, the oldest dropped first once the server's memory limit is reached.
 //!
 //! What a browser can do: look. The page is Rerun's viewer, the stream carries the recordings
-//! and their blueprints (the layout pfclab sends, [`super::layout`]); nothing on either port
+//! and their blueprints (the layouts pfclab sends); nothing on either port
 //! controls pfclab. One [`Server`] serves every recording of a command: each recording opened
 //! on [`super::Sink::Serve`] is streamed to it, and `pfclab serve FILE.rrd` sends the messages
 //! of files ([`Server::send_file`]).
