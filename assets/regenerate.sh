@@ -10,7 +10,8 @@
 # (pip install rerun-sdk==0.36.3) with a Vulkan driver (Mesa's lavapipe: mesa-vulkan-drivers)
 # for the viewer's screenshots, ImageMagick's `convert` for the one composed picture, and the
 # Python module with matplotlib (`pip install './python[test]'`) in $PFCLAB_PYTHON (default
-# python3) for the Python example's figure.
+# python3) for the Python example's figure, and Chromium for the page that `pfclab serve`
+# serves (tests/web/browser.sh, which installs it as root with apt-get).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-assets}"
@@ -52,6 +53,9 @@ app scenario1-tracking --screenshot "$OUT/gui.png"
 shrink "$OUT/gui.png" 1200
 app scenario1-long --screenshot "$OUT/gui-spillover.png"
 shrink "$OUT/gui-spillover.png" 1200
+# the Rerun group while the session is served (opened by --serve), cut out of the window
+app scenario1-tracking --serve --screenshot "$WORK/gui-serve.png" 2> /dev/null
+convert "$WORK/gui-serve.png" -crop 450x370+0+350 +repage "$OUT/gui-serve.png"
 for n in 1 2 3 4 5 6 7; do
   app --lesson "$n" --present --screenshot "$OUT/lesson-$n.png"
   shrink "$OUT/lesson-$n.png" 1200
@@ -78,6 +82,11 @@ echo "the atlas in the Rerun viewer"
 "$PFCLAB" atlas scenario1-tracking --grid tau_st=0.2:3:15 --grid J2=0.2:3:29 --rtol 1e-4 --atol 1e-5 \
   --quiet --out "$WORK/atlas.jsonl" --save "$WORK/atlas.rrd" > /dev/null
 viewer "$WORK/atlas.rrd" "$OUT/atlas.png"
+
+echo "a recording served to a browser (pfclab serve, headless Chromium)"
+tests/web/browser.sh "$PFCLAB" "$WORK/web" > "$WORK/web.log" || { cat "$WORK/web.log" >&2; exit 1; }
+cp "$WORK/web/serve.png" "$OUT/web-viewer.png"
+shrink "$OUT/web-viewer.png" 1100
 
 # every picture is a complete PNG
 for f in "$OUT"/*.png; do

@@ -48,6 +48,9 @@ pub enum Target {
     Spawn,
     /// Stream to a running viewer at this URL (empty: Rerun's default).
     Connect(String),
+    /// Stream to every web browser that opens the page of this server.
+    #[cfg(feature = "web")]
+    Serve(std::sync::Arc<super::serve::Server>),
 }
 
 impl Target {
@@ -57,6 +60,8 @@ impl Target {
             Target::Spawn => Sink::Spawn,
             Target::Connect(url) if url.trim().is_empty() => Sink::Connect(None),
             Target::Connect(url) => Sink::Connect(Some(url.trim().to_string())),
+            #[cfg(feature = "web")]
+            Target::Serve(server) => Sink::Serve { server: server.clone(), save: None },
         }
     }
 }
@@ -131,7 +136,7 @@ pub struct Live {
 impl Live {
     /// Opens the stream (spawning a viewer or connecting to one) with [`super::open`].
     pub fn open(target: &Target) -> Result<Live> {
-        Ok(Live { rec: open(&target.sink(), SESSION_NAME, None)? })
+        Ok(Live { rec: open(&target.sink(), SESSION_NAME, Some(super::layout::session_blueprint()))? })
     }
 
     /// Logs step `i`.
@@ -149,7 +154,7 @@ impl Live {
 /// Writes steps (iteration, step) to an .rrd file (opened with [`super::open`]; the file
 /// appears only when it is complete).
 pub fn save(path: &Path, steps: &[(usize, SessionStep)]) -> Result<PathBuf> {
-    let rec = open(&Sink::Save(path.to_path_buf()), SESSION_NAME, None)?;
+    let rec = open(&Sink::Save(path.to_path_buf()), SESSION_NAME, Some(super::layout::session_blueprint()))?;
     for (i, s) in steps {
         log_step(rec.stream(), *i, s)?;
     }
