@@ -5,12 +5,13 @@
 use crate::design::pfc::{self, AsprCheck, Pfc};
 use crate::error::{Error, Result};
 use crate::linear::freq::{self, Bode};
-use crate::linear::locus::stable_intervals;
+use crate::linear::locus::{stable_intervals, Tracker};
+use crate::linear::nyquist::GainStability;
 use crate::linear::poly;
 use crate::linear::reduce::{modal_truncation, residues, Reduced};
 use crate::linear::statespace::{StateSpace, TridiagSiso};
 use crate::linear::tf::{Locus, TransferFunction};
-use crate::linear::tridiag::{Tridiag, C64};
+use crate::linear::tridiag::{EigMethod, MethodCounts, Tridiag, C64};
 use crate::model::friction::Friction;
 use crate::model::shaft::{Shaft, VelocityModel};
 use crate::scenario::{Linearize, Scenario};
@@ -130,12 +131,92 @@ pub fn augmented_full(core: &Core, p: &Pfc) -> Result<StateSpace> {
     Ok(core.plant.to_dense().parallel(&pfc_statespace(p)?))
 }
 
-/// ASPR check of the full-order P + F with the same F (dense zeros, O(n³)).
+/// ASPR check of the full-order P + F with the same F: the zeros of (19) as the eigenvalues
+/// of the tridiagonal zero dynamics ([`pfc_zero_dynamics`], O(n)); where F has no tridiagonal
+/// form or the high-frequency gain C B̃ = b₀ + h nearly cancels, the dense zeros of P + F
+/// (O(n³)) instead ([`aspr_full_with_method`] says which).
 pub fn aspr_full(core: &Core, p: &Pfc) -> Result<AsprCheck> {
-    let ss = augmented_full(core, p)?;
+    aspr_full_with_method(core, p).map(|(c, _)| c)
+}
+
+/// [`aspr_full`] and how its zeros were found: the method of the tridiagonal eigenvalues, or
+/// [`EigMethod::Dense`] for the dense zeros of P + F.
+pub fn aspr_full_with_method(core: &Core, p: &Pfc) -> Result<(AsprCheck, EigMethod)> {
+    let f = pfc_statespace(p)?;
+    if let Ok(tf) = f.tridiagonal_form() {
+        if let Some((z, nu, hf)) = pfc_zero_dynamics(&core.plant, &tf) {
+            let (zeros, how) = z.eigenvalues_with_method()?;
+            return Ok((AsprCheck::new(zeros, nu, hf), how));
+        }
+    }
+    let ss = core.plant.to_dense().parallel(&f);
     let nu = ss.relative_degree().ok_or_else(|| Error::Degenerate("P + F is identically zero".into()))?;
     let hf = ss.hf_gain().unwrap_or(0.0);
-    Ok(AsprCheck::new(ss.zeros()?, nu, hf))
+    Ok((AsprCheck::new(ss.zeros()?, nu, hf), EigMethod::Dense))
+}
+
+/// The zero dynamics of P̃ = P + F (19) as a tridiagonal matrix, with the relative degree ν
+/// and the high-frequency gain of P̃; its eigenvalues are the zeros of P̃ (14).
+///
+/// P has B = b₀ e₀ and C = e₀ (ω₀), F its tridiagonal form, realized as ẋ_F = T x_F + e_m u,
+/// y_F = h x_F,m + D_F u. With D_F ≠ 0 (ν = 0) the zeros are the poles of the loop closed by
+/// u = −(ω₀ + h x_F,m)/D_F, [`pfc_closed_loop`] in its limit κ = 1/D_F, tridiagonal in the
+/// ordering x_F, ω₀, θ₀, ω₁, …. With D_F = 0, ν = 1 and C B̃ = b₀ + h: holding
+/// ỹ = ω₀ + h x_F,m ≡ 0 takes u = −(a₀₀ ω₀ + a₀₁ θ₀ + h (t_{m,m−1} x_F,m−1 + t_mm x_F,m)) / (b₀ + h)
+/// and ω₀ = −h x_F,m, so that on the states x_F, θ₀, ω₁, … (ω₀ eliminated) the dynamics are
+/// tridiagonal again: F's rows but the last, the row of x_F,m
+/// (b₀ t_{m,m−1}, (b₀ t_mm + h a₀₀), −a₀₁)/(b₀ + h), the row of θ₀ (−h a₁₀, a₁₁, a₁₂), and
+/// A's rows from ω₁ on. `None` if C B̃ vanishes against its parts (|b₀ + h| ≤ 1e-10 (|b₀| + |h|):
+/// a relative degree above 1, left to the dense zeros).
+pub(crate) fn pfc_zero_dynamics(plant: &VelocityModel, f: &TridiagSiso) -> Option<(Tridiag, usize, f64)> {
+    let a = &plant.a;
+    let m = f.t.dim();
+    let np = a.dim();
+    if np < 2 || !plant.b0.is_finite() || !f.h.is_finite() || !f.d.is_finite() {
+        return None;
+    }
+    if f.d != 0.0 {
+        // u = −κ (ω₀ + h x_F,m) with κ = 1/D_F: the loop of `pfc_closed_loop` at g → ∞
+        let kappa = 1.0 / f.d;
+        let mut diag = f.t.diag.clone();
+        if let Some(last) = diag.last_mut() {
+            *last -= kappa * f.h;
+        }
+        diag.extend_from_slice(&a.diag);
+        diag[m] -= plant.b0 * kappa;
+        let mut lower = f.t.lower.clone();
+        let mut upper = f.t.upper.clone();
+        if m > 0 {
+            lower.push(-plant.b0 * kappa);
+            upper.push(-kappa * f.h);
+        }
+        lower.extend_from_slice(&a.lower);
+        upper.extend_from_slice(&a.upper);
+        return Some((Tridiag { lower, diag, upper }, 0, f.d));
+    }
+    let (b0, h) = (plant.b0, f.h);
+    let cb = b0 + h;
+    if !(cb.abs() > 1e-10 * (b0.abs() + h.abs())) || m == 0 {
+        return None;
+    }
+    let t = &f.t;
+    // x_F,1 … x_F,m−1: T's rows; x_F,m; θ₀; ω₁ …
+    let mut diag = Vec::with_capacity(m + np - 1);
+    let mut lower = Vec::with_capacity(m + np - 2);
+    let mut upper = Vec::with_capacity(m + np - 2);
+    diag.extend_from_slice(&t.diag[..m - 1]);
+    lower.extend_from_slice(&t.lower[..m.saturating_sub(2)]);
+    upper.extend_from_slice(&t.upper[..m - 1]);
+    if m > 1 {
+        lower.push(b0 * t.lower[m - 2] / cb);
+    }
+    diag.push((b0 * t.diag[m - 1] + h * a.diag[0]) / cb);
+    upper.push(-a.upper[0] / cb);
+    lower.push(-h * a.lower[0]);
+    diag.extend_from_slice(&a.diag[1..]);
+    upper.extend_from_slice(&a.upper[1..]);
+    lower.extend_from_slice(&a.lower[1..]);
+    Some((Tridiag { lower, diag, upper }, 1, cb))
 }
 
 /// Largest real part.
@@ -192,6 +273,68 @@ pub fn pfc_closed_loop(plant: &VelocityModel, f: &TridiagSiso, sign: f64, k: f64
     Ok(Tridiag { lower, diag, upper })
 }
 
+/// The parameter in which the characteristic polynomial of [`pfc_closed_loop`] is linear:
+/// κ = sign·k/(1 + sign·k·D_F) (det(sI − A_cl) = D(s) + κ N(s)).
+fn pfc_kappa(f: &TridiagSiso, sign: f64, k: f64) -> f64 {
+    let g = sign * k;
+    g / (1.0 + g * f.d)
+}
+
+/// The spectra of the full-order λ-tracking loop u = sign·k·e on P + F over `gains`
+/// (ascending), with how they were found: with F's tridiagonal form each continued from the
+/// last ([`Tracker`], O(n) per gain); if F has none (Lanczos breakdown), the dense closed loop
+/// A − sign·k·B C of P + F at each gain (O(n³) each, counted as [`EigMethod::Dense`]).
+/// `check` runs before each gain.
+pub(crate) fn pfc_spectra(
+    plant: &VelocityModel,
+    f: &StateSpace,
+    sign: f64,
+    gains: &[f64],
+    check: &dyn Fn() -> Result<()>,
+) -> Result<(Locus, MethodCounts)> {
+    let mut poles = Vec::with_capacity(gains.len());
+    match f.tridiagonal_form() {
+        Ok(tf) => {
+            let mut tr = Tracker::new();
+            for &k in gains {
+                check()?;
+                poles.push(tr.spectrum(pfc_kappa(&tf, sign, k), &pfc_closed_loop(plant, &tf, sign, k)?)?);
+            }
+            Ok((Locus { gains: gains.to_vec(), poles }, tr.counts))
+        }
+        Err(_) => {
+            let ss = plant.to_dense().parallel(f);
+            let mut counts = MethodCounts::default();
+            for &k in gains {
+                check()?;
+                poles.push(crate::linear::tridiag::conjugate_pairs(crate::linear::tridiag::dense_eigenvalues(
+                    &ss.closed_loop_a(sign * k),
+                )?));
+                counts.add(EigMethod::Dense);
+            }
+            Ok((Locus { gains: gains.to_vec(), poles }, counts))
+        }
+    }
+}
+
+/// The spectra of the PI loop (16) on the full model over the k_P of `gains` (ascending),
+/// each continued from the last ([`Tracker`]; the characteristic polynomial is linear in k_P).
+/// `check` runs before each gain.
+pub(crate) fn pi_spectra(
+    plant: &VelocityModel,
+    ti: f64,
+    gains: &[f64],
+    check: &dyn Fn() -> Result<()>,
+) -> Result<(Locus, MethodCounts)> {
+    let mut tr = Tracker::new();
+    let mut poles = Vec::with_capacity(gains.len());
+    for &k in gains {
+        check()?;
+        poles.push(tr.spectrum(k, &pi_closed_loop(plant, k, ti))?);
+    }
+    Ok((Locus { gains: gains.to_vec(), poles }, tr.counts))
+}
+
 /// The eigenvalues of the full-order λ-tracking loop at the gain k ([`pfc_closed_loop`]), for
 /// F given as a state space: O(n) through the tridiagonal form; if F has none (Lanczos
 /// breakdown), the dense closed loop A − sign·k·B C of P + F (O(n³)).
@@ -202,8 +345,12 @@ pub(crate) fn pfc_closed_loop_poles(plant: &VelocityModel, f: &StateSpace, sign:
     }
 }
 
-/// Closed-loop poles of the PI loop (16) on the full model for each k_P (root locus of Fig. 4).
+/// Closed-loop poles of the PI loop (16) on the full model for each k_P (root locus of Fig. 4;
+/// [`pi_spectra`] for ascending gains, each gain by itself otherwise).
 pub(crate) fn rlocus_pi(plant: &VelocityModel, ti: f64, gains: &[f64]) -> Result<Locus> {
+    if gains.windows(2).all(|w| w[0] < w[1]) {
+        return pi_spectra(plant, ti, gains, &|| Ok(())).map(|(l, _)| l);
+    }
     Locus::new(gains, |k| pi_closed_loop(plant, k, ti).eigenvalues())
 }
 
@@ -245,10 +392,61 @@ pub struct Thresholds {
     /// Scanned ranges.
     pub kp_range: [f64; 2],
     pub k_range: [f64; 2],
+    /// How the PI intervals were found.
+    pub method_pi: IntervalMethod,
+    /// How the full-order intervals were found ([`IntervalMethod::None`] without a design).
+    pub method_full: IntervalMethod,
     /// Wall times \[ms\].
     pub wall_ms_pi: f64,
     pub wall_ms_reduced: f64,
     pub wall_ms_full: f64,
+}
+
+/// How the stable gain intervals of a full-order loop were found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum IntervalMethod {
+    /// The gains at which the frequency response puts a closed-loop pole on the imaginary axis
+    /// ([`crate::linear::nyquist`], exact up to the crossings' bisection in ω to 1e-13), each
+    /// interval confirmed by the closed loop's eigenvalues at every gain of the root locus
+    /// (`confirmed` gains; those within 1e-6 of an interval's end are not counted).
+    Nyquist { confirmed: usize },
+    /// The eigenvalue scan of [`stable_intervals`] over the range (`locus_points_per_decade`,
+    /// changes bisected to 1e-7), where the frequency response did not give intervals the
+    /// eigenvalues confirm (`why`); `spectra`: how the scan's eigenvalues were found.
+    Scan { why: String, spectra: MethodCounts },
+    /// Not computed (no PFC design).
+    None,
+}
+
+impl IntervalMethod {
+    /// A dense eigenvalue problem was solved on the way.
+    pub fn used_dense(&self) -> bool {
+        matches!(self, IntervalMethod::Scan { spectra, .. } if spectra.dense > 0)
+    }
+
+    /// A short description for reports.
+    pub fn describe(&self) -> String {
+        match self {
+            IntervalMethod::Nyquist { confirmed } => {
+                format!("Nyquist crossings, confirmed by the eigenvalues at {confirmed} locus gains")
+            }
+            IntervalMethod::Scan { why, spectra } => format!(
+                "eigenvalue scan ({} spectra, {} dense) because {why}",
+                spectra.total(),
+                spectra.dense
+            ),
+            IntervalMethod::None => "not computed".into(),
+        }
+    }
+
+    /// The name in JSON.
+    pub fn name(&self) -> &'static str {
+        match self {
+            IntervalMethod::Nyquist { .. } => "nyquist",
+            IntervalMethod::Scan { .. } => "eigenvalue_scan",
+            IntervalMethod::None => "none",
+        }
+    }
 }
 
 /// k*: the lower end of the stable interval in `iv` that reaches the top `hi` of the scan.
@@ -259,52 +457,179 @@ pub fn k_star(iv: &[(f64, f64)], hi: f64) -> Option<f64> {
 /// Log-spaced gains or frequencies, `per_decade` per decade (one grid for the library and the app).
 pub use crate::linear::freq::log_gains;
 
-/// Stable k_P intervals of the PI loop (16) with T_I on the full model over
-/// `analysis.kp_range`; `check` runs before each eigenvalue problem (an `Err` stops the scan).
+/// The gains of the PI root locus over `analysis.kp_range` (Fig. 4): 6 per decade.
+fn pi_locus_gains(sc: &Scenario) -> Vec<f64> {
+    log_gains(sc.analysis.kp_range[0], sc.analysis.kp_range[1], 6)
+}
+
+/// The gains of the P̃ root loci over `analysis.k_range` (Fig. 9): 8 per decade.
+fn pfc_locus_gains(sc: &Scenario) -> Vec<f64> {
+    log_gains(sc.analysis.k_range[0], sc.analysis.k_range[1], 8)
+}
+
+/// The intervals of `stable` (over (0, ∞)) within [lo, hi], clipped there as the scans of
+/// [`stable_intervals`] clip theirs.
+fn clip_intervals(stable: &[(f64, f64)], lo: f64, hi: f64) -> Vec<(f64, f64)> {
+    stable.iter().filter(|iv| iv.1 > lo && iv.0 < hi).map(|iv| (iv.0.max(lo), iv.1.min(hi))).collect()
+}
+
+/// The intervals `iv` against the spectra of `locus`: the number of gains at which the
+/// eigenvalues agree (stable, spectral abscissa < 0, exactly inside an interval), or the first
+/// gain at which they do not. Gains within 1e-6 of an interval's end are skipped.
+fn confirm(iv: &[(f64, f64)], locus: &Locus) -> std::result::Result<usize, f64> {
+    let near_end = |g: f64| iv.iter().any(|&(a, b)| (g / a - 1.0).abs() < 1e-6 || (g / b - 1.0).abs() < 1e-6);
+    let mut confirmed = 0;
+    for (&g, p) in locus.gains.iter().zip(&locus.poles) {
+        if near_end(g) {
+            continue;
+        }
+        let inside = iv.iter().any(|&(a, b)| g > a && g < b);
+        if (abscissa(p) < 0.0) != inside {
+            return Err(g);
+        }
+        confirmed += 1;
+    }
+    Ok(confirmed)
+}
+
+/// Stable intervals of a full-order loop within [lo, hi]: the frequency response's `margins`
+/// confirmed by the spectra of `locus` ([`IntervalMethod::Nyquist`]), or, where they fail or are
+/// not confirmed, the eigenvalue scan of [`stable_intervals`] with `spectrum(k)` (its eigenvalues
+/// and how they were found).
+fn confirmed_intervals(
+    margins: Result<GainStability>,
+    locus: Option<&Locus>,
+    [lo, hi]: [f64; 2],
+    per_decade: usize,
+    spectrum: &mut dyn FnMut(f64) -> Result<(Vec<C64>, EigMethod)>,
+) -> Result<(Vec<(f64, f64)>, IntervalMethod)> {
+    let why = match (margins, locus) {
+        (Ok(gs), Some(l)) => {
+            let iv = clip_intervals(&gs.stable, lo, hi);
+            match confirm(&iv, l) {
+                Ok(confirmed) => return Ok((iv, IntervalMethod::Nyquist { confirmed })),
+                Err(g) => format!("the eigenvalues at k = {} contradict the crossings", crate::linear::poly::fmt_g(g, 6)),
+            }
+        }
+        (Ok(_), None) => "the root locus failed".to_string(),
+        (Err(e), _) => format!("the frequency response gave no intervals ({e})"),
+    };
+    tracing::debug!(%why, "stable intervals by an eigenvalue scan");
+    let mut spectra = MethodCounts::default();
+    let iv = stable_intervals(lo, hi, per_decade, &mut |k| {
+        let (v, how) = spectrum(k)?;
+        spectra.add(how);
+        Ok(abscissa(&v))
+    })?;
+    Ok((iv, IntervalMethod::Scan { why, spectra }))
+}
+
+/// Stable k_P intervals of the PI loop (16) with T_I on the full model within
+/// `analysis.kp_range`: the crossings of the frequency response ([`pi_margins`]) confirmed by
+/// the eigenvalues of the root locus ([`pi_spectra`]), an eigenvalue scan where they are not
+/// ([`IntervalMethod`]); `check` runs before each eigenvalue problem (an `Err` stops it).
 pub fn pi_kp_stable(sc: &Scenario, core: &Core, check: &dyn Fn() -> Result<()>) -> Result<Vec<(f64, f64)>> {
-    let ap = &sc.analysis;
+    let (locus, _) = pi_spectra(&core.plant, sc.controller.ti, &pi_locus_gains(sc), check)?;
+    pi_intervals(sc, core, Some(&locus), check).map(|(iv, _)| iv)
+}
+
+/// [`pi_kp_stable`] with the root locus given (or `None` if it failed) and the method.
+fn pi_intervals(
+    sc: &Scenario,
+    core: &Core,
+    locus: Option<&Locus>,
+    check: &dyn Fn() -> Result<()>,
+) -> Result<(Vec<(f64, f64)>, IntervalMethod)> {
     let ti = sc.controller.ti;
-    stable_intervals(ap.kp_range[0], ap.kp_range[1], ap.locus_points_per_decade, &mut |k| {
+    let margins = pi_margins(&core.plant, &core.poles, &core.zeros, ti);
+    confirmed_intervals(margins, locus, sc.analysis.kp_range, sc.analysis.locus_points_per_decade, &mut |k| {
         check()?;
-        Ok(abscissa(&pi_closed_loop(&core.plant, k, ti).eigenvalues()?))
+        pi_closed_loop(&core.plant, k, ti).eigenvalues_with_method()
     })
 }
 
-/// Stable k intervals of the full-order plant + F under u = sign·k·e over `analysis.k_range`
-/// (dense eigenvalues per gain); `check` runs before each eigenvalue problem.
+/// Stable k intervals of the full-order plant + F under u = sign·k·e within
+/// `analysis.k_range`: the crossings of the frequency response ([`pfc_margins`]) confirmed by
+/// the eigenvalues of the root locus ([`pfc_spectra`]), an eigenvalue scan where they are not;
+/// `check` runs before each eigenvalue problem.
 pub(crate) fn full_k_stable(
     sc: &Scenario,
     core: &Core,
     d: &Design,
     check: &dyn Fn() -> Result<()>,
 ) -> Result<Vec<(f64, f64)>> {
-    let ap = &sc.analysis;
+    let f = pfc_statespace(&d.pfc)?;
+    let (locus, _) = pfc_spectra(&core.plant, &f, d.aspr_reduced.feedback_sign(), &pfc_locus_gains(sc), check)?;
+    full_intervals(sc, core, d, Some(&locus), check).map(|(iv, _)| iv)
+}
+
+/// [`full_k_stable`] with the root locus given (or `None` if it failed) and the method.
+fn full_intervals(
+    sc: &Scenario,
+    core: &Core,
+    d: &Design,
+    locus: Option<&Locus>,
+    check: &dyn Fn() -> Result<()>,
+) -> Result<(Vec<(f64, f64)>, IntervalMethod)> {
     let sign = d.aspr_reduced.feedback_sign();
-    let ss = augmented_full(core, &d.pfc)?;
-    stable_intervals(ap.k_range[0], ap.k_range[1], ap.locus_points_per_decade, &mut |k| {
+    let f = pfc_statespace(&d.pfc)?;
+    let tf = f.tridiagonal_form().ok();
+    let dense = if tf.is_none() { Some(core.plant.to_dense().parallel(&f)) } else { None };
+    let margins = pfc_margins(&core.plant, &core.poles, &core.zeros, &d.pfc, sign);
+    confirmed_intervals(margins, locus, sc.analysis.k_range, sc.analysis.locus_points_per_decade, &mut |k| {
         check()?;
-        // u = sign k (r − ỹ)  ⇒  A − sign k B C
-        Ok(abscissa(&crate::linear::tridiag::dense_eigenvalues(&ss.closed_loop_a(sign * k))?))
+        match (&tf, &dense) {
+            (Some(tf), _) => pfc_closed_loop(&core.plant, tf, sign, k)?.eigenvalues_with_method(),
+            (None, Some(ss)) => Ok((
+                crate::linear::tridiag::dense_eigenvalues(&ss.closed_loop_a(sign * k))?,
+                EigMethod::Dense,
+            )),
+            (None, None) => Err(Error::Degenerate("no closed loop of P + F".into())),
+        }
     })
 }
 
 /// Root-locus thresholds: PI interval on the full model; k* for reduced and full P̃.
 pub fn thresholds(sc: &Scenario, core: &Core) -> Result<Thresholds> {
+    loci_and_thresholds(sc, core).map(|(_, t)| t)
+}
+
+/// The root loci and the thresholds together, the full-order loci's eigenvalues confirming the
+/// frequency response's intervals ([`IntervalMethod`]). An error of a locus is the [`Loci`]'s
+/// (the thresholds then come from an eigenvalue scan); an error of the thresholds is returned.
+pub fn loci_and_thresholds(sc: &Scenario, core: &Core) -> Result<(Result<Loci>, Thresholds)> {
     let ap = &sc.analysis;
+    let none = || Ok(());
     let t = Instant::now();
-    let pi_kp_stable = pi_kp_stable(sc, core, &|| Ok(()))?;
+    let pi = pi_spectra(&core.plant, sc.controller.ti, &pi_locus_gains(sc), &none);
+    let (pi_kp_stable, method_pi) = pi_intervals(sc, core, pi.as_ref().ok().map(|l| &l.0), &none)?;
     let wall_ms_pi = t.elapsed().as_secs_f64() * 1e3;
     let (mut k_stable_reduced, mut k_stable_full) = (vec![], vec![]);
     let (mut wall_ms_reduced, mut wall_ms_full) = (0.0, 0.0);
+    let mut method_full = IntervalMethod::None;
+    let (mut p_tilde_reduced, mut p_tilde_full) = (Ok(None), Ok(None));
     if let Ok(d) = &core.design {
         let t = Instant::now();
         k_stable_reduced = reduced_k_stable(sc, core, d)?;
+        p_tilde_reduced = rlocus_pfc_reduced(core, d, &pfc_locus_gains(sc)).map(Some);
         wall_ms_reduced = t.elapsed().as_secs_f64() * 1e3;
         let t = Instant::now();
-        k_stable_full = full_k_stable(sc, core, d, &|| Ok(()))?;
+        let full = pfc_statespace(&d.pfc)
+            .and_then(|f| pfc_spectra(&core.plant, &f, d.aspr_reduced.feedback_sign(), &pfc_locus_gains(sc), &none));
+        let (iv, how) = full_intervals(sc, core, d, full.as_ref().ok().map(|l| &l.0), &none)?;
+        k_stable_full = iv;
+        method_full = how;
+        p_tilde_full = full.map(Some);
         wall_ms_full = t.elapsed().as_secs_f64() * 1e3;
     }
-    Ok(Thresholds {
+    let loci = match (pi, p_tilde_reduced, p_tilde_full) {
+        (Ok((pi, pi_methods)), Ok(p_tilde_reduced), Ok(full)) => {
+            let (p_tilde_full, p_tilde_full_methods) = full.map_or((None, None), |(l, m)| (Some(l), Some(m)));
+            Ok(Loci { pi, pi_methods, p_tilde_reduced, p_tilde_full, p_tilde_full_methods })
+        }
+        (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => Err(e),
+    };
+    let thresholds = Thresholds {
         k_star_reduced: k_star(&k_stable_reduced, ap.k_range[1]),
         k_star_full: k_star(&k_stable_full, ap.k_range[1]),
         pi_kp_stable,
@@ -312,10 +637,13 @@ pub fn thresholds(sc: &Scenario, core: &Core) -> Result<Thresholds> {
         k_stable_full,
         kp_range: ap.kp_range,
         k_range: ap.k_range,
+        method_pi,
+        method_full,
         wall_ms_pi,
         wall_ms_reduced,
         wall_ms_full,
-    })
+    };
+    Ok((loci, thresholds))
 }
 
 /// Frequency features (|Im|, |Re|) of poles and zeros, where the phase of L(jω) turns.
@@ -506,6 +834,8 @@ pub struct Analysis {
     /// The root loci of Figs. 4 and 9 (an error if an eigenvalue problem failed).
     pub loci: Result<Loci>,
     pub aspr_full: Option<std::result::Result<AsprCheck, Error>>,
+    /// How the zeros of the full-order ASPR check were found (None without it).
+    pub aspr_full_method: Option<EigMethod>,
     pub thresholds: Thresholds,
     pub sweep: Sweep,
     pub bode: Bodes,
@@ -514,27 +844,73 @@ pub struct Analysis {
     /// speed)] rad/s (Fig. 2 left).
     pub friction_curve: Vec<[f64; 2]>,
     pub wall_ms_aspr_full: f64,
+    /// Wall time of the root loci and the thresholds together \[ms\].
+    pub wall_ms_loci: f64,
+}
+
+impl Analysis {
+    /// The stages that solved a dense eigenvalue problem (O(n³)) instead of a structured one:
+    /// empty unless the structured closed loop was not available (F without a tridiagonal
+    /// form, a QL breakdown, a high-frequency gain that cancels).
+    pub fn dense_fallbacks(&self) -> Vec<&'static str> {
+        let mut v = Vec::new();
+        if let Ok(l) = &self.loci {
+            if l.pi_methods.dense > 0 {
+                v.push("PI root locus");
+            }
+            if l.p_tilde_full_methods.is_some_and(|m| m.dense > 0) {
+                v.push("full-order P̃ root locus");
+            }
+        }
+        if self.thresholds.method_pi.used_dense() {
+            v.push("PI k_P intervals");
+        }
+        if self.thresholds.method_full.used_dense() {
+            v.push("full-order k intervals");
+        }
+        if self.aspr_full_method == Some(EigMethod::Dense) {
+            v.push("full-order ASPR zeros");
+        }
+        v
+    }
 }
 
 /// The root loci of an analysis, on the gain ranges of `[analysis]`.
 #[derive(Debug, Clone)]
 pub struct Loci {
-    /// PI (16) on the full model over k_P (Fig. 4), 6 gains per decade of `kp_range`.
+    /// PI (16) on the full model over k_P (Fig. 4), 6 gains per decade of `kp_range`: every
+    /// closed-loop pole at each gain.
     pub pi: Locus,
+    /// How the spectra of `pi` were found.
+    pub pi_methods: MethodCounts,
     /// u = ∓k e on the reduced P̃_r over k (Fig. 9), 8 gains per decade of `k_range`; None
     /// without a design.
     pub p_tilde_reduced: Option<Locus>,
+    /// u = ∓k e on the full-order P̃ = P + F with the same F, on the gains of
+    /// `p_tilde_reduced`: every closed-loop pole at each gain; None without a design.
+    pub p_tilde_full: Option<Locus>,
+    /// How the spectra of `p_tilde_full` were found.
+    pub p_tilde_full_methods: Option<MethodCounts>,
 }
 
-/// The root loci of [`Loci`] for the scenario's gain ranges.
+/// The root loci of [`Loci`] for the scenario's gain ranges ([`loci_and_thresholds`] without
+/// the thresholds).
 pub fn loci(sc: &Scenario, core: &Core) -> Result<Loci> {
-    let ap = &sc.analysis;
-    let pi = rlocus_pi(&core.plant, sc.controller.ti, &log_gains(ap.kp_range[0], ap.kp_range[1], 6))?;
-    let p_tilde_reduced = match &core.design {
-        Ok(d) => Some(rlocus_pfc_reduced(core, d, &log_gains(ap.k_range[0], ap.k_range[1], 8))?),
-        Err(_) => None,
+    let none = || Ok(());
+    let (pi, pi_methods) = pi_spectra(&core.plant, sc.controller.ti, &pi_locus_gains(sc), &none)?;
+    let (p_tilde_reduced, full) = match &core.design {
+        Ok(d) => {
+            let f = pfc_statespace(&d.pfc)?;
+            let gains = pfc_locus_gains(sc);
+            (
+                Some(rlocus_pfc_reduced(core, d, &gains)?),
+                Some(pfc_spectra(&core.plant, &f, d.aspr_reduced.feedback_sign(), &gains, &none)?),
+            )
+        }
+        Err(_) => (None, None),
     };
-    Ok(Loci { pi, p_tilde_reduced })
+    let (p_tilde_full, p_tilde_full_methods) = full.map_or((None, None), |(l, m)| (Some(l), Some(m)));
+    Ok(Loci { pi, pi_methods, p_tilde_reduced, p_tilde_full, p_tilde_full_methods })
 }
 
 /// Runs the whole analysis; a scenario whose dense stages would exceed the time budget is
@@ -560,9 +936,13 @@ pub fn analyze(sc: &Scenario) -> Result<Analysis> {
     sc.check_analysis_budget()?;
     let core = core(sc)?;
     let t = Instant::now();
-    let aspr_full = core.design.as_ref().ok().map(|d| aspr_full(&core, &d.pfc));
+    let aspr = core.design.as_ref().ok().map(|d| aspr_full_with_method(&core, &d.pfc));
+    let aspr_full_method = aspr.as_ref().and_then(|r| r.as_ref().ok()).map(|r| r.1);
+    let aspr_full = aspr.map(|r| r.map(|r| r.0));
     let wall_ms_aspr_full = t.elapsed().as_secs_f64() * 1e3;
-    let thresholds = thresholds(sc, &core)?;
+    let t = Instant::now();
+    let (loci, thresholds) = loci_and_thresholds(sc, &core)?;
+    let wall_ms_loci = t.elapsed().as_secs_f64() * 1e3;
     let sweep = sweep(sc)?;
     let bode = bode_full_reduced(&core, &freq::log_grid(1e-2, 1e3, 600))?;
     let friction = Friction::from(&sc.friction);
@@ -574,16 +954,17 @@ pub fn analyze(sc: &Scenario) -> Result<Analysis> {
             [w, friction.torque(w)]
         })
         .collect();
-    let loci = loci(sc, &core);
     Ok(Analysis {
         core,
         loci,
         aspr_full,
+        aspr_full_method,
         thresholds,
         sweep,
         bode,
         friction_negative_slope,
         friction_curve,
         wall_ms_aspr_full,
+        wall_ms_loci,
     })
 }

@@ -1,6 +1,94 @@
 //! Root-locus studies: the gain intervals in which a closed loop is stable.
 
 use crate::error::Result;
+use crate::linear::periodic::{continue_branches, with_conjugates};
+use crate::linear::tridiag::{sort_spectrum, EigMethod, MethodCounts, Tridiag, C64};
+
+/// The spectra of a tridiagonal closed loop along a root locus, gain after gain: each one
+/// continued from the last ([`continue_branches`], O(1) work per eigenvalue), the start of
+/// each branch predicted by the secant through its last two roots in the parameter `p` in
+/// which the characteristic polynomial is linear (the gain of a loop u = k·e: a branch that
+/// runs off to infinity moves in proportion to it). Where the continued roots are not the
+/// whole spectrum (two branches met), the spectrum is found afresh
+/// ([`Tridiag::eigenvalues_with_method`]), and the methods used are counted.
+#[derive(Debug, Default)]
+pub struct Tracker {
+    /// The branches (roots with Im ≥ 0, in branch order) at the last two parameters.
+    last: Option<(f64, Vec<C64>)>,
+    before: Option<(f64, Vec<C64>)>,
+    /// The spectra each method gave.
+    pub counts: MethodCounts,
+}
+
+impl Tracker {
+    /// A tracker with no spectrum yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// All eigenvalues of `t`, the closed loop at the parameter `p` (sorted as
+    /// [`Tridiag::eigenvalues`] sorts them; conjugate pairs exact).
+    pub fn spectrum(&mut self, p: f64, t: &Tridiag) -> Result<Vec<C64>> {
+        let starts = self.predict(p);
+        if let (Some(starts), Some((_, b1))) = (&starts, &self.last) {
+            if let Some(roots) = continue_branches(t, starts, b1) {
+                self.counts.add(EigMethod::Continued);
+                let mut v = with_conjugates(roots.clone());
+                sort_spectrum(&mut v);
+                self.before = self.last.replace((p, roots));
+                return Ok(v);
+            }
+        }
+        let (v, how) = t.eigenvalues_with_method()?;
+        self.counts.add(how);
+        let fresh: Vec<C64> = v.iter().copied().filter(|z| z.im >= 0.0).collect();
+        // the fresh roots in the order of the branches they continue, where that is one to one
+        // (so that the next gain has its secant); otherwise the branches start anew here
+        match starts.as_deref().and_then(|s| match_branches(s, &fresh)) {
+            Some(ordered) => self.before = self.last.replace((p, ordered)),
+            None => {
+                self.before = None;
+                self.last = Some((p, fresh));
+            }
+        }
+        Ok(v)
+    }
+
+    /// The predicted roots at p, one for each branch: the secant through the last two, or the
+    /// last roots where there is only one set (or the sets are of different branches).
+    fn predict(&self, p: f64) -> Option<Vec<C64>> {
+        let (p1, b1) = self.last.as_ref()?;
+        Some(match &self.before {
+            Some((p0, b0)) if b0.len() == b1.len() && p1 != p0 => {
+                let r = (p - p1) / (p1 - p0);
+                b1.iter().zip(b0).map(|(z1, z0)| z1 + (z1 - z0) * r).collect()
+            }
+            _ => b1.clone(),
+        })
+    }
+}
+
+/// `roots` reordered so that the i-th is the one nearest to `predicted[i]`, if that pairs them
+/// one to one (as many roots as predictions, no root nearest to two).
+fn match_branches(predicted: &[C64], roots: &[C64]) -> Option<Vec<C64>> {
+    if predicted.len() != roots.len() {
+        return None;
+    }
+    let mut taken = vec![false; roots.len()];
+    let mut out = Vec::with_capacity(roots.len());
+    for q in predicted {
+        let (j, _) = roots
+            .iter()
+            .enumerate()
+            .map(|(j, z)| (j, (z - q).norm_sqr()))
+            .min_by(|a, b| a.1.total_cmp(&b.1))?;
+        if std::mem::replace(&mut taken[j], true) {
+            return None;
+        }
+        out.push(roots[j]);
+    }
+    Some(out)
+}
 
 /// Stable gain intervals of a loop whose closed-loop spectral abscissa (largest real part
 /// of the closed-loop poles) is `abscissa(k)`. The range [lo, hi] is scanned on a log grid

@@ -24,7 +24,7 @@
 //! pairwise apart. Since D has exactly N roots, that set is the spectrum. Otherwise `None`, and
 //! [`Tridiag::eigenvalues`] (defined here) takes the QL instead.
 
-use super::tridiag::{csqrt, sort_spectrum, Tridiag, C64};
+use super::tridiag::{csqrt, sort_spectrum, EigMethod, Tridiag, C64};
 use crate::error::Result;
 
 impl Tridiag {
@@ -38,12 +38,33 @@ impl Tridiag {
     /// returned exactly conjugate. [`Tridiag::eigenvalues_ql`] skips the transfer form (the
     /// reference the tests compare it with).
     pub fn eigenvalues(&self) -> Result<Vec<C64>> {
+        self.eigenvalues_with_method().map(|(v, _)| v)
+    }
+
+    /// [`Tridiag::eigenvalues`] and how they were found ([`EigMethod::TransferForm`],
+    /// [`EigMethod::Ql`] or [`EigMethod::Dense`]).
+    pub fn eigenvalues_with_method(&self) -> Result<(Vec<C64>, EigMethod)> {
         if let Some(mut v) = eigenvalues(self) {
             // exact pairs already (no pairing search): only the order of `conjugate_pairs`
             sort_spectrum(&mut v);
-            return Ok(v);
+            return Ok((v, EigMethod::TransferForm));
         }
-        self.eigenvalues_ql()
+        self.eigenvalues_ql_with_method()
+    }
+
+    /// All eigenvalues, continued from `guesses`, the spectrum of a nearby matrix of the same
+    /// dimension (the same loop at a nearby gain: a root locus from one gain to the next).
+    /// Newton's method on the characteristic function from each guess ([`continue_branches`])
+    /// costs O(1) per eigenvalue; the result is taken only when it is complete, as
+    /// [`eigenvalues`]' is. Otherwise [`Tridiag::eigenvalues_with_method`].
+    pub fn eigenvalues_continued(&self, guesses: &[C64]) -> Result<(Vec<C64>, EigMethod)> {
+        let upper: Vec<C64> = guesses.iter().copied().filter(|z| z.im >= 0.0).collect();
+        if let Some(roots) = continue_branches(self, &upper, &upper) {
+            let mut v = with_conjugates(roots);
+            sort_spectrum(&mut v);
+            return Ok((v, EigMethod::Continued));
+        }
+        self.eigenvalues_with_method()
     }
 }
 
@@ -217,6 +238,14 @@ impl Section {
 
     /// D'/D at λ over the whole matrix.
     fn eval(&self, t: &Tridiag, lam: C64) -> Eval {
+        self.eval_with(t, lam, false)
+    }
+
+    /// [`Section::eval`]; with `powers`, cot(pϑ) inside the band comes from e^{iϑ} and its
+    /// 2p-th power by repeated squaring instead of from ϑ = 2 asin(…) and a complex
+    /// exponential: the same function to rounding (the error of e^{2ipϑ} grows as p·ε in both),
+    /// in about a third of the time.
+    fn eval_with(&self, t: &Tridiag, lam: C64, powers: bool) -> Eval {
         let n = t.dim();
         let one = C64::new(1.0, 0.0);
         let zero = C64::new(0.0, 0.0);
@@ -255,12 +284,28 @@ impl Section {
             // sin ϑ = 2 sin(ϑ/2) cos(ϑ/2); ϑ from the half nearer its end of the band
             let (rb, rt) = (csqrt(sb), csqrt(st));
             let sin_t = rb * rt * 2.0;
-            let th = if sb.norm() <= st.norm() {
-                rb.asin() * 2.0
+            let ct = if powers {
+                // e^{iϑ/2} = cos(ϑ/2) + i sin(ϑ/2) on either branch below, and e^{−iϑ/2} its
+                // reciprocal: cot(pϑ) = i (q + 1)/(q − 1) with q = e^{±2ipϑ}, |q| ≤ 1
+                let i = C64::new(0.0, 1.0);
+                let h = rt + i * rb;
+                let w = h * h;
+                if w.norm_sqr() <= 1.0 {
+                    let q = w.powu(2 * self.p as u32);
+                    i * (q + 1.0) / (q - 1.0)
+                } else {
+                    let hc = rt - i * rb;
+                    let q = (hc * hc).powu(2 * self.p as u32);
+                    -i * (q + 1.0) / (q - 1.0)
+                }
             } else {
-                C64::new(std::f64::consts::PI, 0.0) - rt.asin() * 2.0
+                let th = if sb.norm() <= st.norm() {
+                    rb.asin() * 2.0
+                } else {
+                    C64::new(std::f64::consts::PI, 0.0) - rt.asin() * 2.0
+                };
+                cot(th * p)
             };
-            let ct = cot(th * p);
             let dth = -dx / sin_t;
             let r = x - sin_t * ct;
             let dr = dx - dth * (x * ct - sin_t * p * (one + ct * ct));
@@ -303,23 +348,83 @@ impl Section {
 /// roots found are not the whole spectrum): see the module doc. Not sorted; conjugate pairs
 /// exactly conjugate.
 pub fn eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
-    // first the matrix times an exact power of two that brings its largest entry into [1, 2):
-    // the recurrences' products e_k·D (e_k the square of an entry) then stay far from
-    // subnormal and overflow whatever the units (unscaled, a copy scaled by 1e-83 would lose
-    // D's digits to subnormals, and Newton would stop off the roots)
+    at_unit_scale(t, &mut [], &|u, _| eigenvalues_unit(u))
+}
+
+/// The roots with Im ≥ 0 of D(λ) = det(T − λI), one for each branch of a root locus: Newton's
+/// method from `starts[i]` (a prediction from the last gains), or, if that does not converge,
+/// from `alt[i]` (the root at the last gain). A real start begins a hair above the real axis,
+/// so that two real roots that have met and left the axis as a pair are found as that pair.
+/// The roots come back in the order of the branches, each real within 1e-12 of the matrix's
+/// scale made exactly real, the complex ones in the upper half plane; `None` unless they are
+/// the whole spectrum (the test of [`eigenvalues`]: n roots, counted with their conjugates,
+/// each a converged Newton iterate, pairwise apart; two branches that found the same root
+/// leave one missing).
+pub fn continue_branches(t: &Tridiag, starts: &[C64], alt: &[C64]) -> Option<Vec<C64>> {
+    if starts.len() != alt.len() {
+        return None;
+    }
+    let mut both: Vec<C64> = starts.iter().chain(alt).copied().collect();
+    at_unit_scale(t, &mut both, &|u, g| {
+        let (s, a) = g.split_at(g.len() / 2);
+        continued_unit(u, s, a)
+    })
+}
+
+/// `solve` on `t` and `guesses` times the exact power of two that brings the matrix's largest
+/// entry into [1, 2), the result scaled back: the recurrences' products e_k·D (e_k the square
+/// of an entry) then stay far from subnormal and overflow whatever the units (unscaled, a copy
+/// scaled by 1e-83 would lose D's digits to subnormals, and Newton would stop off the roots).
+fn at_unit_scale(
+    t: &Tridiag,
+    guesses: &mut [C64],
+    solve: &dyn Fn(&Tridiag, &[C64]) -> Option<Vec<C64>>,
+) -> Option<Vec<C64>> {
     let mx = t.diag.iter().chain(&t.lower).chain(&t.upper).fold(0.0f64, |a, x| a.max(x.abs()));
     if !(mx > 0.0 && mx.is_finite()) {
         return None;
     }
     let e = exponent(mx);
     if e == 0 {
-        return eigenvalues_unit(t);
+        return solve(t, guesses);
     }
     let f = 2f64.powi(-e);
     let sc = |v: &[f64]| v.iter().map(|x| x * f).collect();
     let u = Tridiag { lower: sc(&t.lower), diag: sc(&t.diag), upper: sc(&t.upper) };
+    guesses.iter_mut().for_each(|z| *z *= f);
     let back = 2f64.powi(e);
-    eigenvalues_unit(&u).map(|v| v.into_iter().map(|z| z * back).collect())
+    solve(&u, guesses).map(|v| v.into_iter().map(|z| z * back).collect())
+}
+
+/// [`continue_branches`] for a matrix whose largest entry is in [1, 2).
+fn continued_unit(t: &Tridiag, starts: &[C64], alt: &[C64]) -> Option<Vec<C64>> {
+    let sec = section(t)?;
+    let n = t.dim();
+    // from a nearby spectrum ≈ 3 evaluations per root are made
+    let budget = std::cell::Cell::new(12 * n);
+    let spend = || {
+        let b = budget.get();
+        budget.set(b.saturating_sub(1));
+        b > 0
+    };
+    let scale = scale_of(t);
+    let conv = 1e-14 * scale;
+    let apart = 1e-9 * scale;
+    let real_tol = 1e-12 * scale;
+    let hair = |g: C64| if g.im == 0.0 { C64::new(g.re, 1e-7 * g.re.abs() + conv) } else { g };
+    let mut roots: Vec<C64> = Vec::with_capacity(starts.len());
+    for (&s, &a) in starts.iter().zip(alt) {
+        let z = newton(&sec, t, conv, &spend, hair(s), None, true)
+            .or_else(|| if a != s { newton(&sec, t, conv, &spend, hair(a), None, true) } else { None })?;
+        roots.push(upper_root(z, real_tol));
+    }
+    let mut sorted = roots.clone();
+    dedup(&mut sorted, apart);
+    if sorted.len() != roots.len() || !is_complete(&sorted, n, apart) {
+        tracing::trace!(found = count(&sorted), of = n, "continued spectrum incomplete");
+        return None;
+    }
+    Some(roots)
 }
 
 /// [`eigenvalues`] for a matrix whose largest entry is in [1, 2).
@@ -338,58 +443,10 @@ fn eigenvalues_unit(t: &Tridiag) -> Option<Vec<C64>> {
     let conv = 1e-14 * scale;
     let apart = 1e-9 * scale;
     let real_tol = 1e-12 * scale;
-    // Newton in λ from lam until the step is at the rounding level of λ (or stops shrinking
-    // below `conv`); `None` if it does not converge
-    let newton = |mut lam: C64, found: Option<&[C64]>| -> Option<C64> {
-        let mut prev = f64::INFINITY;
-        for _ in 0..60 {
-            if !spend() {
-                return None;
-            }
-            let ev = sec.eval(t, lam);
-            if ev.root && found.is_none() {
-                return Some(lam);
-            }
-            if !ev.finite {
-                return None;
-            }
-            let mut g = ev.logd;
-            if let Some(f) = found {
-                for &z in f {
-                    g -= (lam - z).inv();
-                    if z.im != 0.0 {
-                        g -= (lam - z.conj()).inv();
-                    }
-                }
-            }
-            let step = -g.inv();
-            if !(step.re.is_finite() && step.im.is_finite()) {
-                return None;
-            }
-            let sn = step.norm();
-            if prev <= conv && sn >= prev {
-                return Some(lam);
-            }
-            lam += step;
-            if sn <= 4.0 * f64::EPSILON * lam.norm() {
-                return Some(lam);
-            }
-            prev = sn;
-        }
-        (prev <= conv).then_some(lam)
-    };
+    let newton = |lam: C64, found: Option<&[C64]>| newton(&sec, t, conv, &spend, lam, found, false);
     // roots with Im ≥ 0 (real ones with Im = 0)
     let mut roots: Vec<C64> = Vec::with_capacity(n / 2 + 8);
-    // a root as kept: the one of its pair with Im > 0, or real if within `real_tol`
-    let upper = |z: C64| {
-        if z.im.abs() <= real_tol {
-            C64::new(z.re, 0.0)
-        } else if z.im < 0.0 {
-            z.conj()
-        } else {
-            z
-        }
-    };
+    let upper = |z: C64| upper_root(z, real_tol);
     // the band, in ϑ, from the previous root onwards
     let p = sec.p as f64;
     let mut off = 0.5;
@@ -424,7 +481,6 @@ fn eigenvalues_unit(t: &Tridiag) -> Option<Vec<C64>> {
             }
         }
     }
-    let count = |r: &[C64]| r.iter().map(|z| if z.im == 0.0 { 1 } else { 2 }).sum::<usize>();
     dedup(&mut roots, apart);
     if count(&roots) < n {
         // the others, deflated, from the short copy's eigenvalues
@@ -449,8 +505,7 @@ fn eigenvalues_unit(t: &Tridiag) -> Option<Vec<C64>> {
             }
         }
     }
-    // a complex root closer to its own conjugate than `apart` would be two roots not shown apart
-    if count(&roots) != n || roots.iter().any(|z| z.im != 0.0 && 2.0 * z.im.abs() <= apart) {
+    if !is_complete(&roots, n, apart) {
         tracing::debug!(
             found = count(&roots),
             of = n,
@@ -460,14 +515,92 @@ fn eigenvalues_unit(t: &Tridiag) -> Option<Vec<C64>> {
         );
         return None;
     }
-    let mut out = Vec::with_capacity(n);
+    Some(with_conjugates(roots))
+}
+
+/// The eigenvalues a list of roots with Im ≥ 0 stands for (real ones once, complex ones with
+/// their conjugates).
+fn count(r: &[C64]) -> usize {
+    r.iter().map(|z| if z.im == 0.0 { 1 } else { 2 }).sum::<usize>()
+}
+
+/// True if `roots` (Im ≥ 0, pairwise more than `apart` apart) are all n roots: a complex
+/// root closer to its own conjugate than `apart` would be two roots not shown apart.
+fn is_complete(roots: &[C64], n: usize, apart: f64) -> bool {
+    count(roots) == n && !roots.iter().any(|z| z.im != 0.0 && 2.0 * z.im.abs() <= apart)
+}
+
+/// The spectrum of roots with Im ≥ 0: each complex one followed by its conjugate.
+pub(crate) fn with_conjugates(roots: Vec<C64>) -> Vec<C64> {
+    let mut out = Vec::with_capacity(2 * roots.len());
     for z in roots {
         out.push(z);
         if z.im != 0.0 {
             out.push(z.conj());
         }
     }
-    Some(out)
+    out
+}
+
+/// A root as kept: the one of its pair with Im > 0, or real if within `real_tol`.
+fn upper_root(z: C64, real_tol: f64) -> C64 {
+    if z.im.abs() <= real_tol {
+        C64::new(z.re, 0.0)
+    } else if z.im < 0.0 {
+        z.conj()
+    } else {
+        z
+    }
+}
+
+/// Newton's method in λ on D (deflated by the roots `found` and their conjugates, if given)
+/// from `lam` until the step is at the rounding level of λ (or stops shrinking below
+/// `conv`); `None` if it does not converge or `spend` refuses another evaluation.
+fn newton(
+    sec: &Section,
+    t: &Tridiag,
+    conv: f64,
+    spend: &dyn Fn() -> bool,
+    mut lam: C64,
+    found: Option<&[C64]>,
+    powers: bool,
+) -> Option<C64> {
+    let mut prev = f64::INFINITY;
+    for _ in 0..60 {
+        if !spend() {
+            return None;
+        }
+        let ev = sec.eval_with(t, lam, powers);
+        if ev.root && found.is_none() {
+            return Some(lam);
+        }
+        if !ev.finite {
+            return None;
+        }
+        let mut g = ev.logd;
+        if let Some(f) = found {
+            for &z in f {
+                g -= (lam - z).inv();
+                if z.im != 0.0 {
+                    g -= (lam - z.conj()).inv();
+                }
+            }
+        }
+        let step = -g.inv();
+        if !(step.re.is_finite() && step.im.is_finite()) {
+            return None;
+        }
+        let sn = step.norm();
+        if prev <= conv && sn >= prev {
+            return Some(lam);
+        }
+        lam += step;
+        if sn <= 4.0 * f64::EPSILON * lam.norm() {
+            return Some(lam);
+        }
+        prev = sn;
+    }
+    (prev <= conv).then_some(lam)
 }
 
 /// Removes roots closer than `apart` to one before them (sorted by real part first).

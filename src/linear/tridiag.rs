@@ -62,11 +62,83 @@ impl Tridiag {
     /// All eigenvalues by the QL (the fallback of [`Tridiag::eigenvalues`], which is in
     /// [`super::periodic`], and its reference in tests).
     pub fn eigenvalues_ql(&self) -> Result<Vec<C64>> {
-        let v = match cs_pwk_eigenvalues(self).or_else(|| cs_ql_eigenvalues(self)) {
-            Some(v) => v,
-            None => dense_eigenvalues(&self.to_dense())?,
+        self.eigenvalues_ql_with_method().map(|(v, _)| v)
+    }
+
+    /// [`Tridiag::eigenvalues_ql`] and how the values were found: [`EigMethod::Ql`], or
+    /// [`EigMethod::Dense`] where both QL variants broke down and a dense Schur
+    /// decomposition of the copy took over.
+    pub fn eigenvalues_ql_with_method(&self) -> Result<(Vec<C64>, EigMethod)> {
+        let (v, how) = match cs_pwk_eigenvalues(self).or_else(|| cs_ql_eigenvalues(self)) {
+            Some(v) => (v, EigMethod::Ql),
+            None => (dense_eigenvalues(&self.to_dense())?, EigMethod::Dense),
         };
-        Ok(conjugate_pairs(v))
+        Ok((conjugate_pairs(v), how))
+    }
+}
+
+/// How the eigenvalues of a tridiagonal matrix were found, cheapest first (the order of the
+/// variants: a summary of several spectra reports the most expensive one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum EigMethod {
+    /// Newton's method on the characteristic function from the spectrum of a nearby matrix
+    /// (the same loop at a nearby gain), O(1) work per eigenvalue
+    /// ([`Tridiag::eigenvalues_continued`]).
+    Continued,
+    /// The transfer form of the 2-periodic middle, O(1) work per eigenvalue
+    /// ([`super::periodic::eigenvalues`]).
+    TransferForm,
+    /// The complex-symmetric QL, O(n²).
+    Ql,
+    /// A dense Schur decomposition, O(n³): the fallback where the QL breaks down.
+    Dense,
+}
+
+/// How many spectra each [`EigMethod`] gave (a root locus, a threshold scan).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct MethodCounts {
+    pub continued: usize,
+    pub transfer_form: usize,
+    pub ql: usize,
+    pub dense: usize,
+}
+
+impl MethodCounts {
+    /// Counts one spectrum.
+    pub fn add(&mut self, m: EigMethod) {
+        match m {
+            EigMethod::Continued => self.continued += 1,
+            EigMethod::TransferForm => self.transfer_form += 1,
+            EigMethod::Ql => self.ql += 1,
+            EigMethod::Dense => self.dense += 1,
+        }
+    }
+
+    /// Both counts together.
+    pub fn merged(self, o: MethodCounts) -> MethodCounts {
+        MethodCounts {
+            continued: self.continued + o.continued,
+            transfer_form: self.transfer_form + o.transfer_form,
+            ql: self.ql + o.ql,
+            dense: self.dense + o.dense,
+        }
+    }
+
+    /// All spectra counted.
+    pub fn total(&self) -> usize {
+        self.continued + self.transfer_form + self.ql + self.dense
+    }
+}
+
+impl EigMethod {
+    /// The name in reports and JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            EigMethod::Continued => "continued",
+            EigMethod::TransferForm => "transfer_form",
+            EigMethod::Ql => "ql",
+            EigMethod::Dense => "dense",
+        }
     }
 }
 
