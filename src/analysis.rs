@@ -7,6 +7,7 @@ use crate::error::{Error, Result};
 use crate::linear::freq::{self, Bode};
 use crate::linear::locus::{stable_intervals, Tracker};
 use crate::linear::nyquist::GainStability;
+use crate::linear::periodic::Corner;
 use crate::linear::poly;
 use crate::linear::reduce::{modal_truncation, residues, Reduced};
 use crate::linear::statespace::{StateSpace, TridiagSiso};
@@ -541,7 +542,7 @@ fn pi_intervals(
     check: &dyn Fn() -> Result<()>,
 ) -> Result<(Vec<(f64, f64)>, IntervalMethod)> {
     let ti = sc.controller.ti;
-    let margins = pi_margins(&core.plant, &core.poles, &core.zeros, ti);
+    let margins = pi_margins_by(&plant_response(&core.plant), &core.poles, &core.zeros, ti);
     confirmed_intervals(margins, locus, sc.analysis.kp_range, sc.analysis.locus_points_per_decade, &mut |k| {
         check()?;
         pi_closed_loop(&core.plant, k, ti).eigenvalues_with_method()
@@ -575,7 +576,16 @@ fn full_intervals(
     let f = pfc_statespace(&d.pfc)?;
     let tf = f.tridiagonal_form().ok();
     let dense = if tf.is_none() { Some(core.plant.to_dense().parallel(&f)) } else { None };
-    let margins = pfc_margins(&core.plant, &core.poles, &core.zeros, &d.pfc, sign);
+    let f_tf = d.pfc.tf();
+    let margins = pfc_margins_by(
+        &plant_response(&core.plant),
+        &core.poles,
+        &core.zeros,
+        &|s| Ok(f_tf.eval(s)),
+        &d.pfc.poles,
+        &d.pfc.zeros,
+        sign,
+    );
     confirmed_intervals(margins, locus, sc.analysis.k_range, sc.analysis.locus_points_per_decade, &mut |k| {
         check()?;
         match (&tf, &dense) {
@@ -674,7 +684,17 @@ pub fn pi_margins(
     zeros: &[C64],
     ti: f64,
 ) -> Result<crate::linear::nyquist::GainStability> {
-    let p0 = plant.eval(C64::new(0.0, 0.0))?.re;
+    pi_margins_by(&|s| plant.eval(s), poles, zeros, ti)
+}
+
+/// [`pi_margins`] with P(s) from `p_eval`.
+fn pi_margins_by(
+    p_eval: &dyn Fn(C64) -> Result<C64>,
+    poles: &[C64],
+    zeros: &[C64],
+    ti: f64,
+) -> Result<crate::linear::nyquist::GainStability> {
+    let p0 = p_eval(C64::new(0.0, 0.0))?.re;
     let z0 = rhp(poles) + i32::from(p0 / ti < 0.0);
     let (lo, hi) = omega_range(&[poles, zeros]);
     let mut l = |w: f64| -> Result<C64> {
@@ -682,9 +702,20 @@ pub fn pi_margins(
             return Ok(C64::new(f64::INFINITY, 0.0));
         }
         let s = C64::new(0.0, w);
-        Ok((C64::new(1.0, 0.0) + C64::new(1.0, 0.0) / (s * ti)) * plant.eval(s)?)
+        Ok((C64::new(1.0, 0.0) + C64::new(1.0, 0.0) / (s * ti)) * p_eval(s)?)
     };
     crate::linear::nyquist::gain_stability(&mut l, &features(&[poles, zeros]), lo, hi, z0)
+}
+
+/// P(s) of the full model in O(1) work per s through the transfer form of its periodic middle
+/// ([`Corner`]), the continued fraction ([`VelocityModel::eval`], O(n)) where it has none or
+/// the closed form is not finite: the frequency response of the analysis' margins.
+fn plant_response(plant: &VelocityModel) -> impl Fn(C64) -> Result<C64> + '_ {
+    let corner = Corner::new(&plant.a);
+    move |s| match corner.as_ref().and_then(|c| c.eval(s)) {
+        Some(v) => Ok(v * plant.b0),
+        None => plant.eval(s),
+    }
 }
 
 /// Stable k of the λ-tracking loop u = sign·k·e on the full-order P̃ = P + F, from the
@@ -713,11 +744,24 @@ pub(crate) fn pfc_margins_with(
     f_zeros: &[C64],
     sign: f64,
 ) -> Result<crate::linear::nyquist::GainStability> {
+    pfc_margins_by(&|s| plant.eval(s), poles, zeros, f_eval, f_poles, f_zeros, sign)
+}
+
+/// [`pfc_margins_with`] with P(s) from `p_eval`.
+fn pfc_margins_by(
+    p_eval: &dyn Fn(C64) -> Result<C64>,
+    poles: &[C64],
+    zeros: &[C64],
+    f_eval: &dyn Fn(C64) -> Result<C64>,
+    f_poles: &[C64],
+    f_zeros: &[C64],
+    sign: f64,
+) -> Result<crate::linear::nyquist::GainStability> {
     let z0 = rhp(poles) + rhp(f_poles);
     let (lo, hi) = omega_range(&[poles, zeros, f_poles, f_zeros]);
     let mut l = |w: f64| -> Result<C64> {
         let s = C64::new(0.0, w);
-        Ok((plant.eval(s)? + f_eval(s)?) * sign)
+        Ok((p_eval(s)? + f_eval(s)?) * sign)
     };
     crate::linear::nyquist::gain_stability(&mut l, &features(&[poles, zeros, f_poles, f_zeros]), lo, hi, z0)
 }
@@ -784,21 +828,41 @@ pub fn sweep(sc: &Scenario) -> Result<Sweep> {
     let cutoff = 25.0;
     let (mut low_poles, mut low_zeros) = (Vec::with_capacity(np), Vec::with_capacity(np));
     let (mut za, mut ra, mut ca) = (vec![], vec![], vec![]);
+    // k_fr enters one diagonal entry (the load node's damping): the characteristic polynomials
+    // of A and of its zero dynamics are affine in it, and the spectra continue from slope to
+    // slope ([`Tracker`])
+    let (mut pole_tr, mut zero_tr) = (Tracker::new(), Tracker::new());
     for &k in &kfr {
         let vm = shaft.velocity_realization(k);
-        let p = vm.poles()?;
-        let z = vm.zeros()?;
+        let p = pole_tr.spectrum(k, &vm.a)?;
+        let z = zero_tr.spectrum(k, &vm.a.without_first())?;
         za.push(abscissa(&z));
         ra.push(real_abscissa(&p));
         ca.push(complex_abscissa(&p));
         low_poles.push(p.into_iter().filter(|x| x.norm() < cutoff).collect());
         low_zeros.push(z.into_iter().filter(|x| x.norm() < cutoff).collect());
     }
-    let zero_crossing_kfr = crossing(&kfr, &za, &mut |k| Ok(abscissa(&shaft.velocity_realization(k).zeros()?)))?;
-    let real_pole_crossing_kfr =
-        crossing(&kfr, &ra, &mut |k| Ok(real_abscissa(&shaft.velocity_realization(k).poles()?)))?;
-    let complex_pole_crossing_kfr =
-        crossing(&kfr, &ca, &mut |k| Ok(complex_abscissa(&shaft.velocity_realization(k).poles()?)))?;
+    // the bisections: each spectrum continued from the one before (the steps halve)
+    let shaft = &shaft;
+    let continued = |zeros: bool| {
+        let mut last: Option<Vec<C64>> = None;
+        move |k: f64| -> Result<Vec<C64>> {
+            let a = shaft.velocity_realization(k).a;
+            let t = if zeros { a.without_first() } else { a };
+            let v = match &last {
+                Some(g) => t.eigenvalues_continued(g)?.0,
+                None => t.eigenvalues()?,
+            };
+            last = Some(v.clone());
+            Ok(v)
+        }
+    };
+    let mut zeros_at = continued(true);
+    let zero_crossing_kfr = crossing(&kfr, &za, &mut |k| Ok(abscissa(&zeros_at(k)?)))?;
+    let mut poles_at = continued(false);
+    let real_pole_crossing_kfr = crossing(&kfr, &ra, &mut |k| Ok(real_abscissa(&poles_at(k)?)))?;
+    let mut poles_at = continued(false);
+    let complex_pole_crossing_kfr = crossing(&kfr, &ca, &mut |k| Ok(complex_abscissa(&poles_at(k)?)))?;
     Ok(Sweep {
         kfr,
         low_poles,

@@ -214,6 +214,15 @@ fn cot(z: C64) -> C64 {
     }
 }
 
+/// [`Section::map`]'s parts.
+struct SectionMap {
+    m: [[C64; 2]; 2],
+    dm: [[C64; 2]; 2],
+    r: C64,
+    dr: C64,
+    lu: C64,
+}
+
 struct Eval {
     /// D'(λ) / D(λ)
     logd: C64,
@@ -257,6 +266,31 @@ impl Section {
             rescale(&mut s, &mut ds);
         }
         // the section: s ← (M̃ − r I) s, the factor δ^{p/2} U_{p−1} apart (its log-derivative lu)
+        let SectionMap { m, dm, r, dr, lu } = self.map(lam, powers);
+        let ns = [(m[0][0] - r) * s[0] + m[0][1] * s[1], m[1][0] * s[0] + (m[1][1] - r) * s[1]];
+        let nds = [
+            (dm[0][0] - dr) * s[0] + dm[0][1] * s[1] + (m[0][0] - r) * ds[0] + m[0][1] * ds[1],
+            dm[1][0] * s[0] + (dm[1][1] - dr) * s[1] + m[1][0] * ds[0] + (m[1][1] - r) * ds[1],
+        ];
+        s = ns;
+        ds = nds;
+        rescale(&mut s, &mut ds);
+        for k in self.a + 2 * self.p..n {
+            row(&mut s, &mut ds, C64::new(t.diag[k], 0.0) - lam, t.lower[k - 1] * t.upper[k - 1]);
+            rescale(&mut s, &mut ds);
+        }
+        // D exactly zero (both parts, not a square that underflows), D' finite
+        let root = s[0].re == 0.0 && s[0].im == 0.0 && ds[0].re.is_finite() && ds[0].im.is_finite();
+        let logd = cdiv(ds[0], s[0]) + lu;
+        Eval { logd, finite: logd.re.is_finite() && logd.im.is_finite(), root }
+    }
+
+    /// The section's transfer matrix over its p periods at λ, δ^{p/2} U_{p−1}(x) (M̃ − r I), by
+    /// its parts: M̃ = M/√δ and its λ-derivative, r = U_{p−2}/U_{p−1} and its derivative, and
+    /// the log-derivative of the factor δ^{p/2} U_{p−1} (`powers`: see [`Section::eval_with`]).
+    fn map(&self, lam: C64, powers: bool) -> SectionMap {
+        let one = C64::new(1.0, 0.0);
+        let zero = C64::new(0.0, 0.0);
         let (pw, pt) = (C64::new(self.dw, 0.0) - lam, C64::new(self.dt, 0.0) - lam);
         let sd = self.sd;
         let m = [[(pt * pw - self.et) / sd, -(pt * self.ew) / sd], [pw / sd, C64::new(-self.ew / sd, 0.0)]];
@@ -312,22 +346,7 @@ impl Section {
             let lu = (ct * p - x / sin_t) * dth;
             (r, dr, lu)
         };
-        let ns = [(m[0][0] - r) * s[0] + m[0][1] * s[1], m[1][0] * s[0] + (m[1][1] - r) * s[1]];
-        let nds = [
-            (dm[0][0] - dr) * s[0] + dm[0][1] * s[1] + (m[0][0] - r) * ds[0] + m[0][1] * ds[1],
-            dm[1][0] * s[0] + (dm[1][1] - dr) * s[1] + m[1][0] * ds[0] + (m[1][1] - r) * ds[1],
-        ];
-        s = ns;
-        ds = nds;
-        rescale(&mut s, &mut ds);
-        for k in self.a + 2 * self.p..n {
-            row(&mut s, &mut ds, C64::new(t.diag[k], 0.0) - lam, t.lower[k - 1] * t.upper[k - 1]);
-            rescale(&mut s, &mut ds);
-        }
-        // D exactly zero (both parts, not a square that underflows), D' finite
-        let root = s[0].re == 0.0 && s[0].im == 0.0 && ds[0].re.is_finite() && ds[0].im.is_finite();
-        let logd = cdiv(ds[0], s[0]) + lu;
-        Eval { logd, finite: logd.re.is_finite() && logd.im.is_finite(), root }
+        SectionMap { m, dm, r, dr, lu }
     }
 
     /// λ on the band at ϑ (Im λ ≥ 0 for real ϑ) and dλ/dϑ.
@@ -418,13 +437,22 @@ fn continued_unit(t: &Tridiag, starts: &[C64], alt: &[C64]) -> Option<Vec<C64>> 
             .or_else(|| if a != s { newton(&sec, t, conv, &spend, hair(a), None, true) } else { None })?;
         roots.push(upper_root(z, real_tol));
     }
-    let mut sorted = roots.clone();
-    dedup(&mut sorted, apart);
-    if sorted.len() != roots.len() || !is_complete(&sorted, n, apart) {
-        tracing::trace!(found = count(&sorted), of = n, "continued spectrum incomplete");
+    if !all_apart(&roots, apart) || !is_complete(&roots, n, apart) {
+        tracing::trace!(of = n, "continued spectrum incomplete");
         return None;
     }
     Some(roots)
+}
+
+/// True if no two of `roots` are within `apart` of each other: sorted by the imaginary part,
+/// in which the shaft's band is spread out (its real parts nearly coincide, so that a sort by
+/// the real part would compare each root with most of the band), each compared with the ones
+/// before it within `apart` in Im.
+fn all_apart(roots: &[C64], apart: f64) -> bool {
+    let mut v = roots.to_vec();
+    v.sort_by(|a, b| a.im.total_cmp(&b.im).then(a.re.total_cmp(&b.re)));
+    let a2 = apart * apart;
+    (0..v.len()).all(|i| v[..i].iter().rev().take_while(|k| v[i].im - k.im <= apart).all(|k| (k - v[i]).norm_sqr() > a2))
 }
 
 /// [`eigenvalues`] for a matrix whose largest entry is in [1, 2).
@@ -601,6 +629,85 @@ fn newton(
         prev = sn;
     }
     (prev <= conv).then_some(lam)
+}
+
+/// The corner [(sI − T)⁻¹]₀₀ of the resolvent of a tridiagonal T in O(1) work at each s, for a
+/// matrix with a long 2-periodic middle ([`section`]) after its first row: the transfer
+/// function of a system whose input and output act on its first state (the shaft's
+/// P(s) = b₀ [(sI − A)⁻¹]₀₀ of (14)). The continued fraction 1/(s − t₀₀ − e₀/(s − t₁₁ − …))
+/// that [`crate::model::shaft::VelocityModel::eval`] evaluates in O(n) is the ratio of two
+/// determinants, det(sI − T₁:)/det(sI − T) (T₁: without the first row and column); their
+/// leading minors obey the recurrence of [`eigenvalues`] and pass the section through the same
+/// closed form of M^p, whose factor δ^{p/2} U_{p−1} is common to both and cancels.
+#[derive(Debug, Clone)]
+pub struct Corner {
+    /// T times 2^{−e}, its largest entry in [1, 2).
+    u: Tridiag,
+    sec: Section,
+    /// 2^{−e}.
+    f: f64,
+}
+
+impl Corner {
+    /// The evaluator of `t`'s corner, or `None` if `t` has no long periodic middle after its
+    /// first row.
+    pub fn new(t: &Tridiag) -> Option<Corner> {
+        let mx = t.diag.iter().chain(&t.lower).chain(&t.upper).fold(0.0f64, |a, x| a.max(x.abs()));
+        if !(mx > 0.0 && mx.is_finite()) {
+            return None;
+        }
+        let f = 2f64.powi(-exponent(mx));
+        let sc = |v: &[f64]| v.iter().map(|x| x * f).collect();
+        let u = Tridiag { lower: sc(&t.lower), diag: sc(&t.diag), upper: sc(&t.upper) };
+        let sec = section(&u)?;
+        Some(Corner { u, sec, f })
+    }
+
+    /// [(sI − T)⁻¹]₀₀, or `None` where it is not finite (s at a pole, or the recurrence out of
+    /// range).
+    pub fn eval(&self, s: C64) -> Option<C64> {
+        let (t, sec) = (&self.u, &self.sec);
+        let n = t.dim();
+        // (sI − T)⁻¹ = 2^{−e} (λI − U)⁻¹ with λ = 2^{−e} s
+        let lam = s * self.f;
+        let zero = C64::new(0.0, 0.0);
+        let one = C64::new(1.0, 0.0);
+        // leading minors of U − λI from row 0 (a) and from row 1 (b), as (D_k, D_{k−1})
+        let mut a = [C64::new(t.diag[0], 0.0) - lam, one];
+        let mut b = [one, zero];
+        let step = |v: &mut [C64; 2], dk: C64, ek: f64| *v = [dk * v[0] - v[1] * ek, v[0]];
+        for k in 1..sec.a {
+            let (dk, ek) = (C64::new(t.diag[k], 0.0) - lam, t.lower[k - 1] * t.upper[k - 1]);
+            step(&mut a, dk, ek);
+            step(&mut b, dk, ek);
+            rescale_both(&mut a, &mut b);
+        }
+        let m = sec.map(lam, true);
+        let apply = |v: [C64; 2]| [(m.m[0][0] - m.r) * v[0] + m.m[0][1] * v[1], m.m[1][0] * v[0] + (m.m[1][1] - m.r) * v[1]];
+        a = apply(a);
+        b = apply(b);
+        rescale_both(&mut a, &mut b);
+        for k in sec.a + 2 * sec.p..n {
+            let (dk, ek) = (C64::new(t.diag[k], 0.0) - lam, t.lower[k - 1] * t.upper[k - 1]);
+            step(&mut a, dk, ek);
+            step(&mut b, dk, ek);
+            rescale_both(&mut a, &mut b);
+        }
+        // det(λI − U₁:)/det(λI − U) = (−1)^{n−1} D₁:/((−1)^n D)
+        let v = -cdiv(b[0], a[0]) * self.f;
+        (v.re.is_finite() && v.im.is_finite()).then_some(v)
+    }
+}
+
+/// [`rescale`] of two recurrences by one common power of two (so that their ratio stays).
+fn rescale_both(a: &mut [C64; 2], b: &mut [C64; 2]) {
+    let m = a.iter().chain(b.iter()).fold(0.0f64, |acc, z| acc.max(z.re.abs()).max(z.im.abs()));
+    if m.is_finite() && (m > 1e150 || (m < 1e-150 && m > 0.0)) {
+        let f = 2f64.powi(-exponent(m));
+        for z in a.iter_mut().chain(b.iter_mut()) {
+            *z *= f;
+        }
+    }
 }
 
 /// Removes roots closer than `apart` to one before them (sorted by real part first).
