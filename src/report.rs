@@ -2,7 +2,7 @@
 //! scenario runs (`pfclab run`), with the paper's numbers beside ours wherever the paper
 //! gives one. The signals' keys and names come from [`Signal`].
 
-use crate::analysis::Analysis;
+use crate::analysis::{Analysis, IntervalMethod};
 use crate::design::pfc::ld_from_factors;
 use crate::error::Result;
 use crate::linear::poly::{self, fmt_g};
@@ -26,6 +26,29 @@ fn interval(iv: &[(f64, f64)]) -> Value {
 
 fn intervals(iv: &[(f64, f64)]) -> Value {
     Value::Array(iv.iter().map(|x| json!([x.0, x.1])).collect())
+}
+
+/// How a stage's intervals were found, as JSON.
+fn interval_method(m: &IntervalMethod) -> Value {
+    match m {
+        IntervalMethod::Nyquist { confirmed } => json!({ "method": m.name(), "confirmed_gains": confirmed }),
+        IntervalMethod::Scan { why, spectra } => json!({ "method": m.name(), "why": why, "spectra": spectra }),
+        IntervalMethod::None => json!({ "method": m.name() }),
+    }
+}
+
+/// How the loci, the thresholds and the full-order ASPR zeros were computed, and which of
+/// them fell back to a dense eigenvalue problem.
+fn methods_json(a: &Analysis) -> Value {
+    let loci = a.loci.as_ref().ok();
+    json!({
+        "pi_locus": loci.map(|l| l.pi_methods),
+        "p_tilde_full_locus": loci.and_then(|l| l.p_tilde_full_methods),
+        "pi_intervals": interval_method(&a.thresholds.method_pi),
+        "full_intervals": interval_method(&a.thresholds.method_full),
+        "aspr_full": a.aspr_full_method.map(|m| m.name()),
+        "dense_fallback": a.dense_fallbacks(),
+    })
 }
 
 /// The JSON object of `pfclab analyze --json`.
@@ -94,6 +117,7 @@ pub fn analysis_json(sc: &Scenario, a: &Analysis) -> Value {
             "k_star": paper::K_STAR,
             "pfc_gain": paper::PFC_GAIN,
         },
+        "methods": methods_json(a),
         "bode": {
             "omega": a.bode.full.omega,
             "full_mag_db": a.bode.full.mag_db,
@@ -107,6 +131,7 @@ pub fn analysis_json(sc: &Scenario, a: &Analysis) -> Value {
             "root_locus_pi": thr.wall_ms_pi,
             "root_locus_reduced": thr.wall_ms_reduced,
             "root_locus_full": thr.wall_ms_full,
+            "loci_and_thresholds": a.wall_ms_loci,
             "sweep": a.sweep.wall_ms,
         },
     })
@@ -329,13 +354,40 @@ pub fn analysis_text(sc: &Scenario, a: &Analysis) -> String {
         fmt_g(thr.k_range[0], 3),
         fmt_g(thr.k_range[1], 3)
     );
+    let _ = writeln!(s, "  {}", methods_text(a));
     if let (Some(reduced), Some(full)) = (thr.k_star_reduced, thr.k_star_full) {
         if (full / reduced - 1.0).abs() > 0.05 {
             let _ = writeln!(s, "  note: the full-order loop needs k > {} while the reduced model promises stability above {}: the modes left out by the truncation matter.", fmt_g(full, 3), fmt_g(reduced, 3));
         }
     }
-    let _ = writeln!(s, "\ntiming: core {:.1} ms, full-order ASPR {:.1} ms, PI locus {:.0} ms, reduced locus {:.0} ms, full locus {:.0} ms, k_fr sweep {:.0} ms",
-        core.wall_ms, a.wall_ms_aspr_full, thr.wall_ms_pi, thr.wall_ms_reduced, thr.wall_ms_full, a.sweep.wall_ms);
+    let _ = writeln!(s, "\ntiming: core {:.1} ms, full-order ASPR {:.1} ms, PI locus {:.1} ms, reduced locus {:.1} ms, full locus {:.1} ms (loci and thresholds {:.1} ms), k_fr sweep {:.0} ms",
+        core.wall_ms, a.wall_ms_aspr_full, thr.wall_ms_pi, thr.wall_ms_reduced, thr.wall_ms_full, a.wall_ms_loci, a.sweep.wall_ms);
+    s
+}
+
+/// The line on how the loci and thresholds were computed: the structured closed loop, and a
+/// dense fallback named wherever one was used.
+fn methods_text(a: &Analysis) -> String {
+    let thr = &a.thresholds;
+    let gains = |l: Option<&crate::linear::tf::Locus>| l.map_or(0, |l| l.len());
+    let (pi_gains, full_gains) = match &a.loci {
+        Ok(l) => (gains(Some(&l.pi)), gains(l.p_tilde_full.as_ref())),
+        Err(_) => (0, 0),
+    };
+    let mut s = format!(
+        "loci and thresholds from the structured closed loop: spectra at {pi_gains} + {full_gains} gains; PI intervals: {}; full-order intervals: {}",
+        thr.method_pi.describe(),
+        thr.method_full.describe()
+    );
+    if let Err(e) = &a.loci {
+        let _ = write!(s, "; the root loci failed: {e}");
+    }
+    let dense = a.dense_fallbacks();
+    if dense.is_empty() {
+        s.push_str("; no dense fallback");
+    } else {
+        let _ = write!(s, "; DENSE FALLBACK (O(n³) eigenvalue problems) for: {}", dense.join(", "));
+    }
     s
 }
 

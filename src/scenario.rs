@@ -349,7 +349,8 @@ pub struct Scenario {
 /// (the stage times of `pfclab bench`); an input above a limit is refused up front with an
 /// error naming the key and the estimate.
 pub mod limits {
-    /// Largest grid n (the per-change core is O(n²): ≈ 5 s at n = 2000; a run is O(n) per step).
+    /// Largest grid n: the finest the eigenvalue methods are tested on (the per-change core is
+    /// O(n²), ≈ 0.2 s at n = 2000; a run is O(n) per step).
     pub const MAX_N: usize = 2000;
     /// Largest number of k_fr sweep points (each is an O(n²) pole and zero computation).
     pub const MAX_SWEEP_POINTS: usize = 10_000;
@@ -366,25 +367,27 @@ pub mod limits {
     pub const MAX_LD_DEGREE: usize = 200;
     /// Largest estimated wall time of `pfclab analyze` (and of the app's slow stage) \[s\].
     pub const ANALYSIS_BUDGET_S: f64 = 120.0;
-    /// Seconds per dense eigenvalue problem of size m, divided by m³ (full-order locus, ASPR):
-    /// ≈ 18 ms for m = 211 (n = 100).
-    pub(crate) const DENSE_EIG_S_PER_M3: f64 = 1.9e-9;
-    /// Seconds per structured pole + zero computation at grid n, divided by n² (sweep):
-    /// ≈ 6.8 ms at n = 100.
-    pub(crate) const SWEEP_S_PER_N2: f64 = 6.8e-7;
-    /// Seconds per tridiagonal PI closed-loop eigenvalue problem, divided by n²: ≈ 3.2 ms at n = 100.
-    pub(crate) const PI_S_PER_N2: f64 = 3.2e-7;
+    /// Seconds per closed-loop spectrum of a root locus, divided by n (continued from the
+    /// last gain, O(1) per eigenvalue, and the frequency-response crossings the spectra
+    /// confirm): ≈ 0.12 ms at n = 100.
+    pub(crate) const LOCUS_S_PER_N: f64 = 1.2e-6;
+    /// Seconds per slope of the k_fr sweep (poles and zeros, continued), divided by n:
+    /// ≈ 0.1 ms at n = 100.
+    pub(crate) const SWEEP_S_PER_N: f64 = 1.0e-6;
+    /// Seconds per gain of the reduced model's scan (the roots of a polynomial of degree
+    /// 2 n_r + deg F): ≈ 8 µs.
+    pub(crate) const REDUCED_S_PER_GAIN: f64 = 8e-6;
 }
 
 /// Estimated wall time of the stages of `pfclab analyze` \[s\] (one core of the benchmark machine);
 /// see [`Scenario::analysis_cost`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AnalysisCost {
-    /// Full-order root locus of P + F and the dense ASPR check (O(n³) per gain).
+    /// The root loci of P + F, full order (O(n) per gain) and reduced, with their thresholds.
     pub full_locus_s: f64,
-    /// PI root locus (O(n²) per gain).
+    /// The PI root locus with its k_P intervals (O(n) per gain).
     pub pi_locus_s: f64,
-    /// The k_fr sweep (O(n²) per slope).
+    /// The k_fr sweep (O(n) per slope).
     pub sweep_s: f64,
 }
 
@@ -468,9 +471,8 @@ impl PlantParams {
                 "plant.n",
                 self.n,
                 &format!(
-                    "is larger than {} grid intervals (the analysis core alone would take ≈ {:.0} s)",
-                    limits::MAX_N,
-                    2.0 * limits::SWEEP_S_PER_N2 * (self.n as f64).powi(2)
+                    "is larger than {} grid intervals, the finest grid the eigenvalue methods are tested on",
+                    limits::MAX_N
                 ),
             ));
         }
@@ -798,21 +800,24 @@ impl Scenario {
         Ok(())
     }
 
-    /// Estimated wall time of `pfclab analyze` for this scenario (docs/src/limits.md): the
-    /// full-order root locus solves a dense eigenvalue problem of size m = 2n + 1 + deg F per
-    /// scanned gain (and the bisections, ≈ 25 per stability change, three changes assumed),
-    /// the PI locus a tridiagonal one, the sweep a pole and a zero problem per slope.
+    /// Estimated wall time of `pfclab analyze` for this scenario (docs/src/limits.md): the root
+    /// loci compute the closed loop's spectrum at 6 (PI) and 8 (P̃) gains per decade of
+    /// `analysis.kp_range` and `analysis.k_range`, each in O(n) (continued from the gain
+    /// before), and the reduced model's scan the roots of a small polynomial per gain
+    /// (`analysis.locus_points_per_decade`, and ≈ 25 bisections per stability change, three
+    /// changes assumed); the sweep a pole and a zero spectrum per slope, O(n) each.
     pub fn analysis_cost(&self) -> AnalysisCost {
         let a = &self.analysis;
         let n = self.plant.n as f64;
         let bisect = 75.0;
-        let m = 2.0 * n + 1.0 + self.design.reduced_order as f64 * 2.0;
+        // the states of the closed loops: 2n + 1 of the shaft, F's and the integrator's
+        let m = n + self.design.reduced_order as f64;
         let k_pts = log_scan_points(a.k_range, a.locus_points_per_decade) + bisect;
-        let kp_pts = log_scan_points(a.kp_range, a.locus_points_per_decade) + bisect;
         AnalysisCost {
-            full_locus_s: limits::DENSE_EIG_S_PER_M3 * m.powi(3) * (k_pts + 2.0),
-            pi_locus_s: limits::PI_S_PER_N2 * n * n * kp_pts,
-            sweep_s: limits::SWEEP_S_PER_N2 * n * n * (a.sweep_points as f64 + bisect),
+            full_locus_s: limits::LOCUS_S_PER_N * m * log_scan_points(a.k_range, 8)
+                + limits::REDUCED_S_PER_GAIN * k_pts,
+            pi_locus_s: limits::LOCUS_S_PER_N * m * log_scan_points(a.kp_range, 6),
+            sweep_s: limits::SWEEP_S_PER_N * n * (a.sweep_points as f64 + bisect),
         }
     }
 
@@ -827,9 +832,9 @@ impl Scenario {
         }
         let (key, value, stage) = if c.full_locus_s >= c.sweep_s.max(c.pi_locus_s) {
             (
-                "plant.n",
-                self.plant.n.to_string(),
-                format!("the full-order root locus (dense O(n³) per gain) ≈ {:.0} s", c.full_locus_s),
+                "analysis.k_range",
+                format!("[{}, {}]", self.analysis.k_range[0], self.analysis.k_range[1]),
+                format!("the P̃ root loci and their thresholds ≈ {:.0} s", c.full_locus_s),
             )
         } else if c.sweep_s >= c.pi_locus_s {
             (
@@ -847,7 +852,7 @@ impl Scenario {
         Err(invalid(
             key,
             value,
-            &format!("the analysis would take ≈ {total:.0} s ({stage}; budget {:.0} s): lower plant.n, analysis.sweep_points or the scan ranges", limits::ANALYSIS_BUDGET_S),
+            &format!("the analysis would take ≈ {total:.0} s ({stage}; budget {:.0} s): narrow the scan ranges or lower analysis.sweep_points, analysis.locus_points_per_decade or plant.n", limits::ANALYSIS_BUDGET_S),
         ))
     }
 

@@ -300,14 +300,16 @@ impl Section {
         let p = self.p as f64;
         // sin²(ϑ/2) = (1 − x)/2 and cos²(ϑ/2) = (1 + x)/2, each from the entries directly
         let (sb, st) = (omx * 0.5, opx * 0.5);
-        let (r, dr, lu) = if (sb * (p * p)).norm() <= 1.0 {
+        // |σ| p² ≤ 1, as its square where `powers` (no hypot)
+        let small = |sig: C64| if powers { (sig * (p * p)).norm_sqr() <= 1.0 } else { (sig * (p * p)).norm() <= 1.0 };
+        let (r, dr, lu) = if small(sb) {
             // near x = 1 (ϑ → 0): the series in (1 − x)/2
             let (u1, du1) = cheb_series(self.p - 1, sb);
             let (u0, du0) = cheb_series(self.p - 2, sb);
             let dsig = -dx * 0.5;
             let r = u0 / u1;
             (r, (du0 - r * du1) / u1 * dsig, du1 / u1 * dsig)
-        } else if (st * (p * p)).norm() <= 1.0 {
+        } else if small(st) {
             // near x = −1 (ϑ → π): U_k(x) = (−1)^k U_k(−x), the series in (1 + x)/2
             let (u1, du1) = cheb_series(self.p - 1, st);
             let (u0, du0) = cheb_series(self.p - 2, st);
@@ -593,6 +595,9 @@ fn newton(
     found: Option<&[C64]>,
     powers: bool,
 ) -> Option<C64> {
+    // sizes of steps: with `powers` their squares (no hypot; the same tests)
+    let size = |z: C64| if powers { z.norm_sqr() } else { z.norm() };
+    let (conv, tol) = if powers { (conv * conv, 16.0 * f64::EPSILON * f64::EPSILON) } else { (conv, 4.0 * f64::EPSILON) };
     let mut prev = f64::INFINITY;
     for _ in 0..60 {
         if !spend() {
@@ -618,12 +623,15 @@ fn newton(
         if !(step.re.is_finite() && step.im.is_finite()) {
             return None;
         }
-        let sn = step.norm();
+        let sn = size(step);
+        if powers && !sn.is_finite() {
+            return None;
+        }
         if prev <= conv && sn >= prev {
             return Some(lam);
         }
         lam += step;
-        if sn <= 4.0 * f64::EPSILON * lam.norm() {
+        if sn <= tol * size(lam) {
             return Some(lam);
         }
         prev = sn;

@@ -114,62 +114,62 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Times the per-change analysis (linearize, poles, zeros, reduction, PFC, reduced ASPR),
-/// the full-order ASPR check, the root loci, and the same gain thresholds from the frequency
-/// response (`nyq_PI`, `nyq_full`: [`analysis::pi_margins`], [`analysis::pfc_margins`]), for each n.
+/// Times the whole analysis of `pfclab analyze` (`analyze`) and its stages on the paper's
+/// design for each n: the per-change core (linearize, poles, zeros, reduction, PFC, reduced
+/// ASPR), the full-order ASPR check, the k_fr sweep, the root loci with their thresholds
+/// together (`loci+thr`: the PI locus and k_P intervals, the reduced and the full-order P̃ loci,
+/// k*_red and k*_full) and each of the three (`PI`, `red`, `full`), the frequency-response
+/// margins the runs' verdicts use (`nyq_PI`, `nyq_full`: [`analysis::pi_margins`],
+/// [`analysis::pfc_margins`]), and how many spectra fell back to a dense eigenvalue problem.
 pub fn analysis_bench(ns: &[usize], reps: usize) -> Result<String> {
     let mut s = String::new();
-    let _ = writeln!(s, "analysis time per n (median of {reps} runs, ms; root loci and sweep: one run; NaN = not timed, dense O(n³) per gain)");
+    let _ = writeln!(s, "analysis time per n (median of {reps} runs, ms, one thread; dense = spectra that fell back to a dense eigenvalue problem)");
     let _ = writeln!(
         s,
-        "{:>6} {:>10} {:>10} {:>10} {:>12} {:>12} {:>12} {:>10} {:>10}",
-        "n", "core", "aspr_full", "sweep", "locus_PI", "locus_red", "locus_full", "nyq_PI", "nyq_full"
+        "{:>6} {:>9} {:>8} {:>9} {:>8} {:>9} {:>8} {:>7} {:>8} {:>8} {:>9} {:>6}",
+        "n", "analyze", "core", "aspr_full", "sweep", "loci+thr", "PI", "red", "full", "nyq_PI", "nyq_full", "dense"
     );
     for &n in ns {
         let mut sc = Scenario::paper();
         sc.plant.n = n;
         sc.validate()?;
-        let (mut core, mut full, mut nyq_pi, mut nyq_full) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut t_ = [(); 10].map(|_| Vec::with_capacity(reps));
+        let mut dense = 0;
         for _ in 0..reps {
             let t = Instant::now();
+            let a = analysis::analyze(&sc)?;
+            t_[0].push(t.elapsed().as_secs_f64() * 1e3);
+            dense = a.dense_fallbacks().len();
+            let t = Instant::now();
             let c = analysis::core(&sc)?;
-            core.push(t.elapsed().as_secs_f64() * 1e3);
+            t_[1].push(t.elapsed().as_secs_f64() * 1e3);
             let t = Instant::now();
             if let Ok(d) = &c.design {
                 let _ = analysis::aspr_full(&c, &d.pfc)?;
             }
-            full.push(t.elapsed().as_secs_f64() * 1e3);
+            t_[2].push(t.elapsed().as_secs_f64() * 1e3);
+            let t = Instant::now();
+            let _ = analysis::sweep(&sc)?;
+            t_[3].push(t.elapsed().as_secs_f64() * 1e3);
+            let t = Instant::now();
+            let (_, th) = analysis::loci_and_thresholds(&sc, &c)?;
+            t_[4].push(t.elapsed().as_secs_f64() * 1e3);
+            t_[5].push(th.wall_ms_pi);
+            t_[6].push(th.wall_ms_reduced);
+            t_[7].push(th.wall_ms_full);
             let t = Instant::now();
             let _ = analysis::pi_margins(&c.plant, &c.poles, &c.zeros, sc.controller.ti)?;
-            nyq_pi.push(t.elapsed().as_secs_f64() * 1e3);
+            t_[8].push(t.elapsed().as_secs_f64() * 1e3);
             let t = Instant::now();
             if let Ok(d) = &c.design {
                 let _ = analysis::pfc_margins(&c.plant, &c.poles, &c.zeros, &d.pfc, d.aspr_reduced.feedback_sign())?;
             }
-            nyq_full.push(t.elapsed().as_secs_f64() * 1e3);
+            t_[9].push(t.elapsed().as_secs_f64() * 1e3);
         }
-        let c = analysis::core(&sc)?;
-        // the full-order locus is a dense O(n³) eigenvalue problem per gain; above n = 200 it
-        // takes minutes, so it is timed only up to there
-        let mut sc_l = sc.clone();
-        if n > 200 {
-            sc_l.analysis.k_range = [1.0, 1.0 + 1e-9];
-            sc_l.analysis.locus_points_per_decade = 1;
-        }
-        let th = analysis::thresholds(&sc_l, &c)?;
-        let sw = analysis::sweep(&sc)?;
+        let [an, core, full, sw, lt, pi, red, fu, npi, nfu] = t_.map(median);
         let _ = writeln!(
             s,
-            "{:>6} {:>10.2} {:>10.2} {:>10.0} {:>12.0} {:>12.1} {:>12.0} {:>10.2} {:>10.2}",
-            n,
-            median(core),
-            median(full),
-            sw.wall_ms,
-            th.wall_ms_pi,
-            th.wall_ms_reduced,
-            if n > 200 { f64::NAN } else { th.wall_ms_full },
-            median(nyq_pi),
-            median(nyq_full)
+            "{n:>6} {an:>9.1} {core:>8.2} {full:>9.2} {sw:>8.1} {lt:>9.1} {pi:>8.1} {red:>7.1} {fu:>8.1} {npi:>8.2} {nfu:>9.2} {dense:>6}"
         );
     }
     Ok(s)

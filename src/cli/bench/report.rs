@@ -29,9 +29,23 @@ const ONE_CORE: &[(&str, &str)] = &[("RAYON_NUM_THREADS", "1")];
 const ROWS: &[Row] = &[
     Row {
         title: "Analysis at several n",
-        what: "median wall time of each stage of `pfclab analyze` (core, full-order ASPR, sweep, root loci, Nyquist thresholds) on the paper's design",
+        what: "median wall time of `pfclab analyze`'s analysis and of each stage (core, full-order ASPR, sweep, the root loci with their thresholds, the runs' frequency-response margins) on the paper's design, one core",
         env: ONE_CORE,
-        args: &["bench", "--n", "50,100,200,400", "--reps", "5"],
+        args: &["bench", "--n", "100,400,2000", "--reps", "5"],
+        points: None,
+    },
+    Row {
+        title: "pfclab analyze at n = 400",
+        what: "the whole command, the report included, one core",
+        env: ONE_CORE,
+        args: &["analyze", "--n", "400"],
+        points: None,
+    },
+    Row {
+        title: "pfclab analyze at n = 2000",
+        what: "the whole command, the report included, one core",
+        env: ONE_CORE,
+        args: &["analyze", "--n", "2000"],
         points: None,
     },
     Row {
