@@ -227,7 +227,7 @@ pub fn abscissa(v: &[C64]) -> f64 {
 
 /// Closed-loop state matrix of the PI loop (16) on the full linear model, tridiagonal in the
 /// ordering x_I, ω₀, θ₀, ω₁, …: u = k_P (e + x_I / T_I), ẋ_I = e, e = r − y.
-pub(crate) fn pi_closed_loop(plant: &VelocityModel, kp: f64, ti: f64) -> Tridiag {
+pub fn pi_closed_loop(plant: &VelocityModel, kp: f64, ti: f64) -> Tridiag {
     let a = &plant.a;
     let mut diag = Vec::with_capacity(a.dim() + 1);
     diag.push(0.0);
@@ -525,6 +525,24 @@ fn confirmed_intervals(
     Ok((iv, IntervalMethod::Scan { why, spectra }))
 }
 
+/// `matrix(k)`'s eigenvalues at the gains of a scan, each continued from the spectrum at the
+/// gain before ([`Tridiag::eigenvalues_continued`]: the scan's grid ascends and its bisections
+/// halve their steps, so the last spectrum is always a near one).
+fn continued_spectra<'a>(
+    matrix: impl Fn(f64) -> Result<Tridiag> + 'a,
+) -> impl FnMut(f64) -> Result<(Vec<C64>, EigMethod)> + 'a {
+    let mut last: Option<Vec<C64>> = None;
+    move |k| {
+        let t = matrix(k)?;
+        let (v, how) = match &last {
+            Some(g) => t.eigenvalues_continued(g)?,
+            None => t.eigenvalues_with_method()?,
+        };
+        last = Some(v.clone());
+        Ok((v, how))
+    }
+}
+
 /// Stable k_P intervals of the PI loop (16) with T_I on the full model within
 /// `analysis.kp_range`: the crossings of the frequency response ([`pi_margins`]) confirmed by
 /// the eigenvalues of the root locus ([`pi_spectra`]), an eigenvalue scan where they are not
@@ -543,10 +561,11 @@ fn pi_intervals(
 ) -> Result<(Vec<(f64, f64)>, IntervalMethod)> {
     let ti = sc.controller.ti;
     let margins = pi_margins_by(&plant_response(&core.plant), &core.poles, &core.zeros, ti);
-    confirmed_intervals(margins, locus, sc.analysis.kp_range, sc.analysis.locus_points_per_decade, &mut |k| {
+    let mut spectrum = continued_spectra(|k| {
         check()?;
-        pi_closed_loop(&core.plant, k, ti).eigenvalues_with_method()
-    })
+        Ok(pi_closed_loop(&core.plant, k, ti))
+    });
+    confirmed_intervals(margins, locus, sc.analysis.kp_range, sc.analysis.locus_points_per_decade, &mut spectrum)
 }
 
 /// Stable k intervals of the full-order plant + F under u = sign·k·e within
@@ -586,17 +605,21 @@ fn full_intervals(
         &d.pfc.zeros,
         sign,
     );
-    confirmed_intervals(margins, locus, sc.analysis.k_range, sc.analysis.locus_points_per_decade, &mut |k| {
-        check()?;
-        match (&tf, &dense) {
-            (Some(tf), _) => pfc_closed_loop(&core.plant, tf, sign, k)?.eigenvalues_with_method(),
-            (None, Some(ss)) => Ok((
-                crate::linear::tridiag::dense_eigenvalues(&ss.closed_loop_a(sign * k))?,
-                EigMethod::Dense,
-            )),
-            (None, None) => Err(Error::Degenerate("no closed loop of P + F".into())),
+    let (lo_hi, per_decade) = (sc.analysis.k_range, sc.analysis.locus_points_per_decade);
+    match (&tf, &dense) {
+        (Some(tf), _) => {
+            let mut spectrum = continued_spectra(|k| {
+                check()?;
+                pfc_closed_loop(&core.plant, tf, sign, k)
+            });
+            confirmed_intervals(margins, locus, lo_hi, per_decade, &mut spectrum)
         }
-    })
+        (None, Some(ss)) => confirmed_intervals(margins, locus, lo_hi, per_decade, &mut |k| {
+            check()?;
+            Ok((crate::linear::tridiag::dense_eigenvalues(&ss.closed_loop_a(sign * k))?, EigMethod::Dense))
+        }),
+        (None, None) => Err(Error::Degenerate("no closed loop of P + F".into())),
+    }
 }
 
 /// Root-locus thresholds: PI interval on the full model; k* for reduced and full P̃.
@@ -1031,4 +1054,118 @@ pub fn analyze(sc: &Scenario) -> Result<Analysis> {
         wall_ms_aspr_full,
         wall_ms_loci,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::GivenPfc;
+
+    fn paper_at(n: usize) -> (Scenario, Core) {
+        let mut sc = Scenario::paper();
+        sc.plant.n = n;
+        let core = core(&sc).unwrap();
+        (sc, core)
+    }
+
+    /// The zeros of P + F from the tridiagonal zero dynamics are the dense zeros of the
+    /// state space P + F (zero dynamics projected on ker C, nalgebra's Schur), for our F, the
+    /// paper's F(24) and an F with feedthrough (ν = 0), within 1e-9 of the spectrum's scale.
+    #[test]
+    fn the_tridiagonal_zero_dynamics_has_the_dense_zeros() {
+        let (_, core) = paper_at(60);
+        let ours = core.design.as_ref().unwrap().pfc.clone();
+        // (24): −0.02 s (s + 17.12)(s² − 2.5 s + 3.4) / …, the factor s besides the printed ones
+        let num = poly::mul(&[1.0, 0.0], &pfc::ld_from_factors(&crate::paper::PFC_NUM_FACTORS));
+        let f24 =
+            pfc::given(&poly::scale(&num, crate::paper::PFC_GAIN), &pfc::ld_from_factors(&crate::paper::PFC_DEN_FACTORS))
+                .unwrap();
+        // proper, not strictly: F = 0.01 (s + 2)(s + 5) / ((s + 1)(s + 3))
+        let biproper = pfc::given(&[0.01, 0.07, 0.1], &[1.0, 4.0, 3.0]).unwrap();
+        for (name, f, nu) in [("ours", &ours, 1), ("F(24)", &f24, 1), ("D_F ≠ 0", &biproper, 0)] {
+            let (got, how) = aspr_full_with_method(&core, f).unwrap();
+            assert_eq!(how, EigMethod::TransferForm, "{name}");
+            let ss = core.plant.to_dense().parallel(&pfc_statespace(f).unwrap());
+            let want = ss.zeros().unwrap();
+            assert_eq!(got.relative_degree, nu, "{name}");
+            assert_eq!(ss.relative_degree(), Some(nu), "{name}");
+            assert!((got.hf_gain / ss.hf_gain().unwrap() - 1.0).abs() < 1e-12, "{name}");
+            assert_eq!(got.zeros.len(), want.len(), "{name}");
+            let scale = want.iter().map(|z| z.norm()).fold(0.0, f64::max);
+            let near = |z: &C64, set: &[C64]| set.iter().map(|w| (w - z).norm()).fold(f64::INFINITY, f64::min);
+            let e = got.zeros.iter().map(|z| near(z, &want)).chain(want.iter().map(|z| near(z, &got.zeros))).fold(0.0, f64::max);
+            assert!(e < 1e-9 * scale, "{name}: {e:e} of {scale:e}");
+        }
+    }
+
+    /// Intervals the eigenvalues of the locus contradict are not taken: the eigenvalue scan
+    /// replaces them, and says why.
+    #[test]
+    fn contradicted_crossings_give_way_to_a_scan() {
+        let (sc, core) = paper_at(40);
+        let ti = sc.controller.ti;
+        let gains = pi_locus_gains(&sc);
+        let (locus, _) = pi_spectra(&core.plant, ti, &gains, &|| Ok(())).unwrap();
+        let mut right = pi_margins(&core.plant, &core.poles, &core.zeros, ti).unwrap();
+        let spectrum = &mut |k: f64| pi_closed_loop(&core.plant, k, ti).eigenvalues_with_method();
+        let (iv, how) = confirmed_intervals(Ok(right.clone()), Some(&locus), sc.analysis.kp_range, 8, spectrum).unwrap();
+        assert!(matches!(how, IntervalMethod::Nyquist { confirmed } if confirmed == gains.len()), "{how:?}");
+        // a stable interval twice as wide as the true one
+        let (a, b) = right.stable[0];
+        right.stable = vec![(a / 2.0, b * 2.0)];
+        let (wrong_iv, how) =
+            confirmed_intervals(Ok(right), Some(&locus), sc.analysis.kp_range, 8, spectrum).unwrap();
+        match how {
+            IntervalMethod::Scan { why, spectra } => {
+                assert!(why.contains("contradict"), "{why}");
+                assert!(spectra.total() > 50 && spectra.dense == 0, "{spectra:?}");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(wrong_iv.len(), iv.len());
+        for (x, y) in wrong_iv.iter().zip(&iv) {
+            assert!((x.0 / y.0 - 1.0).abs() < 1e-6 && (x.1 / y.1 - 1.0).abs() < 1e-6, "{x:?} vs {y:?}");
+        }
+        // no frequency response at all: the scan too
+        let err = Err(Error::Degenerate("none".into()));
+        let (_, how) = confirmed_intervals(err, Some(&locus), sc.analysis.kp_range, 8, spectrum).unwrap();
+        assert!(matches!(how, IntervalMethod::Scan { ref why, .. } if why.contains("none")), "{how:?}");
+    }
+
+    /// An F without a tridiagonal form (C B = 0: relative degree 2, the Lanczos process breaks
+    /// down at once) leaves the full-order locus, its intervals and the ASPR zeros to dense
+    /// eigenvalue problems, and the analysis says so: in [`Analysis::dense_fallbacks`], the
+    /// JSON's `methods.dense_fallback` and the text report.
+    #[test]
+    fn a_dense_fallback_is_reported() {
+        let mut sc = Scenario::paper();
+        sc.plant.n = 20;
+        sc.analysis.k_range = [1.0, 1e4];
+        // F = −0.001 s / ((s + 1)(s + 2)(s + 3))
+        sc.design.given_pfc = Some(GivenPfc {
+            gain: -0.001,
+            num_factors: vec![vec![1.0, 0.0]],
+            den_factors: vec![vec![1.0, 1.0], vec![1.0, 2.0], vec![1.0, 3.0]],
+        });
+        let a = analyze(&sc).unwrap();
+        let f = &a.core.design.as_ref().unwrap().pfc;
+        assert!(pfc_statespace(f).unwrap().tridiagonal_form().is_err(), "no tridiagonal form");
+        let loci = a.loci.as_ref().unwrap();
+        let m = loci.p_tilde_full_methods.unwrap();
+        assert_eq!((m.dense, m.total()), (loci.p_tilde_full.as_ref().unwrap().len(), m.dense), "{m:?}");
+        assert_eq!(loci.pi_methods.dense, 0);
+        assert_eq!(a.aspr_full_method, Some(EigMethod::Dense));
+        let fallbacks = a.dense_fallbacks();
+        assert!(fallbacks.contains(&"full-order P̃ root locus") && fallbacks.contains(&"full-order ASPR zeros"), "{fallbacks:?}");
+        assert!(!fallbacks.contains(&"PI root locus"), "{fallbacks:?}");
+        let json = crate::report::analysis_json(&sc, &a);
+        let listed = json["methods"]["dense_fallback"].as_array().unwrap();
+        assert_eq!(listed.len(), fallbacks.len());
+        let text = crate::report::analysis_text(&sc, &a);
+        assert!(text.contains("DENSE FALLBACK") && text.contains("full-order P̃ root locus"), "{text}");
+        // the paper's design has none
+        let a = analyze(&Scenario { plant: sc.plant.clone(), ..Scenario::paper() }).unwrap();
+        assert!(a.dense_fallbacks().is_empty(), "{:?}", a.dense_fallbacks());
+        assert!(crate::report::analysis_text(&Scenario::paper(), &a).contains("no dense fallback"));
+    }
 }

@@ -880,3 +880,37 @@ impl Scenario {
         toml::to_string(self).map_err(|e| Error::Serialize { what: "scenario".into(), source: std::sync::Arc::new(e) })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The cost model of the structured analysis: the paper's scenario at n = 400 and 2000 is
+    /// within the budget (estimates below the measured 1 s and 15 s bounds), and so is the most
+    /// the validator accepts (n = 2000, 10 000 sweep points, the widest gain ranges); a
+    /// scenario beyond it is refused with the key of its most expensive stage.
+    #[test]
+    fn the_budget_refuses_only_beyond_the_structured_costs() {
+        let mut sc = Scenario::paper();
+        for (n, bound) in [(400, 1.0), (2000, 15.0)] {
+            sc.plant.n = n;
+            sc.validate().unwrap();
+            let c = sc.analysis_cost();
+            assert!(c.total_s() < bound, "n = {n}: {c:?}");
+            sc.check_analysis_budget().unwrap();
+        }
+        let mut widest = sc.clone();
+        widest.analysis.sweep_points = limits::MAX_SWEEP_POINTS;
+        widest.analysis.k_range = [1e-300, 1e300];
+        widest.analysis.kp_range = [1e-300, 1e300];
+        widest.analysis.locus_points_per_decade = 16;
+        widest.validate().unwrap();
+        assert!(widest.analysis_cost().total_s() < limits::ANALYSIS_BUDGET_S, "{:?}", widest.analysis_cost());
+        widest.check_analysis_budget().unwrap();
+        // not a scenario the validator accepts: the check itself
+        let mut over = sc.clone();
+        over.analysis.sweep_points = 100 * limits::MAX_SWEEP_POINTS;
+        let e = over.check_analysis_budget().unwrap_err().to_string();
+        assert!(e.starts_with("analysis.sweep_points = 1000000: the analysis would take"), "{e}");
+    }
+}

@@ -203,7 +203,8 @@ pub struct SimView {
     pub verdict_error: Option<String>,
 }
 
-/// The slow part (root-locus thresholds, k_fr sweep, full-order ASPR): seconds.
+/// The slow part (root-locus thresholds, k_fr sweep, full-order ASPR): tens of milliseconds at
+/// n = 100.
 #[derive(Debug, Clone, Default)]
 pub struct SlowView {
     pub pi_kp_stable: Option<Vec<(f64, f64)>>,
@@ -547,7 +548,7 @@ pub(crate) fn slow_view(
     let mut v = SlowView::default();
     let ap = &sc.analysis;
     let check = || if cancelled() { Err(superseded()) } else { Ok(()) };
-    // reduced k* (≈ 1 ms) and the full-order ASPR check (≈ 30 ms)
+    // reduced k* (≈ 1 ms) and the full-order ASPR check (< 1 ms, the tridiagonal zero dynamics)
     if let Ok(d) = &core.design {
         v.k_star_reduced = Some(analysis::k_star(&analysis::reduced_k_stable(sc, core, d)?, ap.k_range[1]));
         check()?;
@@ -559,22 +560,19 @@ pub(crate) fn slow_view(
         v.ms = t0.elapsed().as_secs_f64() * 1e3;
         emit(&v);
     }
-    // PI stable interval on the full model (≈ 0.35 s)
+    // PI stable interval on the full model (a few ms: the frequency response's crossings,
+    // confirmed by the locus' spectra)
     check()?;
     v.pi_kp_stable = Some(analysis::pi_kp_stable(sc, core, &check)?);
-    // PI locus points for the plot (PI controller only)
+    // PI locus points for the plot (PI controller only), each spectrum continued from the last
     if sc.controller.kind == ControllerKind::Pi {
-        let ti = sc.controller.ti;
-        let mut pts = Vec::new();
-        for k in analysis::log_gains(ap.kp_range[0], ap.kp_range[1], 6) {
-            check()?;
-            pts.push((k, near(&analysis::pi_closed_loop(&core.plant, k, ti).eigenvalues()?)));
-        }
-        v.locus_pi = Some(pts);
+        let gains = analysis::log_gains(ap.kp_range[0], ap.kp_range[1], 6);
+        let (l, _) = analysis::pi_spectra(&core.plant, sc.controller.ti, &gains, &check)?;
+        v.locus_pi = Some(l.gains.iter().zip(&l.poles).map(|(&k, p)| (k, near(p))).collect());
     }
     v.ms = t0.elapsed().as_secs_f64() * 1e3;
     emit(&v);
-    // the k_fr sweep (≈ 1 s, cached: it depends on the plant only)
+    // the k_fr sweep (≈ 15 ms at n = 100, cached: it depends on the plant only)
     if cached_sweep.is_none() {
         check()?;
         *new_sweep = Some(analysis::sweep(sc)?);
@@ -586,7 +584,8 @@ pub(crate) fn slow_view(
         v.ms = t0.elapsed().as_secs_f64() * 1e3;
         emit(&v);
     }
-    // full-order k* (≈ 2 s at n = 100; dense eigenvalues per gain)
+    // full-order k* (a few ms: the frequency response's crossings, confirmed by the spectra
+    // of the full-order locus)
     if let Ok(d) = &core.design {
         check()?;
         v.k_star_full = Some(analysis::k_star(&analysis::full_k_stable(sc, core, d, &check)?, ap.k_range[1]));

@@ -8,8 +8,8 @@
 //!   full-order loop at the final operating point, ≈ 25 ms at n = 100) and sends them
 //!   after the time responses; the next simulation does not wait for them.
 //! - The **slow worker** runs the root-locus thresholds, the k_fr sweep and the full-order
-//!   checks (seconds). It waits for the parameters to rest for a moment (debounce) and
-//!   abandons its work when a newer request arrives.
+//!   checks (tens of milliseconds at n = 100, the sweep cached). It waits for the parameters
+//!   to rest for a moment (debounce) and abandons its work when a newer request arrives.
 //!
 //! Each worker holds one slot, not a queue: a newer request overwrites a pending one, so a
 //! worker that finishes always starts on the latest parameters (no stale work piles up). The

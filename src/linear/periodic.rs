@@ -927,3 +927,85 @@ mod model_tests {
         }
     }
 }
+
+#[cfg(test)]
+mod continuation_tests {
+    use super::*;
+    use crate::model::shaft::Shaft;
+    use crate::scenario::{PlantParams, Scenario};
+
+    fn pfc_loop(n: usize, slope: f64) -> (crate::model::shaft::VelocityModel, crate::linear::statespace::TridiagSiso, f64) {
+        let sc = Scenario { plant: PlantParams { n, ..PlantParams::default() }, ..Scenario::paper() };
+        let core = crate::analysis::core(&sc).unwrap();
+        let d = core.design.as_ref().unwrap();
+        let f = crate::analysis::pfc_statespace(&d.pfc).unwrap().tridiagonal_form().unwrap();
+        (Shaft::new(&sc.plant).velocity_realization(slope), f, d.aspr_reduced.feedback_sign())
+    }
+
+    /// The corner of the resolvent through the closed form equals the continued fraction of
+    /// [`crate::model::shaft::VelocityModel::eval`] on the imaginary axis (below, inside and
+    /// above the band) and off it, at n = 20, 100 and 2000, within 1e-10 relative (measured
+    /// 8.5e-13, 6.0e-12 and 2.1e-11; the largest next to a zero of P, where |P| is small and
+    /// the closed form loses digits: a dense LU solve there sides with the continued fraction
+    /// to 2e-13).
+    #[test]
+    fn the_corner_is_the_continued_fraction() {
+        for &n in &[20usize, 100, 2000] {
+            let (plant, _, _) = pfc_loop(n, -75.0);
+            let corner = Corner::new(&plant.a).expect("a periodic middle");
+            let mut worst = 0.0f64;
+            for i in 0..400 {
+                let w = 10f64.powf(-3.0 + 9.0 * i as f64 / 399.0);
+                for s in [C64::new(0.0, w), C64::new(-0.3 * w, w), C64::new(0.02 * w, -0.5 * w)] {
+                    let want = plant.eval(s).unwrap();
+                    let got = corner.eval(s).unwrap() * plant.b0;
+                    worst = worst.max((got - want).norm() / want.norm());
+                }
+            }
+            eprintln!("n = {n}: corner within {worst:.1e} of the continued fraction");
+            assert!(worst < 1e-10, "n = {n}: {worst:e}");
+        }
+    }
+
+    /// Branches that find the same root leave the set incomplete: `None`, not a spectrum with
+    /// a root twice and one missing.
+    #[test]
+    fn two_branches_on_one_root_are_refused() {
+        let (plant, f, sign) = pfc_loop(100, -75.0);
+        let t = crate::analysis::pfc_closed_loop(&plant, &f, sign, 1e4).unwrap();
+        let v: Vec<C64> = t.eigenvalues().unwrap().into_iter().filter(|z| z.im >= 0.0).collect();
+        assert!(continue_branches(&t, &v, &v).is_some(), "the spectrum itself continues");
+        let mut twice = v.clone();
+        let j = twice.iter().position(|z| z.im > 1.0).unwrap();
+        twice[j + 1] = twice[j];
+        assert!(continue_branches(&t, &twice, &twice).is_none());
+        // the alternative start is only tried where the first does not converge: this one
+        // converges, to the other branch's root
+        assert!(continue_branches(&t, &twice, &v).is_none());
+    }
+
+    /// Along a root locus ([`crate::linear::locus::Tracker`]) every spectrum is the one the
+    /// transfer form finds afresh, within 1e-12 of the matrix's scale, over 4 decades of gain
+    /// at 8 per decade, at n = 100 and 400; and most are continued.
+    #[test]
+    fn the_tracked_spectra_are_the_fresh_ones() {
+        for &n in &[100usize, 400] {
+            let (plant, f, sign) = pfc_loop(n, -75.0);
+            let mut tr = crate::linear::locus::Tracker::new();
+            for i in 0..=32 {
+                let k = 10f64.powf(2.0 + i as f64 / 8.0);
+                let t = crate::analysis::pfc_closed_loop(&plant, &f, sign, k).unwrap();
+                let got = tr.spectrum(k, &t).unwrap();
+                let want = t.eigenvalues().unwrap();
+                assert_eq!(got.len(), want.len());
+                let sc = scale_of(&t);
+                let near = |z: &C64, set: &[C64]| set.iter().map(|w| (w - z).norm()).fold(f64::INFINITY, f64::min);
+                let e = got.iter().map(|z| near(z, &want)).chain(want.iter().map(|z| near(z, &got))).fold(0.0, f64::max) / sc;
+                assert!(e < 1e-12, "n = {n}, k = {k:e}: {e:e} of the scale");
+            }
+            let c = tr.counts;
+            assert_eq!(c.total(), 33);
+            assert!(c.continued >= 28 && c.dense == 0 && c.ql == 0, "n = {n}: {c:?}");
+        }
+    }
+}
