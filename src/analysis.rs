@@ -151,6 +151,8 @@ pub fn aspr_full_with_method(core: &Core, p: &Pfc) -> Result<(AsprCheck, EigMeth
         }
     }
     let ss = core.plant.to_dense().parallel(&f);
+    // the zeros: a QR factorization and a Schur decomposition, ≈ two eigenvalue problems
+    dense_budget("the full-order ASPR check", core.shaft.n, ss.order(), 2)?;
     let nu = ss.relative_degree().ok_or_else(|| Error::Degenerate("P + F is identically zero".into()))?;
     let hf = ss.hf_gain().unwrap_or(0.0);
     Ok((AsprCheck::new(ss.zeros()?, nu, hf), EigMethod::Dense))
@@ -305,6 +307,7 @@ pub(crate) fn pfc_spectra(
         }
         Err(_) => {
             let ss = plant.to_dense().parallel(f);
+            dense_budget("the full-order root locus", plant.a.dim() / 2, ss.order(), gains.len())?;
             let mut counts = MethodCounts::default();
             for &k in gains {
                 check()?;
@@ -415,6 +418,9 @@ pub enum IntervalMethod {
     /// changes bisected to 1e-7), where the frequency response did not give intervals the
     /// eigenvalues confirm (`why`); `spectra`: how the scan's eigenvalues were found.
     Scan { why: String, spectra: MethodCounts },
+    /// The frequency response's crossings, not confirmed: the root locus whose eigenvalues
+    /// would confirm them failed (`why`), and an eigenvalue scan would fail the same way.
+    Unconfirmed { why: String },
     /// Not computed (no PFC design).
     None,
 }
@@ -431,11 +437,12 @@ impl IntervalMethod {
             IntervalMethod::Nyquist { confirmed } => {
                 format!("Nyquist crossings, confirmed by the eigenvalues at {confirmed} locus gains")
             }
-            IntervalMethod::Scan { why, spectra } => format!(
-                "eigenvalue scan ({} spectra, {} dense) because {why}",
-                spectra.total(),
-                spectra.dense
-            ),
+            IntervalMethod::Scan { why, spectra } => {
+                format!("eigenvalue scan ({} spectra, {} dense) because {why}", spectra.total(), spectra.dense)
+            }
+            IntervalMethod::Unconfirmed { why } => {
+                format!("Nyquist crossings, NOT confirmed by eigenvalues (the root locus failed: {why})")
+            }
             IntervalMethod::None => "not computed".into(),
         }
     }
@@ -445,6 +452,7 @@ impl IntervalMethod {
         match self {
             IntervalMethod::Nyquist { .. } => "nyquist",
             IntervalMethod::Scan { .. } => "eigenvalue_scan",
+            IntervalMethod::Unconfirmed { .. } => "nyquist_unconfirmed",
             IntervalMethod::None => "none",
         }
     }
@@ -476,21 +484,44 @@ fn clip_intervals(stable: &[(f64, f64)], lo: f64, hi: f64) -> Vec<(f64, f64)> {
 
 /// The intervals `iv` against the spectra of `locus`: the number of gains at which the
 /// eigenvalues agree (stable, spectral abscissa < 0, exactly inside an interval), or the first
-/// gain at which they do not. Gains within 1e-6 of an interval's end are skipped.
+/// gain at which they do not. Gains within 1e-6 of an interval's end are skipped, and so are
+/// gains whose spectral abscissa is within 1e-10 of the spectrum's largest modulus of zero:
+/// there the eigenvalues' own rounding (ε times the matrix's norm, which at very high gains
+/// dwarfs the lightly damped modes' real parts) cannot tell the sign.
 fn confirm(iv: &[(f64, f64)], locus: &Locus) -> std::result::Result<usize, f64> {
     let near_end = |g: f64| iv.iter().any(|&(a, b)| (g / a - 1.0).abs() < 1e-6 || (g / b - 1.0).abs() < 1e-6);
     let mut confirmed = 0;
     for (&g, p) in locus.gains.iter().zip(&locus.poles) {
-        if near_end(g) {
+        let ab = abscissa(p);
+        let scale = p.iter().map(|z| z.norm()).fold(0.0, f64::max);
+        if near_end(g) || ab.abs() <= 1e-10 * scale {
             continue;
         }
         let inside = iv.iter().any(|&(a, b)| g > a && g < b);
-        if (abscissa(p) < 0.0) != inside {
+        if (ab < 0.0) != inside {
             return Err(g);
         }
         confirmed += 1;
     }
     Ok(confirmed)
+}
+
+/// Refuses `count` dense eigenvalue problems of order `m` (the fallback where F has no
+/// tridiagonal form) whose estimated time exceeds the analysis budget, with the stage named.
+fn dense_budget(what: &str, n: usize, m: usize, count: usize) -> Result<()> {
+    use crate::scenario::limits;
+    let est = limits::DENSE_EIG_S_PER_M3 * (m as f64).powi(3) * count as f64;
+    if est <= limits::ANALYSIS_BUDGET_S {
+        return Ok(());
+    }
+    Err(Error::Invalid {
+        key: "plant.n".into(),
+        value: n.to_string(),
+        reason: format!(
+            "F has no tridiagonal form, so {what} needs {count} dense eigenvalue problems of order {m}: ≈ {est:.0} s (budget {:.0} s); lower plant.n",
+            limits::ANALYSIS_BUDGET_S
+        ),
+    })
 }
 
 /// Stable intervals of a full-order loop within [lo, hi]: the frequency response's `margins`
@@ -499,20 +530,24 @@ fn confirm(iv: &[(f64, f64)], locus: &Locus) -> std::result::Result<usize, f64> 
 /// and how they were found).
 fn confirmed_intervals(
     margins: Result<GainStability>,
-    locus: Option<&Locus>,
+    locus: std::result::Result<&Locus, &Error>,
     [lo, hi]: [f64; 2],
     per_decade: usize,
     spectrum: &mut dyn FnMut(f64) -> Result<(Vec<C64>, EigMethod)>,
 ) -> Result<(Vec<(f64, f64)>, IntervalMethod)> {
     let why = match (margins, locus) {
-        (Ok(gs), Some(l)) => {
+        (Ok(gs), Ok(l)) => {
             let iv = clip_intervals(&gs.stable, lo, hi);
             match confirm(&iv, l) {
                 Ok(confirmed) => return Ok((iv, IntervalMethod::Nyquist { confirmed })),
-                Err(g) => format!("the eigenvalues at k = {} contradict the crossings", crate::linear::poly::fmt_g(g, 6)),
+                Err(g) => {
+                    format!("the eigenvalues at k = {} contradict the crossings", crate::linear::poly::fmt_g(g, 6))
+                }
             }
         }
-        (Ok(_), None) => "the root locus failed".to_string(),
+        (Ok(gs), Err(e)) => {
+            return Ok((clip_intervals(&gs.stable, lo, hi), IntervalMethod::Unconfirmed { why: e.to_string() }))
+        }
         (Err(e), _) => format!("the frequency response gave no intervals ({e})"),
     };
     tracing::debug!(%why, "stable intervals by an eigenvalue scan");
@@ -549,14 +584,14 @@ fn continued_spectra<'a>(
 /// ([`IntervalMethod`]); `check` runs before each eigenvalue problem (an `Err` stops it).
 pub fn pi_kp_stable(sc: &Scenario, core: &Core, check: &dyn Fn() -> Result<()>) -> Result<Vec<(f64, f64)>> {
     let (locus, _) = pi_spectra(&core.plant, sc.controller.ti, &pi_locus_gains(sc), check)?;
-    pi_intervals(sc, core, Some(&locus), check).map(|(iv, _)| iv)
+    pi_intervals(sc, core, Ok(&locus), check).map(|(iv, _)| iv)
 }
 
-/// [`pi_kp_stable`] with the root locus given (or `None` if it failed) and the method.
+/// [`pi_kp_stable`] with the root locus given (or its error) and the method.
 fn pi_intervals(
     sc: &Scenario,
     core: &Core,
-    locus: Option<&Locus>,
+    locus: std::result::Result<&Locus, &Error>,
     check: &dyn Fn() -> Result<()>,
 ) -> Result<(Vec<(f64, f64)>, IntervalMethod)> {
     let ti = sc.controller.ti;
@@ -580,15 +615,15 @@ pub(crate) fn full_k_stable(
 ) -> Result<Vec<(f64, f64)>> {
     let f = pfc_statespace(&d.pfc)?;
     let (locus, _) = pfc_spectra(&core.plant, &f, d.aspr_reduced.feedback_sign(), &pfc_locus_gains(sc), check)?;
-    full_intervals(sc, core, d, Some(&locus), check).map(|(iv, _)| iv)
+    full_intervals(sc, core, d, Ok(&locus), check).map(|(iv, _)| iv)
 }
 
-/// [`full_k_stable`] with the root locus given (or `None` if it failed) and the method.
+/// [`full_k_stable`] with the root locus given (or its error) and the method.
 fn full_intervals(
     sc: &Scenario,
     core: &Core,
     d: &Design,
-    locus: Option<&Locus>,
+    locus: std::result::Result<&Locus, &Error>,
     check: &dyn Fn() -> Result<()>,
 ) -> Result<(Vec<(f64, f64)>, IntervalMethod)> {
     let sign = d.aspr_reduced.feedback_sign();
@@ -615,6 +650,9 @@ fn full_intervals(
             confirmed_intervals(margins, locus, lo_hi, per_decade, &mut spectrum)
         }
         (None, Some(ss)) => confirmed_intervals(margins, locus, lo_hi, per_decade, &mut |k| {
+            // only a scan (the crossings not confirmed) gets here
+            let pts = crate::scenario::log_scan_points(lo_hi, per_decade) + 75.0;
+            dense_budget("the full-order threshold scan", sc.plant.n, ss.order(), pts as usize)?;
             check()?;
             Ok((crate::linear::tridiag::dense_eigenvalues(&ss.closed_loop_a(sign * k))?, EigMethod::Dense))
         }),
@@ -635,7 +673,7 @@ pub fn loci_and_thresholds(sc: &Scenario, core: &Core) -> Result<(Result<Loci>, 
     let none = || Ok(());
     let t = Instant::now();
     let pi = pi_spectra(&core.plant, sc.controller.ti, &pi_locus_gains(sc), &none);
-    let (pi_kp_stable, method_pi) = pi_intervals(sc, core, pi.as_ref().ok().map(|l| &l.0), &none)?;
+    let (pi_kp_stable, method_pi) = pi_intervals(sc, core, pi.as_ref().map(|l| &l.0), &none)?;
     let wall_ms_pi = t.elapsed().as_secs_f64() * 1e3;
     let (mut k_stable_reduced, mut k_stable_full) = (vec![], vec![]);
     let (mut wall_ms_reduced, mut wall_ms_full) = (0.0, 0.0);
@@ -649,7 +687,7 @@ pub fn loci_and_thresholds(sc: &Scenario, core: &Core) -> Result<(Result<Loci>, 
         let t = Instant::now();
         let full = pfc_statespace(&d.pfc)
             .and_then(|f| pfc_spectra(&core.plant, &f, d.aspr_reduced.feedback_sign(), &pfc_locus_gains(sc), &none));
-        let (iv, how) = full_intervals(sc, core, d, full.as_ref().ok().map(|l| &l.0), &none)?;
+        let (iv, how) = full_intervals(sc, core, d, full.as_ref().map(|l| &l.0), &none)?;
         k_stable_full = iv;
         method_full = how;
         p_tilde_full = full.map(Some);
@@ -1077,9 +1115,11 @@ mod tests {
         let ours = core.design.as_ref().unwrap().pfc.clone();
         // (24): −0.02 s (s + 17.12)(s² − 2.5 s + 3.4) / …, the factor s besides the printed ones
         let num = poly::mul(&[1.0, 0.0], &pfc::ld_from_factors(&crate::paper::PFC_NUM_FACTORS));
-        let f24 =
-            pfc::given(&poly::scale(&num, crate::paper::PFC_GAIN), &pfc::ld_from_factors(&crate::paper::PFC_DEN_FACTORS))
-                .unwrap();
+        let f24 = pfc::given(
+            &poly::scale(&num, crate::paper::PFC_GAIN),
+            &pfc::ld_from_factors(&crate::paper::PFC_DEN_FACTORS),
+        )
+        .unwrap();
         // proper, not strictly: F = 0.01 (s + 2)(s + 5) / ((s + 1)(s + 3))
         let biproper = pfc::given(&[0.01, 0.07, 0.1], &[1.0, 4.0, 3.0]).unwrap();
         for (name, f, nu) in [("ours", &ours, 1), ("F(24)", &f24, 1), ("D_F ≠ 0", &biproper, 0)] {
@@ -1093,7 +1133,12 @@ mod tests {
             assert_eq!(got.zeros.len(), want.len(), "{name}");
             let scale = want.iter().map(|z| z.norm()).fold(0.0, f64::max);
             let near = |z: &C64, set: &[C64]| set.iter().map(|w| (w - z).norm()).fold(f64::INFINITY, f64::min);
-            let e = got.zeros.iter().map(|z| near(z, &want)).chain(want.iter().map(|z| near(z, &got.zeros))).fold(0.0, f64::max);
+            let e = got
+                .zeros
+                .iter()
+                .map(|z| near(z, &want))
+                .chain(want.iter().map(|z| near(z, &got.zeros)))
+                .fold(0.0, f64::max);
             assert!(e < 1e-9 * scale, "{name}: {e:e} of {scale:e}");
         }
     }
@@ -1108,13 +1153,12 @@ mod tests {
         let (locus, _) = pi_spectra(&core.plant, ti, &gains, &|| Ok(())).unwrap();
         let mut right = pi_margins(&core.plant, &core.poles, &core.zeros, ti).unwrap();
         let spectrum = &mut |k: f64| pi_closed_loop(&core.plant, k, ti).eigenvalues_with_method();
-        let (iv, how) = confirmed_intervals(Ok(right.clone()), Some(&locus), sc.analysis.kp_range, 8, spectrum).unwrap();
+        let (iv, how) = confirmed_intervals(Ok(right.clone()), Ok(&locus), sc.analysis.kp_range, 8, spectrum).unwrap();
         assert!(matches!(how, IntervalMethod::Nyquist { confirmed } if confirmed == gains.len()), "{how:?}");
         // a stable interval twice as wide as the true one
         let (a, b) = right.stable[0];
         right.stable = vec![(a / 2.0, b * 2.0)];
-        let (wrong_iv, how) =
-            confirmed_intervals(Ok(right), Some(&locus), sc.analysis.kp_range, 8, spectrum).unwrap();
+        let (wrong_iv, how) = confirmed_intervals(Ok(right), Ok(&locus), sc.analysis.kp_range, 8, spectrum).unwrap();
         match how {
             IntervalMethod::Scan { why, spectra } => {
                 assert!(why.contains("contradict"), "{why}");
@@ -1128,7 +1172,7 @@ mod tests {
         }
         // no frequency response at all: the scan too
         let err = Err(Error::Degenerate("none".into()));
-        let (_, how) = confirmed_intervals(err, Some(&locus), sc.analysis.kp_range, 8, spectrum).unwrap();
+        let (_, how) = confirmed_intervals(err, Ok(&locus), sc.analysis.kp_range, 8, spectrum).unwrap();
         assert!(matches!(how, IntervalMethod::Scan { ref why, .. } if why.contains("none")), "{how:?}");
     }
 
@@ -1156,7 +1200,10 @@ mod tests {
         assert_eq!(loci.pi_methods.dense, 0);
         assert_eq!(a.aspr_full_method, Some(EigMethod::Dense));
         let fallbacks = a.dense_fallbacks();
-        assert!(fallbacks.contains(&"full-order P̃ root locus") && fallbacks.contains(&"full-order ASPR zeros"), "{fallbacks:?}");
+        assert!(
+            fallbacks.contains(&"full-order P̃ root locus") && fallbacks.contains(&"full-order ASPR zeros"),
+            "{fallbacks:?}"
+        );
         assert!(!fallbacks.contains(&"PI root locus"), "{fallbacks:?}");
         let json = crate::report::analysis_json(&sc, &a);
         let listed = json["methods"]["dense_fallback"].as_array().unwrap();

@@ -33,6 +33,7 @@ fn interval_method(m: &IntervalMethod) -> Value {
     match m {
         IntervalMethod::Nyquist { confirmed } => json!({ "method": m.name(), "confirmed_gains": confirmed }),
         IntervalMethod::Scan { why, spectra } => json!({ "method": m.name(), "why": why, "spectra": spectra }),
+        IntervalMethod::Unconfirmed { why } => json!({ "method": m.name(), "why": why }),
         IntervalMethod::None => json!({ "method": m.name() }),
     }
 }

@@ -350,9 +350,9 @@ pub struct Scenario {
 /// error naming the key and the estimate.
 pub mod limits {
     /// Largest grid n: the finest the eigenvalue methods are tested on (the per-change core is
-    /// O(n²), ≈ 0.2 s at n = 2000; a run is O(n) per step).
+    /// O(n²), ≈ 0.14 s at n = 2000; a run is O(n) per step).
     pub const MAX_N: usize = 2000;
-    /// Largest number of k_fr sweep points (each is an O(n²) pole and zero computation).
+    /// Largest number of k_fr sweep points (each is a pole and a zero spectrum, O(n)).
     pub const MAX_SWEEP_POINTS: usize = 10_000;
     /// Largest number of grid points of one root-locus scan (decades × points per decade).
     pub const MAX_LOCUS_POINTS: f64 = 10_000.0;
@@ -367,13 +367,20 @@ pub mod limits {
     pub const MAX_LD_DEGREE: usize = 200;
     /// Largest estimated wall time of `pfclab analyze` (and of the app's slow stage) \[s\].
     pub const ANALYSIS_BUDGET_S: f64 = 120.0;
-    /// Seconds per closed-loop spectrum of a root locus, divided by n (continued from the
-    /// last gain, O(1) per eigenvalue, and the frequency-response crossings the spectra
-    /// confirm): ≈ 0.12 ms at n = 100.
-    pub(crate) const LOCUS_S_PER_N: f64 = 1.2e-6;
+    /// Seconds per closed-loop spectrum of a root locus, divided by the states (continued
+    /// from the last gain, O(1) per eigenvalue, with the frequency-response crossings the
+    /// spectra confirm): ≈ 0.1 ms at n = 100 (measured 0.075 ms, `pfclab bench`).
+    pub(crate) const LOCUS_S_PER_N: f64 = 1.0e-6;
     /// Seconds per slope of the k_fr sweep (poles and zeros, continued), divided by n:
-    /// ≈ 0.1 ms at n = 100.
-    pub(crate) const SWEEP_S_PER_N: f64 = 1.0e-6;
+    /// ≈ 0.06 ms at n = 100 (measured 0.045 ms).
+    pub(crate) const SWEEP_S_PER_N: f64 = 6e-7;
+    /// Seconds per dense eigenvalue problem of order m, divided by m³: ≈ 18 ms for m = 211
+    /// (n = 100); the fallback where F has no tridiagonal form, refused beyond the budget
+    /// when it is met.
+    pub(crate) const DENSE_EIG_S_PER_M3: f64 = 1.9e-9;
+    /// Seconds of the per-change core (the residues of the modal truncation), divided by n²:
+    /// ≈ 0.16 s at n = 2000 (measured 0.14 s).
+    pub(crate) const CORE_S_PER_N2: f64 = 4e-8;
     /// Seconds per gain of the reduced model's scan (the roots of a polynomial of degree
     /// 2 n_r + deg F): ≈ 8 µs.
     pub(crate) const REDUCED_S_PER_GAIN: f64 = 8e-6;
@@ -389,12 +396,14 @@ pub struct AnalysisCost {
     pub pi_locus_s: f64,
     /// The k_fr sweep (O(n) per slope).
     pub sweep_s: f64,
+    /// The per-change core: poles, zeros, residues (O(n²)), the PFC design.
+    pub core_s: f64,
 }
 
 impl AnalysisCost {
     /// Sum of the stages \[s\].
     pub fn total_s(&self) -> f64 {
-        self.full_locus_s + self.pi_locus_s + self.sweep_s
+        self.full_locus_s + self.pi_locus_s + self.sweep_s + self.core_s
     }
 }
 
@@ -805,7 +814,8 @@ impl Scenario {
     /// `analysis.kp_range` and `analysis.k_range`, each in O(n) (continued from the gain
     /// before), and the reduced model's scan the roots of a small polynomial per gain
     /// (`analysis.locus_points_per_decade`, and ≈ 25 bisections per stability change, three
-    /// changes assumed); the sweep a pole and a zero spectrum per slope, O(n) each.
+    /// changes assumed); the sweep a pole and a zero spectrum per slope, O(n) each; the core
+    /// the residues of all poles, O(n²).
     pub fn analysis_cost(&self) -> AnalysisCost {
         let a = &self.analysis;
         let n = self.plant.n as f64;
@@ -818,6 +828,7 @@ impl Scenario {
                 + limits::REDUCED_S_PER_GAIN * k_pts,
             pi_locus_s: limits::LOCUS_S_PER_N * m * log_scan_points(a.kp_range, 6),
             sweep_s: limits::SWEEP_S_PER_N * n * (a.sweep_points as f64 + bisect),
+            core_s: limits::CORE_S_PER_N2 * n * n,
         }
     }
 

@@ -233,7 +233,11 @@ fn thresholds_are_those_of_a_dense_eigenvalue_scan() {
     for (sc, with_pi) in [(Scenario::paper(), true), (common::scenario("paper-f24.toml"), false)] {
         let core = analysis::core(&sc).unwrap();
         let th = analysis::thresholds(&sc, &core).unwrap();
-        assert!(matches!(th.method_full, IntervalMethod::Nyquist { confirmed } if confirmed > 50), "{:?}", th.method_full);
+        assert!(
+            matches!(th.method_full, IntervalMethod::Nyquist { confirmed } if confirmed > 50),
+            "{:?}",
+            th.method_full
+        );
         let d = core.design.as_ref().unwrap();
         let sign = d.aspr_reduced.feedback_sign();
         let f = &d.pfc;

@@ -1,8 +1,9 @@
 //! Root-locus studies: the gain intervals in which a closed loop is stable.
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::linear::periodic::{continue_branches, with_conjugates};
 use crate::linear::tridiag::{sort_spectrum, EigMethod, MethodCounts, Tridiag, C64};
+use crate::scenario::limits;
 
 /// The spectra of a tridiagonal closed loop along a root locus, gain after gain: each one
 /// continued from the last ([`continue_branches`], O(1) work per eigenvalue), the start of
@@ -10,7 +11,11 @@ use crate::linear::tridiag::{sort_spectrum, EigMethod, MethodCounts, Tridiag, C6
 /// which the characteristic polynomial is linear (the gain of a loop u = k·e: a branch that
 /// runs off to infinity moves in proportion to it). Where the continued roots are not the
 /// whole spectrum (two branches met), the spectrum is found afresh
-/// ([`Tridiag::eigenvalues_with_method`]), and the methods used are counted.
+/// ([`Tridiag::eigenvalues_with_method`]), and the methods used are counted. The time those
+/// fresh spectra take is estimated as they come (O(n²) each, O(n³) where the QL fails too);
+/// past a quarter of the analysis budget the tracker refuses to go on (at extreme gains, where the
+/// matrix's largest entry dwarfs the rest, the continued and the transfer-form spectra cannot
+/// show the band's roots apart, and every gain would fall back).
 #[derive(Debug, Default)]
 pub struct Tracker {
     /// The branches (roots with Im ≥ 0, in branch order) at the last two parameters.
@@ -18,6 +23,8 @@ pub struct Tracker {
     before: Option<(f64, Vec<C64>)>,
     /// The spectra each method gave.
     pub counts: MethodCounts,
+    /// The estimated time of the fresh spectra so far \[s\].
+    fresh_s: f64,
 }
 
 impl Tracker {
@@ -41,6 +48,18 @@ impl Tracker {
         }
         let (v, how) = t.eigenvalues_with_method()?;
         self.counts.add(how);
+        self.fresh_s += fresh_cost_s(how, t.dim());
+        if self.fresh_s > FRESH_BUDGET_S {
+            return Err(Error::NoConvergence {
+                what: "root locus".into(),
+                detail: format!(
+                    "the spectra of {} gains up to p = {p:e} could not be continued ({} by the QL, {} dense): the fresh ones would take more than {FRESH_BUDGET_S:.0} s; narrow the gain range",
+                    self.counts.total() - self.counts.continued,
+                    self.counts.ql,
+                    self.counts.dense,
+                ),
+            });
+        }
         let fresh: Vec<C64> = v.iter().copied().filter(|z| z.im >= 0.0).collect();
         // the fresh roots in the order of the branches they continue, where that is one to one
         // (so that the next gain has its secant); otherwise the branches start anew here
@@ -68,6 +87,22 @@ impl Tracker {
     }
 }
 
+/// The most time a [`Tracker`]'s fresh spectra may take \[s\]: a quarter of the analysis
+/// budget (the analysis tracks two loci, and the sweep its poles and zeros).
+const FRESH_BUDGET_S: f64 = limits::ANALYSIS_BUDGET_S / 4.0;
+
+/// The estimated time of a fresh spectrum of order m found by `how` \[s\]: the transfer
+/// form's distinctness test is O(m²) (≈ 1.1e-9 m² s measured at n = 2000), the QL O(m²)
+/// (≈ 1.8e-8 m²), a dense Schur decomposition O(m³).
+fn fresh_cost_s(how: EigMethod, m: usize) -> f64 {
+    let m = m as f64;
+    match how {
+        EigMethod::Continued | EigMethod::TransferForm => 1.5e-9 * m * m,
+        EigMethod::Ql => 2e-8 * m * m,
+        EigMethod::Dense => limits::DENSE_EIG_S_PER_M3 * m * m * m,
+    }
+}
+
 /// `roots` reordered so that the i-th is the one nearest to `predicted[i]`, if that pairs them
 /// one to one (as many roots as predictions, no root nearest to two).
 fn match_branches(predicted: &[C64], roots: &[C64]) -> Option<Vec<C64>> {
@@ -77,11 +112,8 @@ fn match_branches(predicted: &[C64], roots: &[C64]) -> Option<Vec<C64>> {
     let mut taken = vec![false; roots.len()];
     let mut out = Vec::with_capacity(roots.len());
     for q in predicted {
-        let (j, _) = roots
-            .iter()
-            .enumerate()
-            .map(|(j, z)| (j, (z - q).norm_sqr()))
-            .min_by(|a, b| a.1.total_cmp(&b.1))?;
+        let (j, _) =
+            roots.iter().enumerate().map(|(j, z)| (j, (z - q).norm_sqr())).min_by(|a, b| a.1.total_cmp(&b.1))?;
         if std::mem::replace(&mut taken[j], true) {
             return None;
         }

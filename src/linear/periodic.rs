@@ -435,8 +435,13 @@ fn continued_unit(t: &Tridiag, starts: &[C64], alt: &[C64]) -> Option<Vec<C64>> 
     let hair = |g: C64| if g.im == 0.0 { C64::new(g.re, 1e-7 * g.re.abs() + conv) } else { g };
     let mut roots: Vec<C64> = Vec::with_capacity(starts.len());
     for (&s, &a) in starts.iter().zip(alt) {
-        let z = newton(&sec, t, conv, &spend, hair(s), None, true)
-            .or_else(|| if a != s { newton(&sec, t, conv, &spend, hair(a), None, true) } else { None })?;
+        let z = newton(&sec, t, conv, &spend, hair(s), None, true).or_else(|| {
+            if a != s {
+                newton(&sec, t, conv, &spend, hair(a), None, true)
+            } else {
+                None
+            }
+        })?;
         roots.push(upper_root(z, real_tol));
     }
     if !all_apart(&roots, apart) || !is_complete(&roots, n, apart) {
@@ -454,7 +459,8 @@ fn all_apart(roots: &[C64], apart: f64) -> bool {
     let mut v = roots.to_vec();
     v.sort_by(|a, b| a.im.total_cmp(&b.im).then(a.re.total_cmp(&b.re)));
     let a2 = apart * apart;
-    (0..v.len()).all(|i| v[..i].iter().rev().take_while(|k| v[i].im - k.im <= apart).all(|k| (k - v[i]).norm_sqr() > a2))
+    (0..v.len())
+        .all(|i| v[..i].iter().rev().take_while(|k| v[i].im - k.im <= apart).all(|k| (k - v[i]).norm_sqr() > a2))
 }
 
 /// [`eigenvalues`] for a matrix whose largest entry is in [1, 2).
@@ -597,7 +603,8 @@ fn newton(
 ) -> Option<C64> {
     // sizes of steps: with `powers` their squares (no hypot; the same tests)
     let size = |z: C64| if powers { z.norm_sqr() } else { z.norm() };
-    let (conv, tol) = if powers { (conv * conv, 16.0 * f64::EPSILON * f64::EPSILON) } else { (conv, 4.0 * f64::EPSILON) };
+    let (conv, tol) =
+        if powers { (conv * conv, 16.0 * f64::EPSILON * f64::EPSILON) } else { (conv, 4.0 * f64::EPSILON) };
     let mut prev = f64::INFINITY;
     for _ in 0..60 {
         if !spend() {
@@ -691,7 +698,8 @@ impl Corner {
             rescale_both(&mut a, &mut b);
         }
         let m = sec.map(lam, true);
-        let apply = |v: [C64; 2]| [(m.m[0][0] - m.r) * v[0] + m.m[0][1] * v[1], m.m[1][0] * v[0] + (m.m[1][1] - m.r) * v[1]];
+        let apply =
+            |v: [C64; 2]| [(m.m[0][0] - m.r) * v[0] + m.m[0][1] * v[1], m.m[1][0] * v[0] + (m.m[1][1] - m.r) * v[1]];
         a = apply(a);
         b = apply(b);
         rescale_both(&mut a, &mut b);
@@ -934,7 +942,10 @@ mod continuation_tests {
     use crate::model::shaft::Shaft;
     use crate::scenario::{PlantParams, Scenario};
 
-    fn pfc_loop(n: usize, slope: f64) -> (crate::model::shaft::VelocityModel, crate::linear::statespace::TridiagSiso, f64) {
+    fn pfc_loop(
+        n: usize,
+        slope: f64,
+    ) -> (crate::model::shaft::VelocityModel, crate::linear::statespace::TridiagSiso, f64) {
         let sc = Scenario { plant: PlantParams { n, ..PlantParams::default() }, ..Scenario::paper() };
         let core = crate::analysis::core(&sc).unwrap();
         let d = core.design.as_ref().unwrap();
@@ -1000,7 +1011,9 @@ mod continuation_tests {
                 assert_eq!(got.len(), want.len());
                 let sc = scale_of(&t);
                 let near = |z: &C64, set: &[C64]| set.iter().map(|w| (w - z).norm()).fold(f64::INFINITY, f64::min);
-                let e = got.iter().map(|z| near(z, &want)).chain(want.iter().map(|z| near(z, &got))).fold(0.0, f64::max) / sc;
+                let e =
+                    got.iter().map(|z| near(z, &want)).chain(want.iter().map(|z| near(z, &got))).fold(0.0, f64::max)
+                        / sc;
                 assert!(e < 1e-12, "n = {n}, k = {k:e}: {e:e} of the scale");
             }
             let c = tr.counts;
