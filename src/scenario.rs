@@ -349,9 +349,10 @@ pub struct Scenario {
 /// (the stage times of `pfclab bench`); an input above a limit is refused up front with an
 /// error naming the key and the estimate.
 pub mod limits {
-    /// Largest grid n (the per-change core is O(n²): ≈ 5 s at n = 2000; a run is O(n) per step).
+    /// Largest grid n: the finest the eigenvalue methods are tested on (the per-change core is
+    /// O(n²), ≈ 0.14 s at n = 2000; a run is O(n) per step).
     pub const MAX_N: usize = 2000;
-    /// Largest number of k_fr sweep points (each is an O(n²) pole and zero computation).
+    /// Largest number of k_fr sweep points (each is a pole and a zero spectrum, O(n)).
     pub const MAX_SWEEP_POINTS: usize = 10_000;
     /// Largest number of grid points of one root-locus scan (decades × points per decade).
     pub const MAX_LOCUS_POINTS: f64 = 10_000.0;
@@ -366,32 +367,43 @@ pub mod limits {
     pub const MAX_LD_DEGREE: usize = 200;
     /// Largest estimated wall time of `pfclab analyze` (and of the app's slow stage) \[s\].
     pub const ANALYSIS_BUDGET_S: f64 = 120.0;
-    /// Seconds per dense eigenvalue problem of size m, divided by m³ (full-order locus, ASPR):
-    /// ≈ 18 ms for m = 211 (n = 100).
+    /// Seconds per closed-loop spectrum of a root locus, divided by the states (continued
+    /// from the last gain, O(1) per eigenvalue, with the frequency-response crossings the
+    /// spectra confirm): ≈ 0.1 ms at n = 100 (measured 0.075 ms, `pfclab bench`).
+    pub(crate) const LOCUS_S_PER_N: f64 = 1.0e-6;
+    /// Seconds per slope of the k_fr sweep (poles and zeros, continued), divided by n:
+    /// ≈ 0.06 ms at n = 100 (measured 0.045 ms).
+    pub(crate) const SWEEP_S_PER_N: f64 = 6e-7;
+    /// Seconds per dense eigenvalue problem of order m, divided by m³: ≈ 18 ms for m = 211
+    /// (n = 100); the fallback where F has no tridiagonal form, refused beyond the budget
+    /// when it is met.
     pub(crate) const DENSE_EIG_S_PER_M3: f64 = 1.9e-9;
-    /// Seconds per structured pole + zero computation at grid n, divided by n² (sweep):
-    /// ≈ 6.8 ms at n = 100.
-    pub(crate) const SWEEP_S_PER_N2: f64 = 6.8e-7;
-    /// Seconds per tridiagonal PI closed-loop eigenvalue problem, divided by n²: ≈ 3.2 ms at n = 100.
-    pub(crate) const PI_S_PER_N2: f64 = 3.2e-7;
+    /// Seconds of the per-change core (the residues of the modal truncation), divided by n²:
+    /// ≈ 0.16 s at n = 2000 (measured 0.14 s).
+    pub(crate) const CORE_S_PER_N2: f64 = 4e-8;
+    /// Seconds per gain of the reduced model's scan (the roots of a polynomial of degree
+    /// 2 n_r + deg F): ≈ 8 µs.
+    pub(crate) const REDUCED_S_PER_GAIN: f64 = 8e-6;
 }
 
 /// Estimated wall time of the stages of `pfclab analyze` \[s\] (one core of the benchmark machine);
 /// see [`Scenario::analysis_cost`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AnalysisCost {
-    /// Full-order root locus of P + F and the dense ASPR check (O(n³) per gain).
+    /// The root loci of P + F, full order (O(n) per gain) and reduced, with their thresholds.
     pub full_locus_s: f64,
-    /// PI root locus (O(n²) per gain).
+    /// The PI root locus with its k_P intervals (O(n) per gain).
     pub pi_locus_s: f64,
-    /// The k_fr sweep (O(n²) per slope).
+    /// The k_fr sweep (O(n) per slope).
     pub sweep_s: f64,
+    /// The per-change core: poles, zeros, residues (O(n²)), the PFC design.
+    pub core_s: f64,
 }
 
 impl AnalysisCost {
     /// Sum of the stages \[s\].
     pub fn total_s(&self) -> f64 {
-        self.full_locus_s + self.pi_locus_s + self.sweep_s
+        self.full_locus_s + self.pi_locus_s + self.sweep_s + self.core_s
     }
 }
 
@@ -468,9 +480,8 @@ impl PlantParams {
                 "plant.n",
                 self.n,
                 &format!(
-                    "is larger than {} grid intervals (the analysis core alone would take ≈ {:.0} s)",
-                    limits::MAX_N,
-                    2.0 * limits::SWEEP_S_PER_N2 * (self.n as f64).powi(2)
+                    "is larger than {} grid intervals, the finest grid the eigenvalue methods are tested on",
+                    limits::MAX_N
                 ),
             ));
         }
@@ -798,21 +809,26 @@ impl Scenario {
         Ok(())
     }
 
-    /// Estimated wall time of `pfclab analyze` for this scenario (docs/src/limits.md): the
-    /// full-order root locus solves a dense eigenvalue problem of size m = 2n + 1 + deg F per
-    /// scanned gain (and the bisections, ≈ 25 per stability change, three changes assumed),
-    /// the PI locus a tridiagonal one, the sweep a pole and a zero problem per slope.
+    /// Estimated wall time of `pfclab analyze` for this scenario (docs/src/limits.md): the root
+    /// loci compute the closed loop's spectrum at 6 (PI) and 8 (P̃) gains per decade of
+    /// `analysis.kp_range` and `analysis.k_range`, each in O(n) (continued from the gain
+    /// before), and the reduced model's scan the roots of a small polynomial per gain
+    /// (`analysis.locus_points_per_decade`, and ≈ 25 bisections per stability change, three
+    /// changes assumed); the sweep a pole and a zero spectrum per slope, O(n) each; the core
+    /// the residues of all poles, O(n²).
     pub fn analysis_cost(&self) -> AnalysisCost {
         let a = &self.analysis;
         let n = self.plant.n as f64;
         let bisect = 75.0;
-        let m = 2.0 * n + 1.0 + self.design.reduced_order as f64 * 2.0;
+        // the states of the closed loops: 2n + 1 of the shaft, F's and the integrator's
+        let m = n + self.design.reduced_order as f64;
         let k_pts = log_scan_points(a.k_range, a.locus_points_per_decade) + bisect;
-        let kp_pts = log_scan_points(a.kp_range, a.locus_points_per_decade) + bisect;
         AnalysisCost {
-            full_locus_s: limits::DENSE_EIG_S_PER_M3 * m.powi(3) * (k_pts + 2.0),
-            pi_locus_s: limits::PI_S_PER_N2 * n * n * kp_pts,
-            sweep_s: limits::SWEEP_S_PER_N2 * n * n * (a.sweep_points as f64 + bisect),
+            full_locus_s: limits::LOCUS_S_PER_N * m * log_scan_points(a.k_range, 8)
+                + limits::REDUCED_S_PER_GAIN * k_pts,
+            pi_locus_s: limits::LOCUS_S_PER_N * m * log_scan_points(a.kp_range, 6),
+            sweep_s: limits::SWEEP_S_PER_N * n * (a.sweep_points as f64 + bisect),
+            core_s: limits::CORE_S_PER_N2 * n * n,
         }
     }
 
@@ -827,9 +843,9 @@ impl Scenario {
         }
         let (key, value, stage) = if c.full_locus_s >= c.sweep_s.max(c.pi_locus_s) {
             (
-                "plant.n",
-                self.plant.n.to_string(),
-                format!("the full-order root locus (dense O(n³) per gain) ≈ {:.0} s", c.full_locus_s),
+                "analysis.k_range",
+                format!("[{}, {}]", self.analysis.k_range[0], self.analysis.k_range[1]),
+                format!("the P̃ root loci and their thresholds ≈ {:.0} s", c.full_locus_s),
             )
         } else if c.sweep_s >= c.pi_locus_s {
             (
@@ -847,7 +863,7 @@ impl Scenario {
         Err(invalid(
             key,
             value,
-            &format!("the analysis would take ≈ {total:.0} s ({stage}; budget {:.0} s): lower plant.n, analysis.sweep_points or the scan ranges", limits::ANALYSIS_BUDGET_S),
+            &format!("the analysis would take ≈ {total:.0} s ({stage}; budget {:.0} s): narrow the scan ranges or lower analysis.sweep_points, analysis.locus_points_per_decade or plant.n", limits::ANALYSIS_BUDGET_S),
         ))
     }
 
@@ -873,5 +889,39 @@ impl Scenario {
     /// Serializes the scenario to TOML (every key written out).
     pub fn to_toml(&self) -> Result<String> {
         toml::to_string(self).map_err(|e| Error::Serialize { what: "scenario".into(), source: std::sync::Arc::new(e) })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The cost model of the structured analysis: the paper's scenario at n = 400 and 2000 is
+    /// within the budget (estimates below the measured 1 s and 15 s bounds), and so is the most
+    /// the validator accepts (n = 2000, 10 000 sweep points, the widest gain ranges); a
+    /// scenario beyond it is refused with the key of its most expensive stage.
+    #[test]
+    fn the_budget_refuses_only_beyond_the_structured_costs() {
+        let mut sc = Scenario::paper();
+        for (n, bound) in [(400, 1.0), (2000, 15.0)] {
+            sc.plant.n = n;
+            sc.validate().unwrap();
+            let c = sc.analysis_cost();
+            assert!(c.total_s() < bound, "n = {n}: {c:?}");
+            sc.check_analysis_budget().unwrap();
+        }
+        let mut widest = sc.clone();
+        widest.analysis.sweep_points = limits::MAX_SWEEP_POINTS;
+        widest.analysis.k_range = [1e-300, 1e300];
+        widest.analysis.kp_range = [1e-300, 1e300];
+        widest.analysis.locus_points_per_decade = 16;
+        widest.validate().unwrap();
+        assert!(widest.analysis_cost().total_s() < limits::ANALYSIS_BUDGET_S, "{:?}", widest.analysis_cost());
+        widest.check_analysis_budget().unwrap();
+        // not a scenario the validator accepts: the check itself
+        let mut over = sc.clone();
+        over.analysis.sweep_points = 100 * limits::MAX_SWEEP_POINTS;
+        let e = over.check_analysis_budget().unwrap_err().to_string();
+        assert!(e.starts_with("analysis.sweep_points = 1000000: the analysis would take"), "{e}");
     }
 }

@@ -24,7 +24,7 @@
 //! pairwise apart. Since D has exactly N roots, that set is the spectrum. Otherwise `None`, and
 //! [`Tridiag::eigenvalues`] (defined here) takes the QL instead.
 
-use super::tridiag::{csqrt, sort_spectrum, Tridiag, C64};
+use super::tridiag::{csqrt, sort_spectrum, EigMethod, Tridiag, C64};
 use crate::error::Result;
 
 impl Tridiag {
@@ -38,12 +38,33 @@ impl Tridiag {
     /// returned exactly conjugate. [`Tridiag::eigenvalues_ql`] skips the transfer form (the
     /// reference the tests compare it with).
     pub fn eigenvalues(&self) -> Result<Vec<C64>> {
+        self.eigenvalues_with_method().map(|(v, _)| v)
+    }
+
+    /// [`Tridiag::eigenvalues`] and how they were found ([`EigMethod::TransferForm`],
+    /// [`EigMethod::Ql`] or [`EigMethod::Dense`]).
+    pub fn eigenvalues_with_method(&self) -> Result<(Vec<C64>, EigMethod)> {
         if let Some(mut v) = eigenvalues(self) {
             // exact pairs already (no pairing search): only the order of `conjugate_pairs`
             sort_spectrum(&mut v);
-            return Ok(v);
+            return Ok((v, EigMethod::TransferForm));
         }
-        self.eigenvalues_ql()
+        self.eigenvalues_ql_with_method()
+    }
+
+    /// All eigenvalues, continued from `guesses`, the spectrum of a nearby matrix of the same
+    /// dimension (the same loop at a nearby gain: a root locus from one gain to the next).
+    /// Newton's method on the characteristic function from each guess ([`continue_branches`])
+    /// costs O(1) per eigenvalue; the result is taken only when it is complete, as
+    /// [`eigenvalues`]' is. Otherwise [`Tridiag::eigenvalues_with_method`].
+    pub fn eigenvalues_continued(&self, guesses: &[C64]) -> Result<(Vec<C64>, EigMethod)> {
+        let upper: Vec<C64> = guesses.iter().copied().filter(|z| z.im >= 0.0).collect();
+        if let Some(roots) = continue_branches(self, &upper, &upper) {
+            let mut v = with_conjugates(roots);
+            sort_spectrum(&mut v);
+            return Ok((v, EigMethod::Continued));
+        }
+        self.eigenvalues_with_method()
     }
 }
 
@@ -193,6 +214,15 @@ fn cot(z: C64) -> C64 {
     }
 }
 
+/// [`Section::map`]'s parts.
+struct SectionMap {
+    m: [[C64; 2]; 2],
+    dm: [[C64; 2]; 2],
+    r: C64,
+    dr: C64,
+    lu: C64,
+}
+
 struct Eval {
     /// D'(λ) / D(λ)
     logd: C64,
@@ -217,6 +247,14 @@ impl Section {
 
     /// D'/D at λ over the whole matrix.
     fn eval(&self, t: &Tridiag, lam: C64) -> Eval {
+        self.eval_with(t, lam, false)
+    }
+
+    /// [`Section::eval`]; with `powers`, cot(pϑ) inside the band comes from e^{iϑ} and its
+    /// 2p-th power by repeated squaring instead of from ϑ = 2 asin(…) and a complex
+    /// exponential: the same function to rounding (the error of e^{2ipϑ} grows as p·ε in both),
+    /// in about a third of the time.
+    fn eval_with(&self, t: &Tridiag, lam: C64, powers: bool) -> Eval {
         let n = t.dim();
         let one = C64::new(1.0, 0.0);
         let zero = C64::new(0.0, 0.0);
@@ -228,45 +266,7 @@ impl Section {
             rescale(&mut s, &mut ds);
         }
         // the section: s ← (M̃ − r I) s, the factor δ^{p/2} U_{p−1} apart (its log-derivative lu)
-        let (pw, pt) = (C64::new(self.dw, 0.0) - lam, C64::new(self.dt, 0.0) - lam);
-        let sd = self.sd;
-        let m = [[(pt * pw - self.et) / sd, -(pt * self.ew) / sd], [pw / sd, C64::new(-self.ew / sd, 0.0)]];
-        let dm = [[-(pt + pw) / sd, C64::new(self.ew / sd, 0.0)], [C64::new(-1.0 / sd, 0.0), zero]];
-        let (omx, opx, dx) = self.one_minus_plus_x(lam);
-        let x = one - omx;
-        let p = self.p as f64;
-        // sin²(ϑ/2) = (1 − x)/2 and cos²(ϑ/2) = (1 + x)/2, each from the entries directly
-        let (sb, st) = (omx * 0.5, opx * 0.5);
-        let (r, dr, lu) = if (sb * (p * p)).norm() <= 1.0 {
-            // near x = 1 (ϑ → 0): the series in (1 − x)/2
-            let (u1, du1) = cheb_series(self.p - 1, sb);
-            let (u0, du0) = cheb_series(self.p - 2, sb);
-            let dsig = -dx * 0.5;
-            let r = u0 / u1;
-            (r, (du0 - r * du1) / u1 * dsig, du1 / u1 * dsig)
-        } else if (st * (p * p)).norm() <= 1.0 {
-            // near x = −1 (ϑ → π): U_k(x) = (−1)^k U_k(−x), the series in (1 + x)/2
-            let (u1, du1) = cheb_series(self.p - 1, st);
-            let (u0, du0) = cheb_series(self.p - 2, st);
-            let dsig = dx * 0.5;
-            let rho = u0 / u1;
-            (-rho, -(du0 - rho * du1) / u1 * dsig, du1 / u1 * dsig)
-        } else {
-            // sin ϑ = 2 sin(ϑ/2) cos(ϑ/2); ϑ from the half nearer its end of the band
-            let (rb, rt) = (csqrt(sb), csqrt(st));
-            let sin_t = rb * rt * 2.0;
-            let th = if sb.norm() <= st.norm() {
-                rb.asin() * 2.0
-            } else {
-                C64::new(std::f64::consts::PI, 0.0) - rt.asin() * 2.0
-            };
-            let ct = cot(th * p);
-            let dth = -dx / sin_t;
-            let r = x - sin_t * ct;
-            let dr = dx - dth * (x * ct - sin_t * p * (one + ct * ct));
-            let lu = (ct * p - x / sin_t) * dth;
-            (r, dr, lu)
-        };
+        let SectionMap { m, dm, r, dr, lu } = self.map(lam, powers);
         let ns = [(m[0][0] - r) * s[0] + m[0][1] * s[1], m[1][0] * s[0] + (m[1][1] - r) * s[1]];
         let nds = [
             (dm[0][0] - dr) * s[0] + dm[0][1] * s[1] + (m[0][0] - r) * ds[0] + m[0][1] * ds[1],
@@ -283,6 +283,72 @@ impl Section {
         let root = s[0].re == 0.0 && s[0].im == 0.0 && ds[0].re.is_finite() && ds[0].im.is_finite();
         let logd = cdiv(ds[0], s[0]) + lu;
         Eval { logd, finite: logd.re.is_finite() && logd.im.is_finite(), root }
+    }
+
+    /// The section's transfer matrix over its p periods at λ, δ^{p/2} U_{p−1}(x) (M̃ − r I), by
+    /// its parts: M̃ = M/√δ and its λ-derivative, r = U_{p−2}/U_{p−1} and its derivative, and
+    /// the log-derivative of the factor δ^{p/2} U_{p−1} (`powers`: see [`Section::eval_with`]).
+    fn map(&self, lam: C64, powers: bool) -> SectionMap {
+        let one = C64::new(1.0, 0.0);
+        let zero = C64::new(0.0, 0.0);
+        let (pw, pt) = (C64::new(self.dw, 0.0) - lam, C64::new(self.dt, 0.0) - lam);
+        let sd = self.sd;
+        let m = [[(pt * pw - self.et) / sd, -(pt * self.ew) / sd], [pw / sd, C64::new(-self.ew / sd, 0.0)]];
+        let dm = [[-(pt + pw) / sd, C64::new(self.ew / sd, 0.0)], [C64::new(-1.0 / sd, 0.0), zero]];
+        let (omx, opx, dx) = self.one_minus_plus_x(lam);
+        let x = one - omx;
+        let p = self.p as f64;
+        // sin²(ϑ/2) = (1 − x)/2 and cos²(ϑ/2) = (1 + x)/2, each from the entries directly
+        let (sb, st) = (omx * 0.5, opx * 0.5);
+        // |σ| p² ≤ 1, as its square where `powers` (no hypot)
+        let small = |sig: C64| if powers { (sig * (p * p)).norm_sqr() <= 1.0 } else { (sig * (p * p)).norm() <= 1.0 };
+        let (r, dr, lu) = if small(sb) {
+            // near x = 1 (ϑ → 0): the series in (1 − x)/2
+            let (u1, du1) = cheb_series(self.p - 1, sb);
+            let (u0, du0) = cheb_series(self.p - 2, sb);
+            let dsig = -dx * 0.5;
+            let r = u0 / u1;
+            (r, (du0 - r * du1) / u1 * dsig, du1 / u1 * dsig)
+        } else if small(st) {
+            // near x = −1 (ϑ → π): U_k(x) = (−1)^k U_k(−x), the series in (1 + x)/2
+            let (u1, du1) = cheb_series(self.p - 1, st);
+            let (u0, du0) = cheb_series(self.p - 2, st);
+            let dsig = dx * 0.5;
+            let rho = u0 / u1;
+            (-rho, -(du0 - rho * du1) / u1 * dsig, du1 / u1 * dsig)
+        } else {
+            // sin ϑ = 2 sin(ϑ/2) cos(ϑ/2); ϑ from the half nearer its end of the band
+            let (rb, rt) = (csqrt(sb), csqrt(st));
+            let sin_t = rb * rt * 2.0;
+            let ct = if powers {
+                // e^{iϑ/2} = cos(ϑ/2) + i sin(ϑ/2) on either branch below, and e^{−iϑ/2} its
+                // reciprocal: cot(pϑ) = i (q + 1)/(q − 1) with q = e^{±2ipϑ}, |q| ≤ 1
+                let i = C64::new(0.0, 1.0);
+                let h = rt + i * rb;
+                let w = h * h;
+                if w.norm_sqr() <= 1.0 {
+                    let q = w.powu(2 * self.p as u32);
+                    i * (q + 1.0) / (q - 1.0)
+                } else {
+                    let hc = rt - i * rb;
+                    let q = (hc * hc).powu(2 * self.p as u32);
+                    -i * (q + 1.0) / (q - 1.0)
+                }
+            } else {
+                let th = if sb.norm() <= st.norm() {
+                    rb.asin() * 2.0
+                } else {
+                    C64::new(std::f64::consts::PI, 0.0) - rt.asin() * 2.0
+                };
+                cot(th * p)
+            };
+            let dth = -dx / sin_t;
+            let r = x - sin_t * ct;
+            let dr = dx - dth * (x * ct - sin_t * p * (one + ct * ct));
+            let lu = (ct * p - x / sin_t) * dth;
+            (r, dr, lu)
+        };
+        SectionMap { m, dm, r, dr, lu }
     }
 
     /// λ on the band at ϑ (Im λ ≥ 0 for real ϑ) and dλ/dϑ.
@@ -303,23 +369,98 @@ impl Section {
 /// roots found are not the whole spectrum): see the module doc. Not sorted; conjugate pairs
 /// exactly conjugate.
 pub fn eigenvalues(t: &Tridiag) -> Option<Vec<C64>> {
-    // first the matrix times an exact power of two that brings its largest entry into [1, 2):
-    // the recurrences' products e_k·D (e_k the square of an entry) then stay far from
-    // subnormal and overflow whatever the units (unscaled, a copy scaled by 1e-83 would lose
-    // D's digits to subnormals, and Newton would stop off the roots)
+    at_unit_scale(t, &mut [], &|u, _| eigenvalues_unit(u))
+}
+
+/// The roots with Im ≥ 0 of D(λ) = det(T − λI), one for each branch of a root locus: Newton's
+/// method from `starts[i]` (a prediction from the last gains), or, if that does not converge,
+/// from `alt[i]` (the root at the last gain). A real start begins a hair above the real axis,
+/// so that two real roots that have met and left the axis as a pair are found as that pair.
+/// The roots come back in the order of the branches, each real within 1e-12 of the matrix's
+/// scale made exactly real, the complex ones in the upper half plane; `None` unless they are
+/// the whole spectrum (the test of [`eigenvalues`]: n roots, counted with their conjugates,
+/// each a converged Newton iterate, pairwise apart; two branches that found the same root
+/// leave one missing).
+pub fn continue_branches(t: &Tridiag, starts: &[C64], alt: &[C64]) -> Option<Vec<C64>> {
+    if starts.len() != alt.len() {
+        return None;
+    }
+    let mut both: Vec<C64> = starts.iter().chain(alt).copied().collect();
+    at_unit_scale(t, &mut both, &|u, g| {
+        let (s, a) = g.split_at(g.len() / 2);
+        continued_unit(u, s, a)
+    })
+}
+
+/// `solve` on `t` and `guesses` times the exact power of two that brings the matrix's largest
+/// entry into [1, 2), the result scaled back: the recurrences' products e_k·D (e_k the square
+/// of an entry) then stay far from subnormal and overflow whatever the units (unscaled, a copy
+/// scaled by 1e-83 would lose D's digits to subnormals, and Newton would stop off the roots).
+fn at_unit_scale(
+    t: &Tridiag,
+    guesses: &mut [C64],
+    solve: &dyn Fn(&Tridiag, &[C64]) -> Option<Vec<C64>>,
+) -> Option<Vec<C64>> {
     let mx = t.diag.iter().chain(&t.lower).chain(&t.upper).fold(0.0f64, |a, x| a.max(x.abs()));
     if !(mx > 0.0 && mx.is_finite()) {
         return None;
     }
     let e = exponent(mx);
     if e == 0 {
-        return eigenvalues_unit(t);
+        return solve(t, guesses);
     }
     let f = 2f64.powi(-e);
     let sc = |v: &[f64]| v.iter().map(|x| x * f).collect();
     let u = Tridiag { lower: sc(&t.lower), diag: sc(&t.diag), upper: sc(&t.upper) };
+    guesses.iter_mut().for_each(|z| *z *= f);
     let back = 2f64.powi(e);
-    eigenvalues_unit(&u).map(|v| v.into_iter().map(|z| z * back).collect())
+    solve(&u, guesses).map(|v| v.into_iter().map(|z| z * back).collect())
+}
+
+/// [`continue_branches`] for a matrix whose largest entry is in [1, 2).
+fn continued_unit(t: &Tridiag, starts: &[C64], alt: &[C64]) -> Option<Vec<C64>> {
+    let sec = section(t)?;
+    let n = t.dim();
+    // from a nearby spectrum ≈ 3 evaluations per root are made
+    let budget = std::cell::Cell::new(12 * n);
+    let spend = || {
+        let b = budget.get();
+        budget.set(b.saturating_sub(1));
+        b > 0
+    };
+    let scale = scale_of(t);
+    let conv = 1e-14 * scale;
+    let apart = 1e-9 * scale;
+    let real_tol = 1e-12 * scale;
+    let hair = |g: C64| if g.im == 0.0 { C64::new(g.re, 1e-7 * g.re.abs() + conv) } else { g };
+    let mut roots: Vec<C64> = Vec::with_capacity(starts.len());
+    for (&s, &a) in starts.iter().zip(alt) {
+        let z = newton(&sec, t, conv, &spend, hair(s), None, true).or_else(|| {
+            if a != s {
+                newton(&sec, t, conv, &spend, hair(a), None, true)
+            } else {
+                None
+            }
+        })?;
+        roots.push(upper_root(z, real_tol));
+    }
+    if !all_apart(&roots, apart) || !is_complete(&roots, n, apart) {
+        tracing::trace!(of = n, "continued spectrum incomplete");
+        return None;
+    }
+    Some(roots)
+}
+
+/// True if no two of `roots` are within `apart` of each other: sorted by the imaginary part,
+/// in which the shaft's band is spread out (its real parts nearly coincide, so that a sort by
+/// the real part would compare each root with most of the band), each compared with the ones
+/// before it within `apart` in Im.
+fn all_apart(roots: &[C64], apart: f64) -> bool {
+    let mut v = roots.to_vec();
+    v.sort_by(|a, b| a.im.total_cmp(&b.im).then(a.re.total_cmp(&b.re)));
+    let a2 = apart * apart;
+    (0..v.len())
+        .all(|i| v[..i].iter().rev().take_while(|k| v[i].im - k.im <= apart).all(|k| (k - v[i]).norm_sqr() > a2))
 }
 
 /// [`eigenvalues`] for a matrix whose largest entry is in [1, 2).
@@ -338,58 +479,10 @@ fn eigenvalues_unit(t: &Tridiag) -> Option<Vec<C64>> {
     let conv = 1e-14 * scale;
     let apart = 1e-9 * scale;
     let real_tol = 1e-12 * scale;
-    // Newton in λ from lam until the step is at the rounding level of λ (or stops shrinking
-    // below `conv`); `None` if it does not converge
-    let newton = |mut lam: C64, found: Option<&[C64]>| -> Option<C64> {
-        let mut prev = f64::INFINITY;
-        for _ in 0..60 {
-            if !spend() {
-                return None;
-            }
-            let ev = sec.eval(t, lam);
-            if ev.root && found.is_none() {
-                return Some(lam);
-            }
-            if !ev.finite {
-                return None;
-            }
-            let mut g = ev.logd;
-            if let Some(f) = found {
-                for &z in f {
-                    g -= (lam - z).inv();
-                    if z.im != 0.0 {
-                        g -= (lam - z.conj()).inv();
-                    }
-                }
-            }
-            let step = -g.inv();
-            if !(step.re.is_finite() && step.im.is_finite()) {
-                return None;
-            }
-            let sn = step.norm();
-            if prev <= conv && sn >= prev {
-                return Some(lam);
-            }
-            lam += step;
-            if sn <= 4.0 * f64::EPSILON * lam.norm() {
-                return Some(lam);
-            }
-            prev = sn;
-        }
-        (prev <= conv).then_some(lam)
-    };
+    let newton = |lam: C64, found: Option<&[C64]>| newton(&sec, t, conv, &spend, lam, found, false);
     // roots with Im ≥ 0 (real ones with Im = 0)
     let mut roots: Vec<C64> = Vec::with_capacity(n / 2 + 8);
-    // a root as kept: the one of its pair with Im > 0, or real if within `real_tol`
-    let upper = |z: C64| {
-        if z.im.abs() <= real_tol {
-            C64::new(z.re, 0.0)
-        } else if z.im < 0.0 {
-            z.conj()
-        } else {
-            z
-        }
-    };
+    let upper = |z: C64| upper_root(z, real_tol);
     // the band, in ϑ, from the previous root onwards
     let p = sec.p as f64;
     let mut off = 0.5;
@@ -424,7 +517,6 @@ fn eigenvalues_unit(t: &Tridiag) -> Option<Vec<C64>> {
             }
         }
     }
-    let count = |r: &[C64]| r.iter().map(|z| if z.im == 0.0 { 1 } else { 2 }).sum::<usize>();
     dedup(&mut roots, apart);
     if count(&roots) < n {
         // the others, deflated, from the short copy's eigenvalues
@@ -449,8 +541,7 @@ fn eigenvalues_unit(t: &Tridiag) -> Option<Vec<C64>> {
             }
         }
     }
-    // a complex root closer to its own conjugate than `apart` would be two roots not shown apart
-    if count(&roots) != n || roots.iter().any(|z| z.im != 0.0 && 2.0 * z.im.abs() <= apart) {
+    if !is_complete(&roots, n, apart) {
         tracing::debug!(
             found = count(&roots),
             of = n,
@@ -460,14 +551,179 @@ fn eigenvalues_unit(t: &Tridiag) -> Option<Vec<C64>> {
         );
         return None;
     }
-    let mut out = Vec::with_capacity(n);
+    Some(with_conjugates(roots))
+}
+
+/// The eigenvalues a list of roots with Im ≥ 0 stands for (real ones once, complex ones with
+/// their conjugates).
+fn count(r: &[C64]) -> usize {
+    r.iter().map(|z| if z.im == 0.0 { 1 } else { 2 }).sum::<usize>()
+}
+
+/// True if `roots` (Im ≥ 0, pairwise more than `apart` apart) are all n roots: a complex
+/// root closer to its own conjugate than `apart` would be two roots not shown apart.
+fn is_complete(roots: &[C64], n: usize, apart: f64) -> bool {
+    count(roots) == n && !roots.iter().any(|z| z.im != 0.0 && 2.0 * z.im.abs() <= apart)
+}
+
+/// The spectrum of roots with Im ≥ 0: each complex one followed by its conjugate.
+pub(crate) fn with_conjugates(roots: Vec<C64>) -> Vec<C64> {
+    let mut out = Vec::with_capacity(2 * roots.len());
     for z in roots {
         out.push(z);
         if z.im != 0.0 {
             out.push(z.conj());
         }
     }
-    Some(out)
+    out
+}
+
+/// A root as kept: the one of its pair with Im > 0, or real if within `real_tol`.
+fn upper_root(z: C64, real_tol: f64) -> C64 {
+    if z.im.abs() <= real_tol {
+        C64::new(z.re, 0.0)
+    } else if z.im < 0.0 {
+        z.conj()
+    } else {
+        z
+    }
+}
+
+/// Newton's method in λ on D (deflated by the roots `found` and their conjugates, if given)
+/// from `lam` until the step is at the rounding level of λ (or stops shrinking below
+/// `conv`); `None` if it does not converge or `spend` refuses another evaluation.
+fn newton(
+    sec: &Section,
+    t: &Tridiag,
+    conv: f64,
+    spend: &dyn Fn() -> bool,
+    mut lam: C64,
+    found: Option<&[C64]>,
+    powers: bool,
+) -> Option<C64> {
+    // sizes of steps: with `powers` their squares (no hypot; the same tests)
+    let size = |z: C64| if powers { z.norm_sqr() } else { z.norm() };
+    let (conv, tol) =
+        if powers { (conv * conv, 16.0 * f64::EPSILON * f64::EPSILON) } else { (conv, 4.0 * f64::EPSILON) };
+    let mut prev = f64::INFINITY;
+    for _ in 0..60 {
+        if !spend() {
+            return None;
+        }
+        let ev = sec.eval_with(t, lam, powers);
+        if ev.root && found.is_none() {
+            return Some(lam);
+        }
+        if !ev.finite {
+            return None;
+        }
+        let mut g = ev.logd;
+        if let Some(f) = found {
+            for &z in f {
+                g -= (lam - z).inv();
+                if z.im != 0.0 {
+                    g -= (lam - z.conj()).inv();
+                }
+            }
+        }
+        let step = -g.inv();
+        if !(step.re.is_finite() && step.im.is_finite()) {
+            return None;
+        }
+        let sn = size(step);
+        if powers && !sn.is_finite() {
+            return None;
+        }
+        if prev <= conv && sn >= prev {
+            return Some(lam);
+        }
+        lam += step;
+        if sn <= tol * size(lam) {
+            return Some(lam);
+        }
+        prev = sn;
+    }
+    (prev <= conv).then_some(lam)
+}
+
+/// The corner [(sI − T)⁻¹]₀₀ of the resolvent of a tridiagonal T in O(1) work at each s, for a
+/// matrix with a long 2-periodic middle ([`section`]) after its first row: the transfer
+/// function of a system whose input and output act on its first state (the shaft's
+/// P(s) = b₀ [(sI − A)⁻¹]₀₀ of (14)). The continued fraction 1/(s − t₀₀ − e₀/(s − t₁₁ − …))
+/// that [`crate::model::shaft::VelocityModel::eval`] evaluates in O(n) is the ratio of two
+/// determinants, det(sI − T₁:)/det(sI − T) (T₁: without the first row and column); their
+/// leading minors obey the recurrence of [`eigenvalues`] and pass the section through the same
+/// closed form of M^p, whose factor δ^{p/2} U_{p−1} is common to both and cancels.
+#[derive(Debug, Clone)]
+pub struct Corner {
+    /// T times 2^{−e}, its largest entry in [1, 2).
+    u: Tridiag,
+    sec: Section,
+    /// 2^{−e}.
+    f: f64,
+}
+
+impl Corner {
+    /// The evaluator of `t`'s corner, or `None` if `t` has no long periodic middle after its
+    /// first row.
+    pub fn new(t: &Tridiag) -> Option<Corner> {
+        let mx = t.diag.iter().chain(&t.lower).chain(&t.upper).fold(0.0f64, |a, x| a.max(x.abs()));
+        if !(mx > 0.0 && mx.is_finite()) {
+            return None;
+        }
+        let f = 2f64.powi(-exponent(mx));
+        let sc = |v: &[f64]| v.iter().map(|x| x * f).collect();
+        let u = Tridiag { lower: sc(&t.lower), diag: sc(&t.diag), upper: sc(&t.upper) };
+        let sec = section(&u)?;
+        Some(Corner { u, sec, f })
+    }
+
+    /// [(sI − T)⁻¹]₀₀, or `None` where it is not finite (s at a pole, or the recurrence out of
+    /// range).
+    pub fn eval(&self, s: C64) -> Option<C64> {
+        let (t, sec) = (&self.u, &self.sec);
+        let n = t.dim();
+        // (sI − T)⁻¹ = 2^{−e} (λI − U)⁻¹ with λ = 2^{−e} s
+        let lam = s * self.f;
+        let zero = C64::new(0.0, 0.0);
+        let one = C64::new(1.0, 0.0);
+        // leading minors of U − λI from row 0 (a) and from row 1 (b), as (D_k, D_{k−1})
+        let mut a = [C64::new(t.diag[0], 0.0) - lam, one];
+        let mut b = [one, zero];
+        let step = |v: &mut [C64; 2], dk: C64, ek: f64| *v = [dk * v[0] - v[1] * ek, v[0]];
+        for k in 1..sec.a {
+            let (dk, ek) = (C64::new(t.diag[k], 0.0) - lam, t.lower[k - 1] * t.upper[k - 1]);
+            step(&mut a, dk, ek);
+            step(&mut b, dk, ek);
+            rescale_both(&mut a, &mut b);
+        }
+        let m = sec.map(lam, true);
+        let apply =
+            |v: [C64; 2]| [(m.m[0][0] - m.r) * v[0] + m.m[0][1] * v[1], m.m[1][0] * v[0] + (m.m[1][1] - m.r) * v[1]];
+        a = apply(a);
+        b = apply(b);
+        rescale_both(&mut a, &mut b);
+        for k in sec.a + 2 * sec.p..n {
+            let (dk, ek) = (C64::new(t.diag[k], 0.0) - lam, t.lower[k - 1] * t.upper[k - 1]);
+            step(&mut a, dk, ek);
+            step(&mut b, dk, ek);
+            rescale_both(&mut a, &mut b);
+        }
+        // det(λI − U₁:)/det(λI − U) = (−1)^{n−1} D₁:/((−1)^n D)
+        let v = -cdiv(b[0], a[0]) * self.f;
+        (v.re.is_finite() && v.im.is_finite()).then_some(v)
+    }
+}
+
+/// [`rescale`] of two recurrences by one common power of two (so that their ratio stays).
+fn rescale_both(a: &mut [C64; 2], b: &mut [C64; 2]) {
+    let m = a.iter().chain(b.iter()).fold(0.0f64, |acc, z| acc.max(z.re.abs()).max(z.im.abs()));
+    if m.is_finite() && (m > 1e150 || (m < 1e-150 && m > 0.0)) {
+        let f = 2f64.powi(-exponent(m));
+        for z in a.iter_mut().chain(b.iter_mut()) {
+            *z *= f;
+        }
+    }
 }
 
 /// Removes roots closer than `apart` to one before them (sorted by real part first).
@@ -676,6 +932,93 @@ mod model_tests {
                 let w = worst(&got, &t.eigenvalues_ql().unwrap(), scale_of(&t));
                 assert!(w < 1e-10, "n = {n}, slope {slope}, k = {k}: {w:e} of the scale from the QL");
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod continuation_tests {
+    use super::*;
+    use crate::model::shaft::Shaft;
+    use crate::scenario::{PlantParams, Scenario};
+
+    fn pfc_loop(
+        n: usize,
+        slope: f64,
+    ) -> (crate::model::shaft::VelocityModel, crate::linear::statespace::TridiagSiso, f64) {
+        let sc = Scenario { plant: PlantParams { n, ..PlantParams::default() }, ..Scenario::paper() };
+        let core = crate::analysis::core(&sc).unwrap();
+        let d = core.design.as_ref().unwrap();
+        let f = crate::analysis::pfc_statespace(&d.pfc).unwrap().tridiagonal_form().unwrap();
+        (Shaft::new(&sc.plant).velocity_realization(slope), f, d.aspr_reduced.feedback_sign())
+    }
+
+    /// The corner of the resolvent through the closed form equals the continued fraction of
+    /// [`crate::model::shaft::VelocityModel::eval`] on the imaginary axis (below, inside and
+    /// above the band) and off it, at n = 20, 100 and 2000, within 1e-10 relative (measured
+    /// 8.5e-13, 6.0e-12 and 2.1e-11; the largest next to a zero of P, where |P| is small and
+    /// the closed form loses digits: a dense LU solve there sides with the continued fraction
+    /// to 2e-13).
+    #[test]
+    fn the_corner_is_the_continued_fraction() {
+        for &n in &[20usize, 100, 2000] {
+            let (plant, _, _) = pfc_loop(n, -75.0);
+            let corner = Corner::new(&plant.a).expect("a periodic middle");
+            let mut worst = 0.0f64;
+            for i in 0..400 {
+                let w = 10f64.powf(-3.0 + 9.0 * i as f64 / 399.0);
+                for s in [C64::new(0.0, w), C64::new(-0.3 * w, w), C64::new(0.02 * w, -0.5 * w)] {
+                    let want = plant.eval(s).unwrap();
+                    let got = corner.eval(s).unwrap() * plant.b0;
+                    worst = worst.max((got - want).norm() / want.norm());
+                }
+            }
+            eprintln!("n = {n}: corner within {worst:.1e} of the continued fraction");
+            assert!(worst < 1e-10, "n = {n}: {worst:e}");
+        }
+    }
+
+    /// Branches that find the same root leave the set incomplete: `None`, not a spectrum with
+    /// a root twice and one missing.
+    #[test]
+    fn two_branches_on_one_root_are_refused() {
+        let (plant, f, sign) = pfc_loop(100, -75.0);
+        let t = crate::analysis::pfc_closed_loop(&plant, &f, sign, 1e4).unwrap();
+        let v: Vec<C64> = t.eigenvalues().unwrap().into_iter().filter(|z| z.im >= 0.0).collect();
+        assert!(continue_branches(&t, &v, &v).is_some(), "the spectrum itself continues");
+        let mut twice = v.clone();
+        let j = twice.iter().position(|z| z.im > 1.0).unwrap();
+        twice[j + 1] = twice[j];
+        assert!(continue_branches(&t, &twice, &twice).is_none());
+        // the alternative start is only tried where the first does not converge: this one
+        // converges, to the other branch's root
+        assert!(continue_branches(&t, &twice, &v).is_none());
+    }
+
+    /// Along a root locus ([`crate::linear::locus::Tracker`]) every spectrum is the one the
+    /// transfer form finds afresh, within 1e-12 of the matrix's scale, over 4 decades of gain
+    /// at 8 per decade, at n = 100 and 400; and most are continued.
+    #[test]
+    fn the_tracked_spectra_are_the_fresh_ones() {
+        for &n in &[100usize, 400] {
+            let (plant, f, sign) = pfc_loop(n, -75.0);
+            let mut tr = crate::linear::locus::Tracker::new();
+            for i in 0..=32 {
+                let k = 10f64.powf(2.0 + i as f64 / 8.0);
+                let t = crate::analysis::pfc_closed_loop(&plant, &f, sign, k).unwrap();
+                let got = tr.spectrum(k, &t).unwrap();
+                let want = t.eigenvalues().unwrap();
+                assert_eq!(got.len(), want.len());
+                let sc = scale_of(&t);
+                let near = |z: &C64, set: &[C64]| set.iter().map(|w| (w - z).norm()).fold(f64::INFINITY, f64::min);
+                let e =
+                    got.iter().map(|z| near(z, &want)).chain(want.iter().map(|z| near(z, &got))).fold(0.0, f64::max)
+                        / sc;
+                assert!(e < 1e-12, "n = {n}, k = {k:e}: {e:e} of the scale");
+            }
+            let c = tr.counts;
+            assert_eq!(c.total(), 33);
+            assert!(c.continued >= 28 && c.dense == 0 && c.ql == 0, "n = {n}: {c:?}");
         }
     }
 }
