@@ -83,7 +83,8 @@ CHILD = textwrap.dedent(
 )
 
 
-@pytest.mark.parametrize("call", ["run(s)", "atlas(s, grid={'J2': (0.5, 1.5, 8)}, jobs=2)", "analyze(s, n=300)"])
+# (an analysis is short, at most ≈ 1 s at the largest grid: the long calls are runs and atlases)
+@pytest.mark.parametrize("call", ["run(s)", "atlas(s, grid={'J2': (0.5, 1.5, 8)}, jobs=2)"])
 def test_ctrl_c_interrupts_a_long_call(call):
     p = subprocess.Popen(
         [sys.executable, "-c", CHILD.replace("{call}", call)],
