@@ -6,6 +6,11 @@ use std::path::PathBuf;
 
 /// The arguments of `pfclab gui`.
 #[derive(clap::Args)]
+#[command(mut_arg("serve", |a| a.help(
+    "Stream the session (every recompute) to web browsers from the start (Rerun's web viewer: nothing to \
+     install); the URL is printed and shown with its QR code in the Rerun group; serving stops when the \
+     window closes"
+)))]
 pub struct Args {
     /// Scenario: a bundled name or a TOML file; default: scenario1-tracking.
     scenario: Option<PathBuf>,
@@ -25,8 +30,6 @@ pub struct Args {
     /// "-screen 0 1600x1000x24" pfclab gui … --screenshot F.png`).
     #[arg(long, value_name = "FILE.png")]
     screenshot: Option<PathBuf>,
-    /// With --serve the session (every recompute) streams to web browsers from the start;
-    /// the URL is printed, and shown with its QR code in the Rerun group.
     #[command(flatten)]
     serve: ServeArgs,
 }

@@ -115,7 +115,12 @@ impl Server {
             ..Default::default()
         })
         .map_err(|e| start_error("--web-port", web, &e.to_string()))?;
-        let grpc = rerun::grpc_server::GrpcServerSink::new(&opts.bind.to_string(), grpc_addr.port(), options)
+        // the gRPC sink writes "{ip}:{port}" and parses it: an IPv6 address goes in brackets
+        let grpc_ip = match opts.bind {
+            IpAddr::V6(a) => format!("[{a}]"),
+            IpAddr::V4(a) => a.to_string(),
+        };
+        let grpc = rerun::grpc_server::GrpcServerSink::new(&grpc_ip, grpc_addr.port(), options)
             .map_err(|e| start_error("--bind", grpc_addr, &e.to_string()))?;
         let server = Server { grpc, _web: web_server, opts, web, grpc_addr };
         // the gRPC server listens once its thread has bound the port
@@ -328,5 +333,13 @@ mod tests {
         assert!(matches!(&again, Error::PortInUse { flag, .. } if flag == "--grpc-port"), "{again}");
         let same = Server::start(Options { web_port: 5000, grpc_port: 5000, ..o }).unwrap_err();
         assert!(matches!(same, Error::Usage(_)));
+        // IPv6: the page and the stream at [::1]
+        if std::net::TcpListener::bind("[::1]:0").is_ok() {
+            let v6 = Server::start(Options { bind: "::1".parse().unwrap(), web_port: 0, grpc_port: 0, ..o }).unwrap();
+            let u = &v6.urls()[0];
+            assert!(u.starts_with("http://[::1]:") && u.contains("%5B%3A%3A1%5D"), "{u}");
+            let port = v6.options().grpc_port;
+            std::net::TcpStream::connect(("::1", port)).unwrap();
+        }
     }
 }

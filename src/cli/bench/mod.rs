@@ -12,6 +12,10 @@ use std::time::Instant;
 
 /// The arguments of `pfclab bench`.
 #[derive(clap::Args)]
+#[command(mut_arg("serve", |a| a.help(
+    "With --gui: the app streams its session (every recompute) to web browsers while it is timed, as \
+     `pfclab gui --serve` does (bench/serve-load.sh adds the browsers)"
+)))]
 pub struct Args {
     /// Grid sizes.
     #[arg(long, value_delimiter = ',', default_value = "50,100,200,400")]
@@ -57,8 +61,6 @@ pub struct Args {
     /// With --report: only the rows whose title contains this text.
     #[arg(long, requires = "report")]
     only: Option<String>,
-    /// With --gui --serve: the app streams its session (every recompute) to web browsers
-    /// while it is timed, as `pfclab gui --serve` does (bench/serve-load.sh adds the browsers).
     #[command(flatten)]
     serve: super::common::ServeArgs,
 }
