@@ -171,7 +171,7 @@ pub fn aspr_full_with_method(core: &Core, p: &Pfc) -> Result<(AsprCheck, EigMeth
 /// (b₀ t_{m,m−1}, (b₀ t_mm + h a₀₀), −a₀₁)/(b₀ + h), the row of θ₀ (−h a₁₀, a₁₁, a₁₂), and
 /// A's rows from ω₁ on. `None` if C B̃ vanishes against its parts (|b₀ + h| ≤ 1e-10 (|b₀| + |h|):
 /// a relative degree above 1, left to the dense zeros).
-pub(crate) fn pfc_zero_dynamics(plant: &VelocityModel, f: &TridiagSiso) -> Option<(Tridiag, usize, f64)> {
+pub fn pfc_zero_dynamics(plant: &VelocityModel, f: &TridiagSiso) -> Option<(Tridiag, usize, f64)> {
     let a = &plant.a;
     let m = f.t.dim();
     let np = a.dim();
@@ -288,7 +288,7 @@ fn pfc_kappa(f: &TridiagSiso, sign: f64, k: f64) -> f64 {
 /// last ([`Tracker`], O(n) per gain); if F has none (Lanczos breakdown), the dense closed loop
 /// A − sign·k·B C of P + F at each gain (O(n³) each, counted as [`EigMethod::Dense`]).
 /// `check` runs before each gain.
-pub(crate) fn pfc_spectra(
+pub fn pfc_spectra(
     plant: &VelocityModel,
     f: &StateSpace,
     sign: f64,
@@ -324,7 +324,7 @@ pub(crate) fn pfc_spectra(
 /// The spectra of the PI loop (16) on the full model over the k_P of `gains` (ascending),
 /// each continued from the last ([`Tracker`]; the characteristic polynomial is linear in k_P).
 /// `check` runs before each gain.
-pub(crate) fn pi_spectra(
+pub fn pi_spectra(
     plant: &VelocityModel,
     ti: f64,
     gains: &[f64],
@@ -414,7 +414,7 @@ pub enum IntervalMethod {
     /// interval confirmed by the closed loop's eigenvalues at every gain of the root locus
     /// (`confirmed` gains; those within 1e-6 of an interval's end are not counted).
     Nyquist { confirmed: usize },
-    /// The eigenvalue scan of [`stable_intervals`] over the range (`locus_points_per_decade`,
+    /// The eigenvalue scan of `linear::locus::stable_intervals` over the range (`locus_points_per_decade`,
     /// changes bisected to 1e-7), where the frequency response did not give intervals the
     /// eigenvalues confirm (`why`); `spectra`: how the scan's eigenvalues were found.
     Scan { why: String, spectra: MethodCounts },
@@ -607,7 +607,7 @@ fn pi_intervals(
 /// `analysis.k_range`: the crossings of the frequency response ([`pfc_margins`]) confirmed by
 /// the eigenvalues of the root locus ([`pfc_spectra`]), an eigenvalue scan where they are not;
 /// `check` runs before each eigenvalue problem.
-pub(crate) fn full_k_stable(
+pub fn full_k_stable(
     sc: &Scenario,
     core: &Core,
     d: &Design,

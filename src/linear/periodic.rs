@@ -647,7 +647,7 @@ fn newton(
 }
 
 /// The corner [(sI − T)⁻¹]₀₀ of the resolvent of a tridiagonal T in O(1) work at each s, for a
-/// matrix with a long 2-periodic middle ([`section`]) after its first row: the transfer
+/// matrix with a long 2-periodic middle after its first row (as [`eigenvalues`] needs): the transfer
 /// function of a system whose input and output act on its first state (the shaft's
 /// P(s) = b₀ [(sI − A)⁻¹]₀₀ of (14)). The continued fraction 1/(s − t₀₀ − e₀/(s − t₁₁ − …))
 /// that [`crate::model::shaft::VelocityModel::eval`] evaluates in O(n) is the ratio of two
