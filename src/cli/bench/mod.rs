@@ -123,7 +123,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// [`analysis::pfc_margins`]), and how many spectra fell back to a dense eigenvalue problem.
 pub fn analysis_bench(ns: &[usize], reps: usize) -> Result<String> {
     let mut s = String::new();
-    let _ = writeln!(s, "analysis time per n (median of {reps} runs, ms, one thread; dense = spectra that fell back to a dense eigenvalue problem)");
+    let _ = writeln!(s, "analysis time per n (median of {reps} runs, ms, one thread; dense = stages that fell back to dense eigenvalue problems)");
     let _ = writeln!(
         s,
         "{:>6} {:>9} {:>8} {:>9} {:>8} {:>9} {:>8} {:>7} {:>8} {:>8} {:>9} {:>6}",
