@@ -180,22 +180,7 @@ pub fn pfc_zero_dynamics(plant: &VelocityModel, f: &TridiagSiso) -> Option<(Trid
     }
     if f.d != 0.0 {
         // u = −κ (ω₀ + h x_F,m) with κ = 1/D_F: the loop of `pfc_closed_loop` at g → ∞
-        let kappa = 1.0 / f.d;
-        let mut diag = f.t.diag.clone();
-        if let Some(last) = diag.last_mut() {
-            *last -= kappa * f.h;
-        }
-        diag.extend_from_slice(&a.diag);
-        diag[m] -= plant.b0 * kappa;
-        let mut lower = f.t.lower.clone();
-        let mut upper = f.t.upper.clone();
-        if m > 0 {
-            lower.push(-plant.b0 * kappa);
-            upper.push(-kappa * f.h);
-        }
-        lower.extend_from_slice(&a.lower);
-        upper.extend_from_slice(&a.upper);
-        return Some((Tridiag { lower, diag, upper }, 0, f.d));
+        return Some((closed_loop_at(plant, f, 1.0 / f.d), 0, f.d));
     }
     let (b0, h) = (plant.b0, f.h);
     let cb = b0 + h;
@@ -256,7 +241,12 @@ pub fn pfc_closed_loop(plant: &VelocityModel, f: &TridiagSiso, sign: f64, k: f64
             "the loop u = sign·k·e with k = {k} has no solution for u (1 + sign·k·D_F = 0)"
         )));
     }
-    let kappa = g / den;
+    Ok(closed_loop_at(plant, f, g / den))
+}
+
+/// The state matrix of [`pfc_closed_loop`] for u = κ (y_r − ω₀ − h x_F,m), in the ordering
+/// x_F, ω₀, θ₀, ω₁, … (tridiagonal).
+fn closed_loop_at(plant: &VelocityModel, f: &TridiagSiso, kappa: f64) -> Tridiag {
     let a = &plant.a;
     let m = f.t.dim();
     let mut diag = f.t.diag.clone();
@@ -273,7 +263,7 @@ pub fn pfc_closed_loop(plant: &VelocityModel, f: &TridiagSiso, sign: f64, k: f64
     }
     lower.extend_from_slice(&a.lower);
     upper.extend_from_slice(&a.upper);
-    Ok(Tridiag { lower, diag, upper })
+    Tridiag { lower, diag, upper }
 }
 
 /// The parameter in which the characteristic polynomial of [`pfc_closed_loop`] is linear:

@@ -473,3 +473,21 @@ mod tests {
         );
     }
 }
+
+/// The message of an error and its causes, as `: `-joined sentences (a cause whose text the
+/// message already holds is left out): what the `pfclab` command prints after `error: `, and
+/// the text of the Python module's exceptions.
+pub fn chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string().trim_end().to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let t = c.to_string();
+        let t = t.trim_end();
+        if !s.contains(t) {
+            s.push_str(": ");
+            s.push_str(t);
+        }
+        cause = c.source();
+    }
+    s
+}

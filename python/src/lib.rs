@@ -27,26 +27,10 @@ pyo3::create_exception!(
     "A computation that could not be done (a failed design, a simulation that stopped, an internal error)."
 );
 
-/// The message of an error and its causes, as the `pfclab` command prints it after `error: `.
-fn error_chain(e: &dyn std::error::Error) -> String {
-    let mut s = e.to_string().trim_end().to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        let t = c.to_string();
-        let t = t.trim_end();
-        if !s.contains(t) {
-            s.push_str(": ");
-            s.push_str(t);
-        }
-        cause = c.source();
-    }
-    s
-}
-
 /// The Python exception of a library error: bad input is a `ValueError`, a file that
 /// cannot be read or written an `OSError`, anything else a `PfclabError`.
 fn py_err(e: Error) -> PyErr {
-    let msg = error_chain(&e);
+    let msg = pfclab::error::chain(&e);
     match e {
         Error::Usage(_)
         | Error::Invalid { .. }

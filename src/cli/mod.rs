@@ -157,25 +157,8 @@ pub fn main() -> ExitCode {
     match dispatch(cli.cmd) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", error_chain(&e));
+            eprintln!("error: {}", pfclab::error::chain(&e));
             ExitCode::FAILURE
         }
     }
-}
-
-/// An error and its causes, "error: cause: its cause" (causes already in the message are not
-/// repeated; some, like TOML's parse errors, end in a newline of their own).
-fn error_chain(e: &dyn std::error::Error) -> String {
-    let mut s = e.to_string().trim_end().to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        let t = c.to_string();
-        let t = t.trim_end();
-        if !s.contains(t) {
-            s.push_str(": ");
-            s.push_str(t);
-        }
-        cause = c.source();
-    }
-    s
 }
