@@ -421,6 +421,24 @@ const _: fn() = || {
 pub(crate) const INSTALL_HINT: &str = "install a viewer with `pip install rerun-sdk==0.36.3` or \
 `cargo install rerun-cli --version 0.36.3 --locked`, or write a file with --save FILE.rrd";
 
+/// The message of an error and its causes, as `: `-joined sentences (a cause whose text the
+/// message already holds is left out): what the `pfclab` command prints after `error: `, and
+/// the text of the Python module's exceptions.
+pub fn chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string().trim_end().to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let t = c.to_string();
+        let t = t.trim_end();
+        if !s.contains(t) {
+            s.push_str(": ");
+            s.push_str(t);
+        }
+        cause = c.source();
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -472,22 +490,4 @@ mod tests {
             "cannot write the CSV file out/x/a.csv: the folder out/x does not exist (hint)"
         );
     }
-}
-
-/// The message of an error and its causes, as `: `-joined sentences (a cause whose text the
-/// message already holds is left out): what the `pfclab` command prints after `error: `, and
-/// the text of the Python module's exceptions.
-pub fn chain(e: &dyn std::error::Error) -> String {
-    let mut s = e.to_string().trim_end().to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        let t = c.to_string();
-        let t = t.trim_end();
-        if !s.contains(t) {
-            s.push_str(": ");
-            s.push_str(t);
-        }
-        cause = c.source();
-    }
-    s
 }
